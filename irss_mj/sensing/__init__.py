@@ -1,0 +1,23 @@
+"""Magnetic pose sensing: MFG coils, buried wire loops, front end, fixes and tracking.
+
+Pure numpy/scipy/filterpy (no MuJoCo): the tasks feed it true coil positions at each
+slot's time and read back estimated robot poses.  See docs/sensing.md.
+"""
+
+from .frontend import Calibration, FrontEnd, wire_signals
+from .locate import LocateResult, crlb, locate, locate_batch, pose_from_coils
+from .wires import MU0, WireGrid, wire_flux
+
+__all__ = [
+    "MU0",
+    "Calibration",
+    "FrontEnd",
+    "LocateResult",
+    "WireGrid",
+    "crlb",
+    "locate",
+    "locate_batch",
+    "pose_from_coils",
+    "wire_flux",
+    "wire_signals",
+]
