@@ -1,0 +1,109 @@
+"""Low-level motion shared by every controller: differential-drive go-to-point.
+
+All functions are vectorised over robots: poses (n, 3) = (x, y, heading), targets (n, 2),
+wheel commands (n, 2) = rim speeds (m/s) of the left and right wheels.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+
+def wrap_angle(a: np.ndarray | float) -> np.ndarray:
+    """Wrap angles to [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+@dataclasses.dataclass(frozen=True)
+class DriveLimits:
+    """What the wheels can do (read from the model: ``RobotGeometry``)."""
+
+    track_width_m: float = 0.055
+    max_wheel_speed: float = 2.5
+
+    @classmethod
+    def from_geometry(cls, geometry) -> DriveLimits:
+        return cls(geometry.track_width_m, geometry.max_wheel_speed)
+
+
+def unicycle_to_wheels(v: np.ndarray, omega: np.ndarray, limits: DriveLimits) -> np.ndarray:
+    """Forward speed v (m/s) and turn rate omega (rad/s) to wheel rim speeds (n, 2).
+
+    When a wheel would exceed the limit both are scaled by the same factor, so the
+    curvature (the path) is kept and only the pace drops.
+    """
+    v = np.asarray(v, dtype=float)
+    half = 0.5 * limits.track_width_m * np.asarray(omega, dtype=float)
+    wheels = np.stack([v - half, v + half], axis=-1)
+    peak = np.max(np.abs(wheels), axis=-1, keepdims=True)
+    scale = np.where(peak > limits.max_wheel_speed, limits.max_wheel_speed / np.maximum(peak, 1e-12), 1.0)
+    return wheels * scale
+
+
+def go_to_point(pose: np.ndarray, target: np.ndarray, limits: DriveLimits,
+                speed: float | np.ndarray = 2.0, turn_gain: float = 12.0,
+                slow_radius_m: float = 0.15, allow_reverse: bool = True) -> np.ndarray:
+    """Wheel commands (n, 2) that drive each robot toward its target point.
+
+    The robot turns toward the target at ``turn_gain`` rad/s per rad of heading error and
+    drives at up to ``speed`` m/s, slowing linearly inside ``slow_radius_m`` and by
+    cos(heading error) so it never drives away. With ``allow_reverse`` a target behind the
+    robot is reached backwards (a MiroSot cube has no front in play).
+    """
+    pose = np.atleast_2d(pose)
+    target = np.atleast_2d(target)
+    delta = target - pose[:, :2]
+    dist = np.hypot(delta[:, 0], delta[:, 1])
+    error = wrap_angle(np.arctan2(delta[:, 1], delta[:, 0]) - pose[:, 2])
+    direction = np.ones_like(error)
+    if allow_reverse:
+        back = np.abs(error) > np.pi / 2
+        error = np.where(back, wrap_angle(error - np.pi), error)
+        direction = np.where(back, -1.0, 1.0)
+    v = direction * np.asarray(speed) * np.clip(dist / slow_radius_m, 0.0, 1.0) * np.maximum(
+        np.cos(error), 0.0)
+    return unicycle_to_wheels(v, turn_gain * error, limits)
+
+
+class StuckRecovery:
+    """Backs a robot off when it pushes without moving (a cube wedged against a wall
+    cannot turn in place). Vectorised over the team's robots.
+
+    A robot is stuck when its wheels are commanded above ``min_command`` m/s while its
+    body moves slower than ``min_speed`` m/s and turns slower than ``min_turn`` rad/s for
+    ``patience_s``; it then drives straight for ``backoff_s`` toward the field centre.
+    """
+
+    def __init__(self, n_robots: int, control_dt: float = 1 / 60, patience_s: float = 0.5,
+                 backoff_s: float = 0.3, min_command: float = 0.3, min_speed: float = 0.03,
+                 min_turn: float = 0.3, backoff_speed: float = 1.0) -> None:
+        self.dt = control_dt
+        self.patience_s, self.backoff_s = patience_s, backoff_s
+        self.min_command, self.min_speed, self.min_turn = min_command, min_speed, min_turn
+        self.backoff_speed = backoff_speed
+        self.stuck_time = np.zeros(n_robots)
+        self.backoff_left = np.zeros(n_robots)
+        self.backoff_dir = np.zeros(n_robots)
+
+    def apply(self, pose: np.ndarray, velocity: np.ndarray, command: np.ndarray) -> np.ndarray:
+        """The commands to send: ``command`` except for robots that are backing off."""
+        speed = np.hypot(velocity[:, 0], velocity[:, 1])
+        pushing = np.max(np.abs(command), axis=1) > self.min_command
+        still = (speed < self.min_speed) & (np.abs(velocity[:, 2]) < self.min_turn)
+        self.stuck_time = np.where(pushing & still & (self.backoff_left <= 0),
+                                   self.stuck_time + self.dt, 0.0)
+        start = self.stuck_time >= self.patience_s
+        if start.any():
+            heading = np.stack([np.cos(pose[:, 2]), np.sin(pose[:, 2])], axis=1)
+            toward_centre = -np.sum(pose[:, :2] * heading, axis=1)
+            self.backoff_dir = np.where(start, np.where(toward_centre >= 0, 1.0, -1.0),
+                                        self.backoff_dir)
+            self.backoff_left = np.where(start, self.backoff_s, self.backoff_left)
+            self.stuck_time[start] = 0.0
+        active = self.backoff_left > 0
+        self.backoff_left = np.maximum(self.backoff_left - self.dt, 0.0)
+        out = command.copy()
+        out[active] = (self.backoff_dir[active] * self.backoff_speed)[:, None]
+        return out

@@ -1,0 +1,53 @@
+"""A team's view of the game: its own robots first, turned so that it attacks +x.
+
+Every controller is written once, for a team that defends x < 0 and attacks the goal at
+x = +0.75 m; :func:`team_view` turns the opponent team's observation by 180 degrees about
+the centre spot (a rotation, not a mirror, so left and right keep their meaning), and the
+wheel commands a controller returns need no transformation back.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+
+import numpy as np
+
+from irss_mj.field import Team
+
+
+@dataclasses.dataclass(frozen=True)
+class TeamObservation:
+    """What one team's controller sees (field frame turned to the team's side)."""
+
+    team: Team
+    own_pose: np.ndarray  #: (k, 3) x, y, heading of the team's robots
+    own_velocity: np.ndarray  #: (k, 3) vx, vy, turn rate
+    other_pose: np.ndarray  #: (j, 3) the other team's robots
+    other_velocity: np.ndarray
+    ball_position: np.ndarray  #: (2,)
+    ball_velocity: np.ndarray  #: (2,)
+    score: tuple[int, int]  #: (own, other)
+    time_left: float  #: seconds left in the game
+
+
+def team_view(observation: Mapping[str, np.ndarray], team: Team, n_ally: int) -> TeamObservation:
+    """The observation as ``team`` sees it (see the module docstring)."""
+    pose = np.asarray(observation["robot_pose"], dtype=float)
+    vel = np.asarray(observation["robot_velocity"], dtype=float)
+    ball = np.asarray(observation["ball_position"], dtype=float)
+    ball_v = np.asarray(observation["ball_velocity"], dtype=float)
+    score = np.asarray(observation["score"]).astype(int)
+    time_left = float(np.asarray(observation["time_left"]).reshape(-1)[0])
+    if team == "ally":
+        own, other = slice(0, n_ally), slice(n_ally, None)
+        return TeamObservation(team, pose[own], vel[own], pose[other], vel[other], ball, ball_v,
+                               (int(score[0]), int(score[1])), time_left)
+    pose = pose.copy()
+    pose[:, :2] *= -1.0
+    pose[:, 2] = (pose[:, 2] + 2 * np.pi) % (2 * np.pi) - np.pi  # heading + pi, wrapped
+    vel = vel.copy()
+    vel[:, :2] *= -1.0
+    own, other = slice(n_ally, None), slice(0, n_ally)
+    return TeamObservation(team, pose[own], vel[own], pose[other], vel[other], -ball, -ball_v,
+                           (int(score[1]), int(score[0])), time_left)

@@ -1,0 +1,385 @@
+"""The soccer tasks: a ``Physics`` with named accessors and the game rules as ``Task``s.
+
+Conventions (dm_control suite style): ally robots first in every per-robot array; poses
+are (x, y, heading) in the field frame (metres, radians); wheel commands are rim speeds in
+m/s, left then right, shape ``(n_robots, 2)``.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import functools
+
+import mujoco
+import numpy as np
+from dm_control import mujoco as dm_mujoco
+from dm_control.rl import control
+from dm_control.suite import base
+from dm_env import specs
+
+from irss_mj.field import FIELD, TEAMS, FieldGeometry, Team, kickoff_positions, other_team
+from irss_mj.scene import SceneConfig, build_model, robot_names
+
+CONTROL_TIMESTEP_S = 1.0 / 60.0  #: 60 Hz control, the camera rate of MiroSot systems
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotGeometry:
+    """Drive geometry of the robots, read from the compiled model."""
+
+    wheel_radius_m: float
+    track_width_m: float  #: distance between the wheel contact points
+    max_wheel_speed: float  #: rim speed limit (m/s), the actuators' ctrlrange
+    half_size_m: float  #: half the side of the cube
+
+    @classmethod
+    def from_model(cls, model: mujoco.MjModel, prefix: str = "ally0/") -> RobotGeometry:
+        left = model.body(prefix + "wheel_left").pos
+        right = model.body(prefix + "wheel_right").pos
+        return cls(
+            wheel_radius_m=float(model.geom(prefix + "wheel_left").size[0]),
+            track_width_m=float(abs(left[1] - right[1])),
+            max_wheel_speed=float(model.actuator(prefix + "wheel_left").ctrlrange[1]),
+            half_size_m=float(model.geom(prefix + "chassis").size[0]),
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class _Layout:
+    """Index arrays into qpos/qvel/ctrl, computed once per model."""
+
+    names: tuple[str, ...]
+    n_ally: int
+    root_qpos: np.ndarray  # (n,) start of each robot's free joint in qpos
+    root_qvel: np.ndarray  # (n,) start of each robot's free joint in qvel
+    ctrl: np.ndarray  # (n, 2) actuator index of each wheel, left then right
+    ball_qpos: int
+    ball_qvel: int
+
+    @classmethod
+    def from_model(cls, model: mujoco.MjModel) -> _Layout:
+        names = []
+        for i in range(model.nbody):
+            name = model.body(i).name
+            if name.endswith("/chassis"):
+                names.append(name[: -len("/chassis")])
+        n_ally = sum(n.startswith("ally") for n in names)
+        joints = [model.joint(f"{n}/root") for n in names]
+        ctrl = np.array([[model.actuator(f"{n}/wheel_left").id, model.actuator(f"{n}/wheel_right").id]
+                         for n in names], dtype=int).reshape(-1, 2)
+        ball = model.joint("ball")
+        return cls(tuple(names), n_ally,
+                   np.array([j.qposadr[0] for j in joints], dtype=int),
+                   np.array([j.dofadr[0] for j in joints], dtype=int),
+                   ctrl, int(ball.qposadr[0]), int(ball.dofadr[0]))
+
+
+class Physics(dm_mujoco.Physics):
+    """Soccer physics with named accessors (no bare indices outside this class)."""
+
+    @functools.cached_property
+    def layout(self) -> _Layout:
+        return _Layout.from_model(self.model.ptr)
+
+    @functools.cached_property
+    def field(self) -> FieldGeometry:
+        return FieldGeometry.from_model(self.model.ptr)
+
+    @functools.cached_property
+    def robot_geometry(self) -> RobotGeometry:
+        return RobotGeometry.from_model(self.model.ptr, self.layout.names[0] + "/")
+
+    @property
+    def n_robots(self) -> int:
+        return len(self.layout.names)
+
+    @property
+    def n_ally(self) -> int:
+        return self.layout.n_ally
+
+    # ---- robots ------------------------------------------------------------------------
+    def robot_pose(self) -> np.ndarray:
+        """(n, 3): x, y (m) and heading (rad, yaw of body x) of every robot."""
+        q = self.data.qpos
+        a = self.layout.root_qpos
+        w, x, y, z = q[a + 3], q[a + 4], q[a + 5], q[a + 6]
+        yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        return np.stack([q[a], q[a + 1], yaw], axis=1)
+
+    def robot_velocity(self) -> np.ndarray:
+        """(n, 3): vx, vy (m/s, field frame) and turn rate (rad/s) of every robot."""
+        v = self.data.qvel
+        a = self.layout.root_qvel
+        # A free joint's angular velocity is in the body frame; for an upright robot its
+        # z component is the turn rate.
+        return np.stack([v[a], v[a + 1], v[a + 5]], axis=1)
+
+    def robot_height(self) -> np.ndarray:
+        """(n,): height of each robot's body origin above the floor (m)."""
+        return self.data.qpos[self.layout.root_qpos + 2].copy()
+
+    def robot_uprightness(self) -> np.ndarray:
+        """(n,): cosine of each robot's tilt (1 upright, 0 on its side)."""
+        q = self.data.qpos
+        a = self.layout.root_qpos
+        x, y = q[a + 4], q[a + 5]
+        return 1.0 - 2.0 * (x * x + y * y)
+
+    def set_robot_poses(self, poses: np.ndarray) -> None:
+        """Place every robot at (x, y, heading), at rest, and recompute derived state."""
+        poses = np.asarray(poses, dtype=float).reshape(self.n_robots, 3)
+        a, d = self.layout.root_qpos, self.layout.root_qvel
+        q = self.data.qpos
+        q[a], q[a + 1], q[a + 2] = poses[:, 0], poses[:, 1], 0.0
+        q[a + 3], q[a + 4], q[a + 5] = np.cos(poses[:, 2] / 2), 0.0, 0.0
+        q[a + 6] = np.sin(poses[:, 2] / 2)
+        for k in range(6):
+            self.data.qvel[d + k] = 0.0
+
+    # ---- ball --------------------------------------------------------------------------
+    def ball_position(self) -> np.ndarray:
+        """(2,): x, y of the ball centre (m)."""
+        b = self.layout.ball_qpos
+        return self.data.qpos[b:b + 2].copy()
+
+    def ball_height(self) -> float:
+        return float(self.data.qpos[self.layout.ball_qpos + 2])
+
+    def ball_velocity(self) -> np.ndarray:
+        """(2,): vx, vy of the ball (m/s)."""
+        b = self.layout.ball_qvel
+        return self.data.qvel[b:b + 2].copy()
+
+    def set_ball(self, xy: np.ndarray, velocity: np.ndarray | None = None,
+                 rolling: bool = True) -> None:
+        """Place the ball on the floor at ``xy`` with planar ``velocity`` (rolling by default)."""
+        b, bv = self.layout.ball_qpos, self.layout.ball_qvel
+        r = self.field.ball_radius_m
+        self.data.qpos[b:b + 7] = [xy[0], xy[1], r, 1.0, 0.0, 0.0, 0.0]
+        vx, vy = (0.0, 0.0) if velocity is None else (float(velocity[0]), float(velocity[1]))
+        spin = (-vy / r, vx / r) if rolling else (0.0, 0.0)  # omega = z x v / r for rolling
+        self.data.qvel[bv:bv + 6] = [vx, vy, 0.0, spin[0], spin[1], 0.0]
+
+    def goal_scored(self) -> Team | None:
+        """The team that has just scored (ball wholly past a goal line, inside the mouth)."""
+        return self.field.goal_scored(self.ball_position())
+
+    # ---- actuation ---------------------------------------------------------------------
+    def set_wheel_commands(self, commands: np.ndarray) -> None:
+        """Rim-speed commands (n, 2) in m/s, clipped to the actuator range."""
+        vmax = self.robot_geometry.max_wheel_speed
+        c = np.clip(np.asarray(commands, dtype=float).reshape(self.n_robots, 2), -vmax, vmax)
+        self.data.ctrl[self.layout.ctrl] = c
+
+
+@dataclasses.dataclass
+class GameStats:
+    """Per-game statistics, accumulated by the task at each control step."""
+
+    goals: dict[str, int] = dataclasses.field(default_factory=lambda: {"ally": 0, "opponent": 0})
+    ball_time: dict[str, float] = dataclasses.field(
+        default_factory=lambda: {"ally_half": 0.0, "opponent_half": 0.0})
+    possession: dict[str, float] = dataclasses.field(
+        default_factory=lambda: {"ally": 0.0, "opponent": 0.0, "none": 0.0})
+    shots: dict[str, int] = dataclasses.field(default_factory=lambda: {"ally": 0, "opponent": 0})
+    passes: dict[str, int] = dataclasses.field(default_factory=lambda: {"ally": 0, "opponent": 0})
+    free_balls: int = 0
+    goal_times: list[tuple[float, str]] = dataclasses.field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["goal_times"] = [list(g) for g in self.goal_times]
+        return d
+
+
+class Soccer(base.Task):
+    """n vs m MiroSot soccer: kickoff, goals, free balls, statistics, team reward.
+
+    Args:
+      n_ally, n_opponent: robots per team (1 to 3).
+      game_seconds: length of a game; the environment's time limit.
+      free_ball_seconds: a ball that moves less than ``stuck_distance_m`` in this long is
+        stuck, and play restarts with a free ball.
+      possession_radius_m: a team possesses the ball while its nearest robot's centre is
+        within this distance of the ball's and nearer than any opponent.
+      kickoff_jitter_m: random offset of every robot at kickoff (from the task's seed).
+      random: seed or ``np.random.RandomState``.
+    """
+
+    def __init__(self, n_ally: int = 3, n_opponent: int = 3, game_seconds: float = 120.0,
+                 free_ball_seconds: float = 10.0, stuck_distance_m: float = 0.05,
+                 possession_radius_m: float = 0.09, kickoff_jitter_m: float = 0.01,
+                 random=None) -> None:
+        if not (np.isfinite(game_seconds) and game_seconds > 0):
+            raise ValueError(f"game_seconds must be positive, got {game_seconds!r}")
+        if not free_ball_seconds > 0:
+            raise ValueError(f"free_ball_seconds must be positive, got {free_ball_seconds!r}")
+        super().__init__(random=random)
+        self.scene = SceneConfig(n_ally=n_ally, n_opponent=n_opponent)
+        self.game_seconds = float(game_seconds)
+        self.free_ball_seconds = float(free_ball_seconds)
+        self.stuck_distance_m = float(stuck_distance_m)
+        self.possession_radius_m = float(possession_radius_m)
+        self.kickoff_jitter_m = float(kickoff_jitter_m)
+        self.names = robot_names(n_ally, n_opponent)
+        self.stats = GameStats()
+        self._reward = 0.0
+
+    @property
+    def n_robots(self) -> int:
+        return len(self.names)
+
+    # ---- game rules --------------------------------------------------------------------
+    def kickoff(self, physics: Physics, kicking_team: Team) -> None:
+        """Place the robots in formation and the ball on the centre spot, all at rest."""
+        poses = kickoff_positions(3, kicking_team, physics.field)
+        placed = np.vstack([poses["ally"][: self.scene.n_ally],
+                            poses["opponent"][: self.scene.n_opponent]])
+        placed[:, :2] += self.random.uniform(-1, 1, size=(self.n_robots, 2)) * self.kickoff_jitter_m
+        physics.set_robot_poses(placed)
+        physics.set_ball(np.zeros(2))
+        physics.data.ctrl[:] = 0.0
+        physics.forward()
+        self._stuck_anchor = np.zeros(2)
+        self._stuck_since = physics.data.time
+
+    def free_ball(self, physics: Physics) -> None:
+        """Restart a stuck ball at the free-ball spot of its quarter; clear robots off it."""
+        spot = physics.field.free_ball_spot(physics.ball_position())
+        poses = physics.robot_pose()
+        offset = poses[:, :2] - spot
+        dist = np.linalg.norm(offset, axis=1)
+        clear = 0.15
+        near = dist < clear
+        if near.any():
+            direction = np.where(dist[near, None] > 1e-9, offset[near] / np.maximum(
+                dist[near, None], 1e-9), np.array([[1.0, 0.0]]))
+            poses[near, :2] = spot + direction * clear
+            physics.set_robot_poses(poses)
+        physics.set_ball(spot)
+        physics.forward()
+        self.stats.free_balls += 1
+        self._stuck_anchor = spot.copy()
+        self._stuck_since = physics.data.time
+
+    # ---- dm_control Task API -----------------------------------------------------------
+    def initialize_episode(self, physics: Physics) -> None:
+        self.stats = GameStats()
+        self._reward = 0.0
+        self._last_touch: int | None = None
+        self._shot_counted = True
+        self.kickoff(physics, TEAMS[int(self.random.randint(2))])
+
+    def action_spec(self, physics: Physics) -> specs.BoundedArray:
+        vmax = physics.robot_geometry.max_wheel_speed
+        return specs.BoundedArray((self.n_robots, 2), np.float64, -vmax, vmax,
+                                  name="wheel_speed")
+
+    def before_step(self, action, physics: Physics) -> None:
+        physics.set_wheel_commands(action)
+
+    def after_step(self, physics: Physics) -> None:
+        dt = CONTROL_TIMESTEP_S
+        ball = physics.ball_position()
+        self._reward = 0.0
+        scorer = physics.goal_scored()
+        if scorer is not None:
+            self.stats.goals[scorer] += 1
+            self.stats.goal_times.append((float(physics.data.time), scorer))
+            self._reward = 1.0 if scorer == "ally" else -1.0
+            self.kickoff(physics, other_team(scorer))
+            return
+        half = "ally_half" if ball[0] < 0 else "opponent_half"
+        self.stats.ball_time[half] += dt
+        self._update_possession(physics, ball, dt)
+        if np.linalg.norm(ball - self._stuck_anchor) > self.stuck_distance_m:
+            self._stuck_anchor = ball
+            self._stuck_since = physics.data.time
+        elif physics.data.time - self._stuck_since >= self.free_ball_seconds:
+            self.free_ball(physics)
+
+    def _update_possession(self, physics: Physics, ball: np.ndarray, dt: float) -> None:
+        poses = physics.robot_pose()
+        dist = np.linalg.norm(poses[:, :2] - ball, axis=1)
+        nearest = int(np.argmin(dist))
+        n_ally = self.scene.n_ally
+        team = "ally" if nearest < n_ally else "opponent"
+        in_reach = dist[nearest] < self.possession_radius_m
+        self.stats.possession[team if in_reach else "none"] += dt
+        if not in_reach:
+            self._count_shot(physics, ball)
+            return
+        # A touch: a pass when the previous toucher was a different robot of the same team.
+        if self._last_touch is not None and self._last_touch != nearest:
+            prev_team = "ally" if self._last_touch < n_ally else "opponent"
+            if prev_team == team:
+                self.stats.passes[team] += 1
+        if self._last_touch != nearest:
+            self._shot_counted = False
+        self._last_touch = nearest
+
+    def _count_shot(self, physics: Physics, ball: np.ndarray) -> None:
+        """A shot: after a touch, the ball heads into the mouth of the goal the toucher attacks."""
+        if self._shot_counted or self._last_touch is None:
+            return
+        team: Team = "ally" if self._last_touch < self.scene.n_ally else "opponent"
+        goal = physics.field.attacked_goal_center(team)
+        v = physics.ball_velocity()
+        dx = goal[0] - ball[0]
+        if np.sign(v[0]) != np.sign(dx) or abs(v[0]) < 0.3:
+            return
+        y_at_line = ball[1] + v[1] * dx / v[0]
+        if abs(y_at_line) < physics.field.half_goal_width:
+            self.stats.shots[team] += 1
+            self._shot_counted = True
+
+    def get_observation(self, physics: Physics) -> collections.OrderedDict:
+        obs = collections.OrderedDict()
+        obs["robot_pose"] = physics.robot_pose()
+        obs["robot_velocity"] = physics.robot_velocity()
+        obs["ball_position"] = physics.ball_position()
+        obs["ball_velocity"] = physics.ball_velocity()
+        obs["score"] = np.array([self.stats.goals["ally"], self.stats.goals["opponent"]],
+                                dtype=np.float64)
+        obs["time_left"] = np.array([max(self.game_seconds - physics.data.time, 0.0)])
+        return obs
+
+    def get_reward(self, physics: Physics) -> float:
+        """+1 when the ally team scores, -1 when it concedes, 0 otherwise."""
+        return self._reward
+
+    def get_termination(self, physics: Physics):
+        return None  # a game ends on the environment's time limit
+
+
+def make_environment(task: Soccer, overrides: dict | None = None,
+                     environment_kwargs: dict | None = None) -> control.Environment:
+    """Compile the task's scene and wrap it in a dm_control ``Environment``."""
+    scene = dataclasses.replace(task.scene, overrides=dict(overrides or {}))
+    physics = Physics.from_model(dm_mujoco.wrapper.MjModel(build_model(scene)))
+    n_sub_steps = CONTROL_TIMESTEP_S / physics.timestep()
+    if abs(n_sub_steps - round(n_sub_steps)) > 1e-6:
+        raise ValueError(f"timestep {physics.timestep()} s does not divide the 60 Hz control step")
+    return control.Environment(physics, task, time_limit=task.game_seconds,
+                               n_sub_steps=int(round(n_sub_steps)),
+                               **(environment_kwargs or {}))
+
+
+def match(game_seconds: float = 120.0, random=None, overrides: dict | None = None,
+          n_ally: int = 3, n_opponent: int = 3, environment_kwargs: dict | None = None,
+          **task_kwargs) -> control.Environment:
+    """The 3 vs 3 match (2-minute games by default)."""
+    task = Soccer(n_ally=n_ally, n_opponent=n_opponent, game_seconds=game_seconds,
+                  random=random, **task_kwargs)
+    return make_environment(task, overrides, environment_kwargs)
+
+
+def match_2v2(game_seconds: float = 120.0, random=None, overrides: dict | None = None,
+              environment_kwargs: dict | None = None, **task_kwargs) -> control.Environment:
+    """A 2 vs 2 match on the same field (the situations of the paper's section 4.1)."""
+    return match(game_seconds, random, overrides, 2, 2, environment_kwargs, **task_kwargs)
+
+
+__all__ = ["FIELD", "Physics", "RobotGeometry", "Soccer", "GameStats", "match", "match_2v2",
+           "make_environment", "CONTROL_TIMESTEP_S"]

@@ -1,0 +1,172 @@
+<!--
+  FIRA MiroSot small-league field (3 vs 3) with the ball.
+
+  Field frame: origin at the centre spot, x along the length toward the goal the ally team
+  attacks, y across, z up, playing surface at z = 0. The ally team defends the goal at
+  x = -0.75 m and attacks the one at x = +0.75 m.
+
+  Dimensions (FIRA MiroSot rules, small league): playing area 1.50 m x 1.30 m; walls 5 cm
+  high and 2.5 cm thick; 7 cm x 7 cm corner triangles; goals 40 cm wide and 15 cm deep.
+  irss_mj/field.py reads these numbers back from the compiled model.
+
+  Robots are attached by irss_mj/scene.py, which also adds the ball-robot contact pairs
+  (class "ball_robot" below).
+-->
+<mujoco model="mirosot_field">
+  <compiler angle="radian" autolimits="true"/>
+
+  <!-- 1/960 s with 16 substeps is exactly 60 Hz control. DESIGN.md suggested 1/480 s, but
+       with it the rolling ball's deceleration came out 17 to 22% off (5/7) g mu_roll / r
+       and depended on speed; at 1/960 s it is within 0.2% at every speed (measured with
+       tests/test_physics.py). implicitfast + Newton: the cheapest stable choice measured.
+       Elliptic cones: pyramidal cones made the ball creep instead of rolling (2 to 30%
+       error); elliptic cones match. -->
+  <option timestep="0.00104166666666667" integrator="implicitfast" solver="Newton"
+          cone="elliptic" iterations="50" ls_iterations="20"/>
+
+  <visual>
+    <global offwidth="1280" offheight="720"/>
+    <quality shadowsize="2048"/>
+    <headlight ambient="0.3 0.3 0.3" diffuse="0.4 0.4 0.4" specular="0 0 0"/>
+  </visual>
+
+  <default>
+    <default class="field">
+      <default class="floor">
+        <!-- Smooth varnished wood. The wheels' priority overrides this friction. -->
+        <geom type="plane" contype="1" conaffinity="3" condim="3" friction="0.5 0.005 0.0001"/>
+      </default>
+      <default class="wall">
+        <!-- 5 cm high, 2.5 cm thick (all walls are boxes of half-height 0.025). -->
+        <geom type="box" contype="1" conaffinity="1" condim="3" friction="0.3 0.005 0.0001"
+              rgba="0.92 0.92 0.92 1"/>
+      </default>
+      <default class="marking">
+        <geom type="box" contype="0" conaffinity="0" group="2" rgba="0.95 0.95 0.95 1"/>
+      </default>
+    </default>
+
+    <!-- Ball-floor: condim 6 so rolling friction acts. Rolling deceleration of a solid
+         sphere is (5/7) g mu_roll / r = 0.328 m/s^2 for mu_roll = 1e-3 m (a golf ball on
+         a hard floor: 0.2 to 0.4 m/s^2). Sliding mu 0.3 only acts while the ball slips.
+         solref 5 ms critically damped: stiff, no bounce, still >= 2 timesteps. -->
+    <default class="ball_floor">
+      <pair condim="6" friction="0.3 0.3 0.0005 0.001 0.001" solref="0.005 1"/>
+    </default>
+    <!-- Ball-wall: direct (negative) solref = -stiffness -damping, per unit effective mass
+         (1/s^2 and 1/s), so sysid can identify each separately. k = 1e5 gives a contact of
+         about 10 ms (omega0 = 316 rad/s, 5 steps); damping b gives the restitution
+         e = exp(-zeta pi / sqrt(1 - zeta^2)) with zeta = b / (2 sqrt(k)):
+         b = 22 -> zeta = 0.035 -> e = 0.90 of the spring alone; the measured
+         restitution (about 0.8, contact softening by solimp included) is documented in
+         irss_mj/field.py and tested. -->
+    <default class="ball_wall">
+      <pair condim="3" friction="0.2 0.2 0.005 0.0001 0.0001" solref="-100000 -22"
+            solimp="0.95 0.99 0.001 0.5 2"/>
+    </default>
+    <!-- Ball-robot: plastic against a golf ball; more damping than the wall (e ~ 0.5). -->
+    <default class="ball_robot">
+      <pair condim="3" friction="0.3 0.3 0.005 0.0001 0.0001" solref="-100000 -136"
+            solimp="0.95 0.99 0.001 0.5 2"/>
+    </default>
+  </default>
+
+  <asset>
+    <texture name="skybox" type="skybox" builtin="gradient" rgb1="0.35 0.4 0.45"
+             rgb2="0.05 0.05 0.08" width="256" height="256"/>
+    <!-- Dark wooden surface. -->
+    <texture name="wood" type="2d" builtin="flat" rgb1="0.16 0.11 0.07" width="64"
+             height="64" mark="random" random="0.08" markrgb="0.22 0.15 0.09"/>
+    <material name="wood" texture="wood" texrepeat="8 8" reflectance="0.05"/>
+    <material name="orange" rgba="1.0 0.45 0.05 1" specular="0.3" shininess="0.5"/>
+  </asset>
+
+  <worldbody>
+    <light name="overhead" pos="0 0 2.5" dir="0 0 -1" directional="true" castshadow="true"
+           diffuse="0.6 0.6 0.6"/>
+    <light name="fill" pos="0 -2 2" dir="0 1 -1" directional="true" castshadow="false"
+           diffuse="0.3 0.3 0.3"/>
+
+    <!-- Top-down: 1.8 m up with the default 45 degree fovy shows the whole field with
+         its goals (1.85 m x 1.35 m) at 4:3. -->
+    <camera name="top" pos="0 0 1.8" xyaxes="1 0 0 0 1 0"/>
+    <!-- Broadcast: from the side, 1.6 m back and 1.2 m up, looking at the centre spot. -->
+    <camera name="broadcast" pos="0 -1.6 1.2" xyaxes="1 0 0 0 0.6 0.8"/>
+
+    <geom name="floor" class="floor" size="1.2 1.0 0.05" material="wood"/>
+
+    <!-- Side walls along x at y = +-(0.65 .. 0.675). -->
+    <geom name="wall_left" class="wall" pos="0 0.6625 0.025" size="0.775 0.0125 0.025"/>
+    <geom name="wall_right" class="wall" pos="0 -0.6625 0.025" size="0.775 0.0125 0.025"/>
+    <!-- End walls at x = +-(0.75 .. 0.775), from the goal posts (|y| = 0.2) to the sides. -->
+    <geom name="wall_east_left" class="wall" pos="0.7625 0.425 0.025" size="0.0125 0.225 0.025"/>
+    <geom name="wall_east_right" class="wall" pos="0.7625 -0.425 0.025" size="0.0125 0.225 0.025"/>
+    <geom name="wall_west_left" class="wall" pos="-0.7625 0.425 0.025" size="0.0125 0.225 0.025"/>
+    <geom name="wall_west_right" class="wall" pos="-0.7625 -0.425 0.025" size="0.0125 0.225 0.025"/>
+    <!-- Goals: 40 cm mouth (|y| < 0.2), 15 cm deep (to |x| = 0.90), walls 2.5 cm thick. -->
+    <geom name="goal_east_back" class="wall" pos="0.9125 0 0.025" size="0.0125 0.225 0.025"/>
+    <geom name="goal_east_left" class="wall" pos="0.8375 0.2125 0.025" size="0.0875 0.0125 0.025"/>
+    <geom name="goal_east_right" class="wall" pos="0.8375 -0.2125 0.025" size="0.0875 0.0125 0.025"/>
+    <geom name="goal_west_back" class="wall" pos="-0.9125 0 0.025" size="0.0125 0.225 0.025"/>
+    <geom name="goal_west_left" class="wall" pos="-0.8375 0.2125 0.025" size="0.0875 0.0125 0.025"/>
+    <geom name="goal_west_right" class="wall" pos="-0.8375 -0.2125 0.025" size="0.0875 0.0125 0.025"/>
+    <!-- Corner triangles with 7 cm legs: a square of half-size 0.07 / sqrt(2) = 0.0495,
+         centred on the corner and turned 45 degrees, cuts exactly that triangle off. -->
+    <geom name="corner_ne" class="wall" pos="0.75 0.65 0.025" size="0.0495 0.0495 0.025" euler="0 0 0.785398"/>
+    <geom name="corner_nw" class="wall" pos="-0.75 0.65 0.025" size="0.0495 0.0495 0.025" euler="0 0 0.785398"/>
+    <geom name="corner_se" class="wall" pos="0.75 -0.65 0.025" size="0.0495 0.0495 0.025" euler="0 0 0.785398"/>
+    <geom name="corner_sw" class="wall" pos="-0.75 -0.65 0.025" size="0.0495 0.0495 0.025" euler="0 0 0.785398"/>
+
+    <!-- Markings (visual only, 1 cm wide): halfway line, goal lines, goal areas
+         (15 cm x 50 cm) and penalty areas (35 cm x 80 cm). -->
+    <geom name="halfway_line" class="marking" pos="0 0 0.0005" size="0.005 0.65 0.0005"/>
+    <geom name="goal_area_east" class="marking" pos="0.6 0 0.0005" size="0.005 0.25 0.0005"/>
+    <geom name="goal_area_west" class="marking" pos="-0.6 0 0.0005" size="0.005 0.25 0.0005"/>
+    <geom name="goal_area_east_left" class="marking" pos="0.675 0.25 0.0005" size="0.075 0.005 0.0005"/>
+    <geom name="goal_area_east_right" class="marking" pos="0.675 -0.25 0.0005" size="0.075 0.005 0.0005"/>
+    <geom name="goal_area_west_left" class="marking" pos="-0.675 0.25 0.0005" size="0.075 0.005 0.0005"/>
+    <geom name="goal_area_west_right" class="marking" pos="-0.675 -0.25 0.0005" size="0.075 0.005 0.0005"/>
+    <geom name="penalty_area_east" class="marking" pos="0.4 0 0.0005" size="0.005 0.4 0.0005"/>
+    <geom name="penalty_area_west" class="marking" pos="-0.4 0 0.0005" size="0.005 0.4 0.0005"/>
+    <geom name="penalty_east_left" class="marking" pos="0.575 0.4 0.0005" size="0.175 0.005 0.0005"/>
+    <geom name="penalty_east_right" class="marking" pos="0.575 -0.4 0.0005" size="0.175 0.005 0.0005"/>
+    <geom name="penalty_west_left" class="marking" pos="-0.575 0.4 0.0005" size="0.175 0.005 0.0005"/>
+    <geom name="penalty_west_right" class="marking" pos="-0.575 -0.4 0.0005" size="0.175 0.005 0.0005"/>
+
+    <!-- Goal mouths: the goal-line segment |y| < 0.2 at each end. A goal counts when the
+         ball is wholly past the line inside the mouth (irss_mj/field.py). -->
+    <site name="ally_goal" type="box" pos="-0.75 0 0.025" size="0.001 0.2 0.025"
+          rgba="0.1 0.3 0.95 0.3" group="4"/>
+    <site name="opponent_goal" type="box" pos="0.75 0 0.025" size="0.001 0.2 0.025"
+          rgba="0.95 0.85 0.1 0.3" group="4"/>
+
+    <!-- Orange golf ball: radius 21.35 mm, 46 g (R&A / USGA limits: >= 42.67 mm diameter,
+         <= 45.93 g), a solid sphere. condim 6 for rolling friction; all its contacts are
+         the explicit pairs below, so its own contype is 0. -->
+    <body name="ball" pos="0 0 0.02135">
+      <freejoint name="ball"/>
+      <geom name="ball" type="sphere" size="0.02135" mass="0.046" material="orange"
+            contype="0" conaffinity="0" condim="6"/>
+    </body>
+  </worldbody>
+
+  <contact>
+    <pair name="ball_floor" class="ball_floor" geom1="ball" geom2="floor"/>
+    <pair name="ball_wall_left" class="ball_wall" geom1="ball" geom2="wall_left"/>
+    <pair name="ball_wall_right" class="ball_wall" geom1="ball" geom2="wall_right"/>
+    <pair name="ball_wall_east_left" class="ball_wall" geom1="ball" geom2="wall_east_left"/>
+    <pair name="ball_wall_east_right" class="ball_wall" geom1="ball" geom2="wall_east_right"/>
+    <pair name="ball_wall_west_left" class="ball_wall" geom1="ball" geom2="wall_west_left"/>
+    <pair name="ball_wall_west_right" class="ball_wall" geom1="ball" geom2="wall_west_right"/>
+    <pair name="ball_goal_east_back" class="ball_wall" geom1="ball" geom2="goal_east_back"/>
+    <pair name="ball_goal_east_left" class="ball_wall" geom1="ball" geom2="goal_east_left"/>
+    <pair name="ball_goal_east_right" class="ball_wall" geom1="ball" geom2="goal_east_right"/>
+    <pair name="ball_goal_west_back" class="ball_wall" geom1="ball" geom2="goal_west_back"/>
+    <pair name="ball_goal_west_left" class="ball_wall" geom1="ball" geom2="goal_west_left"/>
+    <pair name="ball_goal_west_right" class="ball_wall" geom1="ball" geom2="goal_west_right"/>
+    <pair name="ball_corner_ne" class="ball_wall" geom1="ball" geom2="corner_ne"/>
+    <pair name="ball_corner_nw" class="ball_wall" geom1="ball" geom2="corner_nw"/>
+    <pair name="ball_corner_se" class="ball_wall" geom1="ball" geom2="corner_se"/>
+    <pair name="ball_corner_sw" class="ball_wall" geom1="ball" geom2="corner_sw"/>
+  </contact>
+</mujoco>
