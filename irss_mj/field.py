@@ -41,6 +41,10 @@ class FieldGeometry:
     penalty_area_depth_m: float = 0.35  #: FIRA MiroSot small league: 35 cm x 80 cm
     penalty_area_width_m: float = 0.80
     ball_radius_m: float = 0.02135
+    #: Ball-wall coefficient of restitution the ``ball_wall`` contact class is tuned for
+    #: (golf ball on a painted wooden wall: 0.7 to 0.9, DESIGN.md section 2). Measured in
+    #: the simulator: 0.84 at 1 m/s (tests/test_physics.py checks within 10%).
+    wall_restitution: float = 0.8
     #: Free-ball spots: a quarter of the length from each goal line and 0.25 m off the
     #: long axis (an assumption close to the FIRA spots; the rule only needs one per
     #: quarter of the field).

@@ -110,12 +110,12 @@
     <geom name="goal_west_back" class="wall" pos="-0.9125 0 0.025" size="0.0125 0.225 0.025"/>
     <geom name="goal_west_left" class="wall" pos="-0.8375 0.2125 0.025" size="0.0875 0.0125 0.025"/>
     <geom name="goal_west_right" class="wall" pos="-0.8375 -0.2125 0.025" size="0.0875 0.0125 0.025"/>
-    <!-- Corner triangles with 7 cm legs: a square of half-size 0.07 / sqrt(2) = 0.0495,
+    <!-- Corner triangles with 7 cm legs: a square of half-size 0.07 / sqrt(2) = 0.0494975,
          centred on the corner and turned 45 degrees, cuts exactly that triangle off. -->
-    <geom name="corner_ne" class="wall" pos="0.75 0.65 0.025" size="0.0495 0.0495 0.025" euler="0 0 0.785398"/>
-    <geom name="corner_nw" class="wall" pos="-0.75 0.65 0.025" size="0.0495 0.0495 0.025" euler="0 0 0.785398"/>
-    <geom name="corner_se" class="wall" pos="0.75 -0.65 0.025" size="0.0495 0.0495 0.025" euler="0 0 0.785398"/>
-    <geom name="corner_sw" class="wall" pos="-0.75 -0.65 0.025" size="0.0495 0.0495 0.025" euler="0 0 0.785398"/>
+    <geom name="corner_ne" class="wall" pos="0.75 0.65 0.025" size="0.0494975 0.0494975 0.025" euler="0 0 0.785398"/>
+    <geom name="corner_nw" class="wall" pos="-0.75 0.65 0.025" size="0.0494975 0.0494975 0.025" euler="0 0 0.785398"/>
+    <geom name="corner_se" class="wall" pos="0.75 -0.65 0.025" size="0.0494975 0.0494975 0.025" euler="0 0 0.785398"/>
+    <geom name="corner_sw" class="wall" pos="-0.75 -0.65 0.025" size="0.0494975 0.0494975 0.025" euler="0 0 0.785398"/>
 
     <!-- Markings (visual only, 1 cm wide): halfway line, goal lines, goal areas
          (15 cm x 50 cm) and penalty areas (35 cm x 80 cm). -->

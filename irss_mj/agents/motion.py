@@ -38,7 +38,8 @@ def unicycle_to_wheels(v: np.ndarray, omega: np.ndarray, limits: DriveLimits) ->
     half = 0.5 * limits.track_width_m * np.asarray(omega, dtype=float)
     wheels = np.stack([v - half, v + half], axis=-1)
     peak = np.max(np.abs(wheels), axis=-1, keepdims=True)
-    scale = np.where(peak > limits.max_wheel_speed, limits.max_wheel_speed / np.maximum(peak, 1e-12), 1.0)
+    vmax = limits.max_wheel_speed
+    scale = np.where(peak > vmax, vmax / np.maximum(peak, 1e-12), 1.0)
     return wheels * scale
 
 

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 from irss_mj.agents.motion import DriveLimits, StuckRecovery, go_to_point
-from irss_mj.field import FIELD, FieldGeometry
 from irss_mj.agents.observation import TeamObservation
+from irss_mj.field import FIELD, FieldGeometry
 
 
 def push_ball_targets(pose: np.ndarray, ball: np.ndarray, goal: np.ndarray,
@@ -62,7 +62,8 @@ class ScriptedTeam:
             gy = np.clip(ball[1], -self.field.half_goal_width, self.field.half_goal_width)
             targets[keeper] = [own_goal[0] + 0.06, gy]
         for k, i in enumerate(order[1:]):
-            targets[i] = [np.clip(ball[0] - 0.3, -0.5, 0.4), (0.3 if k % 2 else -0.3) - 0.3 * ball[1]]
+            lane = 0.3 if k % 2 else -0.3
+            targets[i] = [np.clip(ball[0] - 0.3, -0.5, 0.4), lane - 0.3 * ball[1]]
         # Keep targets where the robot's centre can be (a half-size plus 5 mm off the walls).
         margin = 0.0375 + 0.005
         targets[:, 0] = np.clip(targets[:, 0], -self.field.half_length + margin,

@@ -66,7 +66,7 @@ class _Layout:
                 names.append(name[: -len("/chassis")])
         n_ally = sum(n.startswith("ally") for n in names)
         joints = [model.joint(f"{n}/root") for n in names]
-        ctrl = np.array([[model.actuator(f"{n}/wheel_left").id, model.actuator(f"{n}/wheel_right").id]
+        ctrl = np.array([[model.actuator(f"{n}/wheel_{side}").id for side in ("left", "right")]
                          for n in names], dtype=int).reshape(-1, 2)
         ball = model.joint("ball")
         return cls(tuple(names), n_ally,

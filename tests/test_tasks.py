@@ -1,0 +1,150 @@
+"""The soccer task: rules, statistics, specs, determinism and the dm_env contract."""
+
+import dm_env
+import numpy as np
+import pytest
+from absl.testing import absltest  # noqa: F401  (dm_env.test_utils needs absl)
+from dm_env import test_utils
+
+from irss_mj import tasks
+from irss_mj.field import FIELD
+
+
+def test_registry_and_unknown_task():
+    assert "match" in tasks.TASKS
+    with pytest.raises(ValueError, match="unknown task 'nope'"):
+        tasks.load("nope")
+
+
+@pytest.mark.parametrize("n_ally,n_opponent", [(3, 3), (2, 2), (1, 3)])
+def test_observation_and_action_shapes(n_ally, n_opponent):
+    env = tasks.load("match", n_ally=n_ally, n_opponent=n_opponent, random=0)
+    ts = env.reset()
+    n = n_ally + n_opponent
+    assert env.action_spec().shape == (n, 2)
+    assert ts.observation["robot_pose"].shape == (n, 3)
+    assert ts.observation["ball_position"].shape == (2,)
+    # ally robots first, in their own half at kickoff
+    pose = ts.observation["robot_pose"]
+    assert np.all(pose[:n_ally, 0] < 0) and np.all(pose[n_ally:, 0] > 0)
+    assert env.physics.n_robots == n
+
+
+def test_control_rate_is_60_hz():
+    env = tasks.load("match", random=0)
+    assert env.control_timestep() == pytest.approx(1 / 60)
+
+
+@pytest.mark.parametrize("direction,scorer,reward", [(1.0, "ally", 1.0), (-1.0, "opponent", -1.0)])
+def test_ball_rolled_into_goal_counts_once_and_restarts(direction, scorer, reward):
+    env = tasks.load("match", random=0)
+    env.reset()
+    p = env.physics
+    # Clear the robots off the ball's path: park them along the side walls.
+    p.set_robot_poses([[x, 0.55, 0.0] for x in np.linspace(-0.5, 0.5, 6)])
+    p.set_ball([direction * 0.5, 0.05], velocity=[direction * 1.2, 0.0])
+    p.forward()
+    rewards = []
+    for _ in range(120):
+        ts = env.step(np.zeros((6, 2)))
+        rewards.append(ts.reward)
+    task = env.task
+    assert task.stats.goals[scorer] == 1
+    assert sum(task.stats.goals.values()) == 1
+    assert rewards.count(reward) == 1 and rewards.count(-reward) == 0
+    # Play restarted: kickoff formation with the ball back near the centre spot.
+    assert np.linalg.norm(p.ball_position()) < 0.1
+    assert ts.observation["score"].tolist() == ([1, 0] if scorer == "ally" else [0, 1])
+
+
+def test_ball_hitting_the_post_side_is_no_goal():
+    env = tasks.load("match", random=0)
+    env.reset()
+    p = env.physics
+    p.set_robot_poses([[x, 0.55, 0.0] for x in np.linspace(-0.5, 0.5, 6)])
+    p.set_ball([0.5, 0.35], velocity=[1.2, 0.0])  # into the end wall beside the goal
+    p.forward()
+    for _ in range(120):
+        env.step(np.zeros((6, 2)))
+    assert sum(env.task.stats.goals.values()) == 0
+
+
+def test_goal_rule_geometry():
+    r = FIELD.ball_radius_m
+    assert FIELD.goal_scored(np.array([0.75 + r + 1e-4, 0.0])) == "ally"
+    assert FIELD.goal_scored(np.array([0.75 + r - 1e-4, 0.0])) is None  # not wholly past
+    assert FIELD.goal_scored(np.array([-0.75 - r - 1e-4, 0.19])) == "opponent"
+    assert FIELD.goal_scored(np.array([0.80, 0.21])) is None  # outside the mouth
+
+
+def test_free_ball_when_stuck():
+    env = tasks.load("match", random=0, free_ball_seconds=2.0)
+    env.reset()
+    p = env.physics
+    p.set_robot_poses([[x, 0.55, 0.0] for x in np.linspace(-0.5, 0.5, 6)])
+    p.set_ball([0.1, -0.3])
+    p.forward()
+    for _ in range(int(2.5 * 60)):
+        env.step(np.zeros((6, 2)))
+    assert env.task.stats.free_balls == 1
+    np.testing.assert_allclose(p.ball_position(), FIELD.free_ball_spot(np.array([0.1, -0.3])),
+                               atol=1e-3)
+
+
+def test_ball_time_and_possession_add_up():
+    env = tasks.load("match", random=1, game_seconds=5.0)
+    ts = env.reset()
+    rng = np.random.default_rng(0)
+    while not ts.last():
+        ts = env.step(rng.uniform(-1, 1, (6, 2)))
+    s = env.task.stats
+    assert sum(s.ball_time.values()) == pytest.approx(5.0, abs=0.05)
+    assert sum(s.possession.values()) == pytest.approx(5.0, abs=0.05)
+
+
+def rollout(seed, steps=240):
+    env = tasks.load("match", random=seed)
+    rng = np.random.default_rng(seed)
+    ts = env.reset()
+    out = [ts.observation["robot_pose"].copy()]
+    for _ in range(steps):
+        ts = env.step(rng.uniform(-2.5, 2.5, (6, 2)))
+        out.append(np.concatenate([ts.observation["robot_pose"].ravel(),
+                                   ts.observation["ball_position"]]))
+    return out
+
+
+def test_same_seed_same_trajectory():
+    a, b = rollout(7), rollout(7)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)
+    c = rollout(8)
+    assert not np.array_equal(a[0], c[0])  # the seed moves the kickoff jitter
+
+
+def test_bad_task_arguments():
+    with pytest.raises(ValueError, match="n_ally must be 1 to 3"):
+        tasks.load("match", n_ally=4)
+    with pytest.raises(ValueError, match="game_seconds must be positive"):
+        tasks.load("match", game_seconds=-1)
+
+
+class MatchEnvironmentTest(test_utils.EnvironmentTestMixin, absltest.TestCase):
+    def make_object_under_test(self):
+        return tasks.load("match", random=0, game_seconds=2.0)
+
+    def make_action_sequence(self):
+        spec = self.environment.action_spec()
+        rng = np.random.default_rng(0)
+        for _ in range(200):
+            yield rng.uniform(spec.minimum, spec.maximum, spec.shape).astype(spec.dtype)
+
+
+def test_last_step_after_game_seconds():
+    env = tasks.load("match", random=0, game_seconds=1.0)
+    ts = env.reset()
+    n = 0
+    while not ts.last():
+        ts = env.step(np.zeros((6, 2)))
+        n += 1
+    assert n == 60 and ts.step_type == dm_env.StepType.LAST
