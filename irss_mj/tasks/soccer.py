@@ -57,6 +57,16 @@ class _Layout:
     ball_qpos: int
     ball_qvel: int
 
+    @functools.cached_property
+    def pose_qpos(self) -> np.ndarray:
+        """(n, 7) qpos indices of each free joint: x y z qw qx qy qz (one gather per call)."""
+        return self.root_qpos[:, None] + np.arange(7)
+
+    @functools.cached_property
+    def velocity_qvel(self) -> np.ndarray:
+        """(n, 3) qvel indices of vx, vy and the body-frame turn rate."""
+        return self.root_qvel[:, None] + np.array([0, 1, 5])
+
     @classmethod
     def from_model(cls, model: mujoco.MjModel) -> _Layout:
         names = []
@@ -101,19 +111,18 @@ class Physics(dm_mujoco.Physics):
     # ---- robots ------------------------------------------------------------------------
     def robot_pose(self) -> np.ndarray:
         """(n, 3): x, y (m) and heading (rad, yaw of body x) of every robot."""
-        q = self.data.qpos
-        a = self.layout.root_qpos
-        w, x, y, z = q[a + 3], q[a + 4], q[a + 5], q[a + 6]
-        yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-        return np.stack([q[a], q[a + 1], yaw], axis=1)
+        q = self.data.ptr.qpos[self.layout.pose_qpos]
+        out = np.empty((len(q), 3))
+        out[:, :2] = q[:, :2]
+        w, x, y, z = q[:, 3], q[:, 4], q[:, 5], q[:, 6]
+        out[:, 2] = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        return out
 
     def robot_velocity(self) -> np.ndarray:
         """(n, 3): vx, vy (m/s, field frame) and turn rate (rad/s) of every robot."""
-        v = self.data.qvel
-        a = self.layout.root_qvel
         # A free joint's angular velocity is in the body frame; for an upright robot its
         # z component is the turn rate.
-        return np.stack([v[a], v[a + 1], v[a + 5]], axis=1)
+        return self.data.ptr.qvel[self.layout.velocity_qvel]
 
     def robot_height(self) -> np.ndarray:
         """(n,): height of each robot's body origin above the floor (m)."""
@@ -141,7 +150,7 @@ class Physics(dm_mujoco.Physics):
     def ball_position(self) -> np.ndarray:
         """(2,): x, y of the ball centre (m)."""
         b = self.layout.ball_qpos
-        return self.data.qpos[b:b + 2].copy()
+        return self.data.ptr.qpos[b:b + 2].copy()
 
     def ball_height(self) -> float:
         return float(self.data.qpos[self.layout.ball_qpos + 2])
@@ -149,7 +158,7 @@ class Physics(dm_mujoco.Physics):
     def ball_velocity(self) -> np.ndarray:
         """(2,): vx, vy of the ball (m/s)."""
         b = self.layout.ball_qvel
-        return self.data.qvel[b:b + 2].copy()
+        return self.data.ptr.qvel[b:b + 2].copy()
 
     def set_ball(self, xy: np.ndarray, velocity: np.ndarray | None = None,
                  rolling: bool = True) -> None:
@@ -170,7 +179,7 @@ class Physics(dm_mujoco.Physics):
         """Rim-speed commands (n, 2) in m/s, clipped to the actuator range."""
         vmax = self.robot_geometry.max_wheel_speed
         c = np.clip(np.asarray(commands, dtype=float).reshape(self.n_robots, 2), -vmax, vmax)
-        self.data.ctrl[self.layout.ctrl] = c
+        self.data.ptr.ctrl[self.layout.ctrl] = c
 
 
 @dataclasses.dataclass
@@ -241,6 +250,7 @@ class Soccer(base.Task):
         physics.set_ball(np.zeros(2))
         physics.data.ctrl[:] = 0.0
         physics.forward()
+        self._pose_at = None
         self._stuck_anchor = np.zeros(2)
         self._stuck_since = physics.data.time
 
@@ -259,6 +269,7 @@ class Soccer(base.Task):
             physics.set_robot_poses(poses)
         physics.set_ball(spot)
         physics.forward()
+        self._pose_at = None
         self.stats.free_balls += 1
         self._stuck_anchor = spot.copy()
         self._stuck_since = physics.data.time
@@ -292,16 +303,18 @@ class Soccer(base.Task):
             return
         half = "ally_half" if ball[0] < 0 else "opponent_half"
         self.stats.ball_time[half] += dt
-        self._update_possession(physics, ball, dt)
-        if np.linalg.norm(ball - self._stuck_anchor) > self.stuck_distance_m:
+        pose = physics.robot_pose()
+        self._pose_at = (physics.data.time, pose)  # reused by get_observation
+        self._update_possession(physics, pose, ball, dt)
+        if np.hypot(*(ball - self._stuck_anchor)) > self.stuck_distance_m:
             self._stuck_anchor = ball
             self._stuck_since = physics.data.time
         elif physics.data.time - self._stuck_since >= self.free_ball_seconds:
             self.free_ball(physics)
 
-    def _update_possession(self, physics: Physics, ball: np.ndarray, dt: float) -> None:
-        poses = physics.robot_pose()
-        dist = np.linalg.norm(poses[:, :2] - ball, axis=1)
+    def _update_possession(self, physics: Physics, poses: np.ndarray, ball: np.ndarray,
+                           dt: float) -> None:
+        dist = np.hypot(poses[:, 0] - ball[0], poses[:, 1] - ball[1])
         nearest = int(np.argmin(dist))
         n_ally = self.scene.n_ally
         team = "ally" if nearest < n_ally else "opponent"
@@ -336,7 +349,9 @@ class Soccer(base.Task):
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
         obs = collections.OrderedDict()
-        obs["robot_pose"] = physics.robot_pose()
+        cached = getattr(self, "_pose_at", None)
+        fresh = cached is not None and cached[0] == physics.data.time
+        obs["robot_pose"] = cached[1].copy() if fresh else physics.robot_pose()
         obs["robot_velocity"] = physics.robot_velocity()
         obs["ball_position"] = physics.ball_position()
         obs["ball_velocity"] = physics.ball_velocity()
