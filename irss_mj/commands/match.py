@@ -1,0 +1,62 @@
+"""``irss-mj match``: play one game and print the score and statistics."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from irss_mj.commands import UsageError, non_negative_int, positive_float
+
+HELP = "play a match and print the score and statistics"
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    from irss_mj.tasks import TASKS
+
+    p = sub.add_parser("match", help=HELP, description=HELP)
+    p.add_argument("--task", default="match", help=f"task name ({', '.join(TASKS)})")
+    p.add_argument("--seconds", type=positive_float("--seconds"), default=120.0,
+                   help="game length in simulated seconds (default 120)")
+    p.add_argument("--seed", type=non_negative_int("--seed"), default=0,
+                   help="random seed (default 0)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", type=Path, help="also write the result as DIR/match.json")
+    p.add_argument("--progress", action="store_true", help="show a progress bar")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from irss_mj import tasks
+    from irss_mj.agents.motion import DriveLimits
+    from irss_mj.agents.scripted import ScriptedTeam
+    from irss_mj.io import write_json
+    from irss_mj.match import play_match
+
+    if args.task not in tasks.TASKS:
+        raise UsageError(f"unknown task {args.task!r}; known tasks: {', '.join(tasks.TASKS)}")
+    env = tasks.load(args.task, random=args.seed, game_seconds=args.seconds)
+    limits = DriveLimits.from_geometry(env.physics.robot_geometry)
+    result = play_match(env, ScriptedTeam(limits), ScriptedTeam(limits), seed=args.seed,
+                        progress=args.progress)
+    out = {"task": args.task, "seed": args.seed, **result.as_dict()}
+    if args.out is not None:
+        write_json(args.out / "match.json", out)
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    s = result.score
+    print(f"ally {s['ally']} - {s['opponent']} opponent   "
+          f"({result.sim_seconds:.0f} s simulated in {result.wall_seconds:.1f} s, "
+          f"{out['realtime_factor']:.1f} x real time)")
+    bt, po = out["ball_time"], out["possession"]
+    print(f"ball time: ally half {bt['ally_half']:.1f} s, "
+          f"opponent half {bt['opponent_half']:.1f} s")
+    print(f"possession: ally {po['ally']:.1f} s, opponent {po['opponent']:.1f} s, "
+          f"loose {po['none']:.1f} s")
+    print(f"shots: ally {out['shots']['ally']}, opponent {out['shots']['opponent']}; "
+          f"passes: ally {out['passes']['ally']}, opponent {out['passes']['opponent']}; "
+          f"free balls: {out['free_balls']}")
+    if args.out is not None:
+        print(f"result written to {args.out / 'match.json'}")
+    return 0
