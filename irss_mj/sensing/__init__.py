@@ -5,11 +5,18 @@ slot's time and read back estimated robot poses.  See docs/sensing.md.
 """
 
 from .frontend import Calibration, FrontEnd, wire_signals
-from .locate import LocateResult, crlb, locate, locate_batch, pose_from_coils
+from .reconstruct import LocateResult, crlb, locate, locate_batch, pose_from_coils
+from .sensor import MagneticPoseSensor
+from .tracking import BatchTracker, RobotTracker, TrackerConfig, nees
 from .wires import MU0, WireGrid, wire_flux
 
 __all__ = [
     "MU0",
+    "BatchTracker",
+    "MagneticPoseSensor",
+    "RobotTracker",
+    "TrackerConfig",
+    "nees",
     "Calibration",
     "FrontEnd",
     "LocateResult",

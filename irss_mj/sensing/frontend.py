@@ -8,6 +8,7 @@ demodulator whose output is sampled once per slot: ``V_i = G_i omega Lambda_i + 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -146,13 +147,18 @@ class FrontEnd:
 
     def channel_gains(self) -> np.ndarray:
         """True (unknown to the host) gain factor of each channel, x-wires then y-wires."""
-        rng = np.random.default_rng([self.seed, 1])
-        return 1.0 + self.gain_error_rms * rng.standard_normal(self.grid.n_channels)
+        return self._channel_errors[0].copy()
 
     def channel_offsets(self) -> np.ndarray:
         """True offset (V) of each channel."""
-        rng = np.random.default_rng([self.seed, 2])
-        return self.offset_rms_V * rng.standard_normal(self.grid.n_channels)
+        return self._channel_errors[1].copy()
+
+    @cached_property
+    def _channel_errors(self) -> tuple[np.ndarray, np.ndarray]:
+        n = self.grid.n_channels
+        gains = 1.0 + self.gain_error_rms * np.random.default_rng([self.seed, 1]).standard_normal(n)
+        offsets = self.offset_rms_V * np.random.default_rng([self.seed, 2]).standard_normal(n)
+        return gains, offsets
 
     # ---- time division ----------------------------------------------------------------
     def slot_schedule(self, t0: float, t1: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -202,7 +208,8 @@ class FrontEnd:
         v = np.where(np.asarray(dropped, bool)[:, None], 0.0, v)
         if self.dead_channels:
             v[:, list(self.dead_channels)] = 0.0
-        v = v * self.channel_gains() + self.channel_offsets()
+        gains, offsets = self._channel_errors
+        v = v * gains + offsets
         v = v + self.noise_sigma_V * rng.standard_normal(v.shape)
         if self.saturated_channels:
             v[:, list(self.saturated_channels)] = self.adc_range_V

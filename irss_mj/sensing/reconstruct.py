@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .frontend import FrontEnd
-from .wires import WireGrid, segment_flux_grad
+from .wires import WireGrid
 
 __all__ = ["LocateResult", "locate", "locate_batch", "crlb", "pose_from_coils"]
 
@@ -39,13 +39,11 @@ class LocateResult:
     ok: np.ndarray
 
 
-def _model(p: np.ndarray, loops: np.ndarray, moment: np.ndarray):
-    """Unit-gain flux and its position gradient for windowed loops.
-
-    ``p`` (N, 3), ``loops`` (N, K, 4, 2, 3) -> flux (N, K), grad (N, K, 3).
-    """
-    f, g = segment_flux_grad(p[:, None, None, :], moment, loops[..., 0, :], loops[..., 1, :])
-    return f.sum(axis=2), g.sum(axis=2)
+def _model(p: np.ndarray, grid: WireGrid, ix: np.ndarray, iy: np.ndarray, moment: np.ndarray):
+    """Unit-gain flux and its position gradient of windowed x-loops ``ix`` and y-loops ``iy``
+    (N, K) for coils ``p`` (N, 3) -> flux (N, 2K), grad (N, 2K, 3)."""
+    idx = np.concatenate([ix, iy + grid.nx], axis=1)
+    return grid.axis_loops.flux(p, moment, idx, grad=True)
 
 
 def _window(center: np.ndarray, pos: np.ndarray, k: int) -> np.ndarray:
@@ -97,7 +95,7 @@ def locate_batch(
     mask_y: np.ndarray | None = None,
     window: int = 11,
     n_iter: int = 8,
-    tol_m: float = 1e-10,
+    tol_m: float = 1e-7,
     min_peak_V: float | None = None,
 ) -> LocateResult:
     """Coil positions from many slots' calibrated signals ``sx`` (N, nx), ``sy`` (N, ny).
@@ -140,10 +138,9 @@ def locate_batch(
         if it <= 1:  # window around the start, re-centred once after the first step
             ix = _window(theta[:, 0], grid.x_positions, window)
             iy = _window(theta[:, 1], grid.y_positions, window)
-            loops = np.concatenate([grid.x_loops[ix], grid.y_loops[iy]], axis=1)
             v = np.concatenate([sx[rows, ix], sy[rows, iy]], axis=1)
             w = np.concatenate([mx[ix], my[iy]], axis=1).astype(float)
-        f, g = _model(theta[:, :3], loops, moment)
+        f, g = _model(theta[:, :3], grid, ix, iy, moment)
         s = theta[:, 3:4]
         r = v - k_v * s * f
         jac = np.concatenate([k_v * s[..., None] * g, (k_v * f)[..., None]], axis=2)
@@ -159,7 +156,7 @@ def locate_batch(
         theta += step
         theta[:, 2] = np.maximum(theta[:, 2], 0.2 * fe.coil_height_m)
         if np.max(np.abs(step[seen, :3]), initial=0.0) < tol_m and it >= 1:
-            f, g = _model(theta[:, :3], loops, moment)
+            f, g = _model(theta[:, :3], grid, ix, iy, moment)
             s = theta[:, 3:4]
             r = v - k_v * s * f
             jac = np.concatenate([k_v * s[..., None] * g, (k_v * f)[..., None]], axis=2)
@@ -205,12 +202,11 @@ def fisher_information(coil_pos: np.ndarray, frontend: FrontEnd | None = None) -
     if np.any(p[..., 2] <= 0):
         raise ValueError("coil must be above the playing surface (z > 0)")
     p2 = np.atleast_2d(p).reshape(-1, 3)
-    loops = np.concatenate([grid.x_loops, grid.y_loops])  # (C, 4, 2, 3)
-    f, g = segment_flux_grad(
-        p2[:, None, None, :], fe.moment_vector, loops[None, :, :, 0], loops[None, :, :, 1]
-    )
+    ix = np.broadcast_to(np.arange(grid.nx), (len(p2), grid.nx))
+    iy = np.broadcast_to(np.arange(grid.ny), (len(p2), grid.ny))
+    f, g = _model(p2, grid, ix, iy, fe.moment_vector)
     k_v = fe.gain_V_per_V * fe.omega
-    f, g = k_v * f.sum(2), k_v * g.sum(2)  # (N, C), (N, C, 3)
+    f, g = k_v * f, k_v * g  # (N, C), (N, C, 3)
     jac = np.concatenate([g, f[..., None]], axis=2)
     good = np.ones(grid.n_channels, bool)
     good[list(fe.dead_channels) + list(fe.saturated_channels)] = False

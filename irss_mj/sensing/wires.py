@@ -21,7 +21,7 @@ import numpy as np
 MU0 = 4e-7 * np.pi  # vacuum permeability, T m / A (the classical value; 1e-10 off CODATA 2018)
 K_DIPOLE = MU0 / (4.0 * np.pi)  # mu0 / (4 pi), T m / A
 
-__all__ = ["MU0", "WireGrid", "segment_flux", "segment_flux_grad", "wire_flux"]
+__all__ = ["MU0", "AxisLoops", "WireGrid", "segment_flux", "segment_flux_grad", "wire_flux"]
 
 
 @dataclass(frozen=True)
@@ -138,6 +138,11 @@ class WireGrid:
         """Segments of every y-wire loop, shape (ny, 4, 2, 3); segment 0 is the run (-x)."""
         return self._loops("y")
 
+    @cached_property
+    def axis_loops(self) -> AxisLoops:
+        """Fast closed-form evaluator of every loop, channels x-wires first then y-wires."""
+        return AxisLoops(np.concatenate([self.x_loops, self.y_loops]))
+
     def loop_segments(self, family: str) -> np.ndarray:
         """Segments (start, end, 3-D points) of each loop of ``family`` ('x' or 'y')."""
         if family not in ("x", "y"):
@@ -209,18 +214,31 @@ def segment_flux_grad(p: np.ndarray, m: np.ndarray, a: np.ndarray, b: np.ndarray
 
 
 def wire_flux(
-    coil_pos: np.ndarray, moment: np.ndarray, grid: WireGrid | None = None
+    coil_pos: np.ndarray,
+    moment: np.ndarray,
+    grid: WireGrid | None = None,
+    method: str = "axis",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Flux (Wb) linked by every x-loop and y-loop for a dipole ``moment`` (A m^2, 3-vector).
 
     ``coil_pos`` (3,) or (N, 3) -> ``(flux_x, flux_y)`` of shapes (nx,), (ny,) or (N, nx),
-    (N, ny).  Sum of the exact segment formula over each loop's four segments.
+    (N, ny).  Sum of the exact segment formula over each loop's four segments;
+    ``method="axis"`` uses its closed form for axis-aligned segments (:class:`AxisLoops`,
+    ~5x faster), ``"segments"`` the general vector form (:func:`segment_flux`).
     """
     grid = grid or WireGrid.default()
     p = _as_points(coil_pos)
     if np.any(p[..., 2] <= -grid.depth_m):
         raise ValueError("coil must be above the wires (z > -depth_m)")
     m = np.asarray(moment, dtype=float)
+    if method == "axis":
+        if m.shape != (3,):
+            raise ValueError("method='axis' takes one moment vector (3,)")
+        f = grid.axis_loops.flux(np.atleast_2d(p), m)[0]
+        fx, fy = f[:, : grid.nx], f[:, grid.nx :]
+        return (fx[0], fy[0]) if p.ndim == 1 else (fx, fy)
+    if method != "segments":
+        raise ValueError(f"method must be 'axis' or 'segments', got {method!r}")
     pe = p[..., None, None, :]
     me = m[..., None, None, :] if m.ndim > 1 else m
     out = []
@@ -228,3 +246,73 @@ def wire_flux(
         f = segment_flux(pe, me, loops[:, :, 0], loops[:, :, 1])
         out.append(f.sum(axis=-1))
     return out[0], out[1]
+
+
+class AxisLoops:
+    """Fast evaluator of the loop flux for loops made of axis-aligned horizontal segments.
+
+    For a segment along y at x = X (depth Z) from y = A to y = B, the exact formula reduces to
+    ``K (m_z a - m_x b) / d^2 [g(B) - g(A)]`` with ``a = X - x0``, ``b = Z - z0``,
+    ``d^2 = a^2 + b^2`` and ``g(Y) = (Y - y0) / sqrt(d^2 + (Y - y0)^2)`` (the direction sign
+    cancels); segments along x are the same with x and y exchanged and ``(m_y b - m_z a)``.
+    All segments of all loops are evaluated in one array expression.
+    """
+
+    def __init__(self, loops: np.ndarray):
+        loops = np.asarray(loops, float)  # (n, S, 2, 3)
+        d = loops[:, :, 1] - loops[:, :, 0]
+        along_y = np.abs(d[..., 0]) < 1e-15
+        along_x = np.abs(d[..., 1]) < 1e-15
+        flat = np.abs(d[..., 2]) < 1e-15
+        if not (np.all(along_x ^ along_y) and np.all(flat)):
+            raise ValueError("AxisLoops needs loops of flat x- or y-directed segments")
+        self.z = loops[..., 2]  # (n, S, 2)
+        if np.ptp(self.z) > 1e-15:
+            raise ValueError("AxisLoops needs all segments at one depth")
+        self.z = float(loops[0, 0, 0, 2])
+        self.xdir = along_x  # (n, S): segment runs along x, so its perpendicular axis is y
+        start, end = loops[:, :, 0], loops[:, :, 1]
+        self.perp = np.where(along_x, start[..., 1], start[..., 0])
+        self.e0 = np.where(along_x, start[..., 0], start[..., 1])
+        self.e1 = np.where(along_x, end[..., 0], end[..., 1])
+
+    def flux(self, p: np.ndarray, m: np.ndarray, idx: np.ndarray | None = None, grad=False):
+        """Flux (Wb) of loops ``idx`` (N, K) (all loops if None) for coils ``p`` (N, 3) and one
+        moment ``m`` (3,).  With ``grad`` also its gradient (N, K, 3) w.r.t. the coil position.
+        """
+        if idx is None:
+            xd, perp, e0, e1 = (a[None] for a in (self.xdir, self.perp, self.e0, self.e1))
+        else:
+            xd, perp, e0, e1 = self.xdir[idx], self.perp[idx], self.e0[idx], self.e1[idx]
+        x0 = p[:, 0, None, None]
+        y0 = p[:, 1, None, None]
+        b = self.z - p[:, 2, None, None]
+        mx, my, mz = m
+        # y-directed: c = m_z a - m_x b;  x-directed: c = m_y b - m_z a
+        alpha = np.where(xd, -mz, mz)
+        beta = np.where(xd, -my, mx)
+        p_perp = np.where(xd, y0, x0)
+        p_along = np.where(xd, x0, y0)
+        a = perp - p_perp
+        d2 = a * a + b * b
+        u0 = e0 - p_along
+        u1 = e1 - p_along
+        r0 = np.sqrt(d2 + u0 * u0)
+        r1 = np.sqrt(d2 + u1 * u1)
+        dg = u1 / r1 - u0 / r0
+        c = alpha * a - beta * b
+        inv = 1.0 / d2
+        cq = c * inv
+        f = K_DIPOLE * (cq * dg).sum(-1)
+        if not grad:
+            return f, None
+        r03, r13 = r0 * r0 * r0, r1 * r1 * r1
+        dg_de = d2 * (1.0 / r13 - 1.0 / r03)  # d(dg)/d(shift of both ends)
+        dg_dd2 = -0.5 * (u1 / r13 - u0 / r03)
+        common = -2.0 * (cq * dg_dd2 - cq * dg * inv)  # d f / d(d2) times -2
+        df_dperp = -alpha * dg * inv + common * a
+        df_dalong = -cq * dg_de
+        df_dz = beta * dg * inv + common * b
+        gx = np.where(xd, df_dalong, df_dperp).sum(-1)
+        gy = np.where(xd, df_dperp, df_dalong).sum(-1)
+        return f, K_DIPOLE * np.stack([gx, gy, df_dz.sum(-1)], axis=-1)

@@ -1,0 +1,146 @@
+"""The whole magnetic pose pipeline for a team of robots: slots -> ADC -> fixes -> poses.
+
+The caller (a task) asks :meth:`MagneticPoseSensor.slot_schedule` which coil is on at which
+time inside the coming physics interval, evaluates the true coil centres at those instants
+(interpolating the pose inside the physics step) and hands them to :meth:`step`, which
+simulates the front end, locates every slot's coil in one vectorised call and runs the
+batched EKF at each fix's own time.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .frontend import Calibration, FrontEnd
+from .reconstruct import locate_batch, pose_from_coils
+from .tracking import BatchTracker, TrackerConfig
+
+__all__ = ["MagneticPoseSensor"]
+
+
+class MagneticPoseSensor:
+    """Simulated MFG coil / buried-wire pose sensor with per-robot EKF tracking.
+
+    ``frontend`` sets the hardware (and ``n_robots``); ``calibrate`` runs the front end's
+    calibration once at construction (as the real system would at power-up); ``seed`` makes
+    every noise draw reproducible.  A robot's filter starts from its first left/right pair
+    of fixes, or from :meth:`reset`; after ``max_consecutive_rejects`` gated fixes in a row it
+    restarts the same way.
+    """
+
+    def __init__(
+        self,
+        frontend: FrontEnd | None = None,
+        tracker: TrackerConfig | None = None,
+        seed: int = 0,
+        calibrate: bool = True,
+        max_consecutive_rejects: int = 8,
+    ):
+        self.frontend = fe = frontend or FrontEnd()
+        self.rng = np.random.default_rng(seed)
+        grid = fe.grid
+        self.calibration = fe.calibrate(self.rng) if calibrate else Calibration.identity(grid)
+        self.tracker = BatchTracker(fe.n_robots, fe.coil_offsets, tracker)
+        self.max_consecutive_rejects = max_consecutive_rejects
+        self._last_fix = np.full((fe.n_robots, 2, 3), np.nan)  # (t, x, y) per robot and coil
+        self.n_slots = 0
+        self.n_lost = 0  # slots with no usable fix (radio loss, fit failure, off the grid)
+        self.n_restarts = 0
+
+    @property
+    def n_robots(self) -> int:
+        return self.frontend.n_robots
+
+    def slot_schedule(self, t0: float, t1: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(slot_times, robot_index, coil_index)`` of the slots measured in [t0, t1)."""
+        return self.frontend.slot_schedule(t0, t1)
+
+    def reset(self, poses: np.ndarray, t: float, velocities: np.ndarray | None = None) -> None:
+        """Start every filter at known poses (n_robots, 3) at time ``t`` (e.g. a kickoff)."""
+        poses = np.asarray(poses, float)
+        if poses.shape != (self.n_robots, 3):
+            raise ValueError(f"poses must have shape ({self.n_robots}, 3), got {poses.shape}")
+        x0 = np.zeros((self.n_robots, 5))
+        x0[:, :3] = poses
+        if velocities is not None:
+            x0[:, 3:] = velocities
+        cfg = self.tracker.cfg
+        p0 = np.diag([1e-6, 1e-6, 1e-4, cfg.init_v_std**2 * 0.01, cfg.init_omega_std**2 * 0.01])
+        self.tracker.init_robot(np.arange(self.n_robots), x0, t, p0)
+        self._last_fix[:] = np.nan
+
+    def measure_fixes(self, coil_xyz: np.ndarray):
+        """Front end + calibration + vectorised locate for a batch of slots (N, 3)."""
+        fe = self.frontend
+        sx, sy = fe.measure(coil_xyz, self.rng)
+        cx, cy = self.calibration.correct(sx, sy)
+        return locate_batch(
+            cx, cy, fe.grid, frontend=fe, mask_x=self.calibration.ok_x,
+            mask_y=self.calibration.ok_y,
+        )
+
+    def step(
+        self,
+        slot_times: np.ndarray,
+        robot_index: np.ndarray,
+        coil_index: np.ndarray,
+        coil_xyz: np.ndarray,
+        t_now: float | None = None,
+    ) -> np.ndarray:
+        """Measure the given slots (true coil centres ``coil_xyz`` (N, 3) at ``slot_times``),
+        update the filters, and return pose estimates (n_robots, 3) at ``t_now`` (default: the
+        last slot time).  Robots without a started filter read NaN."""
+        t = np.asarray(slot_times, float).reshape(-1)
+        ri = np.asarray(robot_index, int).reshape(-1)
+        ci = np.asarray(coil_index, int).reshape(-1)
+        xyz = np.asarray(coil_xyz, float).reshape(-1, 3) if len(t) else np.zeros((0, 3))
+        if not (len(t) == len(ri) == len(ci) == len(xyz)):
+            raise ValueError("slot_times, robot_index, coil_index, coil_xyz must have equal length")
+        if len(t) and (ri.min() < 0 or ri.max() >= self.n_robots or ci.min() < 0 or ci.max() > 1):
+            raise ValueError("robot_index or coil_index out of range")
+        if t_now is None:
+            t_now = float(t.max()) if len(t) else float(self.tracker.t.max())
+        if len(t):
+            self._fuse(t, ri, ci, xyz)
+        return self.poses(t_now)
+
+    def _fuse(self, t, ri, ci, xyz) -> None:
+        fix = self.measure_fixes(xyz)
+        self.n_slots += len(t)
+        self.n_lost += int((~fix.ok).sum())
+        ok = fix.ok
+        trk = self.tracker
+        use = ok & trk.initialized[ri]
+        cold = np.flatnonzero(ok & ~trk.initialized[ri])
+        if len(cold):  # rare path (start-up, restart): pair fixes to start the filters
+            for k in cold[np.argsort(t[cold], kind="stable")]:
+                r, c = ri[k], ci[k]
+                if trk.initialized[r]:
+                    use[k] = True
+                    continue
+                self._last_fix[r, c] = (t[k], *fix.xy[k])
+                other = self._last_fix[r, 1 - c]
+                if np.isfinite(other[0]) and t[k] - other[0] <= self.frontend.cycle_s + 1e-9:
+                    left = self._last_fix[r, 0, 1:]
+                    right = self._last_fix[r, 1, 1:]
+                    x0 = np.zeros(5)
+                    x0[:3] = pose_from_coils(left, right)
+                    trk.init_robot(r, x0, t[k])
+                    self.n_restarts += 1
+        if use.any():
+            trk.process(t[use], ri[use], ci[use], fix.xy[use], fix.cov[use])
+        lost = trk.initialized & (trk.consecutive_rejects >= self.max_consecutive_rejects)
+        if lost.any():
+            trk.initialized[lost] = False
+            self._last_fix[lost] = np.nan
+
+    def poses(self, t: float) -> np.ndarray:
+        """Current pose estimates (n_robots, 3) predicted to time ``t``."""
+        x, _ = self.tracker.estimate(t)
+        out = x[:, :3].copy()
+        out[~self.tracker.initialized] = np.nan
+        return out
+
+    def states(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Full filter states (n_robots, 5) and covariances predicted to time ``t``."""
+        return self.tracker.estimate(t)

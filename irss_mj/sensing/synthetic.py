@@ -1,0 +1,87 @@
+"""Synthetic robot kinematics for testing and benchmarking the sensing pipeline.
+
+Not a physics model: a unicycle that drives through random waypoints with a speed profile
+between ``v_min`` and ``v_max`` and a first-order lag on the turn rate, integrated finely, so
+that the true pose can be read at any slot's exact time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .tracking import wrap_angle
+
+__all__ = ["Trajectory", "random_trajectory", "coil_positions"]
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Truth sampled every ``dt`` seconds: ``t`` (T,), ``state`` (T, 5) [x, y, theta, v, omega]."""
+
+    t: np.ndarray
+    state: np.ndarray
+
+    def at(self, t: np.ndarray) -> np.ndarray:
+        """States (N, 5) at times ``t`` by linear interpolation (theta unwrapped first)."""
+        t = np.asarray(t, float)
+        th = np.unwrap(self.state[:, 2])
+        cols = [np.interp(t, self.t, self.state[:, k]) for k in range(5)]
+        cols[2] = wrap_angle(np.interp(t, self.t, th))
+        return np.stack(cols, axis=-1)
+
+
+def random_trajectory(
+    duration_s: float,
+    rng: np.random.Generator,
+    dt: float = 1e-4,
+    v_min: float = 0.5,
+    v_max: float = 2.5,
+    omega_max: float = 10.0,
+    tau_omega: float = 0.05,
+    period_v: float = 2.0,
+    box: tuple[float, float] = (0.45, 0.35),
+) -> Trajectory:
+    """Curves and turns at up to ``v_max`` m/s, staying well inside the playing area.
+
+    Speed follows ``v_min + (v_max - v_min) (1 - cos(2 pi t / period_v)) / 2``, slowed near the
+    walls; the heading is steered towards random waypoints inside ``box`` (half-extents)
+    with a proportional law limited to ``omega_max`` and a lag ``tau_omega`` (finite angular
+    acceleration).  Integrated with the midpoint-heading unicycle at ``dt``.
+    """
+    n = int(round(duration_s / dt)) + 1
+    t = np.arange(n) * dt
+    st = np.zeros((n, 5))
+    bx, by = box
+    px, py, th = rng.uniform(-bx, bx), rng.uniform(-by, by), rng.uniform(-np.pi, np.pi)
+    tx, ty = rng.uniform(-bx, bx), rng.uniform(-by, by)
+    phase = rng.uniform(0, 2 * np.pi)
+    om = 0.0
+    for k in range(n):  # plain floats: ~1 us per step
+        wall = min(0.70 - abs(px), 0.60 - abs(py))
+        v = v_min + (v_max - v_min) * 0.5 * (1 - math.cos(2 * math.pi * t[k] / period_v + phase))
+        v *= min(max(wall / 0.25, 0.3), 1.0)
+        if math.hypot(tx - px, ty - py) < 0.12:
+            tx, ty = rng.uniform(-bx, bx), rng.uniform(-by, by)
+        err = (math.atan2(ty - py, tx - px) - th + math.pi) % (2 * math.pi) - math.pi
+        om_cmd = min(max(8.0 * err, -omega_max), omega_max)
+        om += (om_cmd - om) * dt / tau_omega
+        st[k] = (px, py, th, v, om)
+        phi = th + 0.5 * om * dt
+        px += v * math.cos(phi) * dt
+        py += v * math.sin(phi) * dt
+        th = (th + om * dt + math.pi) % (2 * math.pi) - math.pi
+    return Trajectory(t, st)
+
+
+def coil_positions(state: np.ndarray, coil_offsets: np.ndarray, coil: np.ndarray) -> np.ndarray:
+    """Field-frame coil centres (N, 3) for robot states (N, >=3) and coil indices (N,)."""
+    d = np.asarray(coil_offsets, float)[np.asarray(coil, int)]
+    th = state[:, 2]
+    c, s = np.cos(th), np.sin(th)
+    return np.stack(
+        [state[:, 0] + c * d[:, 0] - s * d[:, 1], state[:, 1] + s * d[:, 0] + c * d[:, 1], d[:, 2]],
+        axis=1,
+    )

@@ -1,0 +1,352 @@
+"""Extended Kalman tracking of robot poses from single-coil fixes.
+
+State ``[x, y, theta, v, omega]`` (field frame, body origin; m, rad, m/s, rad/s).  Process:
+unicycle with the heading at the middle of the interval,
+``p += v dt (cos, sin)(theta + omega dt / 2)``, ``theta += omega dt``, and white-noise
+forward and angular accelerations (plus a small positional diffusion for wheel slip and
+knocks).  Measurement: one coil fix ``z = p + R(theta) d_coil`` at the slot's own time
+(DESIGN.md section 4: the two coils of a robot are measured at different instants).
+
+Two implementations of the same equations: :class:`RobotTracker` wraps filterpy's
+``ExtendedKalmanFilter`` for one robot (the reference), :class:`BatchTracker` is pure numpy
+over all robots (what the tasks use).  Both use the Joseph-form covariance update, keep P
+symmetric, wrap theta into (-pi, pi] and gate fixes by the chi-square test of the innovation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter
+from scipy.stats import chi2
+
+__all__ = [
+    "TrackerConfig",
+    "RobotTracker",
+    "BatchTracker",
+    "unicycle_predict",
+    "coil_measurement",
+    "nees",
+    "wrap_angle",
+]
+
+DIM_X, DIM_Z = 5, 2
+
+
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Wrap angles into [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """Tuning of the pose filters (one place for the defaults).
+
+    ``q_accel``: PSD of the forward acceleration (m^2/s^3); ``q_alpha``: PSD of the angular
+    acceleration (rad^2/s^3); ``q_pos``: positional diffusion (m^2/s) for wheel slip and
+    knocks.  Tuned on the synthetic test drive (speed swings of 2 m/s over 1 s, turn-ins of
+    up to 300 rad/s^2): lower values (e.g. 0.3, 30) bring NEES nearer its nominal value but
+    lose the track at the sharpest turn-ins; these give pose NEES ~2.3 of 3 (slightly
+    conservative) with no gated fix on that drive.
+    ``gate_prob``: chi-square gate on the 2-dof innovation (reject beyond this quantile).
+    ``r_floor_m``: lower bound on a fix's std so R is never 0.
+    """
+
+    q_accel: float = 1.0
+    q_alpha: float = 60.0
+    q_pos: float = 3e-7
+    gate_prob: float = 0.9999
+    r_floor_m: float = 2e-5
+    init_pos_std_m: float = 0.01
+    init_theta_std: float = 0.3
+    init_v_std: float = 2.0
+    init_omega_std: float = 10.0
+
+    def __post_init__(self) -> None:
+        for name in ("q_accel", "q_alpha", "r_floor_m"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0")
+        if self.q_pos < 0:
+            raise ValueError("q_pos must be >= 0")
+        if not 0 < self.gate_prob < 1:
+            raise ValueError("gate_prob must be in (0, 1)")
+
+    @property
+    def gate_chi2(self) -> float:
+        return float(chi2.ppf(self.gate_prob, DIM_Z))
+
+    def initial_covariance(self) -> np.ndarray:
+        return np.diag(
+            [self.init_pos_std_m**2, self.init_pos_std_m**2, self.init_theta_std**2,
+             self.init_v_std**2, self.init_omega_std**2]
+        )
+
+
+def unicycle_predict(x: np.ndarray, dt: np.ndarray, cfg: TrackerConfig):
+    """Predicted states, Jacobians F and process noise Q for states ``x`` (n, 5) over ``dt`` (n,).
+
+    Midpoint-heading unicycle; Q from white forward acceleration along the midpoint heading
+    (``q_accel [[dt^3/3, dt^2/2], [dt^2/2, dt]]`` on (along-track position, v)), white angular
+    acceleration on (theta, omega) the same way, and ``q_pos dt`` on x and y.
+    """
+    x = np.asarray(x, float)
+    dt = np.asarray(dt, float)
+    th, v, om = x[:, 2], x[:, 3], x[:, 4]
+    phi = th + 0.5 * om * dt
+    c, s = np.cos(phi), np.sin(phi)
+    xn = x.copy()
+    xn[:, 0] += v * c * dt
+    xn[:, 1] += v * s * dt
+    xn[:, 2] = wrap_angle(th + om * dt)
+    n = len(x)
+    f = np.broadcast_to(np.eye(DIM_X), (n, DIM_X, DIM_X)).copy()
+    f[:, 0, 2] = -v * s * dt
+    f[:, 0, 3] = c * dt
+    f[:, 0, 4] = -0.5 * v * s * dt * dt
+    f[:, 1, 2] = v * c * dt
+    f[:, 1, 3] = s * dt
+    f[:, 1, 4] = 0.5 * v * c * dt * dt
+    f[:, 2, 4] = dt
+    dt2, dt3 = dt * dt, dt * dt * dt
+    qa, qw = cfg.q_accel, cfg.q_alpha
+    q = np.zeros((n, DIM_X, DIM_X))
+    u = np.stack([c, s], axis=1)
+    q[:, :2, :2] = (qa * dt3 / 3)[:, None, None] * u[:, :, None] * u[:, None, :]
+    q[:, 0, 0] += cfg.q_pos * dt
+    q[:, 1, 1] += cfg.q_pos * dt
+    q[:, :2, 3] = (qa * dt2 / 2)[:, None] * u
+    q[:, 3, :2] = q[:, :2, 3]
+    q[:, 3, 3] = qa * dt
+    q[:, 2, 2] = qw * dt3 / 3
+    q[:, 2, 4] = q[:, 4, 2] = qw * dt2 / 2
+    q[:, 4, 4] = qw * dt
+    return xn, f, q
+
+
+def coil_measurement(x: np.ndarray, d: np.ndarray):
+    """Predicted coil position ``p + R(theta) d`` (n, 2) and its Jacobian H (n, 2, 5).
+
+    ``d`` (n, 2) is the coil's body-frame (x forward, y left) offset from the body origin.
+    """
+    th = x[:, 2]
+    c, s = np.cos(th), np.sin(th)
+    dx, dy = d[:, 0], d[:, 1]
+    z = np.stack([x[:, 0] + c * dx - s * dy, x[:, 1] + s * dx + c * dy], axis=1)
+    h = np.zeros((len(x), DIM_Z, DIM_X))
+    h[:, 0, 0] = h[:, 1, 1] = 1.0
+    h[:, 0, 2] = -s * dx - c * dy
+    h[:, 1, 2] = c * dx - s * dy
+    return z, h
+
+
+def nees(x_est: np.ndarray, p: np.ndarray, x_true: np.ndarray, idx=(0, 1, 2)) -> np.ndarray:
+    """Normalised estimation error squared over state components ``idx`` (theta wrapped).
+
+    ``x_est``, ``x_true`` (..., 5), ``p`` (..., 5, 5) -> (...).  For a consistent filter its
+    mean is ``len(idx)``.
+    """
+    idx = list(idx)
+    e = np.asarray(x_est, float)[..., idx] - np.asarray(x_true, float)[..., idx]
+    if 2 in idx:
+        k = idx.index(2)
+        e[..., k] = wrap_angle(e[..., k])
+    pp = np.asarray(p, float)[..., idx, :][..., :, idx]
+    return np.einsum("...i,...i->...", e, np.linalg.solve(pp, e[..., None])[..., 0])
+
+
+def _symmetrise(p: np.ndarray) -> np.ndarray:
+    return 0.5 * (p + np.swapaxes(p, -1, -2))
+
+
+class _UnicycleEKF(ExtendedKalmanFilter):
+    """filterpy EKF whose ``predict_x`` is the nonlinear unicycle (filterpy's is linear)."""
+
+    def __init__(self, cfg: TrackerConfig):
+        super().__init__(dim_x=DIM_X, dim_z=DIM_Z)
+        self.cfg = cfg
+        self.dt = 0.0
+
+    def predict_x(self, u=0):
+        xn, _, _ = unicycle_predict(self.x.reshape(1, DIM_X), np.array([self.dt]), self.cfg)
+        self.x = xn.reshape(DIM_X, 1)
+
+
+class RobotTracker:
+    """EKF of one robot on filterpy (reference implementation; see :class:`BatchTracker`).
+
+    ``coil_offsets`` (n_coils, 2 or 3): body-frame coil offsets (x forward, y left).
+    """
+
+    def __init__(
+        self,
+        x0: np.ndarray,
+        t0: float,
+        coil_offsets: np.ndarray,
+        config: TrackerConfig | None = None,
+        p0: np.ndarray | None = None,
+    ):
+        self.cfg = config or TrackerConfig()
+        self.coil_offsets = np.asarray(coil_offsets, float)[:, :2]
+        self.ekf = _UnicycleEKF(self.cfg)
+        x0 = np.asarray(x0, float)
+        if x0.shape != (DIM_X,):
+            raise ValueError(f"x0 must have shape (5,), got {x0.shape}")
+        self.ekf.x = x0.reshape(DIM_X, 1).copy()
+        self.ekf.P = (self.cfg.initial_covariance() if p0 is None else np.array(p0, float))
+        self.t = float(t0)
+        self.n_rejected = 0
+        self.n_accepted = 0
+
+    @property
+    def x(self) -> np.ndarray:
+        return self.ekf.x[:, 0].copy()
+
+    @property
+    def P(self) -> np.ndarray:  # noqa: N802 (Kalman notation)
+        return self.ekf.P.copy()
+
+    def predict(self, t: float) -> None:
+        """Propagate the state to time ``t`` (s); ``t`` must not lie in the past."""
+        dt = float(t) - self.t
+        if dt < -1e-12:
+            raise ValueError(f"cannot predict backwards ({dt:.3g} s)")
+        if dt > 0:
+            _, f, q = unicycle_predict(self.ekf.x.reshape(1, DIM_X), np.array([dt]), self.cfg)
+            self.ekf.F, self.ekf.Q, self.ekf.dt = f[0], q[0], dt
+            self.ekf.predict()
+            self.ekf.P = _symmetrise(self.ekf.P)
+        self.t = max(self.t, float(t))
+
+    def update(self, t: float, coil: int, z: np.ndarray, r: np.ndarray) -> bool:
+        """Fuse one coil fix ``z`` (2,) with covariance ``r`` (2, 2) taken at time ``t``.
+
+        Returns False (and counts it) when the innovation fails the chi-square gate.
+        """
+        self.predict(t)
+        d = self.coil_offsets[coil][None]
+        r = _floor_r(np.asarray(r, float)[None], self.cfg.r_floor_m)[0]
+        zp, h = coil_measurement(self.ekf.x.reshape(1, DIM_X), d)
+        hmat = h[0]
+        y = np.asarray(z, float) - zp[0]
+        s = hmat @ self.ekf.P @ hmat.T + r
+        if y @ np.linalg.solve(s, y) > self.cfg.gate_chi2:
+            self.n_rejected += 1
+            return False
+
+        def hx(x):
+            return coil_measurement(x.reshape(1, DIM_X), d)[0].reshape(DIM_Z, 1)
+
+        # filterpy's update skips reshape_z: pass z as a (dim_z, 1) column
+        self.ekf.update(np.asarray(z, float).reshape(DIM_Z, 1), lambda x: hmat, hx, R=r)
+        self.ekf.x[2, 0] = wrap_angle(self.ekf.x[2, 0])
+        self.ekf.P = _symmetrise(self.ekf.P)
+        self.n_accepted += 1
+        return True
+
+
+def _floor_r(r: np.ndarray, floor: float) -> np.ndarray:
+    """Add ``floor^2`` to R's diagonal so it is never singular or zero."""
+    return r + floor**2 * np.eye(DIM_Z)
+
+
+class BatchTracker:
+    """The same EKF for ``n`` robots at once, pure numpy (the tasks' tracker).
+
+    Fixes of different robots are independent, so a batch of fixes is applied in rounds:
+    round k holds the k-th fix (in time order) of every robot that has one, and each round is
+    one vectorised predict + update.
+    """
+
+    def __init__(
+        self, n: int, coil_offsets: np.ndarray, config: TrackerConfig | None = None
+    ):
+        if n < 1:
+            raise ValueError(f"n must be >= 1, got {n}")
+        self.n = n
+        self.cfg = config or TrackerConfig()
+        self.coil_offsets = np.asarray(coil_offsets, float)[:, :2]
+        self.x = np.zeros((n, DIM_X))
+        self.P = np.broadcast_to(self.cfg.initial_covariance(), (n, DIM_X, DIM_X)).copy()
+        self.t = np.zeros(n)
+        self.initialized = np.zeros(n, bool)
+        self.n_rejected = np.zeros(n, int)
+        self.n_accepted = np.zeros(n, int)
+        self.consecutive_rejects = np.zeros(n, int)
+        self._gate = self.cfg.gate_chi2
+
+    def init_robot(self, i, x0: np.ndarray, t0, p0: np.ndarray | None = None) -> None:
+        """(Re)start robots ``i`` at states ``x0`` (k, 5) and times ``t0``."""
+        i = np.atleast_1d(i)
+        self.x[i] = x0
+        self.P[i] = self.cfg.initial_covariance() if p0 is None else p0
+        self.t[i] = t0
+        self.initialized[i] = True
+        self.consecutive_rejects[i] = 0
+
+    def predict(self, i: np.ndarray, t: np.ndarray) -> None:
+        """Propagate robots ``i`` (distinct) to times ``t``."""
+        dt = np.asarray(t, float) - self.t[i]
+        if np.any(dt < -1e-12):
+            raise ValueError("cannot predict backwards")
+        dt = np.maximum(dt, 0.0)
+        xn, f, q = unicycle_predict(self.x[i], dt, self.cfg)
+        p = f @ self.P[i] @ np.swapaxes(f, 1, 2) + q
+        self.x[i] = xn
+        self.P[i] = _symmetrise(p)
+        self.t[i] = np.maximum(self.t[i], t)
+
+    def update(self, i: np.ndarray, coil: np.ndarray, z: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """Fuse fixes ``z`` (k, 2), covariances ``r`` (k, 2, 2) of coils ``coil`` of robots ``i``
+        (distinct, already predicted to the fix times).  Returns the accepted mask (k,)."""
+        x, p = self.x[i], self.P[i]
+        r = _floor_r(np.asarray(r, float), self.cfg.r_floor_m)
+        zp, h = coil_measurement(x, self.coil_offsets[coil])
+        y = np.asarray(z, float) - zp
+        ht = np.swapaxes(h, 1, 2)
+        pht = p @ ht
+        s = h @ pht + r
+        si = np.linalg.inv(s)
+        d2 = np.einsum("ki,kij,kj->k", y, si, y)
+        acc = d2 <= self._gate
+        k = pht @ si
+        i_kh = np.eye(DIM_X) - k @ h
+        xn = x + np.einsum("kij,kj->ki", k, y)
+        xn[:, 2] = wrap_angle(xn[:, 2])
+        pn = _symmetrise(i_kh @ p @ np.swapaxes(i_kh, 1, 2) + k @ r @ np.swapaxes(k, 1, 2))
+        ia = i[acc]
+        self.x[ia] = xn[acc]
+        self.P[ia] = pn[acc]
+        self.n_accepted[ia] += 1
+        self.consecutive_rejects[ia] = 0
+        ir = i[~acc]
+        self.n_rejected[ir] += 1
+        self.consecutive_rejects[ir] += 1
+        return acc
+
+    def process(
+        self, t: np.ndarray, i: np.ndarray, coil: np.ndarray, z: np.ndarray, r: np.ndarray
+    ) -> np.ndarray:
+        """Apply a batch of fixes (any order) at their own times; returns accepted mask."""
+        t = np.asarray(t, float)
+        i = np.asarray(i, int)
+        coil = np.asarray(coil, int)
+        acc = np.zeros(len(t), bool)
+        if len(t) == 0:
+            return acc
+        order = np.lexsort((t, i))  # grouped by robot, in time order
+        i_sorted = i[order]
+        first = np.r_[True, i_sorted[1:] != i_sorted[:-1]]
+        starts = np.flatnonzero(first)
+        rank = np.arange(len(order)) - np.repeat(starts, np.diff(np.r_[starts, len(order)]))
+        for k in range(int(rank.max()) + 1):
+            sel = order[rank == k]
+            self.predict(i[sel], t[sel])
+            acc[sel] = self.update(i[sel], coil[sel], z[sel], r[sel])
+        return acc
+
+    def estimate(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """States (n, 5) and covariances predicted to time ``t`` without changing the filter."""
+        dt = np.maximum(float(t) - self.t, 0.0)
+        xn, f, q = unicycle_predict(self.x, dt, self.cfg)
+        return xn, f @ self.P @ np.swapaxes(f, 1, 2) + q
