@@ -54,20 +54,22 @@
       <pair condim="6" friction="0.3 0.3 0.0005 0.001 0.001" solref="0.005 1"/>
     </default>
     <!-- Ball-wall: direct (negative) solref = -stiffness -damping, per unit effective mass
-         (1/s^2 and 1/s), so sysid can identify each separately. k = 1e5 gives a contact of
-         about 10 ms (omega0 = 316 rad/s, 5 steps); damping b gives the restitution
-         e = exp(-zeta pi / sqrt(1 - zeta^2)) with zeta = b / (2 sqrt(k)):
-         b = 22 -> zeta = 0.035 -> e = 0.90 of the spring alone; the measured
-         restitution (about 0.8, contact softening by solimp included) is documented in
-         irss_mj/field.py and tested. -->
+         (1/s^2 and 1/s), so sysid can identify each separately. A constant impedance
+         (solimp dmin = dmax = 0.99) makes the contact a linear spring-damper, so the
+         restitution does not depend on the impact speed:
+         e = exp(-zeta pi / sqrt(1 - zeta^2)), zeta = b / (2 sqrt(k)).
+         k = 1e5 1/s^2: a contact of about 10 ms (omega0 = 316 rad/s, 10 steps).
+         b = 45 1/s: zeta = 0.071, e = 0.80 (a golf ball on a painted wooden wall: 0.7 to
+         0.9; FieldGeometry.wall_restitution, tested at 0.5 to 2 m/s). -->
     <default class="ball_wall">
-      <pair condim="3" friction="0.2 0.2 0.005 0.0001 0.0001" solref="-100000 -22"
-            solimp="0.95 0.99 0.001 0.5 2"/>
+      <pair condim="3" friction="0.2 0.2 0.005 0.0001 0.0001" solref="-100000 -45"
+            solimp="0.99 0.99 0.001 0.5 2"/>
     </default>
-    <!-- Ball-robot: plastic against a golf ball; more damping than the wall (e ~ 0.5). -->
+    <!-- Ball-robot: plastic against a golf ball, deader than the wall: b = 136 1/s,
+         zeta = 0.215, e = 0.50 (an assumption; sysid refits it). -->
     <default class="ball_robot">
       <pair condim="3" friction="0.3 0.3 0.005 0.0001 0.0001" solref="-100000 -136"
-            solimp="0.95 0.99 0.001 0.5 2"/>
+            solimp="0.99 0.99 0.001 0.5 2"/>
     </default>
   </default>
 
