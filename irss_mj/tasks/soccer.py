@@ -10,6 +10,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import functools
+import logging
 
 import mujoco
 import numpy as np
@@ -22,6 +23,11 @@ from irss_mj.field import FIELD, TEAMS, FieldGeometry, Team, kickoff_positions, 
 from irss_mj.scene import SceneConfig, build_model, robot_names
 
 CONTROL_TIMESTEP_S = 1.0 / 60.0  #: 60 Hz control, the camera rate of MiroSot systems
+
+log = logging.getLogger(__name__)
+
+#: Kinds of physics incident the task detects and recovers from (see Soccer.check_faults).
+INCIDENT_KINDS = ("physics_error", "non_finite", "left_field", "tipped")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -175,6 +181,38 @@ class Physics(dm_mujoco.Physics):
         return self.field.goal_scored(self.ball_position())
 
     # ---- actuation ---------------------------------------------------------------------
+    # ---- faults ------------------------------------------------------------------------
+    #: Set by :meth:`step` when MuJoCo flags an invalid state (bad qacc/qpos/qvel); the
+    #: task reads and clears it after the control step.
+    fault: str | None = None
+
+    def step(self, nstep: int = 1) -> None:
+        """dm_control's step, but a diverged simulation is flagged instead of raised, so
+        the game can restart (MuJoCo has already reset the state when it warns)."""
+        t_end = self.data.ptr.time + nstep * self.model.ptr.opt.timestep
+        try:
+            super().step(nstep)
+        except control.PhysicsError as e:
+            self.fault = str(e).splitlines()[0]
+            self.data.ptr.time = t_end  # MuJoCo's reset zeroed the clock; the game goes on
+
+    def inject_fault(self, kind: str, robot: int = 0) -> None:
+        """Break the state on purpose (for tests and soak runs): ``non_finite``,
+        ``left_field``, ``tipped`` or ``physics_error``."""
+        a = self.layout.root_qpos[robot]
+        d = self.layout.root_qvel[robot]
+        if kind == "non_finite":
+            self.data.ptr.qvel[d] = np.nan
+        elif kind == "physics_error":
+            self.data.ptr.qvel[d:d + 3] = 1e12  # MuJoCo reports and resets a blown-up state
+        elif kind == "left_field":
+            self.data.ptr.qpos[a:a + 3] = [3.0, 0.0, 0.5]
+        elif kind == "tipped":
+            self.data.ptr.qpos[a + 2] = 0.04
+            self.data.ptr.qpos[a + 3:a + 7] = [np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0]
+        else:
+            raise ValueError(f"unknown fault {kind!r}; known: {', '.join(INCIDENT_KINDS)}")
+
     def set_wheel_commands(self, commands: np.ndarray) -> None:
         """Rim-speed commands (n, 2) in m/s, clipped to the actuator range."""
         vmax = self.robot_geometry.max_wheel_speed
@@ -194,11 +232,16 @@ class GameStats:
     shots: dict[str, int] = dataclasses.field(default_factory=lambda: {"ally": 0, "opponent": 0})
     passes: dict[str, int] = dataclasses.field(default_factory=lambda: {"ally": 0, "opponent": 0})
     free_balls: int = 0
+    #: Physics incidents detected and recovered from, by kind (INCIDENT_KINDS).
+    incidents: dict[str, int] = dataclasses.field(
+        default_factory=lambda: dict.fromkeys(INCIDENT_KINDS, 0))
+    incident_log: list[tuple[float, str, str]] = dataclasses.field(default_factory=list)
     goal_times: list[tuple[float, str]] = dataclasses.field(default_factory=list)
 
     def as_dict(self) -> dict:
         d = dataclasses.asdict(self)
         d["goal_times"] = [list(g) for g in self.goal_times]
+        d["incident_log"] = [list(i) for i in self.incident_log]
         return d
 
 
@@ -290,10 +333,53 @@ class Soccer(base.Task):
     def before_step(self, action, physics: Physics) -> None:
         physics.set_wheel_commands(action)
 
+    def check_faults(self, physics: Physics, pose: np.ndarray | None = None
+                     ) -> tuple[str, str] | None:
+        """``(kind, detail)`` of what is wrong with the state, or None."""
+        if physics.fault is not None:
+            return "physics_error", physics.fault
+        d = physics.data.ptr
+        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+            return "non_finite", "non-finite qpos or qvel"
+        pose = physics.robot_pose() if pose is None else pose
+        margin = -0.05  # 5 cm beyond the walls: squeezed through or thrown out
+        outside = ~physics.field.inside(pose[:, :2], margin_m=margin)
+        heights = physics.robot_height()
+        if outside.any() or (np.abs(heights) > 0.1).any():
+            i = int(np.flatnonzero(outside | (np.abs(heights) > 0.1))[0])
+            return "left_field", f"{self.names[i]} at {np.round(pose[i, :2], 3).tolist()}"
+        ball = physics.ball_position()
+        if not physics.field.inside(ball, margin_m=margin) or physics.ball_height() > 0.2:
+            return "left_field", f"ball at {np.round(ball, 3).tolist()}"
+        tipped = physics.robot_uprightness() < 0.5
+        if tipped.any():
+            return "tipped", f"{self.names[int(np.flatnonzero(tipped)[0])]} on its side"
+        return None
+
+    def recover(self, physics: Physics, kind: str, detail: str) -> None:
+        """Count and log an incident, then restart play at a kickoff."""
+        t = float(physics.data.time)
+        self.stats.incidents[kind] += 1
+        self.stats.incident_log.append((t, kind, detail))
+        log.warning("physics incident at t=%.3f s: %s (%s); restarting at kickoff", t, kind,
+                    detail)
+        physics.fault = None
+        d = physics.data.ptr
+        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+            physics.data.ptr.qpos[:] = physics.model.ptr.qpos0
+            physics.data.ptr.qvel[:] = 0.0
+        physics.data.ptr.qacc_warmstart[:] = 0.0
+        self.kickoff(physics, TEAMS[int(self.random.randint(2))])
+
     def after_step(self, physics: Physics) -> None:
         dt = CONTROL_TIMESTEP_S
-        ball = physics.ball_position()
         self._reward = 0.0
+        pose = physics.robot_pose()
+        fault = self.check_faults(physics, pose)
+        if fault is not None:
+            self.recover(physics, *fault)
+            return
+        ball = physics.ball_position()
         scorer = physics.goal_scored()
         if scorer is not None:
             self.stats.goals[scorer] += 1
@@ -303,7 +389,6 @@ class Soccer(base.Task):
             return
         half = "ally_half" if ball[0] < 0 else "opponent_half"
         self.stats.ball_time[half] += dt
-        pose = physics.robot_pose()
         self._pose_at = (physics.data.time, pose)  # reused by get_observation
         self._update_possession(physics, pose, ball, dt)
         if np.hypot(*(ball - self._stuck_anchor)) > self.stuck_distance_m:

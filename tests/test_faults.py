@@ -1,0 +1,36 @@
+"""Physics faults are detected, counted and recovered from (the game goes on)."""
+
+import numpy as np
+import pytest
+
+from irss_mj import tasks
+from irss_mj.tasks.soccer import INCIDENT_KINDS
+
+EXPECTED = {"non_finite": "physics_error", "physics_error": "physics_error",
+            "left_field": "left_field", "tipped": "tipped"}
+
+
+@pytest.mark.parametrize("fault", INCIDENT_KINDS)
+def test_injected_fault_is_recovered(fault):
+    env = tasks.load("match", random=0, game_seconds=2.0)
+    ts = env.reset()
+    steps = 0
+    while not ts.last():
+        if steps == 30:
+            env.physics.inject_fault(fault, robot=2)
+        ts = env.step(np.full((6, 2), 0.5))
+        steps += 1
+        assert np.isfinite(ts.observation["robot_pose"]).all()
+    stats = env.task.stats
+    assert stats.incidents[EXPECTED[fault]] == 1
+    assert sum(stats.incidents.values()) == 1
+    assert len(stats.incident_log) == 1
+    assert steps == 120  # the game clock was not reset by the recovery
+    assert env.physics.robot_uprightness().min() > 0.9
+
+
+def test_unknown_fault_name():
+    env = tasks.load("match", random=0)
+    env.reset()
+    with pytest.raises(ValueError, match="unknown fault"):
+        env.physics.inject_fault("gremlins")
