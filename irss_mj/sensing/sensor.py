@@ -24,8 +24,8 @@ class MagneticPoseSensor:
     ``frontend`` sets the hardware (and ``n_robots``); ``calibrate`` runs the front end's
     calibration once at construction (as the real system would at power-up); ``seed`` makes
     every noise draw reproducible.  A robot's filter starts from its first left/right pair
-    of fixes, or from :meth:`reset`; after ``max_consecutive_rejects`` gated fixes in a row it
-    restarts the same way.
+    of fixes (see ``_try_start``), or from :meth:`reset`; after ``max_consecutive_rejects``
+    gated fixes in a row, or when over 30 % of its recent fixes were gated, it restarts.
     """
 
     def __init__(
@@ -42,7 +42,7 @@ class MagneticPoseSensor:
         self.calibration = fe.calibrate(self.rng) if calibrate else Calibration.identity(grid)
         self.tracker = BatchTracker(fe.n_robots, fe.coil_offsets, tracker)
         self.max_consecutive_rejects = max_consecutive_rejects
-        self._last_fix = np.full((fe.n_robots, 2, 3), np.nan)  # (t, x, y) per robot and coil
+        self._recent = np.full((fe.n_robots, 3, 4), np.nan)  # last fixes (t, coil, x, y)
         self.n_slots = 0
         self.n_lost = 0  # slots with no usable fix (radio loss, fit failure, off the grid)
         self.n_restarts = 0
@@ -67,7 +67,7 @@ class MagneticPoseSensor:
         cfg = self.tracker.cfg
         p0 = np.diag([1e-6, 1e-6, 1e-4, cfg.init_v_std**2 * 0.01, cfg.init_omega_std**2 * 0.01])
         self.tracker.init_robot(np.arange(self.n_robots), x0, t, p0)
-        self._last_fix[:] = np.nan
+        self._recent[:] = np.nan
 
     def measure_fixes(self, coil_xyz: np.ndarray):
         """Front end + calibration + vectorised locate for a batch of slots (N, 3)."""
@@ -112,27 +112,45 @@ class MagneticPoseSensor:
         trk = self.tracker
         use = ok & trk.initialized[ri]
         cold = np.flatnonzero(ok & ~trk.initialized[ri])
-        if len(cold):  # rare path (start-up, restart): pair fixes to start the filters
+        if len(cold):  # rare path (start-up, restart): start filters from fix triples
             for k in cold[np.argsort(t[cold], kind="stable")]:
-                r, c = ri[k], ci[k]
-                if trk.initialized[r]:
+                if trk.initialized[ri[k]]:
                     use[k] = True
-                    continue
-                self._last_fix[r, c] = (t[k], *fix.xy[k])
-                other = self._last_fix[r, 1 - c]
-                if np.isfinite(other[0]) and t[k] - other[0] <= self.frontend.cycle_s + 1e-9:
-                    left = self._last_fix[r, 0, 1:]
-                    right = self._last_fix[r, 1, 1:]
-                    x0 = np.zeros(5)
-                    x0[:3] = pose_from_coils(left, right)
-                    trk.init_robot(r, x0, t[k])
-                    self.n_restarts += 1
+                else:
+                    self._try_start(ri[k], ci[k], t[k], fix.xy[k])
         if use.any():
             trk.process(t[use], ri[use], ci[use], fix.xy[use], fix.cov[use])
-        lost = trk.initialized & (trk.consecutive_rejects >= self.max_consecutive_rejects)
+        lost = trk.initialized & (
+            (trk.consecutive_rejects >= self.max_consecutive_rejects) | (trk.reject_rate > 0.3)
+        )
         if lost.any():
             trk.initialized[lost] = False
-            self._last_fix[lost] = np.nan
+            self._recent[lost] = np.nan
+
+    def _try_start(self, r: int, c: int, t: float, xy: np.ndarray) -> None:
+        """Start robot r's filter from its last three fixes (coil a, b, a) if they are recent:
+        coil a is interpolated to coil b's time, so the pair is simultaneous; the velocity
+        comes from the two fixes of coil a."""
+        hist = self._recent[r]
+        hist[:-1] = hist[1:]
+        hist[-1] = (t, c, *xy)
+        (t0, c0, *p0), (t1, c1, *p1), (t2, c2, *p2) = hist
+        span = self.frontend.cycle_s * 1.5
+        if not (np.isfinite(t0) and c0 == c2 != c1 and t2 - t0 <= span and t0 < t1 < t2):
+            return
+        p0, p1, p2 = np.array(p0), np.array(p1), np.array(p2)
+        a = (t1 - t0) / (t2 - t0)
+        pa = (1 - a) * p0 + a * p2  # coil a at time t1
+        left, right = (pa, p1) if c0 == 0 else (p1, pa)
+        x0 = np.zeros(5)
+        x0[:3] = pose_from_coils(left, right)
+        vel = (p2 - p0) / (t2 - t0)
+        x0[3] = vel @ [np.cos(x0[2]), np.sin(x0[2])]
+        cfg = self.tracker.cfg
+        p_init = np.diag([3e-3**2, 3e-3**2, 0.1**2, 0.3**2, cfg.init_omega_std**2])
+        self.tracker.init_robot(r, x0, t1, p_init)
+        self.n_restarts += 1
+        hist[:] = np.nan
 
     def poses(self, t: float) -> np.ndarray:
         """Current pose estimates (n_robots, 3) predicted to time ``t``."""

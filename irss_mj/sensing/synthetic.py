@@ -14,7 +14,7 @@ import numpy as np
 
 from .tracking import wrap_angle
 
-__all__ = ["Trajectory", "random_trajectory", "coil_positions"]
+__all__ = ["DriveLog", "Trajectory", "coil_positions", "drive", "random_trajectory"]
 
 
 @dataclass(frozen=True)
@@ -85,3 +85,45 @@ def coil_positions(state: np.ndarray, coil_offsets: np.ndarray, coil: np.ndarray
         [state[:, 0] + c * d[:, 0] - s * d[:, 1], state[:, 1] + s * d[:, 0] + c * d[:, 1], d[:, 2]],
         axis=1,
     )
+
+
+@dataclass(frozen=True)
+class DriveLog:
+    """Per control tick: ``t`` (T,), truth (T, R, 5), estimate (T, R, 5), covariance
+    (T, R, 5, 5) and wall seconds spent in the sensor (float)."""
+
+    t: np.ndarray
+    truth: np.ndarray
+    estimate: np.ndarray
+    cov: np.ndarray
+    wall_s: float
+
+
+def drive(sensor, trajectories: list[Trajectory], duration_s: float, tick_s: float = 1 / 60):
+    """Run ``sensor`` (a :class:`~irss_mj.sensing.MagneticPoseSensor`) along one trajectory per
+    robot, the way a task does: per control tick, ask the slot schedule, evaluate the true
+    coil centres at each slot's time, call ``step``, read the estimates at the tick's end."""
+    import time
+
+    fe = sensor.frontend
+    n_ticks = int(round(duration_s / tick_s))
+    rows = []
+    wall = 0.0
+    for k in range(n_ticks):
+        t0, t1 = k * tick_s, (k + 1) * tick_s
+        ts, ri, ci = sensor.slot_schedule(t0, t1)
+        st = np.empty((len(ts), 5))
+        for r, tr in enumerate(trajectories):
+            sel = ri == r
+            st[sel] = tr.at(ts[sel])
+        xyz = coil_positions(st, fe.coil_offsets, ci)
+        a = time.perf_counter()
+        sensor.step(ts, ri, ci, xyz, t_now=t1)
+        x, p = sensor.states(t1)
+        wall += time.perf_counter() - a
+        x = x.copy()
+        x[~sensor.tracker.initialized] = np.nan
+        truth = np.stack([tr.at(np.array([t1]))[0] for tr in trajectories])
+        rows.append((t1, truth, x, p))
+    t, truth, est, cov = (np.array(v) for v in zip(*rows, strict=True))
+    return DriveLog(t, truth, est, cov, wall)

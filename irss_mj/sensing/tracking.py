@@ -51,6 +51,9 @@ class TrackerConfig:
     conservative) with no gated fix on that drive.
     ``gate_prob``: chi-square gate on the 2-dof innovation (reject beyond this quantile).
     ``r_floor_m``: lower bound on a fix's std so R is never 0.
+    ``reject_inflation``: a gated fix multiplies P by this factor (fading memory), so a real
+    manoeuvre the model did not expect is caught by the next fix while a lone outlier costs
+    little; without it a sharp turn-in during a radio gap can lock the filter out.
     """
 
     q_accel: float = 1.0
@@ -58,6 +61,7 @@ class TrackerConfig:
     q_pos: float = 3e-7
     gate_prob: float = 0.9999
     r_floor_m: float = 2e-5
+    reject_inflation: float = 2.0
     init_pos_std_m: float = 0.01
     init_theta_std: float = 0.3
     init_v_std: float = 2.0
@@ -69,6 +73,8 @@ class TrackerConfig:
                 raise ValueError(f"{name} must be > 0")
         if self.q_pos < 0:
             raise ValueError("q_pos must be >= 0")
+        if self.reject_inflation < 1:
+            raise ValueError("reject_inflation must be >= 1")
         if not 0 < self.gate_prob < 1:
             raise ValueError("gate_prob must be in (0, 1)")
 
@@ -232,6 +238,7 @@ class RobotTracker:
         s = hmat @ self.ekf.P @ hmat.T + r
         if y @ np.linalg.solve(s, y) > self.cfg.gate_chi2:
             self.n_rejected += 1
+            self.ekf.P = self.ekf.P * self.cfg.reject_inflation
             return False
 
         def hx(x):
@@ -273,6 +280,7 @@ class BatchTracker:
         self.n_rejected = np.zeros(n, int)
         self.n_accepted = np.zeros(n, int)
         self.consecutive_rejects = np.zeros(n, int)
+        self.reject_rate = np.zeros(n)  # exponential average over the last ~10 fixes
         self._gate = self.cfg.gate_chi2
 
     def init_robot(self, i, x0: np.ndarray, t0, p0: np.ndarray | None = None) -> None:
@@ -283,6 +291,7 @@ class BatchTracker:
         self.t[i] = t0
         self.initialized[i] = True
         self.consecutive_rejects[i] = 0
+        self.reject_rate[i] = 0.0
 
     def predict(self, i: np.ndarray, t: np.ndarray) -> None:
         """Propagate robots ``i`` (distinct) to times ``t``."""
@@ -314,12 +323,14 @@ class BatchTracker:
         xn = x + np.einsum("kij,kj->ki", k, y)
         xn[:, 2] = wrap_angle(xn[:, 2])
         pn = _symmetrise(i_kh @ p @ np.swapaxes(i_kh, 1, 2) + k @ r @ np.swapaxes(k, 1, 2))
+        self.reject_rate[i] = 0.9 * self.reject_rate[i] + 0.1 * ~acc
         ia = i[acc]
         self.x[ia] = xn[acc]
         self.P[ia] = pn[acc]
         self.n_accepted[ia] += 1
         self.consecutive_rejects[ia] = 0
         ir = i[~acc]
+        self.P[ir] = p[~acc] * self.cfg.reject_inflation
         self.n_rejected[ir] += 1
         self.consecutive_rejects[ir] += 1
         return acc
