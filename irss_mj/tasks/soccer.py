@@ -333,24 +333,33 @@ class Soccer(base.Task):
     def before_step(self, action, physics: Physics) -> None:
         physics.set_wheel_commands(action)
 
-    def check_faults(self, physics: Physics, pose: np.ndarray | None = None
-                     ) -> tuple[str, str] | None:
-        """``(kind, detail)`` of what is wrong with the state, or None."""
+    def check_faults(self, physics: Physics) -> tuple[str, str] | None:
+        """``(kind, detail)`` of what is wrong with the state, or None.
+
+        One cheap test of the whole state per control step; the precise, named diagnosis
+        runs only when it fails.
+        """
         if physics.fault is not None:
             return "physics_error", physics.fault
         d = physics.data.ptr
-        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+        if not (np.isfinite(d.qpos.sum()) and np.isfinite(d.qvel.sum())):
             return "non_finite", "non-finite qpos or qvel"
-        pose = physics.robot_pose() if pose is None else pose
-        margin = -0.05  # 5 cm beyond the walls: squeezed through or thrown out
-        outside = ~physics.field.inside(pose[:, :2], margin_m=margin)
-        heights = physics.robot_height()
-        if outside.any() or (np.abs(heights) > 0.1).any():
-            i = int(np.flatnonzero(outside | (np.abs(heights) > 0.1))[0])
-            return "left_field", f"{self.names[i]} at {np.round(pose[i, :2], 3).tolist()}"
-        ball = physics.ball_position()
-        if not physics.field.inside(ball, margin_m=margin) or physics.ball_height() > 0.2:
-            return "left_field", f"ball at {np.round(ball, 3).tolist()}"
+        q = d.qpos[physics.layout.pose_qpos]  # (n, 7): x y z qw qx qy qz
+        b = d.qpos[physics.layout.ball_qpos:physics.layout.ball_qpos + 3]
+        f = physics.field
+        margin = 0.05  # 5 cm beyond the walls: squeezed through or thrown out
+        xy_max = np.abs(np.vstack([q[:, :2], b[None, :2]])).max(axis=0)
+        tilt = (q[:, 4] ** 2 + q[:, 5] ** 2).max()  # 1 - uprightness, halved
+        if (xy_max[0] <= f.half_length + margin and xy_max[1] <= f.half_width + margin
+                and np.abs(q[:, 2]).max() <= 0.1 and b[2] <= 0.2 and tilt < 0.25):
+            return None
+        pose = physics.robot_pose()
+        outside = ~f.inside(pose[:, :2], margin_m=-margin) | (np.abs(q[:, 2]) > 0.1)
+        if outside.any():
+            i = int(np.flatnonzero(outside)[0])
+            return "left_field", f"{self.names[i]} at {np.round(q[i, :3], 3).tolist()}"
+        if not f.inside(b[:2], margin_m=-margin) or b[2] > 0.2:
+            return "left_field", f"ball at {np.round(b, 3).tolist()}"
         tipped = physics.robot_uprightness() < 0.5
         if tipped.any():
             return "tipped", f"{self.names[int(np.flatnonzero(tipped)[0])]} on its side"
@@ -374,12 +383,12 @@ class Soccer(base.Task):
     def after_step(self, physics: Physics) -> None:
         dt = CONTROL_TIMESTEP_S
         self._reward = 0.0
-        pose = physics.robot_pose()
-        fault = self.check_faults(physics, pose)
+        fault = self.check_faults(physics)
         if fault is not None:
             self.recover(physics, *fault)
             return
         ball = physics.ball_position()
+        pose = physics.robot_pose()
         scorer = physics.goal_scored()
         if scorer is not None:
             self.stats.goals[scorer] += 1
