@@ -47,14 +47,24 @@
         <site type="cylinder" size="0.006 0.002" rgba="0.8 0.5 0.1 1" group="4"/>
       </default>
     </default>
-    <!-- Wheel motors as velocity servos. gear = wheel radius (0.02 m), so ctrl is the rim
-         speed in m/s and the actuator force is the rim force in N.
+    <!-- Wheel motors as velocity servos behind a first-order command filter: a <general>
+         actuator equivalent to <velocity kv="10"> (gain kv on the filtered command, bias -kv
+         on the rim speed) whose activation follows ctrl with time constant tau
+         (dyntype filterexact, dynprm = tau; integrated exactly, so it is stable at any
+         timestep). gear = wheel radius (0.02 m), so ctrl is the rim speed in m/s and the
+         actuator force is the rim force in N.
          ctrlrange +-2.5 m/s: top speed of a MiroSot robot (2 to 3 m/s, DESIGN.md sec. 2).
          forcerange +-1.2 N per wheel: 6 m/s^2 peak acceleration for the 0.4 kg robot,
            under the no-slip limit mu m g / 2 = 1.96 N per wheel.
-         kv 10 N s/m: time constant (m/2)/kv = 20 ms, a small geared DC motor. -->
+         kv 10 N s/m: mechanical time constant (m/2)/kv = 20 ms, a small geared DC motor.
+         tau 5 ms: the motor driver's command filter and current loop (an assumption: small
+           geared DC motors have electrical time constants of 1 to 5 ms; sysid refits it).
+           It delays the response by about a quarter of the mechanical time constant, so
+           the robot behaves as with the plain velocity servo to within a few mm. -->
     <default class="wheel_motor">
-      <velocity kv="10" gear="0.02" ctrlrange="-2.5 2.5" forcerange="-1.2 1.2"/>
+      <general dyntype="filterexact" dynprm="0.005" gaintype="fixed" gainprm="10"
+               biastype="affine" biasprm="0 0 -10" gear="0.02" ctrlrange="-2.5 2.5"
+               forcerange="-1.2 1.2"/>
     </default>
   </default>
 
@@ -105,7 +115,7 @@
   </worldbody>
 
   <actuator>
-    <velocity name="wheel_left" class="wheel_motor" joint="wheel_left"/>
-    <velocity name="wheel_right" class="wheel_motor" joint="wheel_right"/>
+    <general name="wheel_left" class="wheel_motor" joint="wheel_left"/>
+    <general name="wheel_right" class="wheel_motor" joint="wheel_right"/>
   </actuator>
 </mujoco>
