@@ -95,7 +95,7 @@ def locate_batch(
     mask_y: np.ndarray | None = None,
     window: int = 11,
     n_iter: int = 8,
-    tol_m: float = 1e-7,
+    tol_m: float = 1e-6,
     min_peak_V: float | None = None,
 ) -> LocateResult:
     """Coil positions from many slots' calibrated signals ``sx`` (N, nx), ``sy`` (N, ny).
@@ -155,7 +155,7 @@ def locate_batch(
         step *= np.minimum(1.0, 0.02 / np.maximum(big, 1e-300))[:, None]
         theta += step
         theta[:, 2] = np.maximum(theta[:, 2], 0.2 * fe.coil_height_m)
-        if np.max(np.abs(step[seen, :3]), initial=0.0) < tol_m and it >= 1:
+        if np.max(np.abs(step[seen, :2]), initial=0.0) < tol_m and it >= 1:
             f, g = _model(theta[:, :3], grid, ix, iy, moment)
             s = theta[:, 3:4]
             r = v - k_v * s * f
