@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from irss_mj.sensing import FrontEnd, MagneticPoseSensor
+from irss_mj.sensing import FrontEnd, MagneticPoseSensor, locate_batch
 from irss_mj.sensing.synthetic import coil_positions, random_trajectory
 
 
@@ -41,7 +41,6 @@ def main() -> None:
     truth = [np.stack([tr.at(np.array([x[4]]))[0, :3] for tr in trajs]) for x in inputs]
 
     parts = {"front end": 0.0, "locate": 0.0, "tracking": 0.0}
-    from irss_mj.sensing.reconstruct import locate_batch
 
     t_all = time.perf_counter()
     for ts, ri, ci, xyz, t1 in inputs:
@@ -50,7 +49,7 @@ def main() -> None:
 
     # split: repeat the stages on the same inputs
     cal = sensor.calibration
-    for ts, ri, ci, xyz, t1 in inputs:
+    for *_, xyz, _t1 in inputs:
         a = time.perf_counter()
         sx, sy = fe.measure(xyz, sensor.rng)
         cx, cy = cal.correct(sx, sy)
