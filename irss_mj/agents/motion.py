@@ -108,3 +108,29 @@ class StuckRecovery:
         out = command.copy()
         out[active] = (self.backoff_dir[active] * self.backoff_speed)[:, None]
         return out
+
+
+def go_to_pose(pose: np.ndarray, target: np.ndarray, limits: DriveLimits,
+               speed: float | np.ndarray = 2.0, approach_m: float = 0.08,
+               arrive_m: float = 0.02, turn_gain: float = 12.0) -> np.ndarray:
+    """Wheel commands (n, 2) that bring each robot to a pose ``target`` (n, 3).
+
+    Far from the target the robot drives to a point ``approach_m`` behind it along the
+    target heading, so it arrives moving that way; within ``arrive_m`` of the target it
+    turns in place to the heading (either face: a cube pushes with both).
+    """
+    pose = np.atleast_2d(pose)
+    target = np.atleast_2d(target)
+    delta = target[:, :2] - pose[:, :2]
+    dist = np.hypot(delta[:, 0], delta[:, 1])
+    u = np.stack([np.cos(target[:, 2]), np.sin(target[:, 2])], axis=1)
+    lead = np.clip(dist - arrive_m, 0.0, approach_m)[:, None]
+    waypoint = target[:, :2] - lead * u
+    wheels = go_to_point(pose, waypoint, limits, speed=speed, turn_gain=turn_gain)
+    arrived = dist < arrive_m
+    if arrived.any():
+        error = wrap_angle(target[:, 2] - pose[:, 2])
+        error = np.where(np.abs(error) > np.pi / 2, wrap_angle(error - np.pi), error)
+        turn = unicycle_to_wheels(np.zeros_like(error), turn_gain * error, limits)
+        wheels = np.where(arrived[:, None], turn, wheels)
+    return wheels

@@ -1,0 +1,147 @@
+"""Agents in physics: teleoperation, the simulated operator, teams playing whole games."""
+
+import numpy as np
+import pytest
+
+from irss_mj import agents, tasks
+from irss_mj.agents.operator import OperatorStyle, SimulatedOperator
+from irss_mj.agents.teleop import teleop_to_wheels
+from irss_mj.match import play_match
+
+
+@pytest.fixture(scope="module")
+def one_v_one():
+    return tasks.load("match", n_ally=1, n_opponent=1, random=0, game_seconds=60.0,
+                      free_ball_seconds=60.0)
+
+
+@pytest.mark.parametrize("heading_deg", [0, 90, 180, -135, 37])
+@pytest.mark.parametrize("direction_deg", [0, 90, -150])
+def test_teleoperation_follows_the_field_direction_whatever_the_heading(
+        one_v_one, heading_deg, direction_deg):
+    env = one_v_one
+    p = env.physics
+    env.reset()
+    p.set_robot_poses([[-0.3, 0.0, np.radians(heading_deg)], [0.6, 0.55, 0.0]])
+    p.set_ball([0.6, -0.5])
+    p.forward()
+    limits = agents.DriveLimits.from_geometry(p.robot_geometry)
+    stick = 0.6 * np.array([np.cos(np.radians(direction_deg)), np.sin(np.radians(direction_deg))])
+    start = p.robot_pose()[0, :2].copy()
+    for _ in range(30):  # 0.5 s
+        command = np.zeros((2, 2))
+        command[0] = teleop_to_wheels(p.robot_pose()[:1], stick[None], limits)[0]
+        env.step(command)
+    moved = p.robot_pose()[0, :2] - start
+    distance = np.linalg.norm(moved)
+    assert distance > 0.12  # it went somewhere (0.6 m/s for 0.5 s, less the turn)
+    cos = moved @ stick / (distance * np.linalg.norm(stick))
+    assert cos > np.cos(np.radians(20)), (heading_deg, direction_deg, moved)
+    # after the turn it moves along the stick at close to the commanded speed
+    v = p.robot_velocity()[0, :2]
+    assert np.linalg.norm(v - stick) < 0.15
+
+
+def test_teleoperation_respects_wheel_limits_and_kick():
+    limits = agents.DriveLimits()
+    pose = np.array([[0.0, 0.0, 0.3], [0.1, 0.2, -2.0]])
+    wheels = teleop_to_wheels(pose, np.array([[9.0, 9.0], [0.0, -5.0]]), limits)
+    assert np.all(np.abs(wheels) <= limits.max_wheel_speed + 1e-12)
+    kick = teleop_to_wheels(pose[:1], np.array([[0.1, 0.0]]), limits, kick=True)
+    soft = teleop_to_wheels(pose[:1], np.array([[0.1, 0.0]]), limits)
+    assert np.abs(kick).max() > 5 * np.abs(soft).max()
+    assert np.all(teleop_to_wheels(pose, np.zeros((2, 2)), limits) == 0)
+
+
+def test_operator_takes_the_robot_nearest_the_ball_with_hysteresis():
+    op = SimulatedOperator(OperatorStyle(switch_margin_m=0.05, switch_hold_s=0.1))
+    op.reset(np.random.default_rng(0))
+    assert op.select(np.array([0.5, 0.2, 0.9])) == 1
+    assert op.select(np.array([0.5, 0.22, 0.19])) == 1  # 3 cm nearer: inside the margin
+    picks = [op.select(np.array([0.5, 0.3, 0.1])) for _ in range(8)]
+    assert picks[0] == 1 and picks[-1] == 2  # switched after the hold time
+
+
+def test_operator_passes_when_the_path_is_blocked_and_dribbles_when_clear():
+    op = SimulatedOperator(OperatorStyle(reaction_s=0.0, aggression=0.0))
+    op.reset(np.random.default_rng(0))
+    own = np.array([[0.0, 0.0, 0.0], [0.2, 0.3, 0.0], [-0.5, 0.0, 0.0]])
+    ball = np.array([0.06, 0.0])
+    op.select(np.hypot(*(own[:, :2] - ball).T))
+    op.act(own, np.array([[0.0, -0.5, 0.0]]), ball)
+    assert op.intent == "dribble"
+    op.act(own, np.array([[0.4, 0.0, 0.0]]), ball)
+    assert op.intent == "pass"
+    # a pass-first operator passes even on a clear path; a style change switches it off
+    op.set_style(OperatorStyle(reaction_s=0.0, pass_bias=1.0))
+    op.act(own, np.array([[0.0, -0.5, 0.0]]), ball + 0.5)  # lose the ball ...
+    op.act(own, np.array([[0.0, -0.5, 0.0]]), ball)  # ... and win it back
+    assert op.intent == "pass"
+
+
+def test_style_schedule_changes_the_operator_between_games():
+    late = OperatorStyle(aggression=1.0, pass_bias=0.0)
+    team = agents.make_team("learning", operator_style=OperatorStyle(pass_bias=1.0),
+                            style_schedule=[(2, late)])
+    for game in range(3):
+        team.reset(3, seed=game)
+        assert (team.operator.style == late) == (game >= 2)
+        team.end_game({})
+
+
+@pytest.mark.parametrize("opponent", agents.OPPONENT_NAMES)
+def test_learning_team_plays_games_against_every_opponent(opponent):
+    env = tasks.load("match", random=3, game_seconds=12.0)
+    team = agents.make_team("learning")
+    for game in range(2):
+        result = play_match(env, team, agents.make_team(opponent), seed=game)
+        assert result.steps == 12 * 60
+    assert team.games_played == 2 and len(team.game_log) == 2
+    log = team.game_log[-1]
+    assert sum(sum(c) for c in log["started"].values()) > 0
+    # the tables carry over from game to game
+    assert log["q_states"]["attacker"] >= team.game_log[0]["q_states"]["attacker"]
+    assert len(team.tables["attacker"]) + len(team.tables["defender"]) > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("opponent", agents.OPPONENT_NAMES)
+def test_learning_team_plays_full_two_minute_games(opponent):
+    env = tasks.load("match", random=4)
+    team = agents.make_team("learning")
+    result = play_match(env, team, agents.make_team(opponent), seed=0)
+    assert result.steps == 120 * 60
+
+
+def test_two_v_two_operator_and_attacker_only():
+    env = tasks.load("match_2v2", random=1, game_seconds=6.0)
+    team = agents.make_team("learning")
+    play_match(env, team, agents.make_team("opponent_defensive"), seed=1)
+    assert sum(team.game_log[-1]["started"]["defender"]) == 0
+    assert sum(team.game_log[-1]["started"]["attacker"]) > 0
+
+
+def test_seeded_games_are_reproducible():
+    def run():
+        env = tasks.load("match", random=5, game_seconds=6.0)
+        team = agents.make_team("learning")
+        r = play_match(env, team, agents.make_team("opponent_aggressive"), seed=9)
+        states, q, _ = team.tables["defender"].items()
+        return r.stats["ball_time"], r.stats["possession"], states, q
+
+    a, b = run(), run()
+    assert a[0] == b[0] and a[1] == b[1]
+    assert np.array_equal(a[2], b[2]) and np.array_equal(a[3], b[3])
+
+
+def test_baseline_does_not_learn():
+    env = tasks.load("match", random=2, game_seconds=6.0)
+    team = agents.make_team("baseline")
+    play_match(env, team, agents.make_team("scripted"), seed=0)
+    assert len(team.tables["attacker"]) == 0 and len(team.tables["defender"]) == 0
+    assert sum(sum(c) for c in team.game_log[-1]["started"].values()) > 0
+
+
+def test_unknown_team_lists_the_known_ones():
+    with pytest.raises(ValueError, match="known teams: .*learning.*opponent_defensive"):
+        agents.make_team("nobody")
