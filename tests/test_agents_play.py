@@ -1,5 +1,7 @@
 """Agents in physics: teleoperation, the simulated operator, teams playing whole games."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -145,3 +147,34 @@ def test_baseline_does_not_learn():
 def test_unknown_team_lists_the_known_ones():
     with pytest.raises(ValueError, match="known teams: .*learning.*opponent_defensive"):
         agents.make_team("nobody")
+
+
+def test_cli_learning_match_saves_and_reloads_its_qtables(tmp_path, capsys):
+    from irss_mj import cli
+
+    path = tmp_path / "q.npz"
+    args = ["match", "--ally", "learning", "--opponent", "opponent_balanced", "--seconds", "3",
+            "--qtable", str(path), "--json"]
+    assert cli.main(args) == 0
+    first = json.loads(capsys.readouterr().out)
+    assert path.exists() and first["qtable"]["memory_bytes"] > 0
+    assert cli.main(args) == 0  # loads the file, learns more, saves again
+    second = json.loads(capsys.readouterr().out)
+    for role in ("attacker", "defender"):
+        assert second["qtable"]["states"][role] >= first["qtable"]["states"][role]
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--ally", "learning", "--qtable", "CORRUPT"], "not a readable Q-table file"),
+    (["--ally", "scripted", "--qtable", "CORRUPT"], "needs a learning ally team"),
+    (["--opponent", "nobody"], "--opponent: unknown team 'nobody'"),
+])
+def test_cli_bad_team_or_qtable_is_one_line_and_exit_2(tmp_path, capsys, args, needle):
+    from irss_mj import cli
+
+    bad = tmp_path / "bad.npz"
+    bad.write_text("not a q-table")
+    args = [str(bad) if a == "CORRUPT" else a for a in args]
+    assert cli.main(["match", "--seconds", "1", *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert needle in err and "\n" not in err and "Traceback" not in err

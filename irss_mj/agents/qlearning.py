@@ -211,8 +211,10 @@ def load_qtables(path: str | os.PathLike, state_config: StateConfig,
         with np.load(name, allow_pickle=False) as data:
             header = json.loads(str(data["header"]))
             arrays = {k: data[k] for k in data.files if k != "header"}
-    except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError) as e:
-        raise QTableFormatError(f"{name}: not a readable Q-table file ({e})") from None
+    except FileNotFoundError:
+        raise QTableFormatError(f"{name}: no such Q-table file") from None
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError):
+        raise QTableFormatError(f"{name}: not a readable Q-table file") from None
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise QTableFormatError(f"{name}: not an {FORMAT} file")
     if header.get("version") != FORMAT_VERSION:

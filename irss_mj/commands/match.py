@@ -1,4 +1,9 @@
-"""``irss-mj match``: play one game and print the score and statistics."""
+"""``irss-mj match``: play one game and print the score and statistics.
+
+``--ally`` and ``--opponent`` name teams (:func:`irss_mj.agents.make_team`); with
+``--qtable FILE`` a learning ally team loads its Q-tables from FILE when it exists and
+saves them there after the match (a corrupt or mismatched file: one line, exit 2).
+"""
 
 from __future__ import annotations
 
@@ -20,6 +25,14 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="game length in simulated seconds (default 120)")
     p.add_argument("--seed", type=non_negative_int("--seed"), default=0,
                    help="random seed (default 0)")
+    p.add_argument("--ally", default="scripted",
+                   help="ally team: learning, baseline, scripted or an opponent variant "
+                        "(default scripted)")
+    p.add_argument("--opponent", default="scripted",
+                   help="opponent team, e.g. scripted, opponent_balanced, opponent_defensive, "
+                        "opponent_aggressive (default scripted)")
+    p.add_argument("--qtable", type=Path,
+                   help="Q-table file of a learning ally: loaded if it exists, saved after")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", type=Path, help="also write the result as DIR/match.json")
     p.add_argument("--progress", action="store_true", help="show a progress bar")
@@ -28,18 +41,34 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     from irss_mj import tasks
+    from irss_mj.agents import make_team, team_names
     from irss_mj.agents.motion import DriveLimits
-    from irss_mj.agents.scripted import ScriptedTeam
     from irss_mj.io import write_json
     from irss_mj.match import play_match
 
     if args.task not in tasks.TASKS:
         raise UsageError(f"unknown task {args.task!r}; known tasks: {', '.join(tasks.TASKS)}")
+    for flag, name in (("--ally", args.ally), ("--opponent", args.opponent)):
+        if name not in team_names():
+            raise UsageError(f"{flag}: unknown team {name!r}; known teams: "
+                             f"{', '.join(team_names())}")
     env = tasks.load(args.task, random=args.seed, game_seconds=args.seconds)
     limits = DriveLimits.from_geometry(env.physics.robot_geometry)
-    result = play_match(env, ScriptedTeam(limits), ScriptedTeam(limits), seed=args.seed,
+    ally = make_team(args.ally, limits)
+    if args.qtable is not None:
+        if not (hasattr(ally, "load") and hasattr(ally, "save")):
+            raise UsageError(f"--qtable needs a learning ally team, not {args.ally!r}")
+        if args.qtable.exists():
+            ally.load(args.qtable)  # QTableFormatError (a ValueError): one line, exit 2
+    result = play_match(env, ally, make_team(args.opponent, limits), seed=args.seed,
                         progress=args.progress)
-    out = {"task": args.task, "seed": args.seed, **result.as_dict()}
+    if args.qtable is not None:
+        ally.save(args.qtable)
+    out = {"task": args.task, "seed": args.seed, "ally_team": args.ally,
+           "opponent_team": args.opponent, **result.as_dict()}
+    if args.qtable is not None:
+        out["qtable"] = {"path": str(args.qtable), "memory_bytes": ally.memory_bytes(),
+                         "states": {role: len(t) for role, t in ally.tables.items()}}
     if args.out is not None:
         write_json(args.out / "match.json", out)
     if args.json:
@@ -57,6 +86,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"shots: ally {out['shots']['ally']}, opponent {out['shots']['opponent']}; "
           f"passes: ally {out['passes']['ally']}, opponent {out['passes']['opponent']}; "
           f"free balls: {out['free_balls']}")
+    if args.qtable is not None:
+        q = out["qtable"]
+        print(f"Q-tables saved to {args.qtable}: {q['states']['attacker']} attacker and "
+              f"{q['states']['defender']} defender states, {q['memory_bytes']} bytes")
     if args.out is not None:
         print(f"result written to {args.out / 'match.json'}")
     return 0
