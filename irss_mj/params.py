@@ -75,6 +75,13 @@ def _set_kv(spec: mujoco.MjSpec, v: float) -> None:
         a.biasprm[2] = -v
 
 
+def _set_tau(spec: mujoco.MjSpec, v: float) -> None:
+    for a in _actuators(spec):
+        if a.dyntype != mujoco.mjtDyn.mjDYN_FILTEREXACT:
+            raise ParameterError("parameter 'wheel.tau': the wheel motors have no command filter")
+        a.dynprm[0] = v
+
+
 def _set_force(spec: mujoco.MjSpec, v: float) -> None:
     for a in _actuators(spec):
         a.forcerange = [-v, v]
@@ -88,7 +95,11 @@ def _set_speed(spec: mujoco.MjSpec, v: float) -> None:
 def _set_joint(attr: str) -> Callable[[mujoco.MjSpec, float], None]:
     def set_(spec: mujoco.MjSpec, v: float) -> None:
         for j in _wheel_joints(spec):
-            setattr(j, attr, v)
+            current = getattr(j, attr)
+            if np.ndim(current):  # joint damping is an array in MuJoCo 4 (linear term first)
+                current[0] = v
+            else:
+                setattr(j, attr, v)
     return set_
 
 
@@ -151,6 +162,9 @@ def registry() -> dict[str, Parameter]:
         P("wheel.kv", "N s/m", "wheels", 0.1, 500.0,
           "velocity-servo gain of each wheel motor (rim force per rim-speed error)",
           lambda s: float(_actuators(s)[0].gainprm[0]), _set_kv),
+        P("wheel.tau", "s", "wheels", 1e-4, 0.2,
+          "time constant of the first-order filter between command and servo (actuator lag)",
+          lambda s: float(_actuators(s)[0].dynprm[0]), _set_tau),
         P("wheel.force_limit", "N", "wheels", 0.05, 20.0,
           "largest rim force of one wheel motor",
           lambda s: float(_actuators(s)[0].forcerange[1]), _set_force),
@@ -197,6 +211,26 @@ def registry() -> dict[str, Parameter]:
           _pair_set("ball_robot", "solref", (1,), -1.0)),
     ]
     return {p.name: p for p in params}
+
+
+#: The parameters system identification fits (``python -m sysid params``), by group. The
+#: others (limits, ball size and mass, contact stiffness) are measured directly or fixed:
+#: stiffness shows only in contact duration, so restitution is fitted as damping at fixed
+#: stiffness (DESIGN.md section 8).
+SYSID_PARAMETERS: dict[str, tuple[str, ...]] = {
+    "wheels": ("wheel.kv", "wheel.tau", "wheel.damping", "wheel.armature", "wheel.friction",
+               "robot.mass"),
+    "ball": ("ball.rolling_friction", "ball.sliding_friction", "ball.wall_damping",
+             "ball.robot_damping"),
+}
+
+
+def sysid_parameters(group: str | None = None) -> list[Parameter]:
+    """The identifiable parameters of one group (``"wheels"`` or ``"ball"``), or of both."""
+    if group is not None and group not in SYSID_PARAMETERS:
+        raise ParameterError(f"unknown group {group!r}; known: {', '.join(SYSID_PARAMETERS)}")
+    groups = [group] if group else list(SYSID_PARAMETERS)
+    return [registry()[n] for g in groups for n in SYSID_PARAMETERS[g]]
 
 
 def get_parameter(name: str) -> Parameter:

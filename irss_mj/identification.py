@@ -1,0 +1,582 @@
+"""System identification of wheel and ball parameters, built on ``mujoco.sysid``.
+
+The pieces the ``sysid`` workflows share:
+
+- the *sysid scene*: the match scene with one robot per team (``ally0`` is measured, the
+  other is parked) built through :mod:`irss_mj.scene` from the same XML;
+- the *forward model* of one recorded sequence: where everything starts (robots settled
+  on the floor, the ball launched rolling or sliding), the 60 Hz commands held over the
+  physics steps, and the measured quantity (robot pose or ball position) at each sample;
+- :func:`fit`: a ``mujoco.sysid`` problem (``ParameterDict`` with ``MjSpec`` modifiers,
+  one ``ModelSequences`` holding every short sequence, ``build_residual_fn``) solved with a
+  coarse quasi-random global search and then the toolbox's bounded Gauss-Newton
+  (``optimize``), with intervals from ``calculate_intervals`` and an identifiability flag per
+  parameter.
+
+Physical parameters enter the optimiser as scale factors of their nominal values (so every
+decision variable is of order 1).  Ball sequences carry four nuisance parameters each
+(start offsets of the ball's position and velocity, estimated from the first samples and
+then fitted), because a real log never knows them exactly; wheel sequences start at rest
+at the mean measured pose of their still samples.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import io
+import math
+import os
+import time
+from collections.abc import Callable, Mapping, Sequence
+
+import mujoco
+import numpy as np
+from absl import logging as absl_logging
+from mujoco import sysid
+from scipy.stats import qmc
+
+from irss_mj import params as registry
+from irss_mj.recording import MEASURED_ROBOT, RecordedSequence, Recording
+from irss_mj.scene import SceneConfig, build_spec
+
+#: Robots settle on their wheels for this long (zero command) before a sequence starts.
+SETTLE_S = 0.25
+#: Noise floor (m) used to weight residuals and to judge identifiability when a recording
+#: declares no noise: what a very good sensor (0.1 mm) could resolve.
+POSITION_FLOOR_M = 1e-4
+#: Coil spacing (m) that turns a position sigma into a heading sigma, sigma_p sqrt(2) / b
+#: (DESIGN.md section 4; models/robot.xml).
+COIL_SPACING_M = 0.065
+#: A parameter is identifiable when its 95% half-interval is below this fraction of its
+#: value and it is not (almost) a linear combination of the others.
+MAX_RELATIVE_INTERVAL = 0.10
+MAX_CORRELATION = 0.995
+#: Fit range of each physical parameter: nominal / FIT_RANGE .. nominal * FIT_RANGE, inside
+#: the registry's limits; the global search looks within nominal / GLOBAL_RANGE .. * it.
+FIT_RANGE = 10.0
+GLOBAL_RANGE = 3.0
+#: Finite-difference step on the scaled decision variables (contact solves are converged to
+#: ~1e-10, so the default sqrt(eps) step would differentiate solver noise).
+FD_STEP = 1e-6
+#: Ball start nuisance: offsets in mm and cm/s, within these bounds.
+NUISANCE_POS_MM = 30.0
+NUISANCE_VEL_CMS = 30.0
+
+
+def sysid_spec(overrides: Mapping[str, float] | None = None) -> mujoco.MjSpec:
+    """The sysid scene: one robot per team and the ball, with parameter overrides."""
+    return build_spec(SceneConfig(n_ally=1, n_opponent=1, overrides=dict(overrides or {})))
+
+
+# ---- forward model of one sequence ---------------------------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class _Index:
+    robots: dict[str, tuple[int, int]]  # name -> (qpos adr, dof adr) of the free joint
+    ball_qpos: int
+    ball_dof: int
+    ctrl: tuple[int, int]  # measured robot's left, right actuator ids
+    ball_radius: float
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel) -> _Index:
+        robots = {}
+        for name in ("ally0", "opponent0"):
+            j = model.joint(f"{name}/root")
+            robots[name] = (int(j.qposadr[0]), int(j.dofadr[0]))
+        ball = model.joint("ball")
+        ctrl = (model.actuator(f"{MEASURED_ROBOT}/wheel_left").id,
+                model.actuator(f"{MEASURED_ROBOT}/wheel_right").id)
+        return cls(robots, int(ball.qposadr[0]), int(ball.dofadr[0]), ctrl,
+                   float(model.geom("ball").size[0]))
+
+
+def _yaw(quat: np.ndarray) -> np.ndarray:
+    w, x, y, z = quat[..., 0], quat[..., 1], quat[..., 2], quat[..., 3]
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def wrap(a: np.ndarray) -> np.ndarray:
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def settled_state(model: mujoco.MjModel, robots: Mapping[str, Sequence[float]],
+                  ball_xy: Sequence[float]) -> np.ndarray:
+    """Full physics state (time 0) with the robots placed at rest, settled on their wheels
+    for :data:`SETTLE_S`, and the ball at rest at ``ball_xy``."""
+    idx = _Index.of(model)
+    data = mujoco.MjData(model)
+    parked = {"ally0": (-0.6, 0.5, 0.0), "opponent0": (0.6, -0.5, np.pi)}
+    for name, (qa, _) in idx.robots.items():
+        x, y, th = robots.get(name, parked[name])
+        data.qpos[qa:qa + 7] = [x, y, 0.0, math.cos(th / 2), 0.0, 0.0, math.sin(th / 2)]
+    b = idx.ball_qpos
+    data.qpos[b:b + 7] = [ball_xy[0], ball_xy[1], idx.ball_radius, 1, 0, 0, 0]
+    mujoco.mj_forward(model, data)
+    mujoco.mj_step(model, data, int(round(SETTLE_S / model.opt.timestep)))
+    data.time = 0.0
+    return get_state(model, data)
+
+
+def get_state(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.empty(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, data, state, spec)
+    return state
+
+
+def with_ball(model: mujoco.MjModel, state: np.ndarray, xy: Sequence[float],
+              velocity: Sequence[float], spin: str) -> np.ndarray:
+    """``state`` with the ball on the floor at ``xy`` moving at ``velocity``: rolling
+    (spin z x v / r) or sliding (no spin)."""
+    idx = _Index.of(model)
+    data = mujoco.MjData(model)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    mujoco.mj_setState(model, data, state, spec)
+    b, bv, r = idx.ball_qpos, idx.ball_dof, idx.ball_radius
+    vx, vy = float(velocity[0]), float(velocity[1])
+    data.qpos[b:b + 7] = [xy[0], xy[1], r, 1.0, 0.0, 0.0, 0.0]
+    w = (-vy / r, vx / r) if spin == "rolling" else (0.0, 0.0)
+    data.qvel[bv:bv + 6] = [vx, vy, 0.0, w[0], w[1], 0.0]
+    return get_state(model, data)
+
+
+def control_series(model: mujoco.MjModel, seq: RecordedSequence) -> sysid.TimeSeries:
+    """The sequence's commands held (zero-order) over every physics step: ``n + 1`` rows for
+    ``n`` steps (the toolbox drops the last), opponent motors at zero."""
+    dt = model.opt.timestep
+    n = int(round(seq.time[-1] / dt))
+    times = np.arange(n + 1) * dt
+    k = np.clip(np.searchsorted(seq.time, times + 1e-6 * dt, side="right") - 1, 0, None)
+    ctrl = np.zeros((n + 1, model.nu))
+    idx = _Index.of(model)
+    ctrl[:, idx.ctrl[0]] = seq.control[k, 0]
+    ctrl[:, idx.ctrl[1]] = seq.control[k, 1]
+    return sysid.TimeSeries(times, ctrl, sysid.TimeSeries.compute_all_control_mapping(model))
+
+
+def measured_of(kind: str, seq: RecordedSequence) -> np.ndarray:
+    return seq.robot_pose if kind == "wheels" else seq.ball_xy
+
+
+def predicted_of(kind: str, model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
+    """Measured quantity from qpos rows (T, nq): robot pose (T, 3) or ball x, y (T, 2)."""
+    idx = _Index.of(model)
+    if kind == "wheels":
+        qa = idx.robots[MEASURED_ROBOT][0]
+        return np.column_stack([qpos[:, qa], qpos[:, qa + 1], _yaw(qpos[:, qa + 3:qa + 7])])
+    b = idx.ball_qpos
+    return qpos[:, b:b + 2].copy()
+
+
+def start_pose(seq: RecordedSequence) -> tuple[float, float, float]:
+    """Mean measured pose over the still samples before the first command."""
+    moving = np.flatnonzero(np.any(seq.control != 0.0, axis=1))
+    n = int(moving[0]) if len(moving) else len(seq.time)
+    p = seq.robot_pose[:max(n, 1)]
+    th = math.atan2(np.sin(p[:, 2]).mean(), np.cos(p[:, 2]).mean())
+    return float(p[:, 0].mean()), float(p[:, 1].mean()), th
+
+
+def ball_start(seq: RecordedSequence, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
+    """Ball position and velocity at t = 0 from a line through the first ``n`` samples
+    (before any bounce: a first guess that the fit refines)."""
+    t, xy = seq.time[:n], seq.ball_xy[:n]
+    coef = np.polyfit(t, xy, 1)
+    return coef[1], coef[0]
+
+
+def initial_state(model: mujoco.MjModel, kind: str, seq: RecordedSequence,
+                  ball: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """Where a sequence starts.  Wheels: every robot settled, the measured one at its mean
+    still pose.  Ball: robots settled where the metadata says, the ball launched from
+    ``ball`` (position, velocity; default :func:`ball_start`) with the sequence's spin."""
+    robots = dict(seq.robots)
+    if kind == "wheels":
+        robots[MEASURED_ROBOT] = start_pose(seq)
+        return settled_state(model, robots, seq.ball)
+    state = settled_state(model, robots, (0.0, 0.6))
+    xy, v = ball if ball is not None else ball_start(seq)
+    return with_ball(model, state, xy, v, seq.ball_spin or "rolling")
+
+
+def sigmas(kind: str, noise_m: float | None) -> np.ndarray:
+    """Per-channel residual scale: position noise (floored) and, for poses, the heading
+    noise of two coils ``COIL_SPACING_M`` apart."""
+    s = max(float(noise_m or 0.0), POSITION_FLOOR_M)
+    if kind == "wheels":
+        return np.array([s, s, math.sqrt(2.0) * s / COIL_SPACING_M])
+    return np.array([s, s])
+
+
+def simulate(model: mujoco.MjModel, kind: str, seq: RecordedSequence,
+             state0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Roll a sequence out from ``state0``; returns (qpos at every physics step (n, nq),
+    measured quantity at the sequence's sample times (T, k), first row the start)."""
+    ctrl = control_series(model, seq)
+    traj = sysid.sysid_rollout(model, mujoco.MjData(model), ctrl, state0)[0]
+    qpos = traj.state.data[:, 1:1 + model.nq]
+    q0 = state0[1:1 + model.nq][None]
+    rows = np.rint(seq.time / model.opt.timestep).astype(int) - 1
+    allq = np.vstack([q0, qpos])
+    return qpos, predicted_of(kind, model, allq[rows + 1])
+
+
+# ---- the sysid problem ------------------------------------------------------------------
+
+@dataclasses.dataclass
+class ParameterResult:
+    name: str
+    value: float
+    ci_low: float
+    ci_high: float
+    nominal: float
+    identifiable: bool
+    reason: str
+    unit: str
+    group: str
+
+    def as_dict(self) -> dict:
+        return {"value": self.value, "ci_low": self.ci_low, "ci_high": self.ci_high,
+                "nominal": self.nominal, "identifiable": self.identifiable,
+                "reason": self.reason, "unit": self.unit, "group": self.group}
+
+
+@dataclasses.dataclass
+class FitResult:
+    kind: str
+    parameters: dict[str, ParameterResult]
+    correlation: np.ndarray  # between the fitted physical parameters
+    cost_initial: float
+    cost_global: float
+    cost_final: float
+    wall_s: float
+    problem: Problem
+    opt_params: sysid.ParameterDict
+    opt_result: object
+
+    def values(self) -> dict[str, float]:
+        return {n: p.value for n, p in self.parameters.items()}
+
+
+class Problem:
+    """A ``mujoco.sysid`` problem over some recordings of one kind.
+
+    Args:
+      recordings: recordings of one kind (``wheels`` or ``ball``).
+      names: physical parameters to fit (default: the kind's group of
+        :data:`irss_mj.params.SYSID_PARAMETERS`).
+      nominal: overrides of the starting model (default: the models' own values).
+    """
+
+    def __init__(self, recordings: Sequence[Recording], names: Sequence[str] | None = None,
+                 nominal: Mapping[str, float] | None = None, n_threads: int | None = None,
+                 select: Callable[[RecordedSequence], bool] | None = None):
+        kinds = {r.kind for r in recordings}
+        if len(kinds) != 1:
+            raise ValueError(f"recordings of one kind needed, got {sorted(kinds)}")
+        self.kind = kinds.pop()
+        self.names = list(names or registry.SYSID_PARAMETERS[self.kind])
+        for n in self.names:
+            registry.get_parameter(n)
+        self.spec = sysid_spec(nominal)
+        self.nominal = {n: registry.get_parameter(n).get(self.spec) for n in self.names}
+        self.model0 = self.spec.compile()
+        self.dt = self.model0.opt.timestep
+        self.sequences: list[RecordedSequence] = []
+        self.noise: list[float | None] = []
+        for rec in recordings:
+            for seq in rec.sequences():
+                if select is None or select(seq):
+                    self.sequences.append(seq)
+                    self.noise.append(rec.noise_m)
+        if not self.sequences:
+            raise ValueError("no sequences to fit")
+        self.params = sysid.ParameterDict()
+        for n in self.names:
+            self.params.add(self._physical(n))
+        self._nuisance: list[tuple[str, ...]] = []
+        self._ball0: list[tuple[np.ndarray, np.ndarray]] = []
+        states, controls, measured = [], [], []
+        for i, seq in enumerate(self.sequences):
+            if self.kind == "ball":
+                self._ball0.append(ball_start(seq))
+                bounds = (NUISANCE_POS_MM, NUISANCE_POS_MM, NUISANCE_VEL_CMS, NUISANCE_VEL_CMS)
+                names_i = tuple(f"seq{i}.{c}" for c in ("x0", "y0", "vx0", "vy0"))
+                for c, bound in zip(names_i, bounds, strict=True):
+                    self.params.add(sysid.Parameter(c, 0.0, -bound, bound))
+                self._nuisance.append(names_i)
+            else:
+                self._nuisance.append(())
+            states.append(initial_state(self.model0, self.kind, seq,
+                                        self._ball0[i] if self._ball0 else None))
+            controls.append(control_series(self.model0, seq))
+            meas = measured_of(self.kind, seq)
+            measured.append(sysid.TimeSeries(
+                seq.time[1:].copy(), meas[1:].copy(),
+                {"measured": (sysid.SignalType.CustomObs, np.arange(meas.shape[1]))}))
+        self._seq_of = {id(s): i for i, s in enumerate(states)}
+        self._sigma = [sigmas(self.kind, nz) for nz in self.noise]
+        self._models: dict[tuple, mujoco.MjModel] = {}
+        with _quiet():
+            self.sequences_ = sysid.ModelSequences(
+                f"irss_mj_{self.kind}", self.spec, [s.name for s in self.sequences], states,
+                controls, measured, allow_missing_sensors=True)
+        self.residual_fn = sysid.build_residual_fn(
+            models_sequences=[self.sequences_], build_model=self.build_model,
+            modify_residual=self._modify_residual, custom_rollout=self._rollout,
+            resample_true=False, n_threads=n_threads or os.cpu_count() or 1)
+
+    # -- parameters --
+    def _physical(self, name: str) -> sysid.Parameter:
+        p = registry.get_parameter(name)
+        nom = self.nominal[name]
+        if nom > 0:
+            lo, hi = max(p.min, nom / FIT_RANGE), min(p.max, nom * FIT_RANGE)
+        else:
+            raise ValueError(f"parameter {name!r} has nominal {nom:g}: a scale fit needs > 0")
+
+        def modify(spec: mujoco.MjSpec, param: sysid.Parameter, _p=p, _nom=nom) -> None:
+            _p.set(spec, float(param.value[0]) * _nom)
+
+        return sysid.Parameter(name, 1.0, lo / nom, hi / nom, modifier=modify)
+
+    def physical_values(self, pd: sysid.ParameterDict) -> dict[str, float]:
+        return {n: float(pd[n].value[0]) * self.nominal[n] for n in self.names}
+
+    def build_model(self, pd: sysid.ParameterDict, spec: mujoco.MjSpec) -> mujoco.MjModel:
+        """Compile the candidate (cached: nuisance-only changes reuse the model)."""
+        key = tuple(float(pd[n].value[0]) for n in self.names)
+        model = self._models.get(key)
+        for n in self.names:  # frozen ones too (validation holds them at given values)
+            pd[n].apply_modifier(spec)
+        if model is None:
+            if len(self._models) > 256:
+                self._models.clear()
+            model = self._models[key] = spec.compile()
+        return model
+
+    # -- rollouts and residuals --
+    def _start(self, model, i: int, pd: sysid.ParameterDict, base: np.ndarray) -> np.ndarray:
+        if not self._nuisance[i]:
+            return base
+        dx, dy, dvx, dvy = (float(pd[c].value[0]) for c in self._nuisance[i])
+        xy, v = self._ball0[i]
+        return with_ball(model, base, xy + 1e-3 * np.array([dx, dy]),
+                         v + 1e-2 * np.array([dvx, dvy]), self.sequences[i].ball_spin)
+
+    def _rollout(self, models, datas, control_signal, initial_states, param_dicts,
+                 rollout_signal_mapping, rollout_state_mapping, ctrl_mapping):
+        i = self._seq_of[id(initial_states[0])]
+        keys, unique = [], {}
+        for m, pd in zip(models, param_dicts, strict=True):
+            key = (id(m), tuple(float(pd[c].value[0]) for c in self._nuisance[i]))
+            keys.append(key)
+            if key not in unique:
+                unique[key] = (m, self._start(m, i, pd, initial_states[0]))
+        ms = [m for m, _ in unique.values()]
+        trajs = sysid.sysid_rollout(
+            ms, datas[:max(1, min(len(datas), len(ms)))], [control_signal[0]] * len(ms),
+            [s for _, s in unique.values()], rollout_signal_mapping, rollout_state_mapping,
+            ctrl_mapping)
+        pos = {k: j for j, k in enumerate(unique)}
+        return [trajs[pos[k]] for k in keys]
+
+    def _modify_residual(self, params, pred_sensordata, measured_sensordata, model,
+                         return_pred_all, state=None, **_):
+        i = self._seq_of_times(measured_sensordata)
+        rows = np.rint(measured_sensordata.times / self.dt).astype(int) - 1
+        pred = predicted_of(self.kind, model, state[rows, 1:1 + model.nq])
+        res = measured_sensordata.data - pred
+        if self.kind == "wheels":
+            res[:, 2] = wrap(res[:, 2])
+        res = res / self._sigma[i]
+        ts = sysid.TimeSeries(measured_sensordata.times, pred,
+                              measured_sensordata.signal_mapping)
+        return res, ts, measured_sensordata
+
+    def _seq_of_times(self, measured: sysid.TimeSeries) -> int:
+        for i, ts in enumerate(self.sequences_.sensordata):
+            if ts is measured:
+                return i
+        raise RuntimeError("unknown sequence")
+
+    def cost(self, x: np.ndarray) -> np.ndarray:
+        """Sum of squared normalised residuals at one point (n,) or many (n, k)."""
+        with _quiet():
+            res, _, _ = self.residual_fn(x, self.params.copy())
+        return sum((np.asarray(r) ** 2).sum(axis=0) for r in res)
+
+    def n_residuals(self) -> int:
+        return sum((len(s.time) - 1) * (3 if self.kind == "wheels" else 2)
+                   for s in self.sequences)
+
+
+@contextlib.contextmanager
+def _quiet():
+    """Silence the toolbox's absl warnings (missing MjSensors: our observations are custom)
+    and its optimiser's per-iteration printout."""
+    old = absl_logging.get_verbosity()
+    absl_logging.set_verbosity(absl_logging.ERROR)
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            yield
+    finally:
+        absl_logging.set_verbosity(old)
+
+
+def gentle(seq: RecordedSequence, limit_ms: float = 0.15) -> bool:
+    """A sequence whose forward command stays small (spins allowed): the robot never pitches
+    hard onto a caster, so its cost is smooth in the parameters.  Hard straight steps make
+    the cost ragged away from the optimum (pitching onto the casters comes and goes)."""
+    forward = np.abs(seq.control.mean(axis=1))
+    return bool(forward.max() <= limit_ms)
+
+
+def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
+        nominal: Mapping[str, float] | None = None, global_samples: int = 32,
+        max_iters: int = 40, seed: int = 0,
+        progress: Callable[[str], None] | None = None) -> FitResult:
+    """Fit physical parameters to recordings: a coarse global start, Gauss-Newton on the
+    gentle sequences (when there are both gentle and hard ones), Gauss-Newton on all of
+    them from there, then intervals and identifiability."""
+    t0 = time.perf_counter()
+    say = progress or (lambda _msg: None)
+    prob = Problem(recordings, names, nominal)
+    stages = [prob]
+    if prob.kind == "wheels":
+        n_gentle = sum(gentle(s) for s in prob.sequences)
+        if 0 < n_gentle < len(prob.sequences):
+            stages.insert(0, Problem(recordings, names, nominal, select=gentle))
+    x0 = prob.params.as_vector()
+    cost0 = float(prob.cost(x0))
+    say(f"{len(prob.sequences)} sequences, {len(x0)} decision variables "
+        f"({len(prob.names)} physical), initial cost {cost0:.4g}")
+
+    # Coarse global start: Sobol points, log-uniform in nominal / 3 .. nominal * 3 (within
+    # the bounds) over the physical scales, nuisance at its first estimate.
+    first = stages[0]
+    k = len(prob.names)
+    xs = first.params.as_vector()
+    best_x, best_cost = xs, float(first.cost(xs))
+    if global_samples > 0:
+        lo, hi = first.params.get_bounds()
+        u = qmc.Sobol(k, scramble=True, seed=seed).random(global_samples)
+        glo = np.log(np.maximum(lo[:k], 1 / GLOBAL_RANGE))
+        ghi = np.log(np.minimum(hi[:k], GLOBAL_RANGE))
+        cand = np.repeat(xs[:, None], global_samples, axis=1)
+        cand[:k] = np.exp(glo[:, None] + u.T * (ghi - glo)[:, None])
+        costs = first.cost(cand)
+        j = int(np.argmin(costs))
+        if costs[j] < best_cost:
+            best_x, best_cost = cand[:, j].copy(), float(costs[j])
+    say(f"global start ({len(first.sequences)} sequences): cost {best_cost:.4g}")
+
+    x_phys = best_x[:k]
+    for stage in stages:
+        start = stage.params.copy()
+        xv = start.as_vector()
+        xv[:k] = x_phys
+        start.update_from_vector(xv)
+        start.move_off_bounds()
+        with _quiet():
+            opt_params, opt_result = sysid.optimize(
+                start, stage.residual_fn, optimizer="mujoco", verbose=False,
+                max_iters=max_iters, eps=FD_STEP, output=io.StringIO())
+        x_phys = opt_params.as_vector()[:k]
+        say(f"Gauss-Newton on {len(stage.sequences)} sequences: cost "
+            f"{float(stage.cost(opt_params.as_vector())):.4g}")
+    x = opt_params.as_vector()
+    with _quiet():
+        res, _, _ = prob.residual_fn(x, opt_params.copy())
+    cost = float(sum((np.asarray(r) ** 2).sum() for r in res))
+
+    jac = np.asarray(opt_result.jac)
+    results, corr = _intervals(prob, opt_params, res, jac)
+    wall = time.perf_counter() - t0
+    return FitResult(prob.kind, results, corr, cost0, best_cost, cost, wall, prob,
+                     opt_params, opt_result)
+
+
+def _intervals(prob: Problem, opt_params: sysid.ParameterDict, res, jac: np.ndarray):
+    """95% intervals (toolbox), with the residual variance floored at 1: residuals are in
+    units of the declared noise (or the 0.1 mm floor), so a noise-free fit is judged by what
+    such a sensor could resolve rather than by its round-off."""
+    r = np.concatenate([np.asarray(v).ravel() for v in res])
+    n, p = r.size, jac.shape[1]
+    s2 = float(r @ r) / max(n - p, 1)
+    cov, half = sysid.calculate_intervals([r], jac)
+    scale = math.sqrt(max(s2, 1.0) / s2) if s2 > 0 else 1.0
+    half = np.asarray(half) * scale
+    cov = np.asarray(cov) * scale**2
+    k = len(prob.names)
+    sd = np.sqrt(np.clip(np.diag(cov)[:k], 1e-300, None))
+    corr = cov[:k, :k] / np.outer(sd, sd)
+    # A direction the data cannot see (scaled Hessian nearly singular) shows as a near-null
+    # eigenvector; its parameters get an infinite interval from calculate_intervals.
+    out = {}
+    for j, name in enumerate(prob.names):
+        p_reg = registry.get_parameter(name)
+        scale_val = float(opt_params[name].value[0])
+        nom = prob.nominal[name]
+        value = scale_val * nom
+        h = float(half[j]) * nom
+        rel = h / abs(value) if value else math.inf
+        others = np.abs(np.delete(corr[j], j)) if k > 1 else np.zeros(1)
+        max_corr = float(np.nanmax(others)) if others.size else 0.0
+        reasons = []
+        if not math.isfinite(rel):
+            reasons.append("near-null direction (no sensitivity)")
+        elif rel > MAX_RELATIVE_INTERVAL:
+            reasons.append(f"95% interval +-{100 * rel:.0f}% of the value")
+        if max_corr > MAX_CORRELATION:
+            partner = prob.names[[i for i in range(k) if i != j][int(np.nanargmax(others))]]
+            reasons.append(f"correlation {max_corr:.4f} with {partner}")
+        out[name] = ParameterResult(
+            name, value, value - h if math.isfinite(h) else -math.inf,
+            value + h if math.isfinite(h) else math.inf, nom, not reasons,
+            "; ".join(reasons), p_reg.unit, p_reg.group)
+    return out, corr
+
+
+def predictions(prob: Problem, values: Mapping[str, float],
+                nuisance: sysid.ParameterDict | None = None) -> list[np.ndarray]:
+    """Simulated measurements (T, k) of every sequence with physical ``values``."""
+    pd = (nuisance or prob.params).copy()
+    for n in prob.names:
+        pd[n].value = np.atleast_1d(values[n] / prob.nominal[n])
+    model = prob.build_model(pd, prob.spec)
+    out = []
+    for i, seq in enumerate(prob.sequences):
+        base = prob.sequences_.initial_state[i]
+        s0 = prob._start(model, i, pd, base)
+        out.append(simulate(model, prob.kind, seq, s0)[1])
+    return out
+
+
+def rmse(kind: str, measured: Sequence[np.ndarray], predicted: Sequence[np.ndarray]
+         ) -> dict[str, float]:
+    """Position RMSE (m) over all samples and, for poses, heading RMSE (rad)."""
+    m = np.concatenate(measured)
+    p = np.concatenate(predicted)
+    out = {"position_m": float(np.sqrt(np.mean(np.sum((m[:, :2] - p[:, :2]) ** 2, axis=1))))}
+    if kind == "wheels":
+        out["heading_rad"] = float(np.sqrt(np.mean(wrap(m[:, 2] - p[:, 2]) ** 2)))
+    return out
+
+
+def fit_nuisance(prob: Problem, values: Mapping[str, float], max_iters: int = 20
+                 ) -> sysid.ParameterDict:
+    """Fit only the sequences' start (nuisance) parameters with the physical ones held at
+    ``values``: how validation gives every model the same fair start on held-out data."""
+    pd = prob.params.copy()
+    for n in prob.names:
+        pd[n].value = np.atleast_1d(values[n] / prob.nominal[n])
+        pd[n].frozen = True
+    if pd.size == 0:
+        return pd
+    with _quiet():
+        opt, _ = sysid.optimize(pd, prob.residual_fn, optimizer="mujoco", verbose=False,
+                                max_iters=max_iters, eps=FD_STEP, output=io.StringIO())
+    return opt

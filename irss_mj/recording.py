@@ -1,0 +1,263 @@
+"""The sysid recording format: what a robot (simulated or real) measured during experiments.
+
+A recording is one ``.npz`` file holding a flat table (one row per measurement sample) and
+a JSON metadata string.  Any logger can write it; :func:`save` and :func:`load` are the
+reference implementation, and :func:`load` validates everything it reads.
+
+Schema, ``FORMAT = "irss-mj-sysid-recording"``, ``VERSION = 1``:
+
+=================  ==========  ===========================================================
+key                shape       meaning
+=================  ==========  ===========================================================
+``metadata``       ()          JSON string, see below
+``time``           (N,)        seconds since the start of the row's sequence (first row 0,
+                               strictly increasing inside a sequence)
+``sequence``       (N,)        integer index of the experiment the row belongs to, 0..S-1,
+                               in contiguous blocks
+``control``        (N, 2)      wheel rim-speed commands (m/s, left then right) of the
+                               measured robot, held from this row's time to the next's
+``robot_pose``     (N, 3)      measured x, y (m) and heading (rad) of the measured robot,
+                               field frame; NaN where not measured (``ball`` recordings)
+``ball_xy``        (N, 2)      measured ball centre x, y (m); NaN where not measured
+                               (``wheels`` recordings)
+=================  ==========  ===========================================================
+
+Metadata keys: ``format``, ``version``, ``kind`` (``"wheels"`` or ``"ball"``),
+``sample_rate_hz``, ``sensing`` (``"ideal"``, ``"physical"`` or a free description for real
+logs), ``noise_m`` (position noise sigma the recorder added, 0 for none, null if unknown),
+``params`` (parameter overrides of the simulated truth; ``{}`` for a real robot), ``seed``,
+``source`` (``"simulation"`` or ``"robot"``) and ``sequences``: one object per sequence with
+``name``, ``experiment`` (free text: ``"step"``, ``"chirp"``, ``"coast"``, ``"wall"``,
+``"robot_shot"`` ...), ``robots`` (``{"ally0": [x, y, heading], "opponent0": [...]}``: where
+every robot stands at the start; the measured robot is ``ally0``), ``ball`` ([x, y], start of
+the ball for ``wheels`` sequences, where it rests) and for ``ball`` sequences ``ball_spin``
+(``"rolling"``: launched rolling, e.g. off a ramp; ``"sliding"``: launched without spin,
+e.g. kicked).  ``wheels`` sequences must start with the robot at rest and the commands at
+zero for at least one sample.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+import os
+import zipfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from irss_mj.io import write_atomic
+
+FORMAT = "irss-mj-sysid-recording"
+VERSION = 1
+KINDS = ("wheels", "ball")
+BALL_SPINS = ("rolling", "sliding")
+MEASURED_ROBOT = "ally0"
+
+
+class RecordingError(ValueError):
+    """A recording that cannot be used: unreadable, truncated, malformed or a wrong version."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RecordedSequence:
+    """One experiment of a recording (rows of one ``sequence`` index)."""
+
+    name: str
+    experiment: str
+    time: np.ndarray  # (T,)
+    control: np.ndarray  # (T, 2)
+    robot_pose: np.ndarray  # (T, 3)
+    ball_xy: np.ndarray  # (T, 2)
+    robots: dict[str, tuple[float, float, float]]
+    ball: tuple[float, float]
+    ball_spin: str | None
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.time[-1])
+
+
+@dataclasses.dataclass(frozen=True)
+class Recording:
+    """A loaded, validated recording."""
+
+    kind: str
+    metadata: dict[str, Any]
+    time: np.ndarray
+    sequence: np.ndarray
+    control: np.ndarray
+    robot_pose: np.ndarray
+    ball_xy: np.ndarray
+
+    @property
+    def n_sequences(self) -> int:
+        return len(self.metadata["sequences"])
+
+    @property
+    def params(self) -> dict[str, float]:
+        return dict(self.metadata.get("params") or {})
+
+    @property
+    def noise_m(self) -> float | None:
+        v = self.metadata.get("noise_m")
+        return None if v is None else float(v)
+
+    def sequences(self) -> list[RecordedSequence]:
+        out = []
+        for i, meta in enumerate(self.metadata["sequences"]):
+            rows = self.sequence == i
+            out.append(RecordedSequence(
+                name=str(meta.get("name", f"seq{i}")),
+                experiment=str(meta.get("experiment", "")),
+                time=self.time[rows], control=self.control[rows],
+                robot_pose=self.robot_pose[rows], ball_xy=self.ball_xy[rows],
+                robots={k: tuple(float(x) for x in v) for k, v in meta["robots"].items()},
+                ball=tuple(float(x) for x in meta.get("ball", (0.0, 0.0))),
+                ball_spin=meta.get("ball_spin")))
+        return out
+
+
+def build(kind: str, sequences: Sequence[Mapping[str, Any]], *, sample_rate_hz: float,
+          sensing: str, noise_m: float | None, params: Mapping[str, float] | None = None,
+          seed: int | None = None, source: str = "simulation") -> Recording:
+    """Assemble a recording from per-sequence dicts with keys ``time``, ``control``,
+    ``robot_pose`` and/or ``ball_xy`` (arrays) plus the metadata keys listed in the module
+    docstring (``name``, ``experiment``, ``robots``, ``ball``, ``ball_spin``)."""
+    arrays: dict[str, list[np.ndarray]] = {k: [] for k in
+                                           ("time", "sequence", "control", "robot_pose",
+                                            "ball_xy")}
+    metas = []
+    for i, seq in enumerate(sequences):
+        t = np.asarray(seq["time"], float)
+        n = len(t)
+        arrays["time"].append(t)
+        arrays["sequence"].append(np.full(n, i, dtype=np.int64))
+        arrays["control"].append(np.asarray(seq.get("control", np.zeros((n, 2))), float))
+        arrays["robot_pose"].append(np.asarray(seq.get("robot_pose", np.full((n, 3), np.nan)),
+                                               float))
+        arrays["ball_xy"].append(np.asarray(seq.get("ball_xy", np.full((n, 2), np.nan)), float))
+        meta = {k: seq[k] for k in ("name", "experiment", "robots", "ball", "ball_spin")
+                if k in seq}
+        meta["robots"] = {k: [float(x) for x in v] for k, v in meta["robots"].items()}
+        if "ball" in meta:
+            meta["ball"] = [float(x) for x in meta["ball"]]
+        metas.append(meta)
+    metadata = {"format": FORMAT, "version": VERSION, "kind": kind,
+                "sample_rate_hz": float(sample_rate_hz), "sensing": sensing,
+                "noise_m": None if noise_m is None else float(noise_m),
+                "params": {k: float(v) for k, v in (params or {}).items()},
+                "seed": seed, "source": source, "sequences": metas}
+    rec = Recording(kind, metadata, *(np.concatenate(arrays[k]) for k in
+                                      ("time", "sequence", "control", "robot_pose", "ball_xy")))
+    validate(rec)
+    return rec
+
+
+def save(recording: Recording, path: str | os.PathLike) -> Path:
+    """Write ``recording`` to ``path`` (``.npz``) atomically."""
+    validate(recording)
+    buf = io.BytesIO()
+    np.savez_compressed(buf, metadata=np.array(json.dumps(recording.metadata)),
+                        time=recording.time, sequence=recording.sequence,
+                        control=recording.control, robot_pose=recording.robot_pose,
+                        ball_xy=recording.ball_xy)
+    return write_atomic(path, buf.getvalue())
+
+
+def load(path: str | os.PathLike) -> Recording:
+    """Read and validate a recording; :class:`RecordingError` (one line) if it is unusable."""
+    path = Path(path)
+    if not path.is_file():
+        raise RecordingError(f"{path}: no such recording")
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            keys = set(npz.files)
+            missing = {"metadata", "time", "sequence", "control", "robot_pose",
+                       "ball_xy"} - keys
+            if "metadata" in missing:
+                raise RecordingError(f"{path}: not a sysid recording (no 'metadata' entry)")
+            metadata = json.loads(str(npz["metadata"]))
+            _check_header(metadata, path)
+            if missing:
+                raise RecordingError(f"{path}: missing entries {sorted(missing)}")
+            arrays = {k: npz[k] for k in ("time", "sequence", "control", "robot_pose",
+                                          "ball_xy")}
+    except RecordingError:
+        raise
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as e:
+        reason = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise RecordingError(f"{path}: unreadable or truncated recording ({reason})") from None
+    rec = Recording(metadata["kind"], metadata, arrays["time"].astype(float),
+                    arrays["sequence"].astype(np.int64), arrays["control"].astype(float),
+                    arrays["robot_pose"].astype(float), arrays["ball_xy"].astype(float))
+    try:
+        validate(rec)
+    except RecordingError as e:
+        raise RecordingError(f"{path}: {e}") from None
+    return rec
+
+
+def _check_header(metadata: Any, where: Any = "recording") -> None:
+    if not isinstance(metadata, dict):
+        raise RecordingError(f"{where}: metadata is not a JSON object")
+    if metadata.get("format") != FORMAT:
+        raise RecordingError(f"{where}: format {metadata.get('format')!r} is not {FORMAT!r}")
+    if metadata.get("version") != VERSION:
+        raise RecordingError(f"{where}: format version {metadata.get('version')!r} is not "
+                             f"supported (this reader reads version {VERSION})")
+    if metadata.get("kind") not in KINDS:
+        raise RecordingError(f"{where}: kind {metadata.get('kind')!r} is not one of {KINDS}")
+
+
+def validate(rec: Recording) -> None:
+    """Check the schema; raise :class:`RecordingError` with the first problem found."""
+    md = rec.metadata
+    _check_header(md)
+    n = len(rec.time)
+    shapes = {"time": (n,), "sequence": (n,), "control": (n, 2), "robot_pose": (n, 3),
+              "ball_xy": (n, 2)}
+    for key, shape in shapes.items():
+        if getattr(rec, key).shape != shape:
+            raise RecordingError(f"'{key}' has shape {getattr(rec, key).shape}, expected {shape}")
+    if n == 0:
+        raise RecordingError("the recording has no samples")
+    seqs = md.get("sequences")
+    if not isinstance(seqs, list) or not seqs:
+        raise RecordingError("metadata has no 'sequences' list")
+    rate = md.get("sample_rate_hz")
+    if not isinstance(rate, int | float) or not rate > 0:
+        raise RecordingError(f"sample_rate_hz must be positive, got {rate!r}")
+    if not np.all(np.isfinite(rec.time)) or not np.all(np.isfinite(rec.control)):
+        raise RecordingError("'time' and 'control' must be finite")
+    if np.any(np.diff(rec.sequence) < 0) or rec.sequence[0] != 0 \
+            or np.any(np.diff(rec.sequence) > 1):
+        raise RecordingError("'sequence' must count 0, 1, ... in contiguous blocks")
+    if rec.sequence[-1] != len(seqs) - 1:
+        raise RecordingError(f"{rec.sequence[-1] + 1} sequences in the table but "
+                             f"{len(seqs)} in the metadata (truncated?)")
+    measured = rec.robot_pose if rec.kind == "wheels" else rec.ball_xy
+    what = "robot_pose" if rec.kind == "wheels" else "ball_xy"
+    for i, meta in enumerate(seqs):
+        rows = rec.sequence == i
+        t = rec.time[rows]
+        if len(t) < 3:
+            raise RecordingError(f"sequence {i} has {len(t)} samples (at least 3 needed)")
+        if t[0] != 0.0 or np.any(np.diff(t) <= 0):
+            raise RecordingError(f"sequence {i}: time must start at 0 and strictly increase")
+        if not np.all(np.isfinite(measured[rows])):
+            raise RecordingError(f"sequence {i}: '{what}' has non-finite values")
+        if not isinstance(meta, dict) or not isinstance(meta.get("robots"), dict) \
+                or MEASURED_ROBOT not in meta["robots"]:
+            raise RecordingError(f"sequence {i}: metadata needs 'robots' with {MEASURED_ROBOT!r}")
+        for name, pose in meta["robots"].items():
+            if not (isinstance(pose, list) and len(pose) == 3):
+                raise RecordingError(f"sequence {i}: robot {name!r} pose must be [x, y, heading]")
+        if rec.kind == "ball" and meta.get("ball_spin") not in BALL_SPINS:
+            raise RecordingError(f"sequence {i}: ball_spin must be one of {BALL_SPINS}")
+        if rec.kind == "wheels" and np.any(rec.control[rows][0] != 0.0):
+            raise RecordingError(f"sequence {i}: a wheels sequence must start at rest "
+                                 "(zero command on its first sample)")
