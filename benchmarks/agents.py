@@ -1,0 +1,104 @@
+"""Per-tick cost of the controllers against raw physics, in one run.
+
+    python benchmarks/agents.py [--rounds 7] [--seconds 10] [--ally learning]
+                                [--opponent opponent_balanced] [--json]
+
+Each round plays ``--seconds`` of a 3 vs 3 game through the environment, timing only the
+two teams' ``act`` and ``observe`` calls (six robots: operator, attacker, defender and
+three opponents; the runner's ``team_view`` is not counted), and records the wheel
+commands. It then replays those commands from the same start on a bare ``MjData`` with
+``mj_step`` (16 substeps per 60 Hz tick) and times that. The figure is the median over
+rounds of controller time per tick / raw physics time per tick (target <= 0.10).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+
+import mujoco
+import numpy as np
+
+from irss_mj import agents, tasks
+from irss_mj.agents.observation import team_view
+
+
+def one_round(env, ally, opponent, steps: int, seed: int) -> dict:
+    p = env.physics
+    n_ally = env.task.scene.n_ally
+    n_opp = env.task.scene.n_opponent
+    ally.reset(n_ally, seed)
+    opponent.reset(n_opp, seed + 1)
+    ts = env.reset()
+    m = p.model.ptr
+    start = mujoco.MjData(m)
+    mujoco.mj_copyData(start, m, p.data.ptr)
+    actions = np.zeros((steps, n_ally + n_opp, 2))
+    t_ally = t_opp = 0.0
+    for k in range(steps):
+        av = team_view(ts.observation, "ally", n_ally)
+        ov = team_view(ts.observation, "opponent", n_ally)
+        t0 = time.perf_counter()
+        actions[k, :n_ally] = ally.act(av)
+        t1 = time.perf_counter()
+        actions[k, n_ally:] = opponent.act(ov)
+        t2 = time.perf_counter()
+        ts = env.step(actions[k])
+        av = team_view(ts.observation, "ally", n_ally)
+        ov = team_view(ts.observation, "opponent", n_ally)
+        reward = ts.reward or 0.0
+        t3 = time.perf_counter()
+        for team, view, sign in ((ally, av, 1.0), (opponent, ov, -1.0)):
+            observe = getattr(team, "observe", None)
+            if observe is not None:
+                observe(view, sign * reward)
+        t4 = time.perf_counter()
+        t_ally += (t1 - t0) + (t4 - t3)  # observe of both teams charged to the ally
+        t_opp += t2 - t1
+    n_sub = int(round(env.control_timestep() / p.timestep()))
+    d = start
+    index = p.layout.ctrl
+    t0 = time.perf_counter()
+    for a in actions:
+        d.ctrl[index] = a
+        mujoco.mj_step(m, d, n_sub)
+    raw = time.perf_counter() - t0
+    return {"ally_us": t_ally / steps * 1e6, "opponent_us": t_opp / steps * 1e6,
+            "raw_us": raw / steps * 1e6, "ratio": (t_ally + t_opp) / raw}
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--rounds", type=int, default=7)
+    parser.add_argument("--seconds", type=float, default=10.0, help="simulated s per round")
+    parser.add_argument("--ally", default="learning")
+    parser.add_argument("--opponent", default="opponent_balanced")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args(argv)
+    env = tasks.load("match", random=0, game_seconds=args.seconds + 1.0)
+    limits = agents.DriveLimits.from_geometry(env.physics.robot_geometry)
+    ally = agents.make_team(args.ally, limits)
+    opponent = agents.make_team(args.opponent, limits)
+    steps = int(round(args.seconds * 60))
+    rounds = [one_round(env, ally, opponent, steps, seed=r) for r in range(args.rounds)]
+    result = {"ally": args.ally, "opponent": args.opponent, "rounds": args.rounds,
+              "ticks_per_round": steps,
+              **{key: statistics.median(r[key] for r in rounds)
+                 for key in ("ally_us", "opponent_us", "raw_us", "ratio")}}
+    if hasattr(ally, "memory_bytes"):
+        result["qtable_bytes"] = ally.memory_bytes()
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"controllers per tick: {args.ally} {result['ally_us']:.1f} us, "
+              f"{args.opponent} {result['opponent_us']:.1f} us; raw physics "
+              f"{result['raw_us']:.1f} us per tick")
+        print(f"controllers / raw physics (median of {args.rounds}): {result['ratio']:.3f} "
+              "(target <= 0.10)")
+    return result
+
+
+if __name__ == "__main__":
+    main()
