@@ -24,6 +24,14 @@ sysdeps:
 	      echo "warning: could not install Mesa EGL; offscreen rendering will be skipped"; \
 	  else echo "note: Mesa EGL missing and not root; offscreen rendering will be skipped"; fi; \
 	fi
+	@# Xvfb for the `irss-mj play` test (the viewer needs an X display).
+	@if ! command -v xvfb-run >/dev/null; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+	      xvfb xauth >/dev/null) || \
+	      echo "warning: could not install Xvfb; the play test will be skipped"; \
+	  else echo "note: Xvfb missing and not root; the play test will be skipped"; fi; \
+	fi
 
 demo: $(STAMP) sysdeps
 	$(VENV)/bin/irss-mj match --seconds 120 --seed 0 --out $(OUT) --progress

@@ -15,7 +15,9 @@ from irss_mj.commands import UsageError
 EXIT_USAGE = 2
 
 #: Subcommand name -> module in irss_mj.commands (with add_parser(sub) and run(args)).
-COMMANDS = {"match": "irss_mj.commands.match"}
+COMMANDS = {"match": "irss_mj.commands.match",
+            "render": "irss_mj.commands.render",
+            "play": "irss_mj.commands.play"}
 
 
 class _Parser(argparse.ArgumentParser):
