@@ -6,7 +6,7 @@ from irss_mj import tasks
 
 
 def test_two_minutes_of_random_commands_stay_stable():
-    env = tasks.load("match", random=3, game_seconds=120.0)
+    env = tasks.load("match", random=3, game_seconds=120.0, sensing="ideal")
     rng = np.random.default_rng(3)
     ts = env.reset()
     p = env.physics

@@ -21,6 +21,7 @@ from dm_env import specs
 
 from irss_mj.field import FIELD, TEAMS, FieldGeometry, Team, kickoff_positions, other_team
 from irss_mj.scene import SceneConfig, build_model, robot_names
+from irss_mj.tasks.observers import Observer, SensingConfig
 
 CONTROL_TIMESTEP_S = 1.0 / 60.0  #: 60 Hz control, the camera rate of MiroSot systems
 
@@ -256,13 +257,16 @@ class Soccer(base.Task):
       possession_radius_m: a team possesses the ball while its nearest robot's centre is
         within this distance of the ball's and nearer than any opponent.
       kickoff_jitter_m: random offset of every robot at kickoff (from the task's seed).
+      sensing: ``"physical"`` (default: robot poses from the magnetic pose system, the ball
+        from an overhead camera; see :mod:`irss_mj.tasks.observers`) or ``"ideal"`` (the
+        true state), or a full :class:`SensingConfig`.
       random: seed or ``np.random.RandomState``.
     """
 
     def __init__(self, n_ally: int = 3, n_opponent: int = 3, game_seconds: float = 120.0,
                  free_ball_seconds: float = 10.0, stuck_distance_m: float = 0.05,
                  possession_radius_m: float = 0.09, kickoff_jitter_m: float = 0.01,
-                 random=None) -> None:
+                 sensing: str | SensingConfig = "physical", random=None) -> None:
         if not (np.isfinite(game_seconds) and game_seconds > 0):
             raise ValueError(f"game_seconds must be positive, got {game_seconds!r}")
         if not free_ball_seconds > 0:
@@ -275,6 +279,8 @@ class Soccer(base.Task):
         self.possession_radius_m = float(possession_radius_m)
         self.kickoff_jitter_m = float(kickoff_jitter_m)
         self.names = robot_names(n_ally, n_opponent)
+        self.sensing = sensing if isinstance(sensing, SensingConfig) else SensingConfig(sensing)
+        self.observer: Observer | None = None
         self.stats = GameStats()
         self._reward = 0.0
 
@@ -294,6 +300,7 @@ class Soccer(base.Task):
         physics.data.ctrl[:] = 0.0
         physics.forward()
         self._pose_at = None
+        self.observer.reset(physics)
         self._stuck_anchor = np.zeros(2)
         self._stuck_since = physics.data.time
 
@@ -313,6 +320,7 @@ class Soccer(base.Task):
         physics.set_ball(spot)
         physics.forward()
         self._pose_at = None
+        self.observer.reset(physics)
         self.stats.free_balls += 1
         self._stuck_anchor = spot.copy()
         self._stuck_since = physics.data.time
@@ -323,6 +331,8 @@ class Soccer(base.Task):
         self._reward = 0.0
         self._last_touch: int | None = None
         self._shot_counted = True
+        if self.observer is None:  # built once: the sensor's calibration is a power-up step
+            self.observer = Observer(physics, self.sensing, seed=int(self.random.randint(2**31)))
         self.kickoff(physics, TEAMS[int(self.random.randint(2))])
 
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
@@ -332,6 +342,7 @@ class Soccer(base.Task):
 
     def before_step(self, action, physics: Physics) -> None:
         physics.set_wheel_commands(action)
+        self.observer.begin_step(physics)
 
     def check_faults(self, physics: Physics) -> tuple[str, str] | None:
         """``(kind, detail)`` of what is wrong with the state, or None.
@@ -400,6 +411,7 @@ class Soccer(base.Task):
         self.stats.ball_time[half] += dt
         self._pose_at = (physics.data.time, pose)  # reused by get_observation
         self._update_possession(physics, pose, ball, dt)
+        self.observer.end_step(physics)
         if np.hypot(*(ball - self._stuck_anchor)) > self.stuck_distance_m:
             self._stuck_anchor = ball
             self._stuck_since = physics.data.time
@@ -443,12 +455,19 @@ class Soccer(base.Task):
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
         obs = collections.OrderedDict()
-        cached = getattr(self, "_pose_at", None)
-        fresh = cached is not None and cached[0] == physics.data.time
-        obs["robot_pose"] = cached[1].copy() if fresh else physics.robot_pose()
-        obs["robot_velocity"] = physics.robot_velocity()
-        obs["ball_position"] = physics.ball_position()
-        obs["ball_velocity"] = physics.ball_velocity()
+        if self.observer is not None and not self.observer.ideal:
+            o = self.observer
+            obs["robot_pose"] = o.robot_pose.copy()
+            obs["robot_velocity"] = o.robot_velocity.copy()
+            obs["ball_position"] = o.ball_position.copy()
+            obs["ball_velocity"] = o.ball_velocity.copy()
+        else:
+            cached = getattr(self, "_pose_at", None)
+            fresh = cached is not None and cached[0] == physics.data.time
+            obs["robot_pose"] = cached[1].copy() if fresh else physics.robot_pose()
+            obs["robot_velocity"] = physics.robot_velocity()
+            obs["ball_position"] = physics.ball_position()
+            obs["ball_velocity"] = physics.ball_velocity()
         obs["score"] = np.array([self.stats.goals["ally"], self.stats.goals["opponent"]],
                                 dtype=np.float64)
         obs["time_left"] = np.array([max(self.game_seconds - physics.data.time, 0.0)])

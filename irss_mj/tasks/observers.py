@@ -1,0 +1,131 @@
+"""What the tasks observe: the true state (``"ideal"``) or the sensed one (``"physical"``).
+
+Physical sensing, as on the real system:
+
+* robots: the magnetic pose system of :mod:`irss_mj.sensing`. The host switches one MFG
+  coil on per 1 ms slot; each slot's fix is taken at the slot's true time, so the true
+  robot pose is interpolated inside the control step (cubic Hermite between the poses and
+  velocities at its two ends, which is exact to well under a micrometre for these
+  robots), and the per-robot Kalman filters run at each fix's own time. The coil
+  geometry is read from the model's ``coil_left``/``coil_right`` sites.
+* the ball: an overhead camera at 60 Hz with 1 mm noise and one frame of latency
+  (:mod:`irss_mj.sensing.camera`; the paper does not say how the ball was tracked).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from irss_mj.sensing import FrontEnd, MagneticPoseSensor, TrackerConfig
+from irss_mj.sensing.camera import BallCamera, BallCameraConfig
+
+SENSING_MODES = ("physical", "ideal")
+
+
+@dataclasses.dataclass(frozen=True)
+class SensingConfig:
+    """Sensing of a task. ``frontend`` defaults to :class:`FrontEnd` with the number of
+    robots and the coil geometry taken from the model."""
+
+    mode: str = "physical"
+    frontend: FrontEnd | None = None
+    tracker: TrackerConfig | None = None
+    camera: BallCameraConfig | None = None
+
+    def __post_init__(self) -> None:
+        if self.mode not in SENSING_MODES:
+            raise ValueError(f"unknown sensing {self.mode!r}; choose one of "
+                             f"{', '.join(SENSING_MODES)}")
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+class Observer:
+    """Turns the physics state into the observed robot and ball state, once per step."""
+
+    def __init__(self, physics, config: SensingConfig, seed: int) -> None:
+        self.config = config
+        self.ideal = config.mode == "ideal"
+        if self.ideal:
+            return
+        m = physics.model.ptr
+        prefix = physics.layout.names[0] + "/"
+        left, right = m.site(prefix + "coil_left").pos, m.site(prefix + "coil_right").pos
+        base = config.frontend or FrontEnd()
+        frontend = dataclasses.replace(
+            base, n_robots=physics.n_robots,
+            coil_spacing_m=float(abs(left[1] - right[1])), coil_height_m=float(left[2]))
+        rng = np.random.default_rng(seed)
+        self.sensor = MagneticPoseSensor(frontend=frontend, tracker=config.tracker,
+                                         seed=int(rng.integers(2**31)))
+        self.coil_offsets = frontend.coil_offsets  # (2, 3) body frame, left then right
+        self.camera = BallCamera(config.camera, frame_s=1 / 60, seed=int(rng.integers(2**31)))
+        self._start = None
+
+    # ---- called by the task ------------------------------------------------------------
+    def reset(self, physics) -> None:
+        """The robots and the ball were placed (kickoff, free ball): start from there."""
+        if self.ideal:
+            return
+        t = float(physics.data.time)
+        pose = physics.robot_pose()
+        self.sensor.reset(pose, t)
+        self.camera.reset(physics.ball_position())
+        self.robot_pose = pose
+        self.robot_velocity = np.zeros_like(pose)
+        self.ball_position = physics.ball_position()
+        self.ball_velocity = np.zeros(2)
+        self._start = None
+
+    def begin_step(self, physics) -> None:
+        if self.ideal:
+            return
+        self._start = (float(physics.data.time), physics.robot_pose(),
+                       physics.robot_velocity())
+
+    def end_step(self, physics) -> None:
+        """Measure every slot of the control step just taken; update the estimates."""
+        if self.ideal or self._start is None:
+            return
+        t0, p0, v0 = self._start
+        t1 = float(physics.data.time)
+        p1, v1 = physics.robot_pose(), physics.robot_velocity()  # vx, vy (world), turn rate
+        times, robot, coil = self.sensor.slot_schedule(t0, t1)
+        if len(times):
+            xyz = self._coil_positions(times, robot, coil, t0, t1, p0, v0, p1, v1)
+            self.sensor.step(times, robot, coil, xyz, t_now=t1)
+        x, _ = self.sensor.states(t1)
+        ok = np.isfinite(x[:, 0]) & self.sensor.tracker.initialized
+        # A robot whose track is (re)starting keeps its last estimate.
+        self.robot_pose = np.where(ok[:, None], x[:, :3], self.robot_pose)
+        vel = np.stack([x[:, 3] * np.cos(x[:, 2]), x[:, 3] * np.sin(x[:, 2]), x[:, 4]], axis=1)
+        self.robot_velocity = np.where(ok[:, None], vel, self.robot_velocity)
+        self.ball_position, self.ball_velocity = self.camera.observe(physics.ball_position())
+
+    # ---- helpers -----------------------------------------------------------------------
+    def _coil_positions(self, times, robot, coil, t0, t1, p0, v0, p1, v1) -> np.ndarray:
+        """True coil centres (N, 3) at the slot times: Hermite-interpolated robot poses."""
+        h = t1 - t0
+        s = ((times - t0) / h)[:, None]
+        s2, s3 = s * s, s * s * s
+        a0, a1 = 2 * s3 - 3 * s2 + 1, -2 * s3 + 3 * s2
+        b0, b1 = s3 - 2 * s2 + s, s3 - s2
+        q0, q1 = p0[robot], p1[robot].copy()
+        q1[:, 2] = q0[:, 2] + _wrap(q1[:, 2] - q0[:, 2])  # unwrap the heading across the step
+        pose = a0 * q0 + a1 * q1 + h * (b0 * v0[robot] + b1 * v1[robot])
+        d = self.coil_offsets[coil]
+        c, sn = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+        return np.stack([pose[:, 0] + c * d[:, 0] - sn * d[:, 1],
+                         pose[:, 1] + sn * d[:, 0] + c * d[:, 1], d[:, 2]], axis=1)
+
+    @property
+    def counters(self) -> dict:
+        """Slots measured, slots with no usable fix, and filter restarts."""
+        if self.ideal:
+            return {}
+        return {"slots": self.sensor.n_slots, "lost_slots": self.sensor.n_lost,
+                "restarts": self.sensor.n_restarts}
