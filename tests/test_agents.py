@@ -305,7 +305,7 @@ def test_each_action_reaches_its_completion_in_a_scripted_situation(role, action
             p.set_ball(ball, velocity=v)
             rolled = True
         command = np.zeros((4, 2))
-        command[1] = agents.go_to_point(pose[1:2], target[None], limits, speed=speed)[0]
+        command[1] = agents.go_to_point(pose[1:2], np.array([target]), limits, speed=speed)[0]
         env.step(command)
     assert done_at is not None, f"{role} {action} did not complete in {cfg.limit(action)} s"
 

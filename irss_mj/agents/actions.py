@@ -30,7 +30,7 @@ import math
 import numpy as np
 
 from irss_mj.agents.qlearning import ACTIONS
-from irss_mj.agents.skills import push_targets
+from irss_mj.agents.skills import push_target
 from irss_mj.field import FIELD, FieldGeometry
 
 
@@ -52,73 +52,92 @@ class ActionConfig:
     speed: tuple[tuple[str, float], ...] = (
         ("blocking", 2.0), ("wait_for_pass", 1.6), ("intercept", 2.2), ("guard_the_goal", 1.6))
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_limits", dict(self.time_limit_s))
+        object.__setattr__(self, "_paces", dict(self.speed))
+
     def limit(self, action: str) -> float:
-        return dict(self.time_limit_s)[action]
+        return self._limits[action]
 
     def pace(self, action: str) -> float:
-        return dict(self.speed)[action]
+        return self._paces[action]
 
 
 @dataclasses.dataclass
 class Situation:
-    """One tick of the game seen by a team: what the actions and rule trees need."""
+    """One tick of the game seen by a team: what the actions and rule trees need.
+
+    The arrays feed the state discretisation; the same numbers as Python floats
+    (``own_list``, ``ball_xy`` ...) feed the per-tick geometry, which is cheaper in plain
+    floats for a team's three robots.
+    """
 
     own: np.ndarray  #: (k, 3) poses of the team's robots
     other: np.ndarray  #: (j, 3) poses of the other team's robots
     ball: np.ndarray  #: (2,)
     ball_velocity: np.ndarray  #: (2,)
     human: int  #: index of R_t in ``own``
-    ball_opponent: np.ndarray  #: (2,) O_b's position (the attacked goal if no opponent)
-    human_marker: np.ndarray  #: (2,) O_t's position (likewise)
+    ball_opponent: tuple[float, float]  #: O_b's position (the attacked goal if no opponent)
+    human_marker: tuple[float, float]  #: O_t's position (likewise)
+
+    def __post_init__(self) -> None:
+        self.own_list = self.own.tolist()
+        self.other_list = self.other.tolist()
+        self.ball_xy = (float(self.ball[0]), float(self.ball[1]))
+        self.ball_velocity_xy = (float(self.ball_velocity[0]), float(self.ball_velocity[1]))
+        self.ball_opponent_xy = (float(self.ball_opponent[0]), float(self.ball_opponent[1]))
+        self.human_marker_xy = (float(self.human_marker[0]), float(self.human_marker[1]))
 
 
 def action_target(role: str, action: str, robot: int, s: Situation,
                   config: ActionConfig, geometry: FieldGeometry = FIELD
-                  ) -> tuple[np.ndarray, float]:
-    """Drive target (2,) and pace (m/s) of ``robot`` doing ``action`` in ``role``."""
-    me = s.own[robot]
+                  ) -> tuple[tuple[float, float], float]:
+    """Drive target (x, y) and pace (m/s) of ``robot`` doing ``action`` in ``role``."""
+    x, y, _ = s.own_list[robot]
+    bx, by = s.ball_xy
+    half_length = geometry.half_length
     if action == "intercept":
-        d = math.hypot(s.ball[0] - me[0], s.ball[1] - me[1])
-        ahead = s.ball + s.ball_velocity * min(d / 2.0, config.intercept_lead_s)
-        ahead = np.clip(ahead, [-geometry.half_length, -geometry.half_width],
-                        [geometry.half_length, geometry.half_width])
-        aim = np.array([geometry.half_length + 0.05, 0.0])
-        return push_targets(me[None], ahead, aim)[0], config.pace(action)
+        lead = min(math.hypot(bx - x, by - y) / 2.0, config.intercept_lead_s)
+        vx, vy = s.ball_velocity_xy
+        px = min(max(bx + vx * lead, -half_length), half_length)
+        py = min(max(by + vy * lead, -geometry.half_width), geometry.half_width)
+        return push_target(x, y, px, py, half_length + 0.05, 0.0), config.pace(action)
     if action == "blocking":
-        opp = s.human_marker if role == "attacker" else s.ball_opponent
-        toward = s.own[s.human, :2] if role == "attacker" else np.array(
-            [-geometry.half_length, 0.0])
-        u = toward - opp
-        n = math.hypot(u[0], u[1])
+        if role == "attacker":  # O_t on its way to R_t
+            (ox, oy), (gx, gy) = s.human_marker_xy, s.own_list[s.human][:2]
+        else:  # O_b on its way to the own goal
+            (ox, oy), (gx, gy) = s.ball_opponent_xy, (-half_length, 0.0)
+        ux, uy = gx - ox, gy - oy
+        n = math.hypot(ux, uy)
         step = min(config.block_offset_m, 0.5 * n) / max(n, 1e-9)
-        return opp + step * u, config.pace(action)
+        return (ox + step * ux, oy + step * uy), config.pace(action)
     if action == "wait_for_pass":
-        h = s.own[s.human]
-        x = min(max(h[0] + config.wait_ahead_m, -0.3), geometry.half_length - 0.2)
-        side = h[1] if abs(h[1]) > 0.05 else s.human_marker[1]
-        y = -config.wait_lane_y_m if side > 0 else config.wait_lane_y_m
-        return np.array([x, y]), config.pace(action)
+        hx, hy, _ = s.own_list[s.human]
+        tx = min(max(hx + config.wait_ahead_m, -0.3), half_length - 0.2)
+        side = hy if abs(hy) > 0.05 else s.human_marker_xy[1]
+        ty = -config.wait_lane_y_m if side > 0 else config.wait_lane_y_m
+        return (tx, ty), config.pace(action)
     if action == "guard_the_goal":
-        goal = np.array([-geometry.half_length, 0.0])
-        u = s.ball - goal
-        u = u / max(math.hypot(u[0], u[1]), 1e-9)
-        spot = goal + config.guard_radius_m * u
-        spot[0] = max(spot[0], -geometry.half_length + 0.06)
-        return spot, config.pace(action)
+        ux, uy = bx + half_length, by
+        n = max(math.hypot(ux, uy), 1e-9)
+        tx = max(-half_length + config.guard_radius_m * ux / n, -half_length + 0.06)
+        return (tx, config.guard_radius_m * uy / n), config.pace(action)
     raise ValueError(f"unknown action {action!r}")
 
 
-def action_complete(role: str, action: str, robot: int, s: Situation, target: np.ndarray,
-                    elapsed_s: float, config: ActionConfig) -> bool:
+def action_complete(role: str, action: str, robot: int, s: Situation,
+                    target: tuple[float, float], elapsed_s: float,
+                    config: ActionConfig) -> bool:
     """The completion condition of ``action`` (see the module docstring)."""
     if elapsed_s < config.min_duration_s:
         return False
-    me = s.own[robot]
+    x, y, _ = s.own_list[robot]
+    bx, by = s.ball_xy
     if action == "intercept":
-        return math.hypot(s.ball[0] - me[0], s.ball[1] - me[1]) < config.possession_m
+        return math.hypot(bx - x, by - y) < config.possession_m
     if action == "wait_for_pass":
-        return math.hypot(s.ball[0] - me[0], s.ball[1] - me[1]) < config.receive_radius_m
-    return math.hypot(target[0] - me[0], target[1] - me[1]) < config.reach_m
+        return math.hypot(bx - x, by - y) < config.receive_radius_m
+    return math.hypot(target[0] - x, target[1] - y) < config.reach_m
 
 
 def check_actions(role: str) -> tuple[str, ...]:

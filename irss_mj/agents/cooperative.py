@@ -34,12 +34,18 @@ from collections.abc import Sequence
 import numpy as np
 
 from irss_mj.agents.actions import ActionConfig, Situation, action_complete, action_target
-from irss_mj.agents.motion import DriveLimits, StuckRecovery, go_to_point
+from irss_mj.agents.motion import DriveLimits, StuckRecovery, wheels_toward
 from irss_mj.agents.observation import TeamObservation
 from irss_mj.agents.operator import OperatorStyle, SimulatedOperator
 from irss_mj.agents.qlearning import ACTIONS, LearningConfig, QTable, load_qtables, save_qtables
-from irss_mj.agents.skills import SkillConfig, goal_aim, kick_clear, pass_to, shoot
-from irss_mj.agents.state import StateConfig, attacker_levels, defender_levels, encode, path_clear
+from irss_mj.agents.skills import SkillConfig, goal_aim, push_target
+from irss_mj.agents.state import (
+    StateConfig,
+    attacker_levels,
+    defender_levels,
+    encode,
+    segment_clear,
+)
 from irss_mj.field import FIELD, FieldGeometry
 
 
@@ -96,6 +102,7 @@ class CooperativeTeam:
         self.dt = 1 / 60
         self._front_cos = math.cos(math.radians(self.rules.front_half_angle_deg))
         self._goal = goal_aim(geometry)
+        self._goal_xy = (float(self._goal[0]), float(self._goal[1]))
         self._own_goal = np.array([-geometry.half_length, 0.0])
         #: per game: counts of actions started per role, evaluations, rule-tree skills.
         self.game_log: list[dict] = []
@@ -133,22 +140,26 @@ class CooperativeTeam:
     def act(self, obs: TeamObservation) -> np.ndarray:
         own, other, ball = obs.own_pose, obs.other_pose, obs.ball_position
         self.time_s += self.dt
-        d_ball = np.hypot(own[:, 0] - ball[0], own[:, 1] - ball[1])
-        human = self.operator.select(d_ball)
+        own_list = own.tolist()
+        bx, by = float(ball[0]), float(ball[1])
+        human = self.operator.select([math.hypot(p[0] - bx, p[1] - by) for p in own_list])
         taken = self.robots[human]
         if taken.role is not None:  # the operator took this robot: its action is dropped
             taken.role, taken.action, taken.front = None, -1, False
-        wheels = np.zeros((len(own), 2))
+        wheels = [(0.0, 0.0)] * len(own_list)
         wheels[human] = self.operator.act(own, other, ball)
-        auto = [i for i in range(len(own)) if i != human]
+        auto = [i for i in range(len(own_list)) if i != human]
         if auto:
             s = self._situation(own, other, ball, obs.ball_velocity, human)
-            roles = self._roles(own, auto)
-            targets = np.empty((len(auto), 2))
-            speeds = np.empty(len(auto))
-            for k, i in enumerate(auto):
-                targets[k], speeds[k] = self._decide(i, roles[k], s)
-            wheels[auto] = go_to_point(own[auto], targets, self.limits, speed=speeds)
+            roles = self._roles(own_list, auto)
+            targets, speeds = [], []
+            for i, role in zip(auto, roles, strict=True):
+                target, speed = self._decide(i, role, s)
+                targets.append(target)
+                speeds.append(speed)
+            drive = wheels_toward([own_list[i] for i in auto], targets, speeds, self.limits)
+            for i, w in zip(auto, drive, strict=True):
+                wheels[i] = w
         return self.recovery.apply(own, obs.own_velocity, wheels)
 
     def observe(self, obs: TeamObservation, reward: float) -> None:
@@ -172,17 +183,20 @@ class CooperativeTeam:
     # ---- decisions ---------------------------------------------------------------------
     def _situation(self, own, other, ball, ball_velocity, human) -> Situation:
         if len(other):
-            ob = other[int(np.argmin(np.hypot(other[:, 0] - ball[0], other[:, 1] - ball[1]))), :2]
-            h = own[human]
-            ot = other[int(np.argmin(np.hypot(other[:, 0] - h[0], other[:, 1] - h[1]))), :2]
+            other_list = other.tolist()
+            bx, by = float(ball[0]), float(ball[1])
+            hx, hy = float(own[human, 0]), float(own[human, 1])
+            ob = min(other_list, key=lambda p: (p[0] - bx) ** 2 + (p[1] - by) ** 2)[:2]
+            ot = min(other_list, key=lambda p: (p[0] - hx) ** 2 + (p[1] - hy) ** 2)[:2]
         else:  # nobody to mark: the opponents' stand-in is their empty goal
-            ob = ot = self._goal
-        return Situation(own, other, ball, ball_velocity, human, ob, ot)
+            ob = ot = (float(self._goal[0]), float(self._goal[1]))
+        return Situation(own, other, ball, ball_velocity, human, tuple(ob), tuple(ot))
 
-    def _roles(self, own: np.ndarray, auto: list[int]) -> list[str]:
+    def _roles(self, own: list, auto: list[int]) -> list[str]:
         if len(auto) == 1:
             return ["attacker"]
-        d = [math.hypot(self._goal[0] - own[i, 0], own[i, 1]) for i in auto]
+        gx = float(self._goal[0])
+        d = [math.hypot(gx - own[i][0], own[i][1]) for i in auto]
         current = [self.robots[i].role for i in auto]
         a = 0 if d[0] < d[1] else 1
         if current == ["attacker", "defender"] and d[1] + self.rules.role_margin_m > d[0]:
@@ -191,12 +205,12 @@ class CooperativeTeam:
             a = 1
         return ["attacker", "defender"] if a == 0 else ["defender", "attacker"]
 
-    def _ball_in_front(self, me: np.ndarray, ball: np.ndarray) -> bool:
+    def _ball_in_front(self, me: list, ball: tuple[float, float]) -> bool:
         bx, by = ball[0] - me[0], ball[1] - me[1]
         d = math.hypot(bx, by)
         if d >= self.rules.front_distance_m:
             return False
-        gx, gy = self._goal[0] - me[0], self._goal[1] - me[1]
+        gx, gy = self._goal_xy[0] - me[0], self._goal_xy[1] - me[1]
         return bx * gx + by * gy >= self._front_cos * d * math.hypot(gx, gy)
 
     def _state(self, role: str, i: int, s: Situation) -> int:
@@ -231,21 +245,21 @@ class CooperativeTeam:
     def _rule_skill(self, role: str, i: int, s: Situation) -> str | None:
         """Figs. 4 and 5 with the ball in front: shoot, pass, clear, or None (learned)."""
         width = self.state_config.clear_width_m
-        opponents = s.other[:, :2]
-        h = s.own[s.human]
-        human_ahead = h[0] > s.ball[0] and path_clear(s.ball, h[:2], opponents, width)
+        bx, by = s.ball_xy
+        hx, hy, _ = s.own_list[s.human]
+        human_ahead = hx > bx and segment_clear(bx, by, hx, hy, s.other_list, width)
         if role == "attacker":
-            if path_clear(s.ball, self._goal, opponents, width):
+            if segment_clear(bx, by, self._goal_xy[0], self._goal_xy[1], s.other_list, width):
                 return "shoot"
             return "pass" if human_ahead else None
         return "pass" if human_ahead else "clear"
 
-    def _decide(self, i: int, role: str, s: Situation) -> tuple[np.ndarray, float]:
+    def _decide(self, i: int, role: str, s: Situation) -> tuple[tuple[float, float], float]:
         r = self.robots[i]
-        me = s.own[i]
+        me = s.own_list[i]
         if r.role != role:  # a new role: the action in progress is dropped, not evaluated
             r.role, r.action, r.last = role, -1, None
-        front = self._ball_in_front(me, s.ball)
+        front = self._ball_in_front(me, s.ball_xy)
         if front and not r.front and r.action >= 0:  # the ball came in front: evaluate now
             self._evaluate(r, self._state(role, i, s))
         r.front = front
@@ -254,14 +268,19 @@ class CooperativeTeam:
             if skill != r.skill:
                 self._log["skills"][skill] += 1
             r.skill = skill
-            pose = me[None]
+            sk = self.skills
+            bx, by = s.ball_xy
             if skill == "shoot":
-                t, v = shoot(pose, s.ball, self.skills, self.field)
+                aim, speed = self._goal_xy, sk.shoot_speed
             elif skill == "pass":
-                t, v = pass_to(pose, s.ball, s.own[s.human, :2], self.skills)
-            else:
-                t, v = kick_clear(pose, s.ball, self.skills, self.field)
-            return t[0], float(v[0])
+                aim, speed = s.own_list[s.human][:2], sk.pass_speed
+            else:  # clear: toward the wing of the other half on the ball's side
+                aim = (self.field.half_length, sk.clear_wing_y_m if by >= 0 else
+                       -sk.clear_wing_y_m)
+                speed = sk.clear_speed
+            target = push_target(me[0], me[1], bx, by, aim[0], aim[1], sk.standoff_m,
+                                 sk.through_m)
+            return target, speed
         r.skill = None
         if r.action < 0:
             self._start(r, role, self._state(role, i, s))

@@ -1,14 +1,23 @@
-"""Low-level motion shared by every controller: differential-drive go-to-point.
+"""Low-level motion shared by every controller: differential-drive go-to-point and
+go-to-pose, and stuck recovery.
 
-All functions are vectorised over robots: poses (n, 3) = (x, y, heading), targets (n, 2),
-wheel commands (n, 2) = rim speeds (m/s) of the left and right wheels.
+The public functions are vectorised over robots: poses (n, 3) = (x, y, heading), targets
+(n, 2), wheel commands (n, 2) = rim speeds (m/s) of the left and right wheels.
+:func:`wheels_toward` is the same law as :func:`go_to_point` in plain Python floats: for
+the three robots of a team it is about five times cheaper than the numpy version (numpy's
+per-call overhead dominates arrays of three), so the per-tick paths of the teams use it.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
+
+_PI = math.pi
+_TWO_PI = 2 * math.pi
+_HALF_PI = 0.5 * math.pi
 
 
 def wrap_angle(a: np.ndarray | float) -> np.ndarray:
@@ -68,9 +77,40 @@ def go_to_point(pose: np.ndarray, target: np.ndarray, limits: DriveLimits,
     return unicycle_to_wheels(v, turn_gain * error, limits)
 
 
+def wheels_toward(poses: list, targets: list, speeds: list, limits: DriveLimits,
+                  turn_gain: float = 12.0, slow_radius_m: float = 0.15) -> list:
+    """:func:`go_to_point` (with reverse) for a few robots in Python floats.
+
+    ``poses`` [(x, y, heading)], ``targets`` [(x, y)], ``speeds`` [m/s]; returns
+    [(left, right)] rim speeds within the wheel limit.
+    """
+    vmax, half_track = limits.max_wheel_speed, 0.5 * limits.track_width_m * turn_gain
+    out = []
+    for (x, y, th), (tx, ty), speed in zip(poses, targets, speeds, strict=True):
+        dx, dy = tx - x, ty - y
+        e = (math.atan2(dy, dx) - th + _PI) % _TWO_PI - _PI
+        sign = 1.0
+        if e > _HALF_PI:
+            e, sign = e - _PI, -1.0
+        elif e < -_HALF_PI:
+            e, sign = e + _PI, -1.0
+        v = sign * speed * min(math.hypot(dx, dy) / slow_radius_m, 1.0) * max(math.cos(e), 0.0)
+        out.append(_limit(v - half_track * e, v + half_track * e, vmax))
+    return out
+
+
+def _limit(left: float, right: float, vmax: float) -> tuple[float, float]:
+    """Scale both wheels by one factor so neither exceeds ``vmax`` (the path is kept)."""
+    peak = max(abs(left), abs(right))
+    if peak > vmax:
+        k = vmax / peak
+        return left * k, right * k
+    return left, right
+
+
 class StuckRecovery:
     """Backs a robot off when it pushes without moving (a cube wedged against a wall
-    cannot turn in place). Vectorised over the team's robots.
+    cannot turn in place). One per team; the state is kept per robot.
 
     A robot is stuck when its wheels are commanded above ``min_command`` m/s while its
     body moves slower than ``min_speed`` m/s and turns slower than ``min_turn`` rad/s for
@@ -84,30 +124,34 @@ class StuckRecovery:
         self.patience_s, self.backoff_s = patience_s, backoff_s
         self.min_command, self.min_speed, self.min_turn = min_command, min_speed, min_turn
         self.backoff_speed = backoff_speed
-        self.stuck_time = np.zeros(n_robots)
-        self.backoff_left = np.zeros(n_robots)
-        self.backoff_dir = np.zeros(n_robots)
+        self.stuck_time = [0.0] * n_robots
+        self.backoff_left = [0.0] * n_robots
+        self.backoff_dir = [0.0] * n_robots
 
-    def apply(self, pose: np.ndarray, velocity: np.ndarray, command: np.ndarray) -> np.ndarray:
-        """The commands to send: ``command`` except for robots that are backing off."""
-        speed = np.hypot(velocity[:, 0], velocity[:, 1])
-        pushing = np.max(np.abs(command), axis=1) > self.min_command
-        still = (speed < self.min_speed) & (np.abs(velocity[:, 2]) < self.min_turn)
-        self.stuck_time = np.where(pushing & still & (self.backoff_left <= 0),
-                                   self.stuck_time + self.dt, 0.0)
-        start = self.stuck_time >= self.patience_s
-        if start.any():
-            heading = np.stack([np.cos(pose[:, 2]), np.sin(pose[:, 2])], axis=1)
-            toward_centre = -np.sum(pose[:, :2] * heading, axis=1)
-            self.backoff_dir = np.where(start, np.where(toward_centre >= 0, 1.0, -1.0),
-                                        self.backoff_dir)
-            self.backoff_left = np.where(start, self.backoff_s, self.backoff_left)
-            self.stuck_time[start] = 0.0
-        active = self.backoff_left > 0
-        self.backoff_left = np.maximum(self.backoff_left - self.dt, 0.0)
-        out = command.copy()
-        out[active] = (self.backoff_dir[active] * self.backoff_speed)[:, None]
-        return out
+    def apply(self, pose: np.ndarray, velocity: np.ndarray, command) -> np.ndarray:
+        """The commands to send (n, 2): ``command`` (an array or a list of (left, right))
+        except for robots that are backing off."""
+        # Per robot in Python floats: a team has at most three robots (see module doc).
+        rows = command.tolist() if isinstance(command, np.ndarray) else [list(c) for c in command]
+        for i, (vx, vy, turn) in enumerate(velocity.tolist()):
+            left, right = rows[i]
+            if self.backoff_left[i] > 0:
+                self.stuck_time[i] = 0.0
+            elif (max(abs(left), abs(right)) > self.min_command
+                  and math.hypot(vx, vy) < self.min_speed and abs(turn) < self.min_turn):
+                self.stuck_time[i] += self.dt
+                if self.stuck_time[i] >= self.patience_s:
+                    x, y, th = pose[i].tolist()
+                    toward_centre = -(x * math.cos(th) + y * math.sin(th))
+                    self.backoff_dir[i] = 1.0 if toward_centre >= 0 else -1.0
+                    self.backoff_left[i] = self.backoff_s
+                    self.stuck_time[i] = 0.0
+            else:
+                self.stuck_time[i] = 0.0
+            if self.backoff_left[i] > 0:
+                rows[i] = [self.backoff_dir[i] * self.backoff_speed] * 2
+                self.backoff_left[i] = max(self.backoff_left[i] - self.dt, 0.0)
+        return np.array(rows, dtype=float).reshape(-1, 2)
 
 
 def go_to_pose(pose: np.ndarray, target: np.ndarray, limits: DriveLimits,

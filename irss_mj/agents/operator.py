@@ -24,9 +24,9 @@ import math
 import numpy as np
 
 from irss_mj.agents.motion import DriveLimits
-from irss_mj.agents.skills import SkillConfig, goal_aim, push_targets
-from irss_mj.agents.state import path_clear
-from irss_mj.agents.teleop import stick_toward, teleop_to_wheels
+from irss_mj.agents.skills import SkillConfig, push_target
+from irss_mj.agents.state import segment_clear
+from irss_mj.agents.teleop import stick_wheels
 from irss_mj.field import FIELD, FieldGeometry
 
 
@@ -88,9 +88,9 @@ class SimulatedOperator:
         self.intent = "chase"  #: what it is doing: chase, dribble, shoot or pass
 
     # ---- selection ---------------------------------------------------------------------
-    def select(self, ball_distance: np.ndarray) -> int:
+    def select(self, ball_distance) -> int:
         """The robot it operates, given each own robot's distance to the ball (now)."""
-        nearest = int(np.argmin(ball_distance))
+        nearest = min(range(len(ball_distance)), key=ball_distance.__getitem__)
         st = self.style
         if self.robot < 0 or self.robot >= len(ball_distance):
             self.robot = nearest
@@ -107,50 +107,54 @@ class SimulatedOperator:
         return self.robot
 
     # ---- play --------------------------------------------------------------------------
-    def act(self, own: np.ndarray, other: np.ndarray, ball: np.ndarray) -> np.ndarray:
-        """Wheel commands (2,) for the operated robot (call :meth:`select` first)."""
-        self._seen.append((own, other, ball))
-        seen_own, seen_other, seen_ball = self._seen[0]  # what it saw reaction_s ago
+    def act(self, own: np.ndarray, other: np.ndarray, ball: np.ndarray) -> tuple[float, float]:
+        """Wheel commands (left, right) for the operated robot (call :meth:`select` first).
+
+        Per tick in Python floats (one robot: numpy's call overhead would dominate).
+        """
+        own_list = own.tolist()
+        self._seen.append((own_list, other.tolist(), (float(ball[0]), float(ball[1]))))
+        seen_own, seen_other, (bx, by) = self._seen[0]  # what it saw reaction_s ago
         st, sk, h = self.style, self.skills, self.robot
-        me = seen_own[h]
-        goal = goal_aim(self.field)
-        has_ball = math.hypot(seen_ball[0] - me[0], seen_ball[1] - me[1]) < st.has_ball_m
+        x, y, _ = seen_own[h]
+        gx, gy = self.field.half_length + 0.05, 0.0
+        has_ball = math.hypot(bx - x, by - y) < st.has_ball_m
         if has_ball and not self._had_ball:  # a new possession: decide once to pass or not
             self._pass_intent = bool(self.rng.random() < st.pass_bias)
         self._had_ball = has_ball
         kick = False
+        through = sk.through_m
         if not has_ball:
             self.intent = "chase"
-            target = push_targets(me[None], seen_ball, goal, sk.standoff_m, sk.through_m)[0]
+            aim = (gx, gy)
             speed = 1.6 + 0.6 * st.aggression
         else:
             width = st.clear_width_m * (1.0 - 0.5 * st.aggression)
-            clear = path_clear(seen_ball, goal, seen_other[:, :2], width)
-            mates = [i for i in range(len(seen_own)) if i != h]
+            clear = segment_clear(bx, by, gx, gy, seen_other, width)
+            mates = [p for i, p in enumerate(seen_own) if i != h]
             if mates and (self._pass_intent or not clear):
                 self.intent = "pass"
-                d = [math.hypot(*(seen_own[i, :2] - me[:2])) for i in mates]
-                mate = seen_own[mates[int(np.argmin(d))], :2]
-                target = push_targets(me[None], seen_ball, mate, sk.standoff_m,
-                                      sk.through_m)[0]
+                aim = min(mates, key=lambda p: math.hypot(p[0] - x, p[1] - y))[:2]
                 speed = sk.pass_speed
-            elif math.hypot(goal[0] - seen_ball[0], goal[1] - seen_ball[1]) < (
-                    0.35 + 0.4 * st.aggression):
+            elif math.hypot(gx - bx, gy - by) < 0.35 + 0.4 * st.aggression:
                 self.intent = "shoot"
-                target = push_targets(me[None], seen_ball, goal, sk.standoff_m,
-                                      sk.through_m)[0]
+                aim = (gx, gy)
                 speed = sk.shoot_speed
-                # Press the kick button once lined up: the push point lies past the ball.
-                kick = bool((target - seen_ball) @ (goal - seen_ball) > 0)
             else:
                 self.intent = "dribble"
-                target = push_targets(me[None], seen_ball, goal, sk.standoff_m,
-                                      0.5 * sk.through_m)[0]
+                aim = (gx, gy)
+                through = 0.5 * sk.through_m
                 speed = sk.dribble_speed + 0.6 * st.aggression
-        stick = stick_toward(me[None], target, speed * (0.6 + 0.4 * st.skill))[0]
-        # Slowly varying aim error of an imperfect hand (AR(1), about 0.3 s memory).
-        self._noise = 0.95 * self._noise + 0.31 * self.rng.standard_normal()
+        tx, ty = push_target(x, y, bx, by, aim[0], aim[1], sk.standoff_m, through)
+        if self.intent == "shoot":  # press the kick button once lined up (push point past ball)
+            kick = (tx - bx) * (aim[0] - bx) + (ty - by) * (aim[1] - by) > 0
+        # the stick a person gives: toward the target, easing off within 12 cm
+        dx, dy = tx - x, ty - y
+        d = math.hypot(dx, dy)
+        gain = speed * (0.6 + 0.4 * st.skill) * min(d / 0.12, 1.0) / max(d, 1e-9)
+        # slowly varying aim error of an imperfect hand (AR(1), about 0.3 s memory)
+        self._noise = 0.95 * self._noise + 0.31 * float(self.rng.standard_normal())
         a = (1.0 - st.skill) * 0.5 * self._noise
         c, s = math.cos(a), math.sin(a)
-        stick = np.array([c * stick[0] - s * stick[1], s * stick[0] + c * stick[1]])
-        return teleop_to_wheels(own[h][None], stick[None], self.limits, kick=kick)[0]
+        vx, vy = gain * (c * dx - s * dy), gain * (s * dx + c * dy)
+        return stick_wheels(own_list[h], vx, vy, self.limits, kick=kick)

@@ -10,18 +10,19 @@ shared skills) and gives the other robots fixed jobs:
 * ``opponent_aggressive``: no goalkeeper; a second attacker waits for rebounds ahead of the
   ball, and the chaser runs at full speed.
 
-Vectorised over the team's robots; positions in the team view (the team attacks +x).
+Positions in the team view (the team attacks +x).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
-from irss_mj.agents.motion import DriveLimits, StuckRecovery, go_to_point
+from irss_mj.agents.motion import DriveLimits, StuckRecovery, wheels_toward
 from irss_mj.agents.observation import TeamObservation
-from irss_mj.agents.skills import goal_aim, push_targets
+from irss_mj.agents.skills import goal_aim, push_target
 from irss_mj.field import FIELD, FieldGeometry
 
 
@@ -62,6 +63,7 @@ class OpponentTeam:
         self.style = style
         self.field = geometry
         self._aim = goal_aim(geometry)
+        self._aim_xy = (float(self._aim[0]), float(self._aim[1]))
         margin = 0.0375 + 0.005  # a robot's half-size plus 5 mm off the walls
         self._lo = np.array([-geometry.half_length + margin, -geometry.half_width + margin])
         self._hi = -self._lo
@@ -74,48 +76,52 @@ class OpponentTeam:
         if n_robots > 1:
             speeds.append(st.keeper_speed if st.keeper else st.support_speed)
         speeds += [st.support_speed] * max(n_robots - 2, 0)
-        self._speeds = np.array(speeds[:n_robots])
+        self._speeds = speeds[:n_robots]
 
     def act(self, obs: TeamObservation) -> np.ndarray:
-        pose, ball = obs.own_pose, obs.ball_position
+        # Per tick in Python floats: numpy's call overhead dominates arrays of three.
+        pose = obs.own_pose.tolist()
+        bx, by = float(obs.ball_position[0]), float(obs.ball_position[1])
         n = len(pose)
         st, half_length = self.style, self.field.half_length
-        d = np.hypot(pose[:, 0] - ball[0], pose[:, 1] - ball[1])
+        d = [math.hypot(p[0] - bx, p[1] - by) for p in pose]
         # Job order: chaser first (nearest the ball), then keeper (nearest the own goal).
-        order = np.argsort(d)
-        jobs = np.empty(n, dtype=int)  # jobs[robot] = 0 chaser, 1 keeper/second, 2 support
+        order = sorted(range(n), key=d.__getitem__)
         if n > 1 and st.keeper:
-            keeper = int(np.argmin(pose[:, 0]))
-            if keeper == order[0]:  # the keeper chases only when no one else is nearer
-                keeper = int(order[1]) if pose[order[0], 0] > -half_length + 0.25 else keeper
+            keeper = min(range(n), key=lambda i: pose[i][0])
+            if keeper == order[0] and pose[keeper][0] > -half_length + 0.25:
+                keeper = order[1]  # out of its area and nearest the ball: it chases
             rest = [i for i in order if i != keeper]
-            ranking = [rest[0], keeper] + rest[1:]
+            ranking = [rest[0], keeper, *rest[1:]]
         else:
-            ranking = list(order)
-        jobs[ranking] = np.minimum(np.arange(n), 2)
-        targets = np.empty((n, 2))
-        targets[jobs == 0] = push_targets(pose[jobs == 0], ball, self._aim)
-        gy = np.clip(ball[1], -self.field.half_goal_width, self.field.half_goal_width)
-        keeper_spot = np.array([-half_length + 0.06, gy])
-        lane = -0.3 if ball[1] > 0 else 0.3
+            ranking = order
+        lane = -0.3 if by > 0 else 0.3
         if st.support == "trail":
-            support = np.array([np.clip(ball[0] - st.support_offset_m, -0.5, 0.4), lane])
+            support = (min(max(bx - st.support_offset_m, -0.5), 0.4), lane)
         elif st.support == "defend":
-            u = ball - np.array([-half_length, 0.0])
-            u = u / max(np.hypot(u[0], u[1]), 1e-9)
-            support = np.array([-half_length, 0.0]) + 0.35 * u
+            ux, uy = bx + half_length, by
+            k = 0.35 / max(math.hypot(ux, uy), 1e-9)
+            support = (-half_length + k * ux, k * uy)
         else:  # rebound: ahead of the ball, toward the goal it attacks
-            support = np.array([np.clip(ball[0] + st.support_offset_m, -0.2, half_length - 0.2),
-                                0.5 * lane])
-        second = keeper_spot if st.keeper else support
-        targets[jobs == 1] = second
-        targets[jobs == 2] = support
-        # The third robot of an aggressive team trails instead of doubling the rebound.
-        if not st.keeper and n > 2:
-            targets[jobs == 2] = [np.clip(ball[0] - st.support_offset_m, -0.5, 0.4), -lane]
-        np.clip(targets, self._lo, self._hi, out=targets)
-        command = go_to_point(pose, targets, self.limits, speed=self._speeds[jobs])
-        return self.recovery.apply(pose, obs.own_velocity, command)
+            support = (min(max(bx + st.support_offset_m, -0.2), half_length - 0.2), 0.5 * lane)
+        if st.keeper:
+            gw = self.field.half_goal_width
+            second = (-half_length + 0.06, min(max(by, -gw), gw))
+            third = support
+        else:  # the third robot of a keeper-less team trails instead of doubling up
+            second = support
+            third = (min(max(bx - st.support_offset_m, -0.5), 0.4), -lane)
+        (lo_x, lo_y), (hi_x, hi_y) = self._lo.tolist(), self._hi.tolist()
+        targets, speeds = [None] * n, [0.0] * n
+        for job, i in enumerate(ranking):
+            if job == 0:
+                t = push_target(pose[i][0], pose[i][1], bx, by, self._aim_xy[0], self._aim_xy[1])
+            else:
+                t = second if job == 1 else third
+            targets[i] = (min(max(t[0], lo_x), hi_x), min(max(t[1], lo_y), hi_y))
+            speeds[i] = self._speeds[min(job, len(self._speeds) - 1)]
+        command = wheels_toward(pose, targets, speeds, self.limits)
+        return self.recovery.apply(obs.own_pose, obs.own_velocity, command)
 
 
 def opponent_factory(style: str):

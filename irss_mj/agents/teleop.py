@@ -8,16 +8,19 @@ and turns toward the commanded direction while it moves (slower when badly align
 Kick: a dash at full rim speed in the commanded direction while the button is held (the
 robots have no kicker; they strike the ball with their face).
 
-Vectorised over robots: poses (n, 3), commands (n, 2), kick (n,).
+:func:`teleop_to_wheels` is vectorised over robots: poses (n, 3), commands (n, 2), kick
+(n,); :func:`stick_wheels` is the same mapping for one robot in Python floats (the
+per-tick path of the simulated operator, where numpy's call overhead would dominate).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
-from irss_mj.agents.motion import DriveLimits, unicycle_to_wheels, wrap_angle
+from irss_mj.agents.motion import DriveLimits, _limit, unicycle_to_wheels, wrap_angle
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,3 +61,23 @@ def stick_toward(pose: np.ndarray, target: np.ndarray, speed: np.ndarray | float
     dist = np.hypot(delta[:, 0], delta[:, 1])
     gain = np.asarray(speed) * np.clip(dist / slow_radius_m, 0.0, 1.0) / np.maximum(dist, 1e-9)
     return delta * gain[:, None]
+
+
+def stick_wheels(pose: tuple[float, float, float], vx: float, vy: float, limits: DriveLimits,
+                 kick: bool = False, turn_gain: float = 12.0,
+                 dead_zone: float = 0.02) -> tuple[float, float]:
+    """:func:`teleop_to_wheels` for one robot: (left, right) rim speeds."""
+    x, y, th = pose
+    vmax = limits.max_wheel_speed
+    speed = vmax if kick else min(math.hypot(vx, vy), vmax)
+    if speed <= dead_zone:
+        return 0.0, 0.0
+    e = (math.atan2(vy, vx) - th + math.pi) % (2 * math.pi) - math.pi
+    sign = 1.0
+    if e > 0.5 * math.pi:
+        e, sign = e - math.pi, -1.0
+    elif e < -0.5 * math.pi:
+        e, sign = e + math.pi, -1.0
+    v = sign * speed * max(math.cos(e), 0.0) ** 2
+    h = 0.5 * limits.track_width_m * turn_gain * e
+    return _limit(v - h, v + h, vmax)
