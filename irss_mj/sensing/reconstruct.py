@@ -97,13 +97,20 @@ def locate_batch(
     n_iter: int = 8,
     tol_m: float = 1e-6,
     min_peak_V: float | None = None,
+    max_rms: float = 3.0,
+    start_xy: np.ndarray | None = None,
 ) -> LocateResult:
     """Coil positions from many slots' calibrated signals ``sx`` (N, nx), ``sy`` (N, ny).
 
     ``mask_x``/``mask_y`` mark usable channels (e.g. ``Calibration.ok_x``).  ``window`` wires
     of each family around the start enter Gauss-Newton (11 wires = +-10 cm = +-3.3 h keeps
     >99 % of the Fisher information).  A slot whose largest |V| is below ``min_peak_V``
-    (default 30 % of the nominal peak) saw no coil and comes back with ``ok = False``.
+    (default 30 % of the nominal peak) saw no coil and comes back with ``ok = False``; so
+    does a fit whose residual RMS exceeds ``max_rms`` sigma (a coil beyond the last wire,
+    e.g. inside a goal, pulls the fit to a wrong place: RMS 4-15 there, below 1.7 for every
+    good fix over 6000 noisy slots).  ``start_xy`` (N, 2), optional: where finite, the fit
+    starts there (e.g. a tracker's predicted coil position) instead of at the linear start;
+    a slot whose fit from there fails is fitted again from the linear start.
     """
     fe = frontend or FrontEnd()
     grid = grid or fe.grid
@@ -127,8 +134,15 @@ def locate_batch(
     seen = peak >= min_peak
 
     theta = np.empty((n, 4))
-    theta[:, 0] = _ls_start(sx, grid.x_positions, mx, h)
-    theta[:, 1] = _ls_start(sy, grid.y_positions, my, h)
+    given = np.zeros(n, bool)
+    if start_xy is not None:
+        start_xy = np.asarray(start_xy, float).reshape(n, 2)
+        given = np.all(np.isfinite(start_xy), axis=1)
+        theta[given, :2] = start_xy[given]
+    cold = ~given
+    if cold.any():
+        theta[cold, 0] = _ls_start(sx[cold], grid.x_positions, mx, h)
+        theta[cold, 1] = _ls_start(sy[cold], grid.y_positions, my, h)
     theta[:, 2] = fe.coil_height_m
     theta[:, 3] = 1.0
     xlim, ylim = grid.x_extent_m, grid.y_extent_m
@@ -171,7 +185,15 @@ def locate_batch(
         & (theta[:, 1] > ylim[0]) & (theta[:, 1] < ylim[1])
     )
     ok = seen & inside & np.all(np.isfinite(theta), axis=1) & (theta[:, 3] > 0.5)
-    ok &= theta[:, 3] < 2.0
+    ok &= (theta[:, 3] < 2.0) & (rms < max_rms)
+    retry = given & seen & ~ok
+    if retry.any():  # a wrong prediction must not lock a coil out: refit from the data alone
+        again = locate_batch(
+            sx[retry], sy[retry], grid, frontend=fe, mask_x=mx, mask_y=my, window=window,
+            n_iter=n_iter, tol_m=tol_m, min_peak_V=min_peak_V, max_rms=max_rms,
+        )
+        theta[retry, :4] = np.c_[again.xy, again.z, again.scale]
+        cov[retry], rms[retry], ok[retry] = again.cov, again.rms, again.ok
     return LocateResult(theta[:, :2].copy(), cov, theta[:, 2].copy(), theta[:, 3].copy(), rms, ok)
 
 

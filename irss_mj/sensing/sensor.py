@@ -1,10 +1,12 @@
-"""The whole magnetic pose pipeline for a team of robots: slots -> ADC -> fixes -> poses.
+"""The whole magnetic pose pipeline for a team of robots: slots -> fixes -> poses.
 
 The caller (a task) asks :meth:`MagneticPoseSensor.slot_schedule` which coil is on at which
 time inside the coming physics interval, evaluates the true coil centres at those instants
 (interpolating the pose inside the physics step) and hands them to :meth:`step`, which
-simulates the front end, locates every slot's coil in one vectorised call and runs the
-batched EKF at each fix's own time.
+makes every slot's coil fix in one vectorised call and runs the batched EKF at each fix's
+own time.  Two fix models: ``"surrogate"`` (the default) draws each fix from the
+estimator's tabulated error covariance (:mod:`irss_mj.sensing.surrogate`);
+``"adc"`` simulates the front end and runs :func:`locate_batch` on the wire voltages.
 """
 
 from __future__ import annotations
@@ -12,18 +14,27 @@ from __future__ import annotations
 import numpy as np
 
 from .frontend import Calibration, FrontEnd
-from .reconstruct import locate_batch, pose_from_coils
-from .tracking import BatchTracker, TrackerConfig
+from .reconstruct import LocateResult, locate_batch, pose_from_coils
+from .surrogate import fix_table
+from .tracking import BatchTracker, TrackerConfig, coil_measurement, unicycle_predict
 
-__all__ = ["MagneticPoseSensor"]
+__all__ = ["FIX_MODELS", "MagneticPoseSensor"]
+
+FIX_MODELS = ("surrogate", "adc")
 
 
 class MagneticPoseSensor:
     """Simulated MFG coil / buried-wire pose sensor with per-robot EKF tracking.
 
-    ``frontend`` sets the hardware (and ``n_robots``); ``calibrate`` runs the front end's
-    calibration once at construction (as the real system would at power-up); ``seed`` makes
-    every noise draw reproducible.  A robot's filter starts from its first left/right pair
+    ``frontend`` sets the hardware (and ``n_robots``); ``seed`` makes every noise draw
+    reproducible.  ``fix_model="surrogate"`` (default) draws each coil fix as the true
+    centre plus Gaussian noise with the ADC estimator's covariance at that place, tabulated
+    once per front end (dead and saturated channels masked, radio drops and the no-fix
+    region beyond the last wires reproduced); ``fix_model="adc"`` runs the signal-level
+    pipeline (front end, calibration, Gauss-Newton fit), about 20x slower.  ``calibrate``
+    runs the front end's calibration at construction (as the real system would at power-up;
+    the ADC model uses it, the surrogate models a calibrated board and calibrates only if
+    :attr:`calibration` is read).  A robot's filter starts from its first left/right pair
     of fixes (see ``_try_start``), or from :meth:`reset`; after ``max_consecutive_rejects``
     gated fixes in a row, or when over 30 % of its recent fixes were gated, it restarts.
     """
@@ -35,17 +46,40 @@ class MagneticPoseSensor:
         seed: int = 0,
         calibrate: bool = True,
         max_consecutive_rejects: int = 8,
+        fix_model: str = "surrogate",
     ):
+        if fix_model not in FIX_MODELS:
+            raise ValueError(f"fix_model must be one of {FIX_MODELS}, got {fix_model!r}")
         self.frontend = fe = frontend or FrontEnd()
+        self.fix_model = fix_model
         self.rng = np.random.default_rng(seed)
-        grid = fe.grid
-        self.calibration = fe.calibrate(self.rng) if calibrate else Calibration.identity(grid)
+        self._calibrate = calibrate
+        self._calibration: Calibration | None = None
+        if fix_model == "adc":
+            self._calibration = self._make_calibration(self.rng)
+            self.table = None
+        else:
+            self._cal_seed = seed
+            self.table = fix_table(fe)
         self.tracker = BatchTracker(fe.n_robots, fe.coil_offsets, tracker)
         self.max_consecutive_rejects = max_consecutive_rejects
         self._recent = np.full((fe.n_robots, 3, 4), np.nan)  # last fixes (t, coil, x, y)
         self.n_slots = 0
         self.n_lost = 0  # slots with no usable fix (radio loss, fit failure, off the grid)
         self.n_restarts = 0
+        self._cache: tuple | None = None  # ((t, tracker version), x, P) of the last estimate
+
+    def _make_calibration(self, rng: np.random.Generator) -> Calibration:
+        fe = self.frontend
+        return fe.calibrate(rng) if self._calibrate else Calibration.identity(fe.grid)
+
+    @property
+    def calibration(self) -> Calibration:
+        """The board's channel calibration (the surrogate computes it on first use, from its
+        own random stream, so reading it does not change the fixes)."""
+        if self._calibration is None:
+            self._calibration = self._make_calibration(np.random.default_rng([self._cal_seed, 7]))
+        return self._calibration
 
     @property
     def n_robots(self) -> int:
@@ -68,15 +102,30 @@ class MagneticPoseSensor:
         p0 = np.diag([1e-6, 1e-6, 1e-4, cfg.init_v_std**2 * 0.01, cfg.init_omega_std**2 * 0.01])
         self.tracker.init_robot(np.arange(self.n_robots), x0, t, p0)
         self._recent[:] = np.nan
+        self._cache = None
 
-    def measure_fixes(self, coil_xyz: np.ndarray):
-        """Front end + calibration + vectorised locate for a batch of slots (N, 3)."""
+    def measure_fixes(self, coil_xyz: np.ndarray, start_xy: np.ndarray | None = None):
+        """Coil fixes (a :class:`LocateResult`) for a batch of slots' true centres (N, 3).
+
+        Surrogate: truth + tabulated noise.  ADC: front end + calibration + vectorised
+        locate, starting Gauss-Newton from ``start_xy`` (N, 2) where it is finite (the
+        tracker's predicted coil position) instead of the linear start.
+        """
         fe = self.frontend
-        sx, sy = fe.measure(coil_xyz, self.rng)
-        cx, cy = self.calibration.correct(sx, sy)
+        xyz = np.asarray(coil_xyz, float).reshape(-1, 3)
+        n = len(xyz)
+        if self.fix_model == "surrogate":
+            xy, cov, ok = self.table.draw(xyz[:, :2], self.rng)
+            if fe.drop_prob > 0:
+                ok &= self.rng.random(n) >= fe.drop_prob
+            one = np.ones(n)
+            return LocateResult(xy, cov, xyz[:, 2].copy(), one, one, ok)
+        sx, sy = fe.measure(xyz, self.rng)
+        cal = self.calibration
+        cx, cy = cal.correct(sx, sy)
         return locate_batch(
-            cx, cy, fe.grid, frontend=fe, mask_x=self.calibration.ok_x,
-            mask_y=self.calibration.ok_y,
+            cx, cy, fe.grid, frontend=fe, mask_x=cal.ok_x, mask_y=cal.ok_y,
+            start_xy=start_xy,
         )
 
     def step(
@@ -101,11 +150,23 @@ class MagneticPoseSensor:
         if t_now is None:
             t_now = float(t.max()) if len(t) else float(self.tracker.t.max())
         if len(t):
+            self._cache = None
             self._fuse(t, ri, ci, xyz)
         return self.poses(t_now)
 
+    def _predicted_coils(self, t, ri, ci) -> np.ndarray | None:
+        """Tracker's predicted coil (x, y) (N, 2) at the slots (NaN for robots not tracked)."""
+        trk = self.tracker
+        if not trk.initialized[ri].any():
+            return None
+        x, _, _ = unicycle_predict(trk.x[ri], np.maximum(t - trk.t[ri], 0.0), trk.cfg)
+        zp, _ = coil_measurement(x, trk.coil_offsets[ci])
+        zp[~trk.initialized[ri]] = np.nan
+        return zp
+
     def _fuse(self, t, ri, ci, xyz) -> None:
-        fix = self.measure_fixes(xyz)
+        start = self._predicted_coils(t, ri, ci) if self.fix_model == "adc" else None
+        fix = self.measure_fixes(xyz, start)
         self.n_slots += len(t)
         self.n_lost += int((~fix.ok).sum())
         ok = fix.ok
@@ -152,13 +213,22 @@ class MagneticPoseSensor:
         self.n_restarts += 1
         hist[:] = np.nan
 
+    def _estimate(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        key = (float(t), self.tracker.version)
+        c = self._cache
+        if c is None or c[0] != key:
+            x, p = self.tracker.estimate(key[0])
+            self._cache = c = (key, x, p)
+        return c[1], c[2]
+
     def poses(self, t: float) -> np.ndarray:
         """Current pose estimates (n_robots, 3) predicted to time ``t``."""
-        x, _ = self.tracker.estimate(t)
+        x, _ = self._estimate(t)
         out = x[:, :3].copy()
         out[~self.tracker.initialized] = np.nan
         return out
 
     def states(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Full filter states (n_robots, 5) and covariances predicted to time ``t``."""
-        return self.tracker.estimate(t)
+        x, p = self._estimate(t)
+        return x.copy(), p.copy()

@@ -257,6 +257,44 @@ def _floor_r(r: np.ndarray, floor: float) -> np.ndarray:
     return r + floor**2 * np.eye(DIM_Z)
 
 
+_EYE_FLAT = np.eye(DIM_X).ravel()
+_HALF_PI = np.array([0.0, 0.5 * np.pi])
+_POWERS = np.array([1.0, 2.0, 3.0])
+_SIGN = np.array([-1.0, 1.0])
+_ADJ = np.array([[1.0, -1.0], [-1.0, 1.0]])
+
+
+def _predict_basis(cfg: TrackerConfig) -> np.ndarray:
+    """(14, 50) map from the predict features to (F - I, Q) flattened (see ``_round``).
+
+    Features (``_predict_all``): [v dt c, v dt s, dt c, dt s, v dt^2 c, v dt^2 s, dt, dt^2,
+    dt^3, dt^3 cc, dt^3 cs, dt^3 sc, dt^3 ss, dt^2 c, dt^2 s] with (c, s) of the midpoint
+    heading; the entries are those of :func:`unicycle_predict`.
+    """
+    b = np.zeros((15, 2, DIM_X, DIM_X))
+    fm, qm = b[:, 0], b[:, 1]
+    fm[1, 0, 2] = -1.0  # -v dt s
+    fm[2, 0, 3] = 1.0  # c dt
+    fm[5, 0, 4] = -0.5  # -v dt^2 s / 2
+    fm[0, 1, 2] = 1.0  # v dt c
+    fm[3, 1, 3] = 1.0  # s dt
+    fm[4, 1, 4] = 0.5  # v dt^2 c / 2
+    fm[6, 2, 4] = 1.0  # dt
+    qa, qw = cfg.q_accel, cfg.q_alpha
+    qm[6, 0, 0] = qm[6, 1, 1] = cfg.q_pos
+    qm[6, 3, 3] = qa
+    qm[6, 4, 4] = qw
+    qm[7, 2, 4] = qm[7, 4, 2] = qw / 2
+    qm[8, 2, 2] = qw / 3
+    qm[9, 0, 0] = qa / 3
+    qm[10, 0, 1] = qa / 3
+    qm[11, 1, 0] = qa / 3
+    qm[12, 1, 1] = qa / 3
+    qm[13, 0, 3] = qm[13, 3, 0] = qa / 2
+    qm[14, 1, 3] = qm[14, 3, 1] = qa / 2
+    return b.reshape(15, 50)
+
+
 class BatchTracker:
     """The same EKF for ``n`` robots at once, pure numpy (the tasks' tracker).
 
@@ -282,10 +320,13 @@ class BatchTracker:
         self.consecutive_rejects = np.zeros(n, int)
         self.reject_rate = np.zeros(n)  # exponential average over the last ~10 fixes
         self._gate = self.cfg.gate_chi2
+        self._basis = _predict_basis(self.cfg)
+        self.version = 0  # bumped by every change of the filters (for callers' caches)
 
     def init_robot(self, i, x0: np.ndarray, t0, p0: np.ndarray | None = None) -> None:
         """(Re)start robots ``i`` at states ``x0`` (k, 5) and times ``t0``."""
         i = np.atleast_1d(i)
+        self.version += 1
         self.x[i] = x0
         self.P[i] = self.cfg.initial_covariance() if p0 is None else p0
         self.t[i] = t0
@@ -295,6 +336,7 @@ class BatchTracker:
 
     def predict(self, i: np.ndarray, t: np.ndarray) -> None:
         """Propagate robots ``i`` (distinct) to times ``t``."""
+        self.version += 1
         dt = np.asarray(t, float) - self.t[i]
         if np.any(dt < -1e-12):
             raise ValueError("cannot predict backwards")
@@ -308,6 +350,7 @@ class BatchTracker:
     def update(self, i: np.ndarray, coil: np.ndarray, z: np.ndarray, r: np.ndarray) -> np.ndarray:
         """Fuse fixes ``z`` (k, 2), covariances ``r`` (k, 2, 2) of coils ``coil`` of robots ``i``
         (distinct, already predicted to the fix times).  Returns the accepted mask (k,)."""
+        self.version += 1
         x, p = self.x[i], self.P[i]
         r = _floor_r(np.asarray(r, float), self.cfg.r_floor_m)
         zp, h = coil_measurement(x, self.coil_offsets[coil])
@@ -338,26 +381,113 @@ class BatchTracker:
     def process(
         self, t: np.ndarray, i: np.ndarray, coil: np.ndarray, z: np.ndarray, r: np.ndarray
     ) -> np.ndarray:
-        """Apply a batch of fixes (any order) at their own times; returns accepted mask."""
+        """Apply a batch of fixes (any order) at their own times; returns accepted mask.
+
+        Round-parallel: round k holds the k-th fix (in time order) of every robot that has
+        one; each round is one predict + update of all ``n`` robots at once on (n, 5, 5)
+        arrays (robots without a fix in the round predict over dt = 0, which leaves them
+        unchanged, and are masked out of the update), with the 2 x 2 innovation inverted in
+        closed form.  The same equations as :meth:`predict` + :meth:`update` and filterpy's
+        sequential EKF (tested within 1e-9); the covariance update is ``P - K S K^T`` (equal
+        to the Joseph form for the optimal gain), symmetrised.
+        """
         t = np.asarray(t, float)
         i = np.asarray(i, int)
         coil = np.asarray(coil, int)
-        acc = np.zeros(len(t), bool)
-        if len(t) == 0:
+        nf = len(t)
+        acc = np.zeros(nf, bool)
+        if nf == 0:
             return acc
+        if np.min(t - self.t[i]) < -1e-12:
+            raise ValueError("cannot predict backwards")
+        self.version += 1
+        z = np.asarray(z, float)
+        r = np.asarray(r, float)
         order = np.lexsort((t, i))  # grouped by robot, in time order
         i_sorted = i[order]
         first = np.r_[True, i_sorted[1:] != i_sorted[:-1]]
         starts = np.flatnonzero(first)
-        rank = np.arange(len(order)) - np.repeat(starts, np.diff(np.r_[starts, len(order)]))
-        for k in range(int(rank.max()) + 1):
-            sel = order[rank == k]
-            self.predict(i[sel], t[sel])
-            acc[sel] = self.update(i[sel], coil[sel], z[sel], r[sel])
+        rank = np.arange(nf) - np.repeat(starts, np.diff(np.r_[starts, nf]))
+        n_rounds = int(rank.max()) + 1
+        # scatter the fixes into (round, robot) tables; absent entries are inactive
+        n = self.n
+        slot = np.full((n_rounds, n), -1)
+        slot[rank, i_sorted] = order
+        active = slot >= 0
+        safe = np.where(active, slot, 0)
+        tt = t[safe]
+        z_all = z[safe]
+        r_all = r[safe] + self.cfg.r_floor_m**2 * np.eye(DIM_Z)
+        d_all = self.coil_offsets[coil[safe]]
+        for k in range(n_rounds):
+            a = active[k]
+            tk = np.where(a, tt[k], self.t)
+            ok = self._round(tk - self.t, a, d_all[k], z_all[k], r_all[k])
+            self.t = np.maximum(self.t, tk)
+            acc[slot[k, a]] = ok[a]
         return acc
+
+    def _predict_all(self, dt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """States and covariances of all n robots predicted over ``dt`` (n,) (no commit).
+
+        :func:`unicycle_predict`'s equations with F = I + G @ B_F and Q = G @ B_Q from one
+        feature matrix G (few array operations: this runs several times per control tick).
+        """
+        x = self.x
+        th, v, om = x[:, 2], x[:, 3], x[:, 4]
+        omdt = om * dt
+        phi = th + 0.5 * omdt
+        u = np.cos(phi[:, None] - _HALF_PI)  # (cos, sin) of the midpoint heading
+        dtp = dt[:, None] ** _POWERS  # dt, dt^2, dt^3
+        vdt = (v * dt)[:, None]
+        vu = vdt * u
+        uu = (u[:, :, None] * u[:, None, :]).reshape(-1, 4) * dtp[:, 2:3]
+        feat = np.concatenate(
+            [vu, dtp[:, :1] * u, vu * dtp[:, :1], dtp, uu, dtp[:, 1:2] * u], axis=1
+        )
+        fq = feat @ self._basis
+        f = (fq[:, :25] + _EYE_FLAT).reshape(-1, DIM_X, DIM_X)
+        xp = x.copy()
+        xp[:, :2] += vu
+        xp[:, 2] = (th + omdt + np.pi) % (2 * np.pi) - np.pi
+        pp = f @ self.P @ f.transpose(0, 2, 1) + fq[:, 25:].reshape(-1, DIM_X, DIM_X)
+        return xp, pp
+
+    def _round(self, dt, active, d, z, r) -> np.ndarray:
+        """One predict (over ``dt`` (n,)) + gated update of all n robots; ``active`` (n,)
+        marks robots that have a fix ``z`` (n, 2) of the coil at body offset ``d`` (n, 2)
+        with floored covariance ``r`` (n, 2, 2).  Returns the gate's accept mask (n,)."""
+        cfg = self.cfg
+        xp, pp = self._predict_all(dt)
+        # ---- update: h(x) = p + R(theta) d, H = [I2 | dh/dtheta | 0 0]
+        u = np.cos(xp[:, 2:3] - _HALF_PI)  # (cos, sin) theta
+        rot = u * d[:, :1] + u[:, ::-1] * _SIGN * d[:, 1:]  # R(theta) d = (rx, ry)
+        hcol = rot[:, ::-1] * _SIGN  # dh/dtheta = (-ry, rx)
+        y = z - xp[:, :2] - rot
+        pht = pp[:, :, :2] + pp[:, :, 2:3] * hcol[:, None, :]  # P H^T (n, 5, 2)
+        sm = pht[:, :2, :] + hcol[:, :, None] * pht[:, 2:3, :] + r
+        det = sm[:, 0, 0] * sm[:, 1, 1] - sm[:, 0, 1] * sm[:, 1, 0]
+        si = sm[:, ::-1, ::-1] * (_ADJ / det[:, None, None])  # closed-form 2 x 2 inverse
+        siy = (si @ y[:, :, None])[:, :, 0]
+        d2 = (y * siy).sum(axis=1)
+        xn = xp + (pht @ siy[:, :, None])[:, :, 0]
+        xn[:, 2] = (xn[:, 2] + np.pi) % (2 * np.pi) - np.pi
+        pn = pp - (pht @ si) @ pht.transpose(0, 2, 1)  # P - K S K^T, K = P H^T S^-1
+        pn = 0.5 * (pn + pn.transpose(0, 2, 1))
+        # ---- gate, commit
+        good = d2 <= self._gate
+        apply = active & good
+        rej = active & ~good
+        self.x = np.where(apply[:, None], xn, xp)
+        pp = 0.5 * (pp + pp.transpose(0, 2, 1))
+        keep = np.where(rej[:, None, None], pp * cfg.reject_inflation, pp)
+        self.P = np.where(apply[:, None, None], pn, keep)
+        self.reject_rate = np.where(active, 0.9 * self.reject_rate + 0.1 * rej, self.reject_rate)
+        self.n_accepted += apply
+        self.n_rejected += rej
+        self.consecutive_rejects = np.where(apply, 0, self.consecutive_rejects + rej)
+        return good
 
     def estimate(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """States (n, 5) and covariances predicted to time ``t`` without changing the filter."""
-        dt = np.maximum(float(t) - self.t, 0.0)
-        xn, f, q = unicycle_predict(self.x, dt, self.cfg)
-        return xn, f @ self.P @ np.swapaxes(f, 1, 2) + q
+        return self._predict_all(np.maximum(float(t) - self.t, 0.0))

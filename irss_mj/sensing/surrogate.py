@@ -1,0 +1,147 @@
+"""Statistically equivalent fast coil fixes: truth plus Gaussian noise of the estimator's bound.
+
+The signal-level pipeline (front end -> calibration -> :func:`locate_batch`) reaches the
+Cramer-Rao bound of its wire window and is unbiased wherever a coil can go (see
+docs/sensing.md).  So a fix can be drawn instead of computed:
+
+    fix = p_true + e,   e ~ N(0, eta^2 C(p_true)),
+
+with ``C`` the bound of the configured front end (the same 11 + 11 wire window, nuisance
+height and gain, and channel mask as ``locate_batch``; dead and saturated channels
+removed) tabulated once per front end on a 5 mm grid and interpolated bilinearly, and
+``eta`` the measured efficiency of the estimator (RMS error / bound).  A slot gives no fix
+where the ADC pipeline gives none: a dropped radio command (``drop_prob``), or a fix outside
+the region where the noise-free ADC pipeline succeeds (found once per front end by probing
+its edges, e.g. inside a goal beyond the last wire).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from functools import lru_cache
+
+import numpy as np
+
+from .frontend import FrontEnd
+from .reconstruct import _model, _window, locate_batch
+
+__all__ = ["EFFICIENCY", "FixTable", "fix_table"]
+
+#: RMS error of the ADC pipeline's fixes over the windowed bound (measured over 20000
+#: calibrated fixes across the field: 0.999 in x, 1.003 in y; over the full-grid CRLB it is
+#: 1.01, the 11-wire window's information loss).  The surrogate's noise is scaled by it.
+EFFICIENCY = 1.0
+#: Table spacing (m): the bound ripples by +-5 % with the 20 mm wire pitch; bilinear
+#: interpolation at 5 mm follows it within 0.5 %.
+TABLE_STEP_M = 0.005
+_WINDOW = 11
+
+
+@dataclass(frozen=True)
+class FixTable:
+    """Covariance of one coil fix tabulated over the field, and where fixes exist.
+
+    ``x`` (nx,), ``y`` (ny,) node coordinates (m); ``cov`` (nx, ny, 3): the (xx, xy, yy)
+    entries of the fix covariance (m^2, efficiency included); ``region``: (x_lo, x_hi,
+    y_lo, y_hi), the open box outside which the ADC pipeline gives no fix.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    cov: np.ndarray
+    region: tuple[float, float, float, float]
+
+    def lookup(self, xy: np.ndarray) -> np.ndarray:
+        """Bilinearly interpolated (xx, xy, yy) covariance entries (N, 3) at ``xy`` (N, 2)."""
+        x0, y0 = self.x[0], self.y[0]
+        step = self.x[1] - self.x[0]
+        fx = np.clip((xy[:, 0] - x0) / step, 0.0, len(self.x) - 1.000001)
+        fy = np.clip((xy[:, 1] - y0) / step, 0.0, len(self.y) - 1.000001)
+        ix = fx.astype(np.intp)
+        iy = fy.astype(np.intp)
+        ax = (fx - ix)[:, None]
+        ay = (fy - iy)[:, None]
+        c = self.cov
+        return (
+            (1 - ax) * ((1 - ay) * c[ix, iy] + ay * c[ix, iy + 1])
+            + ax * ((1 - ay) * c[ix + 1, iy] + ay * c[ix + 1, iy + 1])
+        )
+
+    def draw(self, xy: np.ndarray, rng: np.random.Generator):
+        """Fixes (N, 2), covariances (N, 2, 2) and ok (N,) for true coil centres ``xy``."""
+        c = self.lookup(xy)
+        a = np.sqrt(c[:, 0])
+        b = c[:, 1] / a
+        d = np.sqrt(np.maximum(c[:, 2] - b * b, 0.0))
+        n = rng.standard_normal((len(xy), 2))
+        fix = np.empty((len(xy), 2))
+        fix[:, 0] = xy[:, 0] + a * n[:, 0]
+        fix[:, 1] = xy[:, 1] + b * n[:, 0] + d * n[:, 1]
+        cov = c[:, [0, 1, 1, 2]].reshape(-1, 2, 2)
+        x_lo, x_hi, y_lo, y_hi = self.region
+        ok = (fix[:, 0] > x_lo) & (fix[:, 0] < x_hi) & (fix[:, 1] > y_lo) & (fix[:, 1] < y_hi)
+        return fix, cov, ok
+
+
+def _usable(fe: FrontEnd) -> tuple[np.ndarray, np.ndarray]:
+    good = np.ones(fe.grid.n_channels, bool)
+    good[list(fe.dead_channels) + list(fe.saturated_channels)] = False
+    return good[: fe.grid.nx], good[fe.grid.nx :]
+
+
+def window_covariance(xy: np.ndarray, fe: FrontEnd) -> np.ndarray:
+    """Bound (N, 2, 2) on a fix from the 11 + 11 wires ``locate_batch`` fits around ``xy``
+    (nuisance height and common gain, usable channels only, true channel gains)."""
+    grid = fe.grid
+    p = np.c_[xy, np.full(len(xy), fe.coil_height_m)]
+    ix = _window(p[:, 0], grid.x_positions, _WINDOW)
+    iy = _window(p[:, 1], grid.y_positions, _WINDOW)
+    f, g = _model(p, grid, ix, iy, fe.moment_vector)
+    k_v = fe.gain_V_per_V * fe.omega
+    jac = np.concatenate([k_v * g, (k_v * f)[..., None]], axis=2)
+    mx, my = _usable(fe)
+    gains = fe.channel_gains()
+    w = np.concatenate([mx[ix] * gains[ix] ** 2, my[iy] * gains[grid.nx + iy] ** 2], axis=1)
+    info = np.einsum("nk,nki,nkj->nij", w, jac, jac) / fe.sigma_V**2
+    return np.linalg.inv(info)[:, :2, :2]
+
+
+def _edge(fe: FrontEnd, axis: int, sign: int) -> float:
+    """Outermost coordinate along ``axis`` (0: x, 1: y) towards ``sign`` up to which the
+    noise-free ADC pipeline still fixes a coil on the field's centre line (1 mm steps)."""
+    grid = fe.grid
+    lim = (grid.x_extent_m, grid.y_extent_m)[axis]
+    end = lim[1] if sign > 0 else lim[0]
+    s = end - sign * np.arange(0.0, 0.05, 0.001)  # from the grid's end inwards
+    pos = np.zeros((len(s), 3))
+    pos[:, axis] = s
+    pos[:, 2] = fe.coil_height_m
+    ideal = replace(fe, gain_error_rms=0.0, offset_rms_V=0.0, drop_prob=0.0)
+    sx, sy = ideal.ideal(pos)
+    mx, my = _usable(fe)
+    sx = np.where(mx, sx, 0.0)
+    sy = np.where(my, sy, 0.0)
+    res = locate_batch(sx, sy, frontend=fe, mask_x=mx, mask_y=my)
+    good = res.ok & (np.abs(res.xy[:, axis] - s) < 1e-4)
+    first = int(np.argmax(good)) if good.any() else len(s) - 1
+    return float(s[first] + sign * 0.0005)  # halfway to the first failing probe
+
+
+@lru_cache(maxsize=16)
+def fix_table(fe: FrontEnd) -> FixTable:
+    """The fix table of front end ``fe`` (computed once per configuration and cached)."""
+    key = replace(fe, drop_prob=0.0)  # radio loss does not change the table
+    if key != fe:
+        return fix_table(key)
+    grid = fe.grid
+    (xl, xh), (yl, yh) = grid.x_extent_m, grid.y_extent_m
+    x = np.arange(xl, xh + 0.5 * TABLE_STEP_M, TABLE_STEP_M)
+    y = np.arange(yl, yh + 0.5 * TABLE_STEP_M, TABLE_STEP_M)
+    gx, gy = np.meshgrid(x, y, indexing="ij")
+    xy = np.c_[gx.ravel(), gy.ravel()]
+    cov = np.concatenate([window_covariance(xy[k : k + 8192], fe)
+                          for k in range(0, len(xy), 8192)])
+    cov *= EFFICIENCY**2
+    ent = np.stack([cov[:, 0, 0], cov[:, 0, 1], cov[:, 1, 1]], axis=1).reshape(len(x), len(y), 3)
+    region = (_edge(fe, 0, -1), _edge(fe, 0, 1), _edge(fe, 1, -1), _edge(fe, 1, 1))
+    return FixTable(x, y, ent, region)
