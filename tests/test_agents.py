@@ -313,4 +313,5 @@ def test_each_action_reaches_its_completion_in_a_scripted_situation(role, action
 @pytest.fixture(scope="module")
 def match_2v2():
     from irss_mj import tasks
-    return tasks.load("match_2v2", random=0, game_seconds=30.0, free_ball_seconds=30.0)
+    return tasks.load("match_2v2", random=0, game_seconds=30.0, free_ball_seconds=30.0,
+                      sensing="ideal")

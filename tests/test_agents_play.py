@@ -14,7 +14,7 @@ from irss_mj.match import play_match
 @pytest.fixture(scope="module")
 def one_v_one():
     return tasks.load("match", n_ally=1, n_opponent=1, random=0, game_seconds=60.0,
-                      free_ball_seconds=60.0)
+                      free_ball_seconds=60.0, sensing="ideal")
 
 
 @pytest.mark.parametrize("heading_deg", [0, 90, 180, -135, 37])
@@ -116,7 +116,7 @@ def test_style_schedule_changes_the_operator_between_games():
 
 @pytest.mark.parametrize("opponent", agents.OPPONENT_NAMES)
 def test_learning_team_plays_games_against_every_opponent(opponent):
-    env = tasks.load("match", random=3, game_seconds=8.0)
+    env = tasks.load("match", random=3, game_seconds=8.0, sensing="ideal")
     team = agents.make_team("learning")
     for game in range(2):
         result = play_match(env, team, agents.make_team(opponent), seed=game)
@@ -139,7 +139,7 @@ def test_learning_team_plays_full_two_minute_games(opponent):
 
 
 def test_two_v_two_operator_and_attacker_only():
-    env = tasks.load("match_2v2", random=1, game_seconds=6.0)
+    env = tasks.load("match_2v2", random=1, game_seconds=6.0)  # sensed poses
     team = agents.make_team("learning")
     play_match(env, team, agents.make_team("opponent_defensive"), seed=1)
     assert sum(team.game_log[-1]["started"]["defender"]) == 0
@@ -148,7 +148,7 @@ def test_two_v_two_operator_and_attacker_only():
 
 def test_seeded_games_are_reproducible():
     def run():
-        env = tasks.load("match", random=5, game_seconds=6.0)
+        env = tasks.load("match", random=5, game_seconds=6.0, sensing="ideal")
         team = agents.make_team("learning")
         r = play_match(env, team, agents.make_team("opponent_aggressive"), seed=9)
         states, q, _ = team.tables["defender"].items()
@@ -160,7 +160,7 @@ def test_seeded_games_are_reproducible():
 
 
 def test_baseline_does_not_learn():
-    env = tasks.load("match", random=2, game_seconds=6.0)
+    env = tasks.load("match", random=2, game_seconds=6.0, sensing="ideal")
     team = agents.make_team("baseline")
     play_match(env, team, agents.make_team("scripted"), seed=0)
     assert len(team.tables["attacker"]) == 0 and len(team.tables["defender"]) == 0
