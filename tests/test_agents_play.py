@@ -201,3 +201,39 @@ def test_cli_bad_team_or_qtable_is_one_line_and_exit_2(tmp_path, capsys, args, n
     assert cli.main(["match", "--seconds", "1", *args]) == 2
     err = capsys.readouterr().err.strip()
     assert needle in err and "\n" not in err and "Traceback" not in err
+
+
+def test_go_to_pose_arrives_at_the_pose(one_v_one):
+    env = one_v_one
+    p = env.physics
+    env.reset()
+    p.set_robot_poses([[-0.4, -0.3, 2.5], [0.6, 0.55, 0.0]])
+    p.set_ball([0.6, -0.5])
+    p.forward()
+    limits = agents.DriveLimits.from_geometry(p.robot_geometry)
+    target = np.array([[0.1, 0.2, np.pi / 2]])
+    for _ in range(150):  # 2.5 s
+        command = np.zeros((2, 2))
+        command[0] = agents.go_to_pose(p.robot_pose()[:1], target, limits, speed=1.0)[0]
+        env.step(command)
+    pose = p.robot_pose()[0]
+    assert np.hypot(*(pose[:2] - target[0, :2])) < 0.03
+    error = (pose[2] - target[0, 2] + np.pi / 2) % np.pi - np.pi / 2  # either face
+    assert abs(error) < np.radians(15)
+
+
+def test_team_commands_stay_inside_the_wheel_limits():
+    rng = np.random.default_rng(7)
+    limits = agents.DriveLimits(max_wheel_speed=1.5)
+    for name in ("learning", "baseline", *agents.OPPONENT_NAMES):
+        team = agents.make_team(name, limits)
+        team.reset(3, seed=0)
+        for _ in range(60):
+            own = np.column_stack([rng.uniform(-0.7, 0.7, (3, 2)), rng.uniform(-4, 4, 3)])
+            other = np.column_stack([rng.uniform(-0.7, 0.7, (3, 2)), rng.uniform(-4, 4, 3)])
+            obs = agents.TeamObservation("ally", own, rng.normal(0, 0.3, (3, 3)), other,
+                                         np.zeros((3, 3)), rng.uniform(-0.7, 0.7, 2),
+                                         rng.normal(0, 1, 2), (0, 0), 60.0)
+            wheels = team.act(obs)
+            assert wheels.shape == (3, 2)
+            assert np.all(np.abs(wheels) <= 1.5 + 1e-9), name
