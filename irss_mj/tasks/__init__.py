@@ -44,3 +44,4 @@ def register(name: str, factory: Callable[..., control.Environment]) -> None:
 
 __all__ = ["CONTROL_TIMESTEP_S", "Physics", "RobotGeometry", "Soccer", "TASKS", "load",
            "register"]
+from irss_mj.tasks import cases  # noqa: E402, F401  (registers case1, case2)

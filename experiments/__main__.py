@@ -1,0 +1,30 @@
+"""``python -m experiments NAME --out DIR [--seed N] [--seeds K] [--games N] [--resume]
+[--quick]``: run one experiment (``--help`` lists them)."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from experiments import EXPERIMENTS
+from experiments._common import add_common_arguments, run_experiment
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m experiments",
+                                     description="Reproduce the paper's experiments (section "
+                                                 "4) and the studies beyond it.")
+    sub = parser.add_subparsers(dest="name", required=True, metavar="NAME")
+    modules = {}
+    for name, module_name in EXPERIMENTS.items():
+        module = importlib.import_module(module_name)
+        modules[name] = module
+        p = sub.add_parser(name, help=module.HELP, description=module.HELP)
+        add_common_arguments(p, module)
+    args = parser.parse_args(argv)
+    return run_experiment(modules[args.name], args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

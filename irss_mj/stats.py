@@ -1,0 +1,106 @@
+"""Statistics shared by the experiments: means with 95% bands, trends, two-arm comparisons.
+
+The paper shows single runs; here every curve is a mean over independent seeds with a 95%
+confidence band (Student t over seeds), and a trend is an ordinary least-squares slope
+with its 95% interval.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy import stats as _st
+
+
+def moving_average(y: np.ndarray, window: int) -> np.ndarray:
+    """Trailing moving average along the last axis (the first values average what exists)."""
+    y = np.asarray(y, dtype=float)
+    if window <= 1:
+        return y.copy()
+    c = np.cumsum(y, axis=-1)
+    out = np.empty_like(c)
+    n = y.shape[-1]
+    for i in range(n):
+        lo = i - window
+        out[..., i] = (c[..., i] - (c[..., lo] if lo >= 0 else 0.0)) / min(i + 1, window)
+    return out
+
+
+def mean_band(runs: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean over axis 0 (seeds) and the ``level`` confidence band of the mean (t over seeds).
+
+    With one seed the band is the mean itself (nothing to estimate a spread from)."""
+    runs = np.atleast_2d(np.asarray(runs, dtype=float))
+    k = runs.shape[0]
+    mean = runs.mean(axis=0)
+    if k < 2:
+        return mean, mean.copy(), mean.copy()
+    half = _st.t.ppf(0.5 + level / 2, k - 1) * runs.std(axis=0, ddof=1) / np.sqrt(k)
+    return mean, mean - half, mean + half
+
+
+@dataclasses.dataclass(frozen=True)
+class Trend:
+    """OLS slope of y against x with its confidence interval."""
+
+    slope: float
+    low: float
+    high: float
+    intercept: float
+    n: int
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @property
+    def significant(self) -> bool:
+        """The interval excludes zero."""
+        return self.low > 0 or self.high < 0
+
+
+def trend(x: np.ndarray, y: np.ndarray, level: float = 0.95) -> Trend:
+    """Slope of y on x (pooled over all points given) with its ``level`` interval."""
+    x = np.asarray(x, dtype=float).ravel()
+    y = np.asarray(y, dtype=float).ravel()
+    n = len(x)
+    if n < 3 or np.ptp(x) == 0:
+        return Trend(float("nan"), float("nan"), float("nan"), float("nan"), n)
+    r = _st.linregress(x, y)
+    half = _st.t.ppf(0.5 + level / 2, n - 2) * r.stderr
+    return Trend(float(r.slope), float(r.slope - half), float(r.slope + half),
+                 float(r.intercept), n)
+
+
+@dataclasses.dataclass(frozen=True)
+class Difference:
+    """Mean of a minus mean of b, its interval and Welch's p-value."""
+
+    mean_a: float
+    mean_b: float
+    difference: float
+    low: float
+    high: float
+    p_value: float
+    n_a: int
+    n_b: int
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def difference(a: np.ndarray, b: np.ndarray, level: float = 0.95) -> Difference:
+    """Welch comparison of two samples (e.g. goal difference per game, learning vs baseline)."""
+    a = np.asarray(a, dtype=float).ravel()
+    b = np.asarray(b, dtype=float).ravel()
+    va, vb = a.var(ddof=1) / len(a), b.var(ddof=1) / len(b)
+    se = float(np.sqrt(va + vb))
+    d = float(a.mean() - b.mean())
+    if se == 0:
+        return Difference(float(a.mean()), float(b.mean()), d, d, d,
+                          1.0 if d == 0 else 0.0, len(a), len(b))
+    dof = (va + vb) ** 2 / (va ** 2 / (len(a) - 1) + vb ** 2 / (len(b) - 1))
+    half = float(_st.t.ppf(0.5 + level / 2, dof)) * se
+    p = float(2 * _st.t.sf(abs(d) / se, dof))
+    return Difference(float(a.mean()), float(b.mean()), d, d - half, d + half, p,
+                      len(a), len(b))
