@@ -17,7 +17,8 @@ EXIT_USAGE = 2
 #: Subcommand name -> module in irss_mj.commands (with add_parser(sub) and run(args)).
 COMMANDS = {"match": "irss_mj.commands.match",
             "render": "irss_mj.commands.render",
-            "play": "irss_mj.commands.play"}
+            "play": "irss_mj.commands.play",
+            "bench": "irss_mj.commands.bench"}
 
 
 class _Parser(argparse.ArgumentParser):

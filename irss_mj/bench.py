@@ -1,0 +1,209 @@
+"""Throughput of the stack against raw MuJoCo on the same model, measured interleaved.
+
+Three loops play the same 3 vs 3 model, round after round, so machine noise hits them
+alike and the ratios hold even when absolute rates drift:
+
+* ``raw``: bare ``mj_step`` (16 substeps per control tick) with held random controls;
+* ``env``: the dm_control environment (rules, statistics, observations), ideal sensing,
+  the same controls;
+* ``full``: the full high-fidelity match: physical sensing (magnetic pose system, tracking,
+  ball camera), a learning team (simulated operator + Q-learning attacker and defender)
+  against the pre-programmed opponent.
+
+Inside the full match the sensing (front end and fixes), the tracking and the six
+controllers are timed separately and reported per simulated second.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import resource
+import statistics
+import sys
+import time
+
+import mujoco
+import numpy as np
+
+
+@contextlib.contextmanager
+def _timed(obj, name: str, bucket: list[float]):
+    """Accumulate the wall time of every call of ``obj.name`` into ``bucket[0]``."""
+    original = getattr(obj, name)
+
+    def wrapper(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return original(*args, **kwargs)
+        finally:
+            bucket[0] += time.perf_counter() - start
+
+    setattr(obj, name, wrapper)
+    try:
+        yield
+    finally:
+        setattr(obj, name, original)
+
+
+def held_commands(steps: int, n_robots: int, seed: int, vmax: float = 2.5) -> np.ndarray:
+    """Random wheel commands held for half a second each, (steps, n_robots, 2)."""
+    rng = np.random.default_rng(seed)
+    held = rng.uniform(-vmax, vmax, size=(steps // 30 + 1, n_robots, 2))
+    return np.repeat(held, 30, axis=0)[:steps]
+
+
+def raw_rate(env, actions: np.ndarray, n_sub: int) -> float:
+    p = env.physics
+    m, d = p.model.ptr, mujoco.MjData(p.model.ptr)
+    env.reset()
+    mujoco.mj_copyData(d, m, p.data.ptr)
+    ctrl = p.layout.ctrl
+    start = time.perf_counter()
+    for a in actions:
+        d.ctrl[ctrl] = a
+        mujoco.mj_step(m, d, n_sub)
+    return len(actions) * n_sub / (time.perf_counter() - start)
+
+
+def env_rate(env, actions: np.ndarray, n_sub: int) -> float:
+    env.reset()
+    start = time.perf_counter()
+    for a in actions:
+        env.step(a)
+    return len(actions) * n_sub / (time.perf_counter() - start)
+
+
+def full_match_rate(env, ally, opponent, steps: int, n_sub: int, seed: int) -> dict:
+    """Steps/s of the full match and its parts' wall seconds."""
+    from irss_mj.agents import team_view
+
+    task = env.task
+    n_ally = task.scene.n_ally
+    ally.reset(n_ally, seed)
+    opponent.reset(task.scene.n_opponent, seed + 1)
+    ts = env.reset()
+    sensor = task.observer.sensor
+    fixes, tracking, controllers = [0.0], [0.0], [0.0]
+    action = np.zeros((task.n_robots, 2))
+    with _timed(sensor, "measure_fixes", fixes), _timed(sensor.tracker, "process", tracking):
+        start = time.perf_counter()
+        for _ in range(steps):
+            c0 = time.perf_counter()
+            action[:n_ally] = ally.act(team_view(ts.observation, "ally", n_ally))
+            action[n_ally:] = opponent.act(team_view(ts.observation, "opponent", n_ally))
+            controllers[0] += time.perf_counter() - c0
+            ts = env.step(action)
+            c0 = time.perf_counter()
+            ally.observe(team_view(ts.observation, "ally", n_ally), ts.reward or 0.0)
+            controllers[0] += time.perf_counter() - c0
+            if ts.last():
+                ts = env.reset()
+        wall = time.perf_counter() - start
+    return {"steps_per_s": steps * n_sub / wall, "wall_s": wall, "fixes_s": fixes[0],
+            "tracking_s": tracking[0], "controllers_s": controllers[0]}
+
+
+def render_fps(model, frames: int = 30, width: int = 640, height: int = 480) -> float | None:
+    """Offscreen frames per second, or None where no GL backend works."""
+    try:
+        from irss_mj.render import FrameRenderer, VideoSettings
+        renderer = FrameRenderer(model, VideoSettings(width=width, height=height))
+    except Exception:  # noqa: BLE001 - no GL here: report, don't fail the benchmark
+        return None
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    with renderer:
+        renderer.render(data)
+        start = time.perf_counter()
+        for _ in range(frames):
+            renderer.render(data)
+        return frames / (time.perf_counter() - start)
+
+
+@dataclasses.dataclass
+class BenchResult:
+    rounds: int
+    sim_seconds_per_round: float
+    timestep_s: float
+    raw_steps_per_s: float
+    env_steps_per_s: float
+    full_steps_per_s: float
+    env_over_raw: float
+    full_over_raw: float
+    raw_realtime_factor: float
+    full_realtime_factor: float
+    sensing_ms_per_sim_s: float
+    tracking_ms_per_sim_s: float
+    controllers_ms_per_sim_s: float
+    physics_ms_per_sim_s: float
+    render_fps_640x480: float | None
+    peak_memory_mb: float
+
+    def table(self) -> str:
+        lines = [
+            f"3 vs 3, timestep {self.timestep_s * 1e3:.4f} ms, {self.rounds} interleaved rounds "
+            f"of {self.sim_seconds_per_round:g} simulated s (medians)",
+            f"  raw mj_step        {self.raw_steps_per_s:9.0f} steps/s  RTF "
+            f"{self.raw_realtime_factor:6.1f}",
+            f"  environment        {self.env_steps_per_s:9.0f} steps/s  x{self.env_over_raw:.3f} "
+            "of raw  (target >= 0.9)",
+            f"  full match         {self.full_steps_per_s:9.0f} steps/s  x{self.full_over_raw:.3f} "
+            f"of raw  (target >= 0.7)  RTF {self.full_realtime_factor:.1f}",
+            "  per simulated second of the full match:",
+            f"    raw physics      {self.physics_ms_per_sim_s:7.1f} ms",
+            f"    sensing (fixes)  {self.sensing_ms_per_sim_s:7.1f} ms  "
+            f"({self.sensing_ms_per_sim_s / self.physics_ms_per_sim_s:.0%} of physics)",
+            f"    tracking         {self.tracking_ms_per_sim_s:7.1f} ms  "
+            f"({self.tracking_ms_per_sim_s / self.physics_ms_per_sim_s:.0%})",
+            f"    6 controllers    {self.controllers_ms_per_sim_s:7.1f} ms  "
+            f"({self.controllers_ms_per_sim_s / self.physics_ms_per_sim_s:.0%})",
+            "  render 640x480     " + (f"{self.render_fps_640x480:.1f} frames/s"
+                                       if self.render_fps_640x480 else "unavailable (no GL)"),
+            f"  peak memory        {self.peak_memory_mb:.0f} MB",
+        ]
+        return "\n".join(lines)
+
+
+def run(rounds: int = 5, seconds: float = 2.0, render: bool = True, seed: int = 0,
+        progress: bool = False) -> BenchResult:
+    from tqdm import tqdm
+
+    from irss_mj import tasks
+    from irss_mj.agents import make_team
+
+    ideal = tasks.load("match", random=seed, game_seconds=1e6, sensing="ideal")
+    full = tasks.load("match", random=seed, game_seconds=1e6, sensing="physical")
+    n_sub = int(round(ideal.control_timestep() / ideal.physics.timestep()))
+    steps = int(round(seconds / ideal.control_timestep()))
+    ally, opponent = make_team("learning"), make_team("opponent_balanced")
+    raw, env, whole, parts = [], [], [], []
+    for r in tqdm(range(rounds), desc="bench", disable=not progress):
+        actions = held_commands(steps, ideal.physics.n_robots, seed=seed + r)
+        raw.append(raw_rate(ideal, actions, n_sub))
+        env.append(env_rate(ideal, actions, n_sub))
+        parts.append(full_match_rate(full, ally, opponent, steps, n_sub, seed + r))
+        whole.append(parts[-1]["steps_per_s"])
+    sim_s = steps * ideal.control_timestep()
+
+    def per_sim_s(key: str) -> float:
+        return 1e3 * statistics.median(p[key] for p in parts) / sim_s
+
+    timestep = ideal.physics.timestep()
+    raw_med = statistics.median(raw)
+    fps = render_fps(ideal.physics.model.ptr) if render else None
+    peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return BenchResult(
+        rounds=rounds, sim_seconds_per_round=sim_s, timestep_s=timestep,
+        raw_steps_per_s=raw_med, env_steps_per_s=statistics.median(env),
+        full_steps_per_s=statistics.median(whole),
+        env_over_raw=statistics.median(e / r for e, r in zip(env, raw, strict=True)),
+        full_over_raw=statistics.median(f / r for f, r in zip(whole, raw, strict=True)),
+        raw_realtime_factor=raw_med * timestep,
+        full_realtime_factor=statistics.median(whole) * timestep,
+        sensing_ms_per_sim_s=per_sim_s("fixes_s"), tracking_ms_per_sim_s=per_sim_s("tracking_s"),
+        controllers_ms_per_sim_s=per_sim_s("controllers_s"),
+        physics_ms_per_sim_s=1e3 / (raw_med * timestep),
+        render_fps_640x480=fps,
+        peak_memory_mb=peak_kb / 1024 if sys.platform != "darwin" else peak_kb / 2**20,
+    )
