@@ -119,7 +119,7 @@ class MagneticPoseSensor:
             if fe.drop_prob > 0:
                 ok &= self.rng.random(n) >= fe.drop_prob
             one = np.ones(n)
-            return LocateResult(xy, cov, xyz[:, 2].copy(), one, one, ok)
+            return LocateResult(xy, cov, xyz[:, 2], one, one, ok)
         sx, sy = fe.measure(xyz, self.rng)
         cal = self.calibration
         cx, cy = cal.correct(sx, sy)
@@ -168,19 +168,26 @@ class MagneticPoseSensor:
         start = self._predicted_coils(t, ri, ci) if self.fix_model == "adc" else None
         fix = self.measure_fixes(xyz, start)
         self.n_slots += len(t)
-        self.n_lost += int((~fix.ok).sum())
         ok = fix.ok
         trk = self.tracker
-        use = ok & trk.initialized[ri]
-        cold = np.flatnonzero(ok & ~trk.initialized[ri])
-        if len(cold):  # rare path (start-up, restart): start filters from fix triples
-            for k in cold[np.argsort(t[cold], kind="stable")]:
-                if trk.initialized[ri[k]]:
-                    use[k] = True
-                else:
-                    self._try_start(ri[k], ci[k], t[k], fix.xy[k])
-        if use.any():
-            trk.process(t[use], ri[use], ci[use], fix.xy[use], fix.cov[use])
+        tracked = trk.initialized[ri]
+        use = ok & tracked
+        if not use.all():
+            self.n_lost += len(t) - int(ok.sum())
+            cold = np.flatnonzero(ok & ~tracked)
+            if len(cold):  # rare path (start-up, restart): start filters from fix triples
+                for k in cold[np.argsort(t[cold], kind="stable")]:
+                    if trk.initialized[ri[k]]:
+                        use[k] = True
+                    else:
+                        self._try_start(ri[k], ci[k], t[k], fix.xy[k])
+            if not use.any():
+                return
+            acc = trk.process(t[use], ri[use], ci[use], fix.xy[use], fix.cov[use])
+        else:
+            acc = trk.process(t, ri, ci, fix.xy, fix.cov)
+        if acc.all():  # no gated fix: no filter can have become lost
+            return
         lost = trk.initialized & (
             (trk.consecutive_rejects >= self.max_consecutive_rejects) | (trk.reject_rate > 0.3)
         )

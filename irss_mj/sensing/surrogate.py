@@ -51,36 +51,49 @@ class FixTable:
     cov: np.ndarray
     region: tuple[float, float, float, float]
 
-    def lookup(self, xy: np.ndarray) -> np.ndarray:
-        """Bilinearly interpolated (xx, xy, yy) covariance entries (N, 3) at ``xy`` (N, 2)."""
-        x0, y0 = self.x[0], self.y[0]
-        step = self.x[1] - self.x[0]
-        fx = np.clip((xy[:, 0] - x0) / step, 0.0, len(self.x) - 1.000001)
-        fy = np.clip((xy[:, 1] - y0) / step, 0.0, len(self.y) - 1.000001)
-        ix = fx.astype(np.intp)
-        iy = fy.astype(np.intp)
-        ax = (fx - ix)[:, None]
-        ay = (fy - iy)[:, None]
-        c = self.cov
-        return (
-            (1 - ax) * ((1 - ay) * c[ix, iy] + ay * c[ix, iy + 1])
-            + ax * ((1 - ay) * c[ix + 1, iy] + ay * c[ix + 1, iy + 1])
-        )
-
-    def draw(self, xy: np.ndarray, rng: np.random.Generator):
-        """Fixes (N, 2), covariances (N, 2, 2) and ok (N,) for true coil centres ``xy``."""
-        c = self.lookup(xy)
+    def __post_init__(self) -> None:
+        # flat (node, 6) table: (xx, xy, yy) and the Cholesky factor (a, b, d) of each node
+        c = self.cov.reshape(-1, 3)
         a = np.sqrt(c[:, 0])
         b = c[:, 1] / a
         d = np.sqrt(np.maximum(c[:, 2] - b * b, 0.0))
+        object.__setattr__(self, "_flat", np.c_[c, a, b, d])
+
+    def _interp(self, xy: np.ndarray) -> np.ndarray:
+        step = self.x[1] - self.x[0]
+        ny = len(self.y)
+        f = (xy - (self.x[0], self.y[0])) / step
+        f = np.clip(f, 0.0, (len(self.x) - 1.000001, ny - 1.000001))
+        i = f.astype(np.intp)
+        w = f - i
+        k = i[:, 0] * ny + i[:, 1]
+        t = self._flat
+        wx, wy = w[:, :1], w[:, 1:]
+        lo = t[k] + wy * (t[k + 1] - t[k])
+        hi = t[k + ny] + wy * (t[k + ny + 1] - t[k + ny])
+        return lo + wx * (hi - lo)
+
+    def lookup(self, xy: np.ndarray) -> np.ndarray:
+        """Bilinearly interpolated (xx, xy, yy) covariance entries (N, 3) at ``xy`` (N, 2)."""
+        return self._interp(np.asarray(xy, float))[:, :3]
+
+    def draw(self, xy: np.ndarray, rng: np.random.Generator):
+        """Fixes (N, 2), covariances (N, 2, 2) and ok (N,) for true coil centres ``xy``.
+
+        The noise is drawn with the interpolated Cholesky factors of the nodes (exactly
+        Gaussian; its covariance differs from the interpolated one by far below 0.1 %)."""
+        c = self._interp(xy)
         n = rng.standard_normal((len(xy), 2))
-        fix = np.empty((len(xy), 2))
-        fix[:, 0] = xy[:, 0] + a * n[:, 0]
-        fix[:, 1] = xy[:, 1] + b * n[:, 0] + d * n[:, 1]
-        cov = c[:, [0, 1, 1, 2]].reshape(-1, 2, 2)
+        fix = xy + c[:, 3:5] * n[:, :1]
+        fix[:, 1] += c[:, 5] * n[:, 1]
+        cov = c[:, _COV_IDX].reshape(-1, 2, 2)
         x_lo, x_hi, y_lo, y_hi = self.region
-        ok = (fix[:, 0] > x_lo) & (fix[:, 0] < x_hi) & (fix[:, 1] > y_lo) & (fix[:, 1] < y_hi)
+        fx, fy = fix[:, 0], fix[:, 1]
+        ok = (fx > x_lo) & (fx < x_hi) & (fy > y_lo) & (fy < y_hi)
         return fix, cov, ok
+
+
+_COV_IDX = [0, 1, 1, 2]
 
 
 def _usable(fe: FrontEnd) -> tuple[np.ndarray, np.ndarray]:

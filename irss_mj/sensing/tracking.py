@@ -405,26 +405,24 @@ class BatchTracker:
         r = np.asarray(r, float)
         order = np.lexsort((t, i))  # grouped by robot, in time order
         i_sorted = i[order]
-        first = np.r_[True, i_sorted[1:] != i_sorted[:-1]]
-        starts = np.flatnonzero(first)
-        rank = np.arange(nf) - np.repeat(starts, np.diff(np.r_[starts, nf]))
-        n_rounds = int(rank.max()) + 1
+        counts = np.bincount(i, minlength=self.n)
+        rank = np.arange(nf) - (np.cumsum(counts) - counts)[i_sorted]
+        n_rounds = int(counts.max())
         # scatter the fixes into (round, robot) tables; absent entries are inactive
-        n = self.n
-        slot = np.full((n_rounds, n), -1)
+        slot = np.full((n_rounds, self.n), -1)
         slot[rank, i_sorted] = order
         active = slot >= 0
         safe = np.where(active, slot, 0)
-        tt = t[safe]
+        tt = np.where(active, t[safe], self.t)  # inactive robots: dt = 0 in their round
         z_all = z[safe]
         r_all = r[safe] + self.cfg.r_floor_m**2 * np.eye(DIM_Z)
         d_all = self.coil_offsets[coil[safe]]
+        good = np.empty((n_rounds, self.n), bool)
         for k in range(n_rounds):
-            a = active[k]
-            tk = np.where(a, tt[k], self.t)
-            ok = self._round(tk - self.t, a, d_all[k], z_all[k], r_all[k])
-            self.t = np.maximum(self.t, tk)
-            acc[slot[k, a]] = ok[a]
+            tk = np.maximum(tt[k], self.t)
+            good[k] = self._round(tk - self.t, active[k], d_all[k], z_all[k], r_all[k])
+            self.t = tk
+        acc[slot[active]] = good[active]
         return acc
 
     def _predict_all(self, dt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -477,15 +475,16 @@ class BatchTracker:
         # ---- gate, commit
         good = d2 <= self._gate
         apply = active & good
-        rej = active & ~good
+        rej = active > good
         self.x = np.where(apply[:, None], xn, xp)
-        pp = 0.5 * (pp + pp.transpose(0, 2, 1))
-        keep = np.where(rej[:, None, None], pp * cfg.reject_inflation, pp)
-        self.P = np.where(apply[:, None, None], pn, keep)
-        self.reject_rate = np.where(active, 0.9 * self.reject_rate + 0.1 * rej, self.reject_rate)
+        if rej.any():
+            pp = 0.5 * (pp + pp.transpose(0, 2, 1))
+            pp = np.where(rej[:, None, None], pp * cfg.reject_inflation, pp)
+            self.n_rejected += rej
+        self.P = np.where(apply[:, None, None], pn, pp)
+        self.reject_rate -= active * 0.1 * (self.reject_rate - rej)
         self.n_accepted += apply
-        self.n_rejected += rej
-        self.consecutive_rejects = np.where(apply, 0, self.consecutive_rejects + rej)
+        self.consecutive_rejects = (self.consecutive_rejects + rej) * ~apply
         return good
 
     def estimate(self, t: float) -> tuple[np.ndarray, np.ndarray]:
