@@ -8,4 +8,10 @@ One module per experiment; each has ``NAME``, ``HELP``, ``add_arguments(parser)`
 EXPERIMENTS = {
     "case1": "experiments.case1",
     "case2": "experiments.case2",
+    "sim-human": "experiments.sim_human",
+    "two-operators": "experiments.two_operators",
+    "backup": "experiments.backup",
+    "state-reduction": "experiments.state_reduction",
+    "adaptation": "experiments.adaptation",
+    "sensing": "experiments.sensing",
 }

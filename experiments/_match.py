@@ -1,0 +1,152 @@
+"""The 3 vs 3 game that several experiments play: teams from a config, one row per game.
+
+Config keys: ``sensing``, ``game_seconds``, ``ally`` (team name), ``opponent`` (team name),
+``operator`` (the ally's :class:`OperatorStyle` fields), ``learning`` (the ally's
+:class:`LearningConfig` fields), ``dropped`` (state variables removed, per role; see
+:class:`ReducedStateTeam`), and for two operators ``operators`` (two styles), ``swap_every``
+(games) and ``opponent_operated`` (the opponent is an :class:`OperatedTeam`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from irss_mj.agents import (
+    STATE_VARIABLES,
+    CooperativeTeam,
+    LearningConfig,
+    OperatorStyle,
+    SimulatedOperator,
+    make_team,
+)
+from irss_mj.agents.motion import DriveLimits
+from irss_mj.agents.state import decode, encode
+from irss_mj.match import play_match
+from irss_mj.runs import environment, prepare_env
+from irss_mj.tasks.observers import SensingConfig
+
+
+def sensing_config(name: str):
+    """``ideal``, ``physical`` or ``noisy`` (physical with 5x the wire noise and a 5 mm
+    ball camera)."""
+    if name != "noisy":
+        return name
+    from irss_mj.sensing import FrontEnd
+    from irss_mj.sensing.camera import BallCameraConfig
+
+    return SensingConfig("physical", frontend=FrontEnd(noise_sigma_V=0.10),
+                         camera=BallCameraConfig(noise_m=0.005))
+
+
+def env_for(config: dict):
+    sensing = config["sensing"]
+    if sensing == "noisy":
+        from irss_mj.tasks import soccer
+
+        key = ("noisy", config["game_seconds"])
+        env = _NOISY.get(key)
+        if env is None:
+            env = _NOISY[key] = soccer.match(game_seconds=config["game_seconds"], random=0,
+                                             sensing=sensing_config("noisy"))
+        return env
+    return environment("match", sensing=sensing, game_seconds=config["game_seconds"])
+
+
+_NOISY: dict = {}
+
+
+class ReducedStateTeam(CooperativeTeam):
+    """The cooperative team with some Table 2 variables removed from the state.
+
+    A removed variable is held at its first level, so the states that differed only in it
+    share one Q row: the table shrinks by the product of the removed variables' levels."""
+
+    def __init__(self, *args, dropped: dict[str, list[str]] | None = None, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.dropped = {role: [i for i, (name, _) in enumerate(STATE_VARIABLES[role])
+                               if name in (dropped or {}).get(role, [])]
+                        for role in STATE_VARIABLES}
+
+    def _state(self, role, i, s) -> int:  # noqa: D102 (CooperativeTeam's hook)
+        index = super()._state(role, i, s)
+        drop = self.dropped[role]
+        if not drop:
+            return index
+        levels = list(decode(role, index))
+        for k in drop:
+            levels[k] = 0
+        return encode(role, tuple(levels))
+
+
+def reduced_state_count(role: str, dropped: list[str]) -> int:
+    return math.prod(len(levels) for name, levels in STATE_VARIABLES[role]
+                     if name not in dropped)
+
+
+class OperatedTeam:
+    """A pre-programmed team with a (simulated) operator: the operator drives the robot
+    nearest the ball, the other robots play the named opponent strategy's jobs."""
+
+    def __init__(self, limits: DriveLimits, strategy: str, style: OperatorStyle) -> None:
+        self.strategy = make_team(strategy, limits)
+        self.operator = SimulatedOperator(style, limits)
+
+    def reset(self, n_robots: int, seed: int | None = None) -> None:
+        a, b = np.random.default_rng(seed).spawn(2)
+        self.strategy.reset(n_robots, int(a.integers(2**31)))
+        self.operator.reset(b)
+
+    def act(self, obs) -> np.ndarray:
+        wheels = np.array(self.strategy.act(obs), dtype=float)
+        ball = obs.ball_position
+        d = [math.hypot(p[0] - ball[0], p[1] - ball[1]) for p in obs.own_pose.tolist()]
+        human = self.operator.select(d)
+        wheels[human] = self.operator.act(obs.own_pose, obs.other_pose, ball)
+        return wheels
+
+
+def setup(config: dict, seed: int) -> dict:
+    env = env_for(config)
+    limits = DriveLimits.from_geometry(env.physics.robot_geometry)
+    kwargs = {"operator_style": OperatorStyle(**config.get("operator", {})),
+              "learning_config": LearningConfig(**config.get("learning", {}))}
+    learning = config["ally"] == "learning"
+    ally = ReducedStateTeam(limits, learning=learning, dropped=config.get("dropped"),
+                            **kwargs)
+    if config.get("opponent_operated"):
+        opponent = OperatedTeam(limits, config["opponent"], OperatorStyle())
+    else:
+        opponent = make_team(config["opponent"], limits)
+    return {"ally": ally, "opponent": opponent}
+
+
+def play(state: dict, config: dict, index: int, seed: int) -> dict:
+    env = env_for(config)
+    prepare_env(env, seed)
+    ally, opponent = state["ally"], state["opponent"]
+    row = {}
+    if "operators" in config:  # two operators, swapping teams every swap_every games
+        styles = [OperatorStyle(**s) for s in config["operators"]]
+        k = (index // config["swap_every"]) % 2
+        ally.operator.set_style(styles[k])
+        opponent.operator.set_style(styles[1 - k])
+        row["ally_operator"] = "AB"[k]
+    result = play_match(env, ally, opponent, seed=seed)
+    st = result.stats
+    row.update({
+        "ally_goals": st["goals"]["ally"], "opponent_goals": st["goals"]["opponent"],
+        "ball_time_ally_half_s": round(st["ball_time"]["ally_half"], 6),
+        "ball_time_opponent_half_s": round(st["ball_time"]["opponent_half"], 6),
+        "possession_ally_s": round(st["possession"]["ally"], 6),
+        "possession_opponent_s": round(st["possession"]["opponent"], 6),
+        "shots_ally": st["shots"]["ally"], "shots_opponent": st["shots"]["opponent"],
+        "passes_ally": st["passes"]["ally"], "free_balls": st["free_balls"],
+        "incidents": sum(st["incidents"].values()),
+        "q_states_attacker": len(ally.tables["attacker"]),
+        "q_states_defender": len(ally.tables["defender"]),
+        "q_memory_bytes": ally.memory_bytes(),
+        "sim_seconds": round(result.sim_seconds, 6),
+    })
+    return row

@@ -1,0 +1,114 @@
+"""Beyond the paper: which Table 2 variables can go (section 4.4: "the state variables
+should be reduced within a limit not affecting the performance").
+
+Each variant removes variables from the attacker's and the defender's state
+(:class:`experiments._match.ReducedStateTeam`) and learns for ``--games`` games per seed,
+3 vs 3 with the simulated operator. Plotted: the goal difference per game over the second
+half of the games (mean, 95% interval over the pooled games) against the Q-table memory,
+both the dense size of the reduced table (states x actions x 8 bytes) and the sparse table
+actually held at the end. Sensing ``ideal``.
+
+    python -m experiments state-reduction --out outputs/state_reduction --seeds 2 --games 60
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from experiments import sim_human
+from experiments._match import reduced_state_count
+from irss_mj import figures, stats
+from irss_mj.agents import ACTIONS, STATE_VARIABLES
+
+NAME = "state-reduction"
+HELP = "state-variable reduction: performance against Q-table memory"
+DEFAULTS = {"seeds": 2, "games": 60}
+QUICK = {"seeds": 1, "games": 1}
+
+
+def _keep(role: str, kept: tuple[str, ...]) -> list[str]:
+    return [name for name, _ in STATE_VARIABLES[role] if name not in kept]
+
+
+#: Variant -> variables dropped per role.
+VARIANTS: dict[str, dict[str, list[str]]] = {
+    "full": {"attacker": [], "defender": []},
+    "no_ball_direction": {"attacker": ["ball_direction"], "defender": ["ball_direction"]},
+    "no_opponent_variables": {
+        "attacker": ["human_marker_distance", "human_marker_angle"],
+        "defender": ["ball_opponent_goal_distance", "ball_opponent_lateral",
+                     "ball_opponent_distance", "ball_opponent_angle"]},
+    "human_and_ball": {
+        "attacker": _keep("attacker", ("ball_distance", "ball_angle", "human_distance",
+                                       "human_angle", "goal_clearance")),
+        "defender": _keep("defender", ("ball_distance", "ball_angle", "own_goal_distance",
+                                       "human_goal_distance", "human_lateral"))},
+    "ball_only": {"attacker": _keep("attacker", ("ball_distance", "ball_angle")),
+                  "defender": _keep("defender", ("ball_distance", "ball_angle"))},
+}
+
+
+def dense_bytes(dropped: dict[str, list[str]]) -> int:
+    return sum(reduced_state_count(role, dropped[role]) * len(ACTIONS[role]) * 8
+               for role in ACTIONS)
+
+
+def run(args, s: dict):
+    config = sim_human.base_config(args.quick)
+    variants = list(VARIANTS) if not args.quick else ["full", "ball_only"]
+    extra = {v: {"ally": "learning", "dropped": VARIANTS[v]} for v in variants}
+    specs = []
+    for v in variants:
+        c = {**config, **extra[v]}
+        for seed in s["seed_list"]:
+            specs.append(sim_human.RunSpec(f"{v}_seed{seed}", f"{sim_human.MODULE}:setup",
+                                           f"{sim_human.MODULE}:play", c, seed, s["games"],
+                                           {"arm": v, "seed": seed}))
+    results = sim_human.run_all(specs, args.out, resume=args.resume, workers=args.workers,
+                                progress=not args.no_progress, stop_after=args.stop_after)
+    rows = [r for rr, _, _ in results.values() for r in rr]
+    late = s["games"] // 2
+    table = {}
+    for v in variants:
+        sel = [r for r in rows if r["arm"] == v and r["game"] >= late]
+        gd = np.array([r["ally_goals"] - r["opponent_goals"] for r in sel], dtype=float)
+        mean, lo, hi = (float(gd.mean()),) * 3
+        if len(gd) > 1:
+            half = float(stats._st.t.ppf(0.975, len(gd) - 1) * gd.std(ddof=1)
+                         / np.sqrt(len(gd)))
+            lo, hi = mean - half, mean + half
+        final = [r for r in rows if r["arm"] == v and r["game"] == s["games"] - 1]
+        table[v] = {"dropped": VARIANTS[v],
+                    "states": {role: reduced_state_count(role, VARIANTS[v][role])
+                               for role in ACTIONS},
+                    "dense_table_bytes": dense_bytes(VARIANTS[v]),
+                    "sparse_table_bytes_final": float(np.mean([r["q_memory_bytes"]
+                                                               for r in final])),
+                    "goal_difference_second_half": {"mean": mean, "low": lo, "high": hi,
+                                                    "games": len(gd)},
+                    "ally_goals_second_half": float(np.mean([r["ally_goals"] for r in sel]))}
+    fig, ax = figures.figure(width_in=4.2, height_in=2.9)
+    for v in variants:
+        t = table[v]
+        g = t["goal_difference_second_half"]
+        ax.errorbar(t["dense_table_bytes"], g["mean"],
+                    yerr=[[g["mean"] - g["low"]], [g["high"] - g["mean"]]], fmt="o",
+                    capsize=3, label=v.replace("_", " "))
+    ax.set_xscale("log")
+    ax.set_xlabel("dense Q-table memory, both roles (bytes)")
+    ax.set_ylabel("goal difference per game\n(second half of the games)")
+    ax.set_title(f"State reduction: {len(s['seed_list'])} seed(s) x {s['games']} games, 95% CI")
+    ax.axhline(0, color="k", lw=0.6)
+    ax.legend(frameon=False, fontsize=7)
+    figures.save(fig, args.out / "state_reduction.png")
+    summary = {"variants": table,
+               "config": {**config, "games": s["games"], "variants": variants},
+               "seeds": s["seed_list"], "timing": sim_human.timing(results, rows)}
+    return rows, summary, ["state_reduction.png"]
+
+
+if __name__ == "__main__":
+    import experiments.state_reduction as _self
+    from experiments._common import standalone
+
+    standalone(_self)

@@ -1,0 +1,70 @@
+"""Section 4.3 (Figs. 12-15): two operators of different skill, one per team; one team
+learning, the other pre-programmed; 60 games; the operators swap teams every 10 games.
+
+Operator A is the more skilled (steadier hand, quicker reactions), B the less skilled
+(:class:`irss_mj.agents.OperatorStyle`, fields in the config). The pre-programmed team is
+an operated ``opponent_balanced`` team (:class:`experiments._match.OperatedTeam`: the
+operator drives the robot nearest the ball, the others keep the strategy's jobs). As in
+sim-human, a non-learning baseline arm (uniform Table 1 choice) plays the same schedule,
+and curves are means over seeds with 95% bands. Sensing ``ideal``.
+
+    python -m experiments two-operators --out outputs/two_operators --seeds 3
+"""
+
+from __future__ import annotations
+
+from experiments import sim_human
+
+NAME = "two-operators"
+HELP = "Section 4.3 (Figs. 12-15): two operators swapping teams every 10 games"
+DEFAULTS = {"seeds": 3, "games": 60}
+QUICK = {"seeds": 1, "games": 2}
+OPERATOR_A = {"skill": 0.9, "reaction_s": 0.10, "aggression": 0.6}
+OPERATOR_B = {"skill": 0.6, "reaction_s": 0.25, "aggression": 0.4}
+
+PANELS = tuple((col, fname.replace("fig8", "fig12").replace("fig9", "fig13")
+                .replace("fig10", "fig14").replace("fig11", "fig15"), ylabel,
+                paper.replace("8", "12").replace("9", "13").replace("10", "14")
+                .replace("11", "15"))
+               for col, fname, ylabel, paper in sim_human.PANELS)
+
+
+def run(args, s: dict):
+    config = {**sim_human.base_config(args.quick), "operators": [OPERATOR_A, OPERATOR_B],
+              "swap_every": 1 if args.quick else 10, "opponent_operated": True}
+    specs = sim_human.make_specs(config, s)
+    results = sim_human.run_all(specs, args.out, resume=args.resume, workers=args.workers,
+                                progress=not args.no_progress, stop_after=args.stop_after)
+    rows = [r for rr, _, _ in results.values() for r in rr]
+    seeds = s["seed_list"]
+    swap = config["swap_every"]
+
+    def shade(ax):  # games in which the learning team has operator B
+        for start in range(swap, s["games"], 2 * swap):
+            ax.axvspan(start + 0.5, min(start + swap, s["games"]) + 0.5, color="0.9",
+                       zorder=0, lw=0)
+
+    figs = sim_human.plot_panels(rows, seeds, sim_human.ARMS, args.out, s["games"], PANELS,
+                                 shade=shade)
+    head = sim_human.headline(rows, seeds, sim_human.ARMS, s["games"])
+    by_operator = {}
+    for arm in sim_human.ARMS:
+        for op in "AB":
+            sel = [r for r in rows if r["arm"] == arm and r["ally_operator"] == op]
+            if sel:
+                by_operator[f"{arm}_with_{op}"] = {
+                    "ally_goals_mean": sum(r["ally_goals"] for r in sel) / len(sel),
+                    "opponent_goals_mean": sum(r["opponent_goals"] for r in sel) / len(sel),
+                    "games": len(sel)}
+    summary = {**head, "by_operator": by_operator,
+               "config": {**config, "games": s["games"], "arms": list(sim_human.ARMS),
+                          "operator_A": "more skilled", "operator_B": "less skilled"},
+               "seeds": seeds, "timing": sim_human.timing(results, rows)}
+    return rows, summary, figs
+
+
+if __name__ == "__main__":
+    import experiments.two_operators as _self
+    from experiments._common import standalone
+
+    standalone(_self)
