@@ -14,10 +14,11 @@ The pieces the ``sysid`` workflows share:
   parameter.
 
 Physical parameters enter the optimiser as scale factors of their nominal values (so every
-decision variable is of order 1).  Ball sequences carry four nuisance parameters each
-(start offsets of the ball's position and velocity, estimated from the first samples and
-then fitted), because a real log never knows them exactly; wheel sequences start at rest
-at the mean measured pose of their still samples.
+decision variable is of order 1).  Every sequence carries nuisance parameters for its
+start, because a real log never knows it exactly: ball sequences the offsets of the ball's launch position and velocity (first
+guess: a line through the first samples), wheel sequences the offsets of the robot's
+start pose (first guess: the mean of the still samples before the first command).  They
+are fitted with the physical parameters and count in the intervals.
 """
 
 from __future__ import annotations
@@ -52,16 +53,25 @@ COIL_SPACING_M = 0.065
 #: value and it is not (almost) a linear combination of the others.
 MAX_RELATIVE_INTERVAL = 0.10
 MAX_CORRELATION = 0.995
+#: Eigenvalues of J^T J below this fraction of the largest are null directions.
+NULL_EIGENVALUE = 1e-12
 #: Fit range of each physical parameter: nominal / FIT_RANGE .. nominal * FIT_RANGE, inside
 #: the registry's limits; the global search looks within nominal / GLOBAL_RANGE .. * it.
 FIT_RANGE = 10.0
 GLOBAL_RANGE = 3.0
 #: Finite-difference step on the scaled decision variables (contact solves are converged to
 #: ~1e-10, so the default sqrt(eps) step would differentiate solver noise).
-FD_STEP = 1e-6
+FD_STEP = 1e-3
+#: The toolbox's scipy backend (bounded trust-region Gauss-Newton) with its batched MuJoCo
+#: finite-difference Jacobian and Jacobian column scaling.  Measured on the wheel problem:
+#: it converged to round-off in 9 evaluations where the "mujoco" backend's
+#: Levenberg-Marquardt stalled at 1% (its regulariser climbed and it stopped on
+#: insufficient reduction).
+OPTIMIZER = {"optimizer": "scipy_parallel_fd", "diff_step": FD_STEP, "x_scale": "jac"}
 #: Ball start nuisance: offsets in mm and cm/s, within these bounds.
 NUISANCE_POS_MM = 30.0
 NUISANCE_VEL_CMS = 30.0
+NUISANCE_HEADING_MRAD = 100.0
 
 
 def sysid_spec(overrides: Mapping[str, float] | None = None) -> mujoco.MjSpec:
@@ -139,6 +149,26 @@ def with_ball(model: mujoco.MjModel, state: np.ndarray, xy: Sequence[float],
     data.qpos[b:b + 7] = [xy[0], xy[1], r, 1.0, 0.0, 0.0, 0.0]
     w = (-vy / r, vx / r) if spin == "rolling" else (0.0, 0.0)
     data.qvel[bv:bv + 6] = [vx, vy, 0.0, w[0], w[1], 0.0]
+    return get_state(model, data)
+
+
+def shifted_robot(model: mujoco.MjModel, state: np.ndarray, dx: float, dy: float,
+                  dheading: float) -> np.ndarray:
+    """``state`` with the measured robot moved by (dx, dy) and turned by ``dheading`` about
+    the vertical (it is at rest, so only its pose changes)."""
+    if dx == dy == dheading == 0.0:
+        return state
+    idx = _Index.of(model)
+    data = mujoco.MjData(model)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    mujoco.mj_setState(model, data, state, spec)
+    qa = idx.robots[MEASURED_ROBOT][0]
+    data.qpos[qa] += dx
+    data.qpos[qa + 1] += dy
+    turn = np.array([math.cos(dheading / 2), 0.0, 0.0, math.sin(dheading / 2)])
+    q = np.empty(4)
+    mujoco.mju_mulQuat(q, turn, data.qpos[qa + 3:qa + 7].copy())
+    data.qpos[qa + 3:qa + 7] = q
     return get_state(model, data)
 
 
@@ -304,11 +334,12 @@ class Problem:
                 self._ball0.append(ball_start(seq))
                 bounds = (NUISANCE_POS_MM, NUISANCE_POS_MM, NUISANCE_VEL_CMS, NUISANCE_VEL_CMS)
                 names_i = tuple(f"seq{i}.{c}" for c in ("x0", "y0", "vx0", "vy0"))
-                for c, bound in zip(names_i, bounds, strict=True):
-                    self.params.add(sysid.Parameter(c, 0.0, -bound, bound))
-                self._nuisance.append(names_i)
-            else:
-                self._nuisance.append(())
+            else:  # the start pose: offsets in mm, mm and mrad from the still samples' mean
+                bounds = (NUISANCE_POS_MM, NUISANCE_POS_MM, NUISANCE_HEADING_MRAD)
+                names_i = tuple(f"seq{i}.{c}" for c in ("x0", "y0", "heading0"))
+            for c, bound in zip(names_i, bounds, strict=True):
+                self.params.add(sysid.Parameter(c, 0.0, -bound, bound))
+            self._nuisance.append(names_i)
             states.append(initial_state(self.model0, self.kind, seq,
                                         self._ball0[i] if self._ball0 else None))
             controls.append(control_series(self.model0, seq))
@@ -361,6 +392,9 @@ class Problem:
     def _start(self, model, i: int, pd: sysid.ParameterDict, base: np.ndarray) -> np.ndarray:
         if not self._nuisance[i]:
             return base
+        if self.kind == "wheels":
+            dx, dy, dth = (float(pd[c].value[0]) for c in self._nuisance[i])
+            return shifted_robot(model, base, 1e-3 * dx, 1e-3 * dy, 1e-3 * dth)
         dx, dy, dvx, dvy = (float(pd[c].value[0]) for c in self._nuisance[i])
         xy, v = self._ball0[i]
         return with_ball(model, base, xy + 1e-3 * np.array([dx, dy]),
@@ -451,8 +485,8 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
             stages.insert(0, Problem(recordings, names, nominal, select=gentle))
     x0 = prob.params.as_vector()
     cost0 = float(prob.cost(x0))
-    say(f"{len(prob.sequences)} sequences, {len(x0)} decision variables "
-        f"({len(prob.names)} physical), initial cost {cost0:.4g}")
+    say(f"[{time.perf_counter() - t0:.1f} s] {len(prob.sequences)} sequences, {len(x0)} "
+        f"decision variables ({len(prob.names)} physical), initial cost {cost0:.4g}")
 
     # Coarse global start: Sobol points, log-uniform in nominal / 3 .. nominal * 3 (within
     # the bounds) over the physical scales, nuisance at its first estimate.
@@ -471,7 +505,8 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
         j = int(np.argmin(costs))
         if costs[j] < best_cost:
             best_x, best_cost = cand[:, j].copy(), float(costs[j])
-    say(f"global start ({len(first.sequences)} sequences): cost {best_cost:.4g}")
+    say(f"[{time.perf_counter() - t0:.1f} s] global start ({len(first.sequences)} "
+        f"sequences): cost {best_cost:.4g}")
 
     x_phys = best_x[:k]
     for stage in stages:
@@ -482,11 +517,10 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
         start.move_off_bounds()
         with _quiet():
             opt_params, opt_result = sysid.optimize(
-                start, stage.residual_fn, optimizer="mujoco", verbose=False,
-                max_iters=max_iters, eps=FD_STEP, output=io.StringIO())
+                start, stage.residual_fn, verbose=False, max_iters=max_iters, **OPTIMIZER)
         x_phys = opt_params.as_vector()[:k]
-        say(f"Gauss-Newton on {len(stage.sequences)} sequences: cost "
-            f"{float(stage.cost(opt_params.as_vector())):.4g}")
+        say(f"[{time.perf_counter() - t0:.1f} s] Gauss-Newton on {len(stage.sequences)} "
+            f"sequences: cost {float(stage.cost(opt_params.as_vector())):.4g}")
     x = opt_params.as_vector()
     with _quiet():
         res, _, _ = prob.residual_fn(x, opt_params.copy())
@@ -507,9 +541,23 @@ def _intervals(prob: Problem, opt_params: sysid.ParameterDict, res, jac: np.ndar
     n, p = r.size, jac.shape[1]
     s2 = float(r @ r) / max(n - p, 1)
     cov, half = sysid.calculate_intervals([r], jac)
+    half = np.asarray(half, float)
+    cov = np.asarray(cov, float)
+    # calculate_intervals gives every parameter an infinite interval as soon as one
+    # direction is null (its eigenvector test leaks at round-off); keep infinity only for
+    # parameters that carry weight in a null direction and use the pseudo-inverse for the
+    # others.
+    lam, vec = np.linalg.eigh(jac.T @ jac)
+    null = lam <= NULL_EIGENVALUE * max(lam.max(), 1e-300)
+    null_weight = (vec[:, null] ** 2).sum(axis=1)
+    if null.any():
+        inv = (vec[:, ~null] / lam[~null]) @ vec[:, ~null].T
+        cov = s2 * inv
+        tq = sysid_t_quantile(n - p)
+        half = np.where(null_weight > 1e-2, np.inf, np.sqrt(np.clip(np.diag(cov), 0, None)) * tq)
     scale = math.sqrt(max(s2, 1.0) / s2) if s2 > 0 else 1.0
-    half = np.asarray(half) * scale
-    cov = np.asarray(cov) * scale**2
+    half = half * scale
+    cov = cov * scale**2
     k = len(prob.names)
     sd = np.sqrt(np.clip(np.diag(cov)[:k], 1e-300, None))
     corr = cov[:k, :k] / np.outer(sd, sd)
@@ -538,6 +586,13 @@ def _intervals(prob: Problem, opt_params: sysid.ParameterDict, res, jac: np.ndar
             value + h if math.isfinite(h) else math.inf, nom, not reasons,
             "; ".join(reasons), p_reg.unit, p_reg.group)
     return out, corr
+
+
+def sysid_t_quantile(dof: int, alpha: float = 0.05) -> float:
+    """Two-sided Student-t quantile, as calculate_intervals uses."""
+    from scipy.special import stdtrit
+
+    return float(stdtrit(max(dof, 1), 1 - alpha / 2))
 
 
 def predictions(prob: Problem, values: Mapping[str, float],
@@ -577,6 +632,6 @@ def fit_nuisance(prob: Problem, values: Mapping[str, float], max_iters: int = 20
     if pd.size == 0:
         return pd
     with _quiet():
-        opt, _ = sysid.optimize(pd, prob.residual_fn, optimizer="mujoco", verbose=False,
-                                max_iters=max_iters, eps=FD_STEP, output=io.StringIO())
+        opt, _ = sysid.optimize(pd, prob.residual_fn, verbose=False, max_iters=max_iters,
+                                **OPTIMIZER)
     return opt

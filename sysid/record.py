@@ -4,9 +4,10 @@ and write a recording (format: :mod:`irss_mj.recording`).
 
 Experiments (60 Hz commands and samples; each starts still for ``PRE_ROLL_S``):
 
-- wheels: straight steps at several amplitudes (small ones stay below the motor force limit
-  and show the servo gain and lag, large ones saturate and show the mass), spin steps
-  (turning inertia against the same motors), and chirps (0.5 to 8 Hz) at two amplitudes;
+- wheels: small straight steps at several amplitudes (the servo gain and lag), spin steps
+  at several amplitudes (the larger ones saturate the motors: turning inertia, so mass),
+  a small straight chirp and a spin chirp (0.5 to 8 Hz); a hard straight step
+  (``step_0.8``, on request) pitches the robot onto its casters;
 - ball: coast-downs launched rolling at several speeds (rolling friction), launched
   sliding (sliding friction, until the ball rolls), straight wall shots at several angles
   (wall restitution) and shots at a parked robot's face (ball-robot restitution).
@@ -55,15 +56,22 @@ def wheel_experiments() -> list[dict]:
         on = t < on_s
         return _hold(t, np.where(on, v_left, 0.0), np.where(on, v_right, 0.0))
 
-    for v in (0.05, 0.1, 0.3, 0.8, 1.5):
+    for v in (0.03, 0.06, 0.1):
         out.append({**step(v, v), "name": f"step_{v:g}", "experiment": "step"})
-    for v in (0.1, 0.6):
+    for v in (0.1, 0.3, 0.6):
         out.append({**step(-v, v), "name": f"spin_{v:g}", "experiment": "spin"})
-    for a in (0.06, 0.3):
-        t = np.arange(int(round(1.5 * RATE_HZ))) / RATE_HZ
-        f0, f1, T = 0.5, 8.0, 1.5
-        u = a * np.sin(2 * np.pi * (f0 * t + (f1 - f0) * t**2 / (2 * T)))
-        out.append({**_hold(t, u, u), "name": f"chirp_{a:g}", "experiment": "chirp"})
+    t = np.arange(int(round(1.5 * RATE_HZ))) / RATE_HZ
+    f0, f1, T = 0.5, 8.0, 1.5
+    sweep = np.sin(2 * np.pi * (f0 * t + (f1 - f0) * t**2 / (2 * T)))
+    out.append({**_hold(t, 0.05 * sweep, 0.05 * sweep), "name": "chirp_0.05",
+                "experiment": "chirp"})
+    out.append({**_hold(t, -0.3 * sweep, 0.3 * sweep), "name": "spin_chirp_0.3",
+                "experiment": "chirp"})
+    # Hard straight steps pitch the robot onto a caster and back (its centre of mass sits
+    # at axle height), which makes the cost ragged in kv and mass: recorded only on request.
+    for v in (0.8,):
+        out.append({**step(v, v), "name": f"step_{v:g}", "experiment": "step",
+                    "default": False})
     for seq in out:
         seq["robots"] = start
         seq["ball"] = BALL_PARKED
@@ -162,6 +170,8 @@ def record(kind: str, overrides: dict[str, float] | None = None, sensing: str = 
         if unknown:
             raise RecordingError(f"unknown experiments {sorted(unknown)}")
         design = [d for d in design if d["name"] in names]
+    else:
+        design = [d for d in design if d.get("default", True)]
     seqs = []
     for i, d in enumerate(design):
         if kind == "wheels":
