@@ -15,10 +15,11 @@ The pieces the ``sysid`` workflows share:
 
 Physical parameters enter the optimiser as scale factors of their nominal values (so every
 decision variable is of order 1).  Every sequence carries nuisance parameters for its
-start, because a real log never knows it exactly: ball sequences the offsets of the ball's launch position and velocity (first
-guess: a line through the first samples), wheel sequences the offsets of the robot's
-start pose (first guess: the mean of the still samples before the first command).  They
-are fitted with the physical parameters and count in the intervals.
+start, because a real log never knows it exactly: ball sequences the offsets of the
+ball's launch position and velocity (first guess: a line through the first samples),
+wheel sequences the offsets of the robot's start pose (first guess: the mean of the still
+samples before the first command).  They are fitted with the physical parameters and
+count in the intervals.
 """
 
 from __future__ import annotations
