@@ -242,6 +242,7 @@ def run(args) -> int:
     names = [s for s in args.experiments.split(",") if s] if args.experiments else None
     rec = record(args.kind, overrides, args.sensing, args.noise, args.seed, names)
     path = recording.save(rec, args.out)
+    noise = "magnetic sensor" if rec.noise_m is None else f"noise {rec.noise_m:g} m"
     print(f"wrote {path}: {rec.n_sequences} sequences, {len(rec.time)} samples "
-          f"({args.kind}, sensing {args.sensing}, noise {args.noise:g} m)")
+          f"({args.kind}, sensing {args.sensing}, {noise})")
     return 0
