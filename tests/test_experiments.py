@@ -1,0 +1,158 @@
+"""Experiments: command line, output schema, exact resume, statistics, qualitative results."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from irss_mj import runs, stats
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run_experiment(*args: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, "-m", "experiments", *args], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_help_lists_every_experiment():
+    from experiments import EXPERIMENTS
+
+    p = run_experiment("--help")
+    assert p.returncode == 0
+    for name in EXPERIMENTS:
+        assert name in p.stdout
+    for name in ("case1", "case2", "sim-human", "two-operators"):
+        assert name in EXPERIMENTS
+
+
+def _check_outputs(out: Path, name: str) -> tuple[list[dict], dict]:
+    rows = runs.read_csv(out / "results.csv")
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["experiment"] == name
+    for key in ("config", "seeds", "versions", "timing", "outputs"):
+        assert key in summary
+    assert summary["versions"]["mujoco"] and summary["versions"]["numpy"]
+    for fig in summary["outputs"]["figures"]:
+        data = (out / fig).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
+    return rows, summary
+
+
+def test_case1_quick_schema_and_resume_equality(tmp_path):
+    full, part = tmp_path / "full", tmp_path / "part"
+    p = run_experiment("case1", "--out", str(full), "--quick", "--games", "4",
+                       "--workers", "1", "--no-progress")
+    assert p.returncode == 0, p.stderr
+    rows, summary = _check_outputs(full, "case1")
+    assert len(rows) == 4 and [r["game"] for r in rows] == [0, 1, 2, 3]
+    for col in ("outcome", "q_blocking", "q_wait_for_pass", "q_intercept", "preferred"):
+        assert col in rows[0]
+    assert summary["final_preferred_action"] in ("blocking", "wait_for_pass", "intercept",
+                                                 "none")
+    assert summary["config"]["sensing"] == "ideal"
+    # killed after 2 trials (the checkpoint stays), then resumed: the same bytes
+    p = run_experiment("case1", "--out", str(part), "--quick", "--games", "4",
+                       "--workers", "1", "--no-progress", "--stop-after", "2")
+    assert p.returncode == 3
+    assert not (part / "results.csv").exists()
+    p = run_experiment("case1", "--out", str(part), "--quick", "--games", "4",
+                       "--workers", "1", "--no-progress", "--resume")
+    assert p.returncode == 0, p.stderr
+    assert (part / "results.csv").read_bytes() == (full / "results.csv").read_bytes()
+    a, b = (json.loads((d / "summary.json").read_text()) for d in (full, part))
+    for s in (a, b):
+        s.pop("timing")
+    assert a == b
+
+
+def test_resume_refuses_a_checkpoint_of_another_configuration(tmp_path):
+    spec = runs.RunSpec("k", "test_experiments:_setup", "test_experiments:_play",
+                        {"a": 1}, 0, 3)
+    runs.run_one(spec, tmp_path)
+    other = runs.RunSpec("k", spec.setup, spec.play, {"a": 2}, 0, 3)
+    with pytest.raises(runs.CheckpointMismatch):
+        runs.run_one(other, tmp_path, resume=True)
+
+
+def _setup(config, seed):
+    return {"rng": np.random.default_rng(seed), "total": 0.0}
+
+
+def _play(state, config, index, seed):
+    state["total"] += float(state["rng"].random()) + np.random.default_rng(seed).random()
+    return {"total": state["total"]}
+
+
+def test_runner_resume_is_exact_and_seeds_depend_on_index_only(tmp_path):
+    spec = runs.RunSpec("k", "test_experiments:_setup", "test_experiments:_play",
+                        {}, 7, 6, {"seed": 7})
+    rows, _, _ = runs.run_one(spec, tmp_path / "a")
+    with pytest.raises(runs.Interrupted):
+        runs.run_one(spec, tmp_path / "b", stop_after=4)
+    rows_b, _, _ = runs.run_one(spec, tmp_path / "b", resume=True)
+    assert rows == rows_b
+    assert runs.game_seed(7, 3) == runs.game_seed(7, 3) != runs.game_seed(7, 4)
+    assert runs.game_seed(7, 3) != runs.game_seed(8, 3)
+
+
+def test_csv_round_trip_keeps_floats_exact(tmp_path):
+    rows = [{"a": 1, "b": 0.1 + 0.2, "c": "x"}, {"a": 2, "b": 1e-17, "c": "y"}]
+    runs.write_csv(tmp_path / "r.csv", rows)
+    assert runs.read_csv(tmp_path / "r.csv") == rows
+
+
+def test_sim_human_quick_schema(tmp_path):
+    out = tmp_path / "sim"
+    p = run_experiment("sim-human", "--out", str(out), "--quick", "--workers", "1",
+                       "--no-progress")
+    assert p.returncode == 0, p.stderr
+    rows, summary = _check_outputs(out, "sim-human")
+    assert {r["arm"] for r in rows} == {"learning", "baseline"}
+    assert len(rows) == 4
+    for r in rows:
+        assert r["ball_time_ally_half_s"] + r["ball_time_opponent_half_s"] <= 10.0 + 1e-6
+        assert r["ally_goals"] >= 0 and r["opponent_goals"] >= 0
+    assert len(summary["outputs"]["figures"]) == 4
+    assert summary["config"]["sensing"] == "ideal"
+    assert "trend_per_game" in summary["arms"]["learning"]["ally_goals"]
+
+
+def test_mean_band_and_trend():
+    rng = np.random.default_rng(0)
+    runs_ = 2.0 + rng.normal(0, 1, size=(50, 40))
+    mean, lo, hi = stats.mean_band(runs_)
+    assert np.all(lo < mean) and np.all(mean < hi)
+    assert 0.85 < np.mean((lo < 2.0) & (2.0 < hi)) <= 1.0  # about 95% coverage
+    x = np.arange(200.0)
+    t = stats.trend(x, 0.01 * x + rng.normal(0, 0.2, 200))
+    assert t.low < 0.01 < t.high and t.significant
+    d = stats.difference(rng.normal(1, 1, 400), rng.normal(0, 1, 400))
+    assert d.low > 0 and d.p_value < 1e-6
+    assert np.allclose(stats.moving_average(np.arange(5.0), 2), [0, 0.5, 1.5, 2.5, 3.5])
+
+
+@pytest.mark.slow
+def test_case1_attacker_prefers_wait_for_pass(tmp_path):
+    """Fig. 6: after 60 trials (3 seeds) the attacker prefers waiting for the pass."""
+    p = run_experiment("case1", "--out", str(tmp_path), "--seeds", "3", "--no-progress")
+    assert p.returncode == 0, p.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["final_preferred_action"] == "wait_for_pass"
+
+
+@pytest.mark.slow
+def test_case2_attacker_switches_to_blocking(tmp_path):
+    """Fig. 7: wait for pass while the operator passes, blocking after it plays alone."""
+    p = run_experiment("case2", "--out", str(tmp_path), "--seeds", "3", "--no-progress")
+    assert p.returncode == 0, p.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["preferred_before_switch"] == "wait_for_pass"
+    assert summary["preferred_at_end"] == "blocking"
