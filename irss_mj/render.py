@@ -421,12 +421,16 @@ class RenderResult:
 
 
 def _operator_index(controller) -> int | None:
-    """The robot a person drives, if the team says so (``controlled_robot`` or
-    ``operator_index``); None for teams without an operator."""
+    """The robot a person (or the simulated human) drives, if the team says so:
+    ``controlled_robot`` or ``operator_index`` on the team, else its ``operator.robot``
+    (the paper's team); None for teams without an operator (a scripted team)."""
     for name in ("controlled_robot", "operator_index"):
         value = getattr(controller, name, None)
         if value is not None:
             return int(value)
+    robot = getattr(getattr(controller, "operator", None), "robot", None)
+    if isinstance(robot, int | np.integer) and robot >= 0:
+        return int(robot)
     return None
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from irss_mj import cli, render, tasks
-from irss_mj.agents import make_team
+from irss_mj.agents import make_team, team_view
 from irss_mj.agents.motion import DriveLimits
 from irss_mj.commands import render as render_command
 
@@ -220,3 +220,17 @@ def test_restart_command_line_round_trips():
                               "--camera", "follow", "--no-shadows", "--sensed-markers"])
     again = parser.parse_args(render_command._argv(args))
     assert vars(again) == vars(args)
+
+
+def test_operated_robot_comes_from_the_team():
+    class Driven:
+        controlled_robot = 2
+
+    assert render._operator_index(Driven()) == 2
+    assert render._operator_index(make_team("scripted")) is None  # no operator: no halo
+    env = tasks.load("match", random=0, game_seconds=1)
+    ts = env.reset()
+    team = make_team("learning")
+    team.reset(3, 0)
+    team.act(team_view(ts.observation, "ally", 3))
+    assert render._operator_index(team) == team.operator.robot in (0, 1, 2)
