@@ -234,3 +234,45 @@ def test_operated_robot_comes_from_the_team():
     team.reset(3, 0)
     team.act(team_view(ts.observation, "ally", 3))
     assert render._operator_index(team) == team.operator.robot in (0, 1, 2)
+
+
+def test_no_working_backend_names_both_failures(monkeypatch):
+    monkeypatch.setattr(render, "_chosen_backend", None)
+    monkeypatch.setattr(render, "_bound_platform", lambda: None)
+    monkeypatch.setattr(render, "_probe", lambda b: f"no {b} here")
+    with pytest.raises(render.GLBackendError, match="egl: no egl here; osmesa: no osmesa") as e:
+        render.gl_backend()
+    assert "make sysdeps" in str(e.value) and e.value.fallback is None
+
+
+def test_failing_bound_backend_names_the_fallback(monkeypatch):
+    def broken(backend):
+        raise ImportError("libEGL.so.1: cannot open shared object file")
+
+    monkeypatch.setattr(render, "_chosen_backend", None)
+    monkeypatch.setattr(render, "_bound_platform", lambda: "egl")
+    monkeypatch.setattr(render, "_context_class", broken)
+    monkeypatch.setattr(render, "_probe", lambda b: None if b == "osmesa" else "broken")
+    with pytest.raises(render.GLBackendError, match="libEGL") as e:
+        render.gl_backend()
+    assert e.value.fallback == "osmesa"
+
+
+def test_render_cli_restarts_once_with_the_fallback(monkeypatch, tmp_path, capsys):
+    def fails():
+        raise render.GLBackendError("offscreen rendering with egl failed (x)", "osmesa")
+
+    calls = []
+    monkeypatch.setattr(render, "gl_backend", fails)
+    monkeypatch.setattr(render_command.subprocess, "call",
+                        lambda argv, env: calls.append((argv, env)) or 0)
+    monkeypatch.delenv(render_command.FALLBACK_ENV, raising=False)
+    out = str(tmp_path / "x.mp4")
+    assert cli.main(["render", "--out", out, "--seconds", "2"]) == 0
+    (argv, env), = calls
+    assert env["MUJOCO_GL"] == env["PYOPENGL_PLATFORM"] == "osmesa"
+    assert argv[1:4] == ["-m", "irss_mj.cli", "render"] and out in argv
+    assert "restarting with MUJOCO_GL=osmesa" in capsys.readouterr().err
+    monkeypatch.setenv(render_command.FALLBACK_ENV, "1")  # the restarted process: no loop
+    assert cli.main(["render", "--out", out]) == 1 and len(calls) == 1
+    assert capsys.readouterr().err.strip().count("\n") == 0
