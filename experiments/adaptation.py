@@ -60,7 +60,7 @@ def run(args, s: dict):
     ax.axhline(0, color="k", lw=0.5)
     ax.set_xlabel("trial")
     ax.set_ylabel("Q(blocking) - Q(wait for pass)\nin the initial state")
-    ax.set_title(f"Adaptation after the style change: {len(seeds)} seeds, 95% band")
+    ax.set_title(f"After the style change: {len(seeds)} seeds, 95% band")
     ax.legend(frameon=False, fontsize=7)
     figures.save(fig, args.out / "adaptation.png")
     summary = {"arms": out, "switch_after_trials": switch,

@@ -122,7 +122,7 @@ def run(args, s: dict):
     seeds = s["seed_list"]
     curves = q_curves(rows, seeds)
     plot_q(curves, args.out / "fig6_case1_q.png",
-           f"Case 1: Q-values in the initial state (mean of {len(seeds)} seeds, 95% band)")
+           f"Case 1 (Fig. 6): mean of {len(seeds)} seeds, 95% band")
     final = {a: float(curves[a][0][-1]) for a in ATTACKER}
     summary = {
         "final_preferred_action": preferred(curves, -1),

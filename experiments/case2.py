@@ -53,7 +53,7 @@ def run(args, s: dict):
     seeds = s["seed_list"]
     curves = case1.q_curves(rows, seeds)
     case1.plot_q(curves, args.out / "fig7_case2_q.png",
-                 f"Case 2: Q-values in the initial state (mean of {len(seeds)} seeds)",
+                 f"Case 2 (Fig. 7): mean of {len(seeds)} seeds, 95% band",
                  switch=switch)
     pref = [case1.preferred(curves, k) for k in range(s["games"])]
     before, end = pref[switch - 1], pref[-1]

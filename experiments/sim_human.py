@@ -76,8 +76,7 @@ def plot_panels(rows, seeds, arms, out_dir, n_games, panels=PANELS, title_prefix
             shade(ax)
         ax.set_xlabel("game")
         ax.set_ylabel(ylabel)
-        ax.set_title(f"{title_prefix}{paper}: {len(seeds)} seed(s), {w}-game moving mean, "
-                     "95% band")
+        ax.set_title(f"{title_prefix}{paper}: {len(seeds)} seed(s), {w}-game mean, 95% band")
         ax.legend(frameon=False)
         figures.save(fig, out_dir / fname)
         names.append(fname)

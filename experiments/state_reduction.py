@@ -97,7 +97,7 @@ def run(args, s: dict):
     ax.set_xscale("log")
     ax.set_xlabel("dense Q-table memory, both roles (bytes)")
     ax.set_ylabel("goal difference per game\n(second half of the games)")
-    ax.set_title(f"State reduction: {len(s['seed_list'])} seed(s) x {s['games']} games, 95% CI")
+    ax.set_title(f"{len(s['seed_list'])} seed(s) x {s['games']} games, 95% CI")
     ax.axhline(0, color="k", lw=0.6)
     ax.legend(frameon=False, fontsize=7)
     figures.save(fig, args.out / "state_reduction.png")
