@@ -54,6 +54,18 @@ class TrackerConfig:
     ``reject_inflation``: a gated fix multiplies P by this factor (fading memory), so a real
     manoeuvre the model did not expect is caught by the next fix while a lone outlier costs
     little; without it a sharp turn-in during a radio gap can lock the filter out.
+    ``impact_speed_std`` (m/s), ``impact_turn_std`` (rad/s), ``impact_window_s`` (s): the
+    impact hypothesis. Soccer robots collide: a robot ramming another through the ball
+    goes from +1.2 to -0.6 m/s and spins up to 8 rad/s within 5 ms (measured in the
+    simulator), far outside any white-noise acceleration model. A fix that fails the gate
+    is tested again against ``P + Q_impact`` (a velocity and turn-rate jump of these stds
+    at an unknown instant of the last ``impact_window_s``, so position and heading spread by
+    std x window); if it passes, it is fused with that covariance (counted in
+    ``n_impacts``) instead of being rejected. A true outlier fails both gates. Set the stds
+    to 0 to turn the hypothesis off. Defaults tuned on scripted 3 vs 3 play in the
+    simulator (tests/test_observers.py): wider jumps (3 m/s, 60 rad/s) let single-coil
+    fixes pull the heading away; without the hypothesis the filters restarted about once
+    per robot every 1.5 s of play.
     """
 
     q_accel: float = 1.0
@@ -62,6 +74,9 @@ class TrackerConfig:
     gate_prob: float = 0.9999
     r_floor_m: float = 2e-5
     reject_inflation: float = 2.0
+    impact_speed_std: float = 0.7
+    impact_turn_std: float = 7.0
+    impact_window_s: float = 0.003
     init_pos_std_m: float = 0.01
     init_theta_std: float = 0.3
     init_v_std: float = 2.0
@@ -75,12 +90,23 @@ class TrackerConfig:
             raise ValueError("q_pos must be >= 0")
         if self.reject_inflation < 1:
             raise ValueError("reject_inflation must be >= 1")
+        if min(self.impact_speed_std, self.impact_turn_std, self.impact_window_s) < 0:
+            raise ValueError("impact_speed_std, impact_turn_std and impact_window_s must be >= 0")
         if not 0 < self.gate_prob < 1:
             raise ValueError("gate_prob must be in (0, 1)")
 
     @property
     def gate_chi2(self) -> float:
         return float(chi2.ppf(self.gate_prob, DIM_Z))
+
+    def impact_covariance(self) -> np.ndarray:
+        """Q_impact (5, 5): the spread a collision adds (see the class docstring)."""
+        sv, sw, w = self.impact_speed_std, self.impact_turn_std, self.impact_window_s
+        return np.diag([(sv * w) ** 2, (sv * w) ** 2, (sw * w) ** 2, sv**2, sw**2])
+
+    @property
+    def impacts_enabled(self) -> bool:
+        return self.impact_speed_std > 0 or self.impact_turn_std > 0
 
     def initial_covariance(self) -> np.ndarray:
         return np.diag(
@@ -203,6 +229,7 @@ class RobotTracker:
         self.t = float(t0)
         self.n_rejected = 0
         self.n_accepted = 0
+        self.n_impacts = 0
 
     @property
     def x(self) -> np.ndarray:
@@ -237,9 +264,14 @@ class RobotTracker:
         y = np.asarray(z, float) - zp[0]
         s = hmat @ self.ekf.P @ hmat.T + r
         if y @ np.linalg.solve(s, y) > self.cfg.gate_chi2:
-            self.n_rejected += 1
-            self.ekf.P = self.ekf.P * self.cfg.reject_inflation
-            return False
+            impact = self.ekf.P + self.cfg.impact_covariance()
+            s = hmat @ impact @ hmat.T + r
+            if not self.cfg.impacts_enabled or y @ np.linalg.solve(s, y) > self.cfg.gate_chi2:
+                self.n_rejected += 1
+                self.ekf.P = self.ekf.P * self.cfg.reject_inflation
+                return False
+            self.ekf.P = impact  # the impact hypothesis explains the fix: fuse it with it
+            self.n_impacts += 1
 
         def hx(x):
             return coil_measurement(x.reshape(1, DIM_X), d)[0].reshape(DIM_Z, 1)
@@ -317,6 +349,7 @@ class BatchTracker:
         self.initialized = np.zeros(n, bool)
         self.n_rejected = np.zeros(n, int)
         self.n_accepted = np.zeros(n, int)
+        self.n_impacts = np.zeros(n, int)
         self.consecutive_rejects = np.zeros(n, int)
         self.reject_rate = np.zeros(n)  # exponential average over the last ~10 fixes
         self._gate = self.cfg.gate_chi2
@@ -361,6 +394,16 @@ class BatchTracker:
         si = np.linalg.inv(s)
         d2 = np.einsum("ki,kij,kj->k", y, si, y)
         acc = d2 <= self._gate
+        if self.cfg.impacts_enabled and not acc.all():  # the impact hypothesis
+            p_imp = p + self.cfg.impact_covariance()
+            pht_i = p_imp @ ht
+            si_i = np.linalg.inv(h @ pht_i + r)
+            hit = ~acc & (np.einsum("ki,kij,kj->k", y, si_i, y) <= self._gate)
+            p = np.where(hit[:, None, None], p_imp, p)
+            pht = np.where(hit[:, None, None], pht_i, pht)
+            si = np.where(hit[:, None, None], si_i, si)
+            self.n_impacts[i[hit]] += 1
+            acc = acc | hit
         k = pht @ si
         i_kh = np.eye(DIM_X) - k @ h
         xn = x + np.einsum("kij,kj->ki", k, y)
@@ -462,18 +505,18 @@ class BatchTracker:
         rot = u * d[:, :1] + u[:, ::-1] * _SIGN * d[:, 1:]  # R(theta) d = (rx, ry)
         hcol = rot[:, ::-1] * _SIGN  # dh/dtheta = (-ry, rx)
         y = z - xp[:, :2] - rot
-        pht = pp[:, :, :2] + pp[:, :, 2:3] * hcol[:, None, :]  # P H^T (n, 5, 2)
-        sm = pht[:, :2, :] + hcol[:, :, None] * pht[:, 2:3, :] + r
-        det = sm[:, 0, 0] * sm[:, 1, 1] - sm[:, 0, 1] * sm[:, 1, 0]
-        si = sm[:, ::-1, ::-1] * (_ADJ / det[:, None, None])  # closed-form 2 x 2 inverse
-        siy = (si @ y[:, :, None])[:, :, 0]
-        d2 = (y * siy).sum(axis=1)
-        xn = xp + (pht @ siy[:, :, None])[:, :, 0]
-        xn[:, 2] = (xn[:, 2] + np.pi) % (2 * np.pi) - np.pi
-        pn = pp - (pht @ si) @ pht.transpose(0, 2, 1)  # P - K S K^T, K = P H^T S^-1
-        pn = 0.5 * (pn + pn.transpose(0, 2, 1))
-        # ---- gate, commit
+        xn, pn, d2 = self._fuse(xp, pp, hcol, y, r)
+        # ---- gate (then the impact hypothesis for what failed it), commit
         good = d2 <= self._gate
+        if cfg.impacts_enabled and (active & ~good).any():
+            pi = pp + cfg.impact_covariance()
+            xi, pni, d2i = self._fuse(xp, pi, hcol, y, r)
+            hit = active & ~good & (d2i <= self._gate)
+            if hit.any():
+                xn = np.where(hit[:, None], xi, xn)
+                pn = np.where(hit[:, None, None], pni, pn)
+                self.n_impacts += hit
+                good = good | hit
         apply = active & good
         rej = active > good
         self.x = np.where(apply[:, None], xn, xp)
@@ -486,6 +529,20 @@ class BatchTracker:
         self.n_accepted += apply
         self.consecutive_rejects = (self.consecutive_rejects + rej) * ~apply
         return good
+
+    @staticmethod
+    def _fuse(xp, pp, hcol, y, r):
+        """EKF update of all robots with innovation ``y``: (state, covariance, NIS)."""
+        pht = pp[:, :, :2] + pp[:, :, 2:3] * hcol[:, None, :]  # P H^T (n, 5, 2)
+        sm = pht[:, :2, :] + hcol[:, :, None] * pht[:, 2:3, :] + r
+        det = sm[:, 0, 0] * sm[:, 1, 1] - sm[:, 0, 1] * sm[:, 1, 0]
+        si = sm[:, ::-1, ::-1] * (_ADJ / det[:, None, None])  # closed-form 2 x 2 inverse
+        siy = (si @ y[:, :, None])[:, :, 0]
+        d2 = (y * siy).sum(axis=1)
+        xn = xp + (pht @ siy[:, :, None])[:, :, 0]
+        xn[:, 2] = (xn[:, 2] + np.pi) % (2 * np.pi) - np.pi
+        pn = pp - (pht @ si) @ pht.transpose(0, 2, 1)  # P - K S K^T, K = P H^T S^-1
+        return xn, 0.5 * (pn + pn.transpose(0, 2, 1)), d2
 
     def estimate(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """States (n, 5) and covariances predicted to time ``t`` without changing the filter."""

@@ -1,0 +1,86 @@
+"""Collisions: the tracker's impact hypothesis keeps the track through velocity jumps."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from irss_mj.sensing import BatchTracker, FrontEnd, MagneticPoseSensor, RobotTracker, TrackerConfig
+from irss_mj.sensing.synthetic import Trajectory, drive
+
+
+def collision_trajectory(duration_s=1.0, dt=1e-4, hit_at=0.5):
+    """Straight at 1.2 m/s, then within 5 ms back at -0.6 m/s spinning at -8 rad/s (the
+    jump measured when a robot rams another through the ball)."""
+    t = np.arange(0.0, duration_s, dt)
+    v = np.where(t < hit_at, 1.2, np.interp(t, [hit_at, hit_at + 0.005], [1.2, -0.6]))
+    w = np.where(t < hit_at, 0.0, np.interp(t, [hit_at, hit_at + 0.005], [0.0, -8.0]))
+    th = np.cumsum(w) * dt
+    x = -0.5 + np.cumsum(v * np.cos(th)) * dt
+    y = 0.1 + np.cumsum(v * np.sin(th)) * dt
+    return Trajectory(t, np.stack([x, y, th, v, w], axis=1))
+
+
+def run(config, seed=0):
+    fe = FrontEnd(n_robots=1)
+    sensor = MagneticPoseSensor(frontend=fe, tracker=config, seed=seed)
+    traj = collision_trajectory()
+    sensor.reset(traj.state[:1, :3], 0.0, traj.state[:1, 3:])
+    log = drive(sensor, [traj], 0.95)
+    err = np.hypot(*(log.estimate[:, 0, :2] - log.truth[:, 0, :2]).T)
+    return sensor, err
+
+
+def test_impact_hypothesis_keeps_the_track_through_a_collision():
+    sensor, err = run(TrackerConfig())
+    assert sensor.n_restarts == 0
+    assert sensor.tracker.n_impacts.sum() >= 1
+    assert np.sqrt(np.mean(err**2)) < 2e-3 and err.max() < 6e-3
+
+
+def test_without_it_the_collision_costs_rejections():
+    off = TrackerConfig(impact_speed_std=0.0, impact_turn_std=0.0)
+    sensor_off, err_off = run(off)
+    sensor_on, err_on = run(TrackerConfig())
+    assert sensor_off.tracker.n_rejected.sum() > sensor_on.tracker.n_rejected.sum()
+    assert err_off.max() > err_on.max()
+
+
+def test_a_true_outlier_still_fails_both_gates():
+    cfg = TrackerConfig()
+    offsets = FrontEnd().coil_offsets
+    bt = BatchTracker(1, offsets, cfg)
+    bt.init_robot(0, np.array([0.0, 0.0, 0.0, 1.0, 0.0]), 0.0,
+                  np.diag([1e-8, 1e-8, 1e-6, 1e-4, 1e-2]))
+    r = np.eye(2)[None] * (3e-4) ** 2
+    far = np.array([[0.006 + 0.05, 0.0325]])  # 5 cm off: no collision explains that in 6 ms
+    acc = bt.process(np.array([0.006]), np.array([0]), np.array([0]), far, r)
+    assert not acc[0] and bt.n_impacts[0] == 0 and bt.n_rejected[0] == 1
+
+
+def test_filterpy_reference_agrees_through_impacts():
+    cfg = TrackerConfig()
+    fe = FrontEnd(n_robots=1)
+    traj = collision_trajectory()
+    times, _, coil = fe.slot_schedule(0.001, 0.9)
+    from irss_mj.sensing.synthetic import coil_positions
+    truth = traj.at(times)
+    z = coil_positions(truth, fe.coil_offsets, coil)[:, :2]
+    z += np.random.default_rng(0).normal(0, 3e-4, z.shape)
+    r = np.broadcast_to(np.eye(2) * 9e-8, (len(z), 2, 2))
+    x0 = traj.state[0].copy()
+    p0 = np.diag([1e-8, 1e-8, 1e-6, 1e-4, 1e-2])
+    ref = RobotTracker(x0, 0.0, fe.coil_offsets, cfg, p0)
+    bt = BatchTracker(1, fe.coil_offsets, cfg)
+    bt.init_robot(0, x0, 0.0, p0)
+    acc_ref = [ref.update(t, c, zz, rr) for t, c, zz, rr in zip(times, coil, z, r, strict=True)]
+    acc_bt = bt.process(times, np.zeros(len(times), int), coil, z, r)
+    assert ref.n_impacts == bt.n_impacts[0] >= 1
+    np.testing.assert_array_equal(acc_ref, acc_bt)
+    np.testing.assert_allclose(bt.x[0], ref.x, atol=1e-9)
+    np.testing.assert_allclose(bt.P[0], ref.P, atol=1e-9)
+
+
+def test_impact_parameters_are_checked():
+    with pytest.raises(ValueError, match="impact"):
+        dataclasses.replace(TrackerConfig(), impact_speed_std=-1.0)
