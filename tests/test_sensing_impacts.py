@@ -84,3 +84,38 @@ def test_filterpy_reference_agrees_through_impacts():
 def test_impact_parameters_are_checked():
     with pytest.raises(ValueError, match="impact"):
         dataclasses.replace(TrackerConfig(), impact_speed_std=-1.0)
+
+
+def test_compiled_kernel_equals_the_numpy_rounds():
+    pytest.importorskip("numba")
+    rng = np.random.default_rng(3)
+    fe = FrontEnd(n_robots=3)
+    cfg = TrackerConfig()
+    a, b = BatchTracker(3, fe.coil_offsets, cfg), BatchTracker(3, fe.coil_offsets, cfg)
+    b.compiled = False
+    x0 = np.c_[rng.uniform(-0.5, 0.5, (3, 2)), rng.uniform(-3, 3, 3), np.ones(3), np.zeros(3)]
+    for tr in (a, b):
+        tr.init_robot(np.arange(3), x0, 0.0)
+    t0 = 0.0
+    for tick in range(40):
+        times, robot, coil = fe.slot_schedule(t0, t0 + 1 / 60)
+        truth = x0[robot].copy()
+        truth[:, 0] += times * 1.0 * np.cos(truth[:, 2])
+        truth[:, 1] += times * 1.0 * np.sin(truth[:, 2])
+        if tick == 20:  # a collision: everyone jumps 8 mm
+            x0[:, :2] += 0.008
+        from irss_mj.sensing.synthetic import coil_positions
+        z = coil_positions(truth, fe.coil_offsets, coil)[:, :2] + rng.normal(0, 3e-4,
+                                                                             (len(times), 2))
+        z[rng.random(len(z)) < 0.05] += 0.05  # a few outliers
+        r = np.broadcast_to(np.eye(2) * 9e-8, (len(z), 2, 2))
+        acc_a = a.process(times, robot, coil, z, r)
+        acc_b = b.process(times, robot, coil, z, r)
+        np.testing.assert_array_equal(acc_a, acc_b)
+        t0 += 1 / 60
+    np.testing.assert_allclose(a.x, b.x, atol=1e-9)
+    np.testing.assert_allclose(a.P, b.P, atol=1e-12)
+    for name in ("n_accepted", "n_rejected", "n_impacts", "consecutive_rejects"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    np.testing.assert_allclose(a.reject_rate, b.reject_rate, atol=1e-12)
+    assert a.n_rejected.sum() > 0 and a.n_impacts.sum() > 0  # both paths were exercised

@@ -21,6 +21,8 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 from scipy.stats import chi2
 
+from ._kernel import process_kernel
+
 __all__ = [
     "TrackerConfig",
     "RobotTracker",
@@ -349,6 +351,8 @@ class BatchTracker:
         self.initialized = np.zeros(n, bool)
         self.n_rejected = np.zeros(n, int)
         self.n_accepted = np.zeros(n, int)
+        #: Use the compiled kernel (same equations) when numba is installed.
+        self.compiled = True
         self.n_impacts = np.zeros(n, int)
         self.consecutive_rejects = np.zeros(n, int)
         self.reject_rate = np.zeros(n)  # exponential average over the last ~10 fixes
@@ -447,6 +451,8 @@ class BatchTracker:
         z = np.asarray(z, float)
         r = np.asarray(r, float)
         order = np.lexsort((t, i))  # grouped by robot, in time order
+        if self.compiled and process_kernel is not None:
+            return self._process_compiled(t, i, coil, z, r, order, acc)
         i_sorted = i[order]
         counts = np.bincount(i, minlength=self.n)
         rank = np.arange(nf) - (np.cumsum(counts) - counts)[i_sorted]
@@ -529,6 +535,17 @@ class BatchTracker:
         self.n_accepted += apply
         self.consecutive_rejects = (self.consecutive_rejects + rej) * ~apply
         return good
+
+    def _process_compiled(self, t, i, coil, z, r, order, acc) -> np.ndarray:
+        """The same sequence of predicts and gated updates as the rounds, compiled."""
+        cfg = self.cfg
+        imp = np.diag(cfg.impact_covariance()).copy()
+        process_kernel(self.x, self.P, self.t, t, i, self.coil_offsets[coil], z,
+                       np.ascontiguousarray(r), order, cfg.q_accel, cfg.q_alpha, cfg.q_pos,
+                       self._gate, cfg.r_floor_m**2, cfg.reject_inflation, imp,
+                       cfg.impacts_enabled, acc, self.n_accepted, self.n_rejected,
+                       self.n_impacts, self.consecutive_rejects, self.reject_rate)
+        return acc
 
     @staticmethod
     def _fuse(xp, pp, hcol, y, r):

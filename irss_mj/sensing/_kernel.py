@@ -1,0 +1,143 @@
+"""Compiled (numba) form of :meth:`BatchTracker.process`: the same EKF equations, fix by fix.
+
+The numpy round-parallel path spends nearly all its time in call overhead on (n, 5, 5)
+arrays (about 45 numpy calls per round, 3 rounds per 60 Hz tick); this kernel runs the
+identical predict / gate / impact / update sequence in scalar loops. Tests check it against
+the numpy path and the filterpy reference within 1e-9.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:
+    from numba import njit
+except ImportError:  # pragma: no cover - numba is a dependency; this keeps imports working
+    njit = None
+
+DIM_X = 5
+
+
+def _process(x, P, t_robot, times, robots, dxy, z, r, order, q_accel, q_alpha, q_pos, gate,
+             r_floor2, inflation, imp, impacts, acc, n_acc, n_rej, n_imp, consec, rate):
+    F = np.empty((5, 5))
+    FP = np.empty((5, 5))
+    Pn = np.empty((5, 5))
+    Pt = np.empty((5, 5))
+    pht = np.empty((5, 2))
+    for o in range(order.shape[0]):
+        k = order[o]
+        i = robots[k]
+        tk = max(times[k], t_robot[i])
+        dt = tk - t_robot[i]
+        t_robot[i] = tk
+        # ---- predict (unicycle_predict)
+        th, v, om = x[i, 2], x[i, 3], x[i, 4]
+        phi = th + 0.5 * om * dt
+        c, s = math.cos(phi), math.sin(phi)
+        for a in range(5):
+            for b in range(5):
+                F[a, b] = 1.0 if a == b else 0.0
+        F[0, 2] = -v * s * dt
+        F[0, 3] = c * dt
+        F[0, 4] = -0.5 * v * s * dt * dt
+        F[1, 2] = v * c * dt
+        F[1, 3] = s * dt
+        F[1, 4] = 0.5 * v * c * dt * dt
+        F[2, 4] = dt
+        x[i, 0] += v * c * dt
+        x[i, 1] += v * s * dt
+        x[i, 2] = (th + om * dt + math.pi) % (2 * math.pi) - math.pi
+        for a in range(5):
+            for b in range(5):
+                acc_ab = 0.0
+                for m in range(5):
+                    acc_ab += F[a, m] * P[i, m, b]
+                FP[a, b] = acc_ab
+        for a in range(5):
+            for b in range(5):
+                acc_ab = 0.0
+                for m in range(5):
+                    acc_ab += FP[a, m] * F[b, m]
+                Pn[a, b] = acc_ab
+        dt2, dt3 = dt * dt, dt * dt * dt
+        u0, u1 = c, s
+        Pn[0, 0] += q_accel * dt3 / 3 * u0 * u0 + q_pos * dt
+        Pn[0, 1] += q_accel * dt3 / 3 * u0 * u1
+        Pn[1, 0] += q_accel * dt3 / 3 * u1 * u0
+        Pn[1, 1] += q_accel * dt3 / 3 * u1 * u1 + q_pos * dt
+        Pn[0, 3] += q_accel * dt2 / 2 * u0
+        Pn[1, 3] += q_accel * dt2 / 2 * u1
+        Pn[3, 0] += q_accel * dt2 / 2 * u0
+        Pn[3, 1] += q_accel * dt2 / 2 * u1
+        Pn[3, 3] += q_accel * dt
+        Pn[2, 2] += q_alpha * dt3 / 3
+        Pn[2, 4] += q_alpha * dt2 / 2
+        Pn[4, 2] += q_alpha * dt2 / 2
+        Pn[4, 4] += q_alpha * dt
+        # ---- update: h = p + R(theta) d, H = [I2 | dh/dtheta | 0 0]
+        th = x[i, 2]
+        c, s = math.cos(th), math.sin(th)
+        dx, dy = dxy[k, 0], dxy[k, 1]
+        rx, ry = c * dx - s * dy, s * dx + c * dy
+        h0, h1 = -ry, rx
+        y0 = z[k, 0] - x[i, 0] - rx
+        y1 = z[k, 1] - x[i, 1] - ry
+        good = False
+        hit = False
+        for attempt in range(2):
+            if attempt == 1:
+                if not impacts:
+                    break
+                for a in range(5):
+                    Pn[a, a] += imp[a]
+            for a in range(5):
+                pht[a, 0] = Pn[a, 0] + Pn[a, 2] * h0
+                pht[a, 1] = Pn[a, 1] + Pn[a, 2] * h1
+            s00 = pht[0, 0] + h0 * pht[2, 0] + r[k, 0, 0] + r_floor2
+            s01 = pht[0, 1] + h0 * pht[2, 1] + r[k, 0, 1]
+            s10 = pht[1, 0] + h1 * pht[2, 0] + r[k, 1, 0]
+            s11 = pht[1, 1] + h1 * pht[2, 1] + r[k, 1, 1] + r_floor2
+            det = s00 * s11 - s01 * s10
+            i00, i01, i10, i11 = s11 / det, -s01 / det, -s10 / det, s00 / det
+            sy0 = i00 * y0 + i01 * y1
+            sy1 = i10 * y0 + i11 * y1
+            d2 = y0 * sy0 + y1 * sy1
+            if d2 <= gate:
+                good = True
+                hit = attempt == 1
+                break
+            if attempt == 0:
+                for a in range(5):
+                    for b in range(5):
+                        Pt[a, b] = Pn[a, b]
+        if good:
+            for a in range(5):
+                x[i, a] += pht[a, 0] * sy0 + pht[a, 1] * sy1
+            x[i, 2] = (x[i, 2] + math.pi) % (2 * math.pi) - math.pi
+            for a in range(5):
+                k0 = pht[a, 0] * i00 + pht[a, 1] * i10
+                k1 = pht[a, 0] * i01 + pht[a, 1] * i11
+                for b in range(5):
+                    Pt[a, b] = Pn[a, b] - (k0 * pht[b, 0] + k1 * pht[b, 1])
+            for a in range(5):
+                for b in range(5):
+                    P[i, a, b] = 0.5 * (Pt[a, b] + Pt[b, a])
+            n_acc[i] += 1
+            consec[i] = 0
+            if hit:
+                n_imp[i] += 1
+            rate[i] -= 0.1 * rate[i]
+        else:
+            for a in range(5):
+                for b in range(5):
+                    P[i, a, b] = 0.5 * (Pt[a, b] + Pt[b, a]) * inflation
+            n_rej[i] += 1
+            consec[i] += 1
+            rate[i] -= 0.1 * (rate[i] - 1.0)
+        acc[k] = good
+
+
+process_kernel = njit(cache=True, nogil=True)(_process) if njit is not None else None
