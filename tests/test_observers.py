@@ -104,3 +104,43 @@ def test_tracking_in_scripted_3v3_play_with_collisions():
     assert np.percentile(pos_err, 95) < 2e-3
     tracker = env.task.observer.sensor.tracker
     assert tracker.n_impacts.sum() > 0  # collisions happened and were absorbed
+
+
+def test_hermite_coil_positions_compiled_equal_numpy():
+    from irss_mj.tasks import observers
+
+    if observers.hermite_coils_kernel is None:
+        pytest.skip("numba not installed")
+    env = tasks.load("match", random=0, game_seconds=1.0)
+    env.reset()
+    obs = env.task.observer
+    rng = np.random.default_rng(0)
+    p0, p1 = rng.uniform(-0.5, 0.5, (6, 3)), rng.uniform(-0.5, 0.5, (6, 3))
+    p0[:, 2], p1[:, 2] = 3.0, -3.0  # across the +-pi seam
+    v0, v1 = rng.normal(size=(6, 3)), rng.normal(size=(6, 3))
+    times, robot, coil = obs.sensor.slot_schedule(0.0, 1 / 60)
+    fast = obs._coil_positions(times, robot, coil, 0.0, 1 / 60, p0, v0, p1, v1)
+    kernel, observers.hermite_coils_kernel = observers.hermite_coils_kernel, None
+    try:
+        slow = obs._coil_positions(times, robot, coil, 0.0, 1 / 60, p0, v0, p1, v1)
+    finally:
+        observers.hermite_coils_kernel = kernel
+    np.testing.assert_allclose(fast, slow, atol=1e-12)
+
+
+def test_hermite_interpolation_is_exact_for_a_cubic_path():
+    from irss_mj.tasks.observers import Observer
+
+    # A straight drive at constant speed: Hermite is exact, so coil centres are too.
+    t = np.array([0.004, 0.008, 0.012])
+    p0 = np.array([[0.0, 0.0, 0.3]])
+    v = np.array([[1.0 * np.cos(0.3), 1.0 * np.sin(0.3), 0.0]])
+    p1 = p0 + v * (1 / 60)
+    offsets = np.array([[0.0, 0.0325, 0.02], [0.0, -0.0325, 0.02]])
+    dummy = Observer.__new__(Observer)
+    dummy.coil_offsets = offsets
+    got = dummy._coil_positions(t, np.zeros(3, int), np.array([0, 1, 0]), 0.0, 1 / 60,
+                                p0, v, p1, v)
+    centre = p0[0, :2] + v[0, :2] * t[:, None]
+    expect_left = centre + 0.0325 * np.array([-np.sin(0.3), np.cos(0.3)])
+    np.testing.assert_allclose(got[[0, 2], :2], expect_left[[0, 2]], atol=1e-12)

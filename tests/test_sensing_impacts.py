@@ -119,3 +119,17 @@ def test_compiled_kernel_equals_the_numpy_rounds():
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
     np.testing.assert_allclose(a.reject_rate, b.reject_rate, atol=1e-12)
     assert a.n_rejected.sum() > 0 and a.n_impacts.sum() > 0  # both paths were exercised
+
+
+def test_compiled_estimate_equals_the_numpy_prediction():
+    pytest.importorskip("numba")
+    rng = np.random.default_rng(1)
+    bt = BatchTracker(4, FrontEnd().coil_offsets)
+    a = rng.normal(size=(4, 5, 5))
+    bt.init_robot(np.arange(4), rng.normal(size=(4, 5)), rng.uniform(0, 0.01, 4),
+                  a @ a.transpose(0, 2, 1))
+    x1, p1 = bt.estimate(0.02)
+    bt.compiled = False
+    x2, p2 = bt.estimate(0.02)
+    np.testing.assert_allclose(x1, x2, atol=1e-12)
+    np.testing.assert_allclose(p1, p2, atol=1e-12)

@@ -140,4 +140,78 @@ def _process(x, P, t_robot, times, robots, dxy, z, r, order, q_accel, q_alpha, q
         acc[k] = good
 
 
+def _predict(x, P, dt, q_accel, q_alpha, q_pos, xo, Po):
+    """Every robot's state and covariance predicted over ``dt`` (n,) into ``xo``, ``Po``."""
+    F = np.empty((5, 5))
+    FP = np.empty((5, 5))
+    for i in range(x.shape[0]):
+        d = dt[i]
+        th, v, om = x[i, 2], x[i, 3], x[i, 4]
+        phi = th + 0.5 * om * d
+        c, s = math.cos(phi), math.sin(phi)
+        for a in range(5):
+            for b in range(5):
+                F[a, b] = 1.0 if a == b else 0.0
+        F[0, 2] = -v * s * d
+        F[0, 3] = c * d
+        F[0, 4] = -0.5 * v * s * d * d
+        F[1, 2] = v * c * d
+        F[1, 3] = s * d
+        F[1, 4] = 0.5 * v * c * d * d
+        F[2, 4] = d
+        xo[i, 0] = x[i, 0] + v * c * d
+        xo[i, 1] = x[i, 1] + v * s * d
+        xo[i, 2] = (th + om * d + math.pi) % (2 * math.pi) - math.pi
+        xo[i, 3] = v
+        xo[i, 4] = om
+        for a in range(5):
+            for b in range(5):
+                acc_ab = 0.0
+                for m in range(5):
+                    acc_ab += F[a, m] * P[i, m, b]
+                FP[a, b] = acc_ab
+        for a in range(5):
+            for b in range(5):
+                acc_ab = 0.0
+                for m in range(5):
+                    acc_ab += FP[a, m] * F[b, m]
+                Po[i, a, b] = acc_ab
+        d2, d3 = d * d, d * d * d
+        Po[i, 0, 0] += q_accel * d3 / 3 * c * c + q_pos * d
+        Po[i, 0, 1] += q_accel * d3 / 3 * c * s
+        Po[i, 1, 0] += q_accel * d3 / 3 * s * c
+        Po[i, 1, 1] += q_accel * d3 / 3 * s * s + q_pos * d
+        Po[i, 0, 3] += q_accel * d2 / 2 * c
+        Po[i, 1, 3] += q_accel * d2 / 2 * s
+        Po[i, 3, 0] += q_accel * d2 / 2 * c
+        Po[i, 3, 1] += q_accel * d2 / 2 * s
+        Po[i, 3, 3] += q_accel * d
+        Po[i, 2, 2] += q_alpha * d3 / 3
+        Po[i, 2, 4] += q_alpha * d2 / 2
+        Po[i, 4, 2] += q_alpha * d2 / 2
+        Po[i, 4, 4] += q_alpha * d
+
+
+def _hermite_coils(times, robot, coil, t0, t1, p0, v0, p1, v1, offsets, out):
+    """True coil centres at slot ``times``: cubic Hermite robot poses inside [t0, t1]."""
+    h = t1 - t0
+    for k in range(times.shape[0]):
+        i, c = robot[k], coil[k]
+        s = (times[k] - t0) / h
+        s2, s3 = s * s, s * s * s
+        a0, a1 = 2 * s3 - 3 * s2 + 1, -2 * s3 + 3 * s2
+        b0, b1 = s3 - 2 * s2 + s, s3 - s2
+        dth = (p1[i, 2] - p0[i, 2] + math.pi) % (2 * math.pi) - math.pi
+        x = a0 * p0[i, 0] + a1 * p1[i, 0] + h * (b0 * v0[i, 0] + b1 * v1[i, 0])
+        y = a0 * p0[i, 1] + a1 * p1[i, 1] + h * (b0 * v0[i, 1] + b1 * v1[i, 1])
+        th = (a0 * p0[i, 2] + a1 * (p0[i, 2] + dth) + h * (b0 * v0[i, 2] + b1 * v1[i, 2]))
+        cs, sn = math.cos(th), math.sin(th)
+        dx, dy = offsets[c, 0], offsets[c, 1]
+        out[k, 0] = x + cs * dx - sn * dy
+        out[k, 1] = y + sn * dx + cs * dy
+        out[k, 2] = offsets[c, 2]
+
+
 process_kernel = njit(cache=True, nogil=True)(_process) if njit is not None else None
+predict_kernel = njit(cache=True, nogil=True)(_predict) if njit is not None else None
+hermite_coils_kernel = njit(cache=True, nogil=True)(_hermite_coils) if njit is not None else None

@@ -21,7 +21,7 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 from scipy.stats import chi2
 
-from ._kernel import process_kernel
+from ._kernel import predict_kernel, process_kernel
 
 __all__ = [
     "TrackerConfig",
@@ -563,4 +563,10 @@ class BatchTracker:
 
     def estimate(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """States (n, 5) and covariances predicted to time ``t`` without changing the filter."""
-        return self._predict_all(np.maximum(float(t) - self.t, 0.0))
+        dt = np.maximum(float(t) - self.t, 0.0)
+        if self.compiled and predict_kernel is not None:
+            x, p = np.empty_like(self.x), np.empty_like(self.P)
+            cfg = self.cfg
+            predict_kernel(self.x, self.P, dt, cfg.q_accel, cfg.q_alpha, cfg.q_pos, x, p)
+            return x, p
+        return self._predict_all(dt)

@@ -19,6 +19,7 @@ import dataclasses
 import numpy as np
 
 from irss_mj.sensing import FrontEnd, MagneticPoseSensor, TrackerConfig
+from irss_mj.sensing._kernel import hermite_coils_kernel
 from irss_mj.sensing.camera import BallCamera, BallCameraConfig
 
 SENSING_MODES = ("physical", "ideal")
@@ -109,6 +110,11 @@ class Observer:
     # ---- helpers -----------------------------------------------------------------------
     def _coil_positions(self, times, robot, coil, t0, t1, p0, v0, p1, v1) -> np.ndarray:
         """True coil centres (N, 3) at the slot times: Hermite-interpolated robot poses."""
+        if hermite_coils_kernel is not None:
+            out = np.empty((len(times), 3))
+            hermite_coils_kernel(times, robot, coil, t0, t1, p0, v0, p1, v1,
+                                 self.coil_offsets, out)
+            return out
         h = t1 - t0
         s = ((times - t0) / h)[:, None]
         s2, s3 = s * s, s * s * s
