@@ -54,6 +54,9 @@ COIL_SPACING_M = 0.065
 #: value and it is not (almost) a linear combination of the others.
 MAX_RELATIVE_INTERVAL = 0.10
 MAX_CORRELATION = 0.995
+#: Above this residual variance (in units of the declared noise) the fit is reported as
+#: not explaining the data: intervals are then unreliable.
+RESIDUAL_VARIANCE_WARN = 4.0
 #: Eigenvalues of J^T J below this fraction of the largest are null directions.
 NULL_EIGENVALUE = 1e-12
 #: Fit range of each physical parameter: nominal / FIT_RANGE .. nominal * FIT_RANGE, inside
@@ -286,6 +289,13 @@ class FitResult:
     problem: Problem
     opt_params: sysid.ParameterDict
     opt_result: object
+    #: Residual variance in units of the declared noise: about 1 when the model explains
+    #: the data down to the noise; well above 1 means a poor fit (or a wrong noise_m).
+    residual_variance: float = float("nan")
+
+    @property
+    def fits_to_noise(self) -> bool:
+        return self.residual_variance < RESIDUAL_VARIANCE_WARN
 
     def values(self) -> dict[str, float]:
         return {n: p.value for n, p in self.parameters.items()}
@@ -509,29 +519,40 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
     say(f"[{time.perf_counter() - t0:.1f} s] global start ({len(first.sequences)} "
         f"sequences): cost {best_cost:.4g}")
 
-    x_phys = best_x[:k]
-    for stage in stages:
-        start = stage.params.copy()
-        xv = start.as_vector()
-        xv[:k] = x_phys
-        start.update_from_vector(xv)
-        start.move_off_bounds()
+    # Gauss-Newton from the global start and from the nominal values (when they differ):
+    # the wheel problem has a spurious basin (low mass and low tyre friction, wheels
+    # slipping) that a lucky quasi-random point can fall into.
+    starts = [best_x[:k]]
+    if not np.allclose(best_x[:k], xs[:k]):
+        starts.append(xs[:k])
+    best = None
+    for x_start in starts:
+        x_phys = x_start
+        for stage in stages:
+            start = stage.params.copy()
+            xv = start.as_vector()
+            xv[:k] = x_phys
+            start.update_from_vector(xv)
+            start.move_off_bounds()
+            with _quiet():
+                opt_params, opt_result = sysid.optimize(
+                    start, stage.residual_fn, verbose=False, max_iters=max_iters, **OPTIMIZER)
+            x_phys = opt_params.as_vector()[:k]
+            say(f"[{time.perf_counter() - t0:.1f} s] Gauss-Newton on {len(stage.sequences)} "
+                f"sequences: cost {float(stage.cost(opt_params.as_vector())):.4g}")
+        x = opt_params.as_vector()
         with _quiet():
-            opt_params, opt_result = sysid.optimize(
-                start, stage.residual_fn, verbose=False, max_iters=max_iters, **OPTIMIZER)
-        x_phys = opt_params.as_vector()[:k]
-        say(f"[{time.perf_counter() - t0:.1f} s] Gauss-Newton on {len(stage.sequences)} "
-            f"sequences: cost {float(stage.cost(opt_params.as_vector())):.4g}")
-    x = opt_params.as_vector()
-    with _quiet():
-        res, _, _ = prob.residual_fn(x, opt_params.copy())
-    cost = float(sum((np.asarray(r) ** 2).sum() for r in res))
+            res, _, _ = prob.residual_fn(x, opt_params.copy())
+        cost = float(sum((np.asarray(r) ** 2).sum() for r in res))
+        if best is None or cost < best[0]:
+            best = (cost, opt_params, opt_result, res)
+    cost, opt_params, opt_result, res = best
 
     jac = np.asarray(opt_result.jac)
     results, corr = _intervals(prob, opt_params, res, jac)
     wall = time.perf_counter() - t0
     return FitResult(prob.kind, results, corr, cost0, best_cost, cost, wall, prob,
-                     opt_params, opt_result)
+                     opt_params, opt_result, cost / max(prob.n_residuals() - len(x), 1))
 
 
 def _intervals(prob: Problem, opt_params: sysid.ParameterDict, res, jac: np.ndarray):

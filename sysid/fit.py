@@ -27,7 +27,8 @@ def add_parser(sub) -> None:
     p.add_argument("--only", help="comma-separated subset of the group's parameters")
     p.add_argument("--global-samples", type=int, default=32,
                    help="quasi-random starts tried before Gauss-Newton (default 32)")
-    p.add_argument("--max-iters", type=int, default=40)
+    p.add_argument("--max-iters", type=int, default=100,
+                   help="function evaluations per Gauss-Newton run (default 100)")
     p.add_argument("--no-report", action="store_true", help="skip the HTML report")
     p.add_argument("--quiet", action="store_true")
 
@@ -51,6 +52,10 @@ def run(args) -> int:
     out = Path(args.out)
     write_outputs(result, out, report=not args.no_report, data=args.data)
     print(format_table(result))
+    if not result.fits_to_noise:
+        print(f"warning: residual variance {result.residual_variance:.3g} x the declared noise: "
+              "the model does not explain the data to the noise level, so the intervals and "
+              "identifiable flags are not reliable (try other experiments or parameters)")
     print(f"fit wall time {result.wall_s:.1f} s; outputs in {out}/")
     return 0
 
@@ -83,7 +88,8 @@ def write_outputs(result: ident.FitResult, out: Path, report: bool = True,
         "cost": {"initial": result.cost_initial, "global_start": result.cost_global,
                  "final": result.cost_final},
         "correlation": {"names": prob.names, "matrix": result.correlation.tolist()},
-        "wall_s": result.wall_s,
+        "wall_s": result.wall_s, "residual_variance": result.residual_variance,
+        "fits_to_noise": result.fits_to_noise,
     })
     # The fitted scene as MJCF, and the toolbox's own result files.
     values = result.values()
