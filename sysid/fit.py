@@ -14,6 +14,8 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
+
 from irss_mj import identification as ident
 from irss_mj import recording
 from irss_mj.io import write_json
@@ -144,9 +146,10 @@ def plot_trajectories(result: ident.FitResult, path: Path) -> None:
             ax.set_xlabel("time (s)")
             ax.set_ylabel("distance along start heading (m)")
             ax2 = ax.twinx()
-            ax2.plot(seq.time, ident.wrap(meas[:, 2] - th0), ".", ms=3, color="0.5")
-            ax2.plot(seq.time, ident.wrap(pf[:, 2] - th0), "-", color="C3")
-            ax2.plot(seq.time, ident.wrap(pn[:, 2] - th0), "--", color="C3", alpha=0.6)
+            for a, style, kw in ((meas, ".", {"ms": 3, "color": "0.5"}),
+                                 (pf, "-", {"color": "C3"}),
+                                 (pn, "--", {"color": "C3", "alpha": 0.6})):
+                ax2.plot(seq.time, np.unwrap(a[:, 2]) - th0, style, **kw)
             ax2.set_ylabel("heading change (rad)", color="C3")
         else:
             ax.plot(meas[:, 0], meas[:, 1], ".", ms=3, color="k", label="measured")
