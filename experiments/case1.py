@@ -96,7 +96,7 @@ def preferred(curves: dict, trial: int) -> str:
 
 
 def plot_q(curves: dict, path, title: str, switch: int | None = None) -> None:
-    fig, ax = figures.figure(width_in=4.2, height_in=2.8)
+    fig, ax = figures.figure(width_in=4.2, height_in=3.3)
     n = len(next(iter(curves.values()))[0])
     x = np.arange(1, n + 1)
     for a in ATTACKER:
@@ -106,7 +106,7 @@ def plot_q(curves: dict, path, title: str, switch: int | None = None) -> None:
     ax.set_xlabel("trial")
     ax.set_ylabel("attacker Q in the initial state")
     ax.set_title(title)
-    ax.legend(loc="best", frameon=False)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2, frameon=False)
     figures.save(fig, path)
 
 

@@ -70,13 +70,16 @@ def plot_panels(rows, seeds, arms, out_dir, n_games, panels=PANELS, title_prefix
         fig, ax = figures.figure(width_in=4.2, height_in=2.8)
         for arm in arms:
             y = stats.moving_average(by_run(rows, col, seeds, arm=arm), w)
-            figures.band(ax, x, *stats.mean_band(y), label=arm,
+            mean, lo, hi = stats.mean_band(y)
+            # counts and durations are never negative: the t band is cut at zero
+            figures.band(ax, x, mean, np.maximum(lo, 0.0), hi, label=arm,
                          color=figures.COLORS.get(arm))
         if shade is not None:
             shade(ax)
         ax.set_xlabel("game")
         ax.set_ylabel(ylabel)
-        ax.set_title(f"{title_prefix}{paper}: {len(seeds)} seed(s), {w}-game mean, 95% band")
+        smooth = f"{w}-game mean" if w > 1 else "per game"
+        ax.set_title(f"{title_prefix}{paper}: {len(seeds)} seed(s), {smooth}, 95% band")
         ax.legend(frameon=False)
         figures.save(fig, out_dir / fname)
         names.append(fname)

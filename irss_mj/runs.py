@@ -117,7 +117,7 @@ def checkpoint_path(out_dir: str | os.PathLike, key: str) -> Path:
     return Path(out_dir) / "runs" / f"{key}.ckpt"
 
 
-def _load_checkpoint(path: Path, spec: RunSpec) -> tuple[list[dict], Any]:
+def _load_checkpoint(path: Path, spec: RunSpec) -> tuple[list[dict], Any, list[float]]:
     with open(path, "rb") as f:
         ck = pickle.load(f)
     if ck.get("version") != CHECKPOINT_VERSION or ck.get("fingerprint") != spec.fingerprint():
@@ -126,23 +126,23 @@ def _load_checkpoint(path: Path, spec: RunSpec) -> tuple[list[dict], Any]:
     if len(ck["rows"]) > spec.n_games:
         raise CheckpointMismatch(f"{path}: holds {len(ck['rows'])} games, more than the "
                                  f"{spec.n_games} asked for")
-    return ck["rows"], ck["state"]
+    return ck["rows"], ck["state"], list(ck.get("wall_s", []))
 
 
 def run_one(spec: RunSpec, out_dir: str | os.PathLike, resume: bool = False,
             stop_after: int | None = None, report: Callable[[int], None] | None = None
             ) -> tuple[list[dict], Any, float]:
     """Play ``spec`` to its end (or ``stop_after`` games in this call); return the rows,
-    the final state and the wall time of the games played in this call (seconds)."""
+    the final state and the wall time of all its games, earlier calls included (seconds;
+    kept in the checkpoint beside the rows, never in them)."""
     path = checkpoint_path(out_dir, spec.key)
     setup, play = _resolve(spec.setup), _resolve(spec.play)
     if resume and path.exists():
-        rows, state = _load_checkpoint(path, spec)
+        rows, state, walls = _load_checkpoint(path, spec)
         if report:
             report(len(rows))
     else:
-        rows, state = [], setup(spec.config, spec.seed)
-    wall = 0.0
+        rows, state, walls = [], setup(spec.config, spec.seed), []
     played = 0
     while len(rows) < spec.n_games:
         if stop_after is not None and played >= stop_after:
@@ -150,15 +150,16 @@ def run_one(spec: RunSpec, out_dir: str | os.PathLike, resume: bool = False,
         index = len(rows)
         start = time.perf_counter()
         row = play(state, spec.config, index, game_seed(spec.seed, index))
-        wall += time.perf_counter() - start
+        walls.append(time.perf_counter() - start)
         rows.append({**spec.labels, "game": index, **row})
         blob = pickle.dumps({"version": CHECKPOINT_VERSION, "fingerprint": spec.fingerprint(),
-                             "rows": rows, "state": state}, protocol=pickle.HIGHEST_PROTOCOL)
+                             "rows": rows, "state": state, "wall_s": walls},
+                            protocol=pickle.HIGHEST_PROTOCOL)
         write_atomic(path, blob)
         played += 1
         if report:
             report(1)
-    return rows, state, wall
+    return rows, state, float(sum(walls))
 
 
 def _worker(spec: RunSpec, out_dir: str, resume: bool, stop_after: int | None, queue):
