@@ -239,7 +239,7 @@ def add_operator_marker(scene: mujoco.MjvScene, xy: Sequence[float],
 
 def add_pose_markers(scene: mujoco.MjvScene, poses: np.ndarray, n_ally: int,
                      half_size_m: float = 0.0375, height_m: float = 0.085) -> None:
-    """A translucent plate (the robot's footprint) and a heading dot at each pose (n, 3).
+    """A translucent plate (the robot's footprint) and a heading mark at each pose (n, 3).
 
     Plates float just above the robots' lids (about 8 cm), tinted per team, so a sensed
     pose that matches the truth covers its robot and an error shows as an offset.
@@ -252,8 +252,9 @@ def add_pose_markers(scene: mujoco.MjvScene, poses: np.ndarray, n_ally: int,
         _add_geom(scene, mujoco.mjtGeom.mjGEOM_BOX, (half_size_m, half_size_m, 0.0015),
                   (x, y, height_m), mat, rgba)
         front = 0.75 * half_size_m
-        _add_geom(scene, mujoco.mjtGeom.mjGEOM_SPHERE, (0.008, 0.0, 0.0),
-                  (x + front * c[i], y + front * s[i], height_m + 0.002), _IDENTITY,
+        # A box, not a sphere: a dozen triangles instead of hundreds, in every pass.
+        _add_geom(scene, mujoco.mjtGeom.mjGEOM_BOX, (0.008, 0.008, 0.0015),
+                  (x + front * c[i], y + front * s[i], height_m + 0.002), mat,
                   rgba[:3] + (0.9,))
 
 
