@@ -24,18 +24,25 @@ sysdeps:
 	      echo "warning: could not install Mesa EGL; offscreen rendering will be skipped"; \
 	  else echo "note: Mesa EGL missing and not root; offscreen rendering will be skipped"; fi; \
 	fi
-	@# Xvfb for the `irss-mj play` test (the viewer needs an X display).
-	@if ! command -v xvfb-run >/dev/null; then \
+	@# Xvfb for the `irss-mj play` test (the viewer needs an X display), xdotool to type in it.
+	@if ! command -v xvfb-run >/dev/null || ! command -v xdotool >/dev/null; then \
 	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
 	    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
-	      xvfb xauth >/dev/null) || \
+	      xvfb xauth xdotool >/dev/null) || \
 	      echo "warning: could not install Xvfb; the play test will be skipped"; \
 	  else echo "note: Xvfb missing and not root; the play test will be skipped"; fi; \
 	fi
 
+# The main job on its defaults: a 2-minute 3 vs 3 match of the learning team (simulated
+# operator + Q-learning teammates) against the pre-programmed opponent, on magnetic sensing;
+# then a 10-second video of a match (skipped with a message where no GL backend works).
 demo: $(STAMP) sysdeps
-	$(VENV)/bin/irss-mj match --seconds 120 --seed 0 --out $(OUT) --progress
-	@echo "demo outputs are in $(OUT)/"
+	$(VENV)/bin/irss-mj match --seconds 120 --seed 0 --ally learning \
+	  --opponent opponent_balanced --qtable $(OUT)/qtable.npz --out $(OUT) --progress
+	-$(VENV)/bin/irss-mj render --seconds 10 --seed 0 --ally learning \
+	  --opponent opponent_balanced --out $(OUT)/match.mp4
+	@echo "demo outputs are in $(OUT)/: match.json (score and statistics), qtable.npz (the"
+	@echo "learned Q-tables; run make demo again to keep learning), match.mp4 (a video)"
 
 test: $(STAMP) sysdeps
 	$(PY) -m pytest -q

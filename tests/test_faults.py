@@ -34,3 +34,18 @@ def test_unknown_fault_name():
     env.reset()
     with pytest.raises(ValueError, match="unknown fault"):
         env.physics.inject_fault("gremlins")
+
+
+def test_repeated_faults_are_each_recovered():
+    """A second blow-up after a first: MuJoCo's warning counters restart at zero on its
+    reset, so only the clock shows it; the game must still recover both times."""
+    env = tasks.load("match", random=0, game_seconds=3.0)
+    ts = env.reset()
+    steps = 0
+    while not ts.last():
+        if steps in (30, 60, 90):
+            env.physics.inject_fault("physics_error", robot=steps // 30)
+        ts = env.step(np.full((6, 2), 0.5))
+        steps += 1
+    assert env.task.stats.incidents["physics_error"] == 3
+    assert steps == 180

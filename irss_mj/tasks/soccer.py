@@ -190,12 +190,20 @@ class Physics(dm_mujoco.Physics):
     def step(self, nstep: int = 1) -> None:
         """dm_control's step, but a diverged simulation is flagged instead of raised, so
         the game can restart (MuJoCo has already reset the state when it warns)."""
-        t_end = self.data.ptr.time + nstep * self.model.ptr.opt.timestep
+        t_start = self.data.ptr.time
+        t_end = t_start + nstep * self.model.ptr.opt.timestep
         try:
             super().step(nstep)
         except control.PhysicsError as e:
             self.fault = str(e).splitlines()[0]
             self.data.ptr.time = t_end  # MuJoCo's reset zeroed the clock; the game goes on
+        else:
+            # MuJoCo resets an unstable state itself; dm_control only raises when a warning
+            # counter grows, which a second reset (counters restart at zero) can hide. The
+            # clock running backwards gives every reset away.
+            if self.data.ptr.time < t_start:
+                self.fault = "MuJoCo reset an unstable simulation"
+                self.data.ptr.time = t_end
 
     def inject_fault(self, kind: str, robot: int = 0) -> None:
         """Break the state on purpose (for tests and soak runs): ``non_finite``,
