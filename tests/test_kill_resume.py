@@ -1,0 +1,64 @@
+"""Long runs survive SIGKILL at random points: resume gives the uninterrupted results byte
+for byte, and no checkpoint is ever left corrupt."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+ARGS = ["case2", "--quick", "--games", "18", "--no-progress"]
+
+
+def run(out: Path, *extra: str, kill_after: float | None = None) -> int | None:
+    cmd = [sys.executable, "-m", "experiments", *ARGS, "--out", str(out), *extra]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    if kill_after is None:
+        _, err = proc.communicate(timeout=600)
+        assert proc.returncode == 0, err.decode()
+        return proc.returncode
+    time.sleep(kill_after)
+    if proc.poll() is None:
+        os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=60)
+    return proc.returncode
+
+
+def checkpoints_are_whole(out: Path) -> None:
+    import pickle
+
+    for path in (out / "runs").glob("*.ckpt"):
+        with path.open("rb") as f:
+            pickle.load(f)  # a torn write would fail to unpickle
+
+
+def comparable(summary: dict) -> dict:
+    summary = dict(summary)
+    summary.pop("timing", None)
+    summary.pop("versions", None)
+    return summary
+
+
+def test_sigkill_at_random_points_then_resume_equals_one_run(tmp_path):
+    whole = tmp_path / "whole"
+    run(whole)
+    killed = tmp_path / "killed"
+    rng = np.random.default_rng(7)
+    kills = 0
+    for _ in range(4):
+        rc = run(killed, "--resume", kill_after=float(rng.uniform(1.5, 5.0)))
+        if rc == -signal.SIGKILL:
+            kills += 1
+            if (killed / "runs").exists():
+                checkpoints_are_whole(killed)
+    run(killed, "--resume")
+    assert kills >= 1, "the run finished before any kill: make it longer"
+    assert (whole / "results.csv").read_bytes() == (killed / "results.csv").read_bytes()
+    a = json.loads((whole / "summary.json").read_text())
+    b = json.loads((killed / "summary.json").read_text())
+    assert comparable(a) == comparable(b)
