@@ -12,9 +12,16 @@ from experiments._common import add_common_arguments, run_experiment
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["sweep"]:  # its own command line: python -m experiments sweep CONFIG
+        from experiments import sweep
+
+        return sweep.main(argv[1:])
     parser = argparse.ArgumentParser(prog="python -m experiments",
                                      description="Reproduce the paper's experiments (section "
-                                                 "4) and the studies beyond it.")
+                                                 "4) and the studies beyond it.",
+                                     epilog="python -m experiments sweep CONFIG runs a grid "
+                                            "of settings x seeds (see experiments/sweep.py)")
     sub = parser.add_subparsers(dest="name", required=True, metavar="NAME")
     modules = {}
     for name, module_name in EXPERIMENTS.items():

@@ -1,0 +1,51 @@
+"""``python -m experiments sweep CONFIG``: a grid of settings x seeds on a process pool or Ray.
+
+    python -m experiments sweep sweep.yaml --out outputs/sweep [--backend local|ray]
+           [--address ADDR] [--workers N]
+
+The config format is documented in :mod:`irss_mj.sweep` (YAML or JSON). Results gather into
+``OUT/results.csv``; a failed run is listed in ``OUT/failures.json`` without losing the
+others; running the same command again resumes (finished runs are skipped).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+HELP = "a grid of settings x seeds, locally or on a Ray cluster (resumable)"
+
+
+def main(argv: list[str] | None = None) -> int:
+    from irss_mj.sweep import BACKENDS, SweepConfig, SweepConfigError, run_sweep
+
+    p = argparse.ArgumentParser(prog="python -m experiments sweep", description=HELP)
+    p.add_argument("config", type=Path, help="sweep config, .yaml/.yml or .json")
+    p.add_argument("--out", type=Path, default=None,
+                   help="output folder (default outputs/sweeps/<config name>)")
+    p.add_argument("--backend", choices=BACKENDS, default="local")
+    p.add_argument("--address", default=None,
+                   help="Ray cluster address (default $RAY_ADDRESS, else a local Ray)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local processes (default: one per core)")
+    p.add_argument("--no-progress", action="store_true")
+    args = p.parse_args(argv)
+    try:
+        config = SweepConfig.load(args.config)
+        out = args.out or Path("outputs/sweeps") / args.config.stem
+        result = run_sweep(config, out, backend=args.backend, workers=args.workers,
+                           address=args.address, progress=not args.no_progress)
+    except SweepConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    print(f"sweep: {result.done} runs done ({result.skipped} from before), "
+          f"{len(result.failures)} failed, {len(result.rows)} rows in {out / 'results.csv'}")
+    for f in result.failures:
+        print(f"  failed {f['id']} {f['point']} seed {f['seed']}: {f['error']}",
+              file=sys.stderr)
+    return 1 if result.failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

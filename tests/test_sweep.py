@@ -1,0 +1,80 @@
+"""Sweeps: grid expansion, gathering, failure isolation, resume, both backends."""
+
+import json
+
+import pytest
+
+from irss_mj.sweep import SweepConfig, SweepConfigError, gather, run_sweep
+
+BASE = {"experiment": "match", "grid": {"ally": ["scripted", "no_such_team"]}, "seeds": 2,
+        "games": 2, "settings": {"game_seconds": 1.0, "sensing": "ideal",
+                                 "opponent": "opponent_balanced"}}
+
+
+def test_grid_times_seeds_with_stable_ids():
+    cfg = SweepConfig.from_mapping({**BASE, "grid": {"a": [1, 2], "b": ["x", "y", "z"]}})
+    runs = cfg.runs()
+    assert len(runs) == 2 * 3 * 2
+    assert len({r["id"] for r in runs}) == len(runs)
+    assert [r["id"] for r in runs] == [r["id"] for r in cfg.runs()]
+
+
+@pytest.mark.parametrize("bad,needle", [
+    ([1, 2], "mapping"), ({**BASE, "experiment": ""}, "experiment"),
+    ({**BASE, "seeds": 0}, "seeds"), ({**BASE, "seeds": [-1]}, "seeds"),
+    ({**BASE, "games": 1.5}, "games"), ({**BASE, "grid": {"ally": []}}, "grid"),
+    ({**BASE, "colour": "red"}, "unknown sweep config keys"),
+    ({**BASE, "settings": {"ally": "x"}}, "both fixed and swept"),
+])
+def test_malformed_configs(bad, needle):
+    with pytest.raises(SweepConfigError, match=needle):
+        SweepConfig.from_mapping(bad)
+
+
+def test_malformed_file(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text("experiment: [unclosed\n")
+    with pytest.raises(SweepConfigError, match="malformed sweep config"):
+        SweepConfig.load(path)
+    with pytest.raises(SweepConfigError, match="cannot read"):
+        SweepConfig.load(tmp_path / "missing.json")
+
+
+def test_local_sweep_gathers_isolates_failures_and_resumes(tmp_path):
+    cfg = SweepConfig.from_mapping(BASE)
+    first = run_sweep(cfg, tmp_path, workers=2, progress=False)
+    assert first.done == 2 and len(first.failures) == 2  # the bad team fails alone
+    assert len(first.rows) == 2 * 2  # 2 seeds x 2 games of the good point
+    assert {r["ally"] for r in first.rows} == {"scripted"}
+    assert "unknown team 'no_such_team'" in first.failures[0]["error"]
+    csv_before = (tmp_path / "results.csv").read_bytes()
+    again = run_sweep(cfg, tmp_path, workers=1, progress=False)
+    assert again.skipped == 2 and again.done == 2
+    assert (tmp_path / "results.csv").read_bytes() == csv_before
+    assert json.loads((tmp_path / "failures.json").read_text())[0]["point"] == {
+        "ally": "no_such_team"}
+    assert gather(cfg, tmp_path).rows == again.rows
+
+
+def test_same_seed_same_rows(tmp_path):
+    cfg = SweepConfig.from_mapping({**BASE, "grid": {"ally": ["scripted"]}, "seeds": 1})
+    a = run_sweep(cfg, tmp_path / "a", workers=1, progress=False).rows
+    b = run_sweep(cfg, tmp_path / "b", workers=1, progress=False).rows
+    strip = [{k: v for k, v in r.items() if k != "wall_seconds"} for r in a]
+    assert strip == [{k: v for k, v in r.items() if k != "wall_seconds"} for r in b]
+
+
+def test_ray_backend_on_a_local_ray(tmp_path):
+    pytest.importorskip("ray")
+    cfg = SweepConfig.from_mapping({**BASE, "grid": {"ally": ["scripted"]}, "seeds": 2,
+                                    "games": 1})
+    local = run_sweep(cfg, tmp_path / "local", workers=1, progress=False)
+    ray = run_sweep(cfg, tmp_path / "ray", backend="ray", progress=False)
+    assert ray.done == 2 and not ray.failures
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_seconds"} for r in rows]  # noqa: E731
+    assert strip(ray.rows) == strip(local.rows)
+
+
+def test_unknown_backend(tmp_path):
+    with pytest.raises(SweepConfigError, match="unknown backend"):
+        run_sweep(SweepConfig.from_mapping(BASE), tmp_path, backend="slurm", progress=False)
