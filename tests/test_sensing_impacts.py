@@ -133,3 +133,16 @@ def test_compiled_estimate_equals_the_numpy_prediction():
     x2, p2 = bt.estimate(0.02)
     np.testing.assert_allclose(x1, x2, atol=1e-12)
     np.testing.assert_allclose(p1, p2, atol=1e-12)
+
+
+def test_compiled_surrogate_draw_equals_numpy():
+    pytest.importorskip("numba")
+    from irss_mj.sensing.surrogate import fix_table
+
+    table = fix_table(FrontEnd())
+    xy = np.random.default_rng(0).uniform([-0.85, -0.72], [0.85, 0.72], (500, 2))
+    fast = table.draw(xy, np.random.default_rng(5))
+    slow = dataclasses.replace(table, compiled=False).draw(xy, np.random.default_rng(5))
+    for a, b in zip(fast, slow, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
+    assert 0 < fast[2].sum() < len(xy)  # both sides of the no-fix edge were drawn

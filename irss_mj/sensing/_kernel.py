@@ -212,6 +212,30 @@ def _hermite_coils(times, robot, coil, t0, t1, p0, v0, p1, v1, offsets, out):
         out[k, 2] = offsets[c, 2]
 
 
+def _surrogate_draw(xy, noise, x0, y0, step, nx, ny, flat, region, fix, cov, ok):
+    """:meth:`FixTable.draw` fix by fix: bilinear (xx, xy, yy, a, b, d), then the draw."""
+    row = np.empty(6)
+    for n in range(xy.shape[0]):
+        fx = min(max((xy[n, 0] - x0) / step, 0.0), nx - 1.000001)
+        fy = min(max((xy[n, 1] - y0) / step, 0.0), ny - 1.000001)
+        ix, iy = int(fx), int(fy)
+        wx, wy = fx - ix, fy - iy
+        k = ix * ny + iy
+        for m in range(6):
+            lo = flat[k, m] + wy * (flat[k + 1, m] - flat[k, m])
+            hi = flat[k + ny, m] + wy * (flat[k + ny + 1, m] - flat[k + ny, m])
+            row[m] = lo + wx * (hi - lo)
+        fix[n, 0] = xy[n, 0] + row[3] * noise[n, 0]
+        fix[n, 1] = xy[n, 1] + row[4] * noise[n, 0] + row[5] * noise[n, 1]
+        cov[n, 0, 0] = row[0]
+        cov[n, 0, 1] = row[1]
+        cov[n, 1, 0] = row[1]
+        cov[n, 1, 1] = row[2]
+        ok[n] = (region[0] < fix[n, 0] < region[1]) and (region[2] < fix[n, 1] < region[3])
+
+
 process_kernel = njit(cache=True, nogil=True)(_process) if njit is not None else None
 predict_kernel = njit(cache=True, nogil=True)(_predict) if njit is not None else None
 hermite_coils_kernel = njit(cache=True, nogil=True)(_hermite_coils) if njit is not None else None
+surrogate_draw_kernel = (njit(cache=True, nogil=True)(_surrogate_draw) if njit is not None
+                         else None)

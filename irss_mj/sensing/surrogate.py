@@ -22,6 +22,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from ._kernel import surrogate_draw_kernel
 from .frontend import FrontEnd
 from .reconstruct import _model, _window, locate_batch
 
@@ -50,6 +51,8 @@ class FixTable:
     y: np.ndarray
     cov: np.ndarray
     region: tuple[float, float, float, float]
+    #: Draw with the compiled kernel (same arithmetic) when numba is installed.
+    compiled: bool = True
 
     def __post_init__(self) -> None:
         # flat (node, 6) table: (xx, xy, yy) and the Cholesky factor (a, b, d) of each node
@@ -82,8 +85,16 @@ class FixTable:
 
         The noise is drawn with the interpolated Cholesky factors of the nodes (exactly
         Gaussian; its covariance differs from the interpolated one by far below 0.1 %)."""
-        c = self._interp(xy)
         n = rng.standard_normal((len(xy), 2))
+        if self.compiled and surrogate_draw_kernel is not None:
+            xy = np.ascontiguousarray(xy, dtype=float)
+            fix, cov = np.empty((len(xy), 2)), np.empty((len(xy), 2, 2))
+            ok = np.empty(len(xy), bool)
+            surrogate_draw_kernel(xy, n, self.x[0], self.y[0], self.x[1] - self.x[0],
+                                  len(self.x), len(self.y), self._flat,
+                                  np.asarray(self.region, float), fix, cov, ok)
+            return fix, cov, ok
+        c = self._interp(xy)
         fix = xy + c[:, 3:5] * n[:, :1]
         fix[:, 1] += c[:, 5] * n[:, 1]
         cov = c[:, _COV_IDX].reshape(-1, 2, 2)
