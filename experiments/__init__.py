@@ -1,7 +1,9 @@
 """The paper's experiments and the studies beyond it: ``python -m experiments NAME --out DIR``.
 
-One module per experiment; each has ``NAME``, ``HELP``, ``add_arguments(parser)`` and
-``run(args) -> summary``, and runs on its own as ``python -m experiments.MODULE``.
+One module per experiment; each has ``NAME``, ``HELP``, ``DEFAULTS`` and ``QUICK`` (seeds
+and games), and ``run(args, settings) -> (rows, summary, figure names)``; the common
+options and outputs are in :mod:`experiments._common`. Each runs on its own as
+``python -m experiments.MODULE``; docs/experiments.md sets the results beside the paper.
 """
 
 #: Experiment name -> module (imported on demand).
