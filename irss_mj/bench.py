@@ -74,34 +74,54 @@ def env_rate(env, actions: np.ndarray, n_sub: int) -> float:
     return len(actions) * n_sub / (time.perf_counter() - start)
 
 
+class FullMatch:
+    """The full match as a resumable loop: ``run(steps)`` plays on and accumulates the
+    wall seconds of the whole and of its parts (fixes, tracking, controllers)."""
+
+    def __init__(self, env, ally, opponent, seed: int) -> None:
+        self.env, self.ally, self.opponent = env, ally, opponent
+        task = env.task
+        self.n_ally = task.scene.n_ally
+        ally.reset(self.n_ally, seed)
+        opponent.reset(task.scene.n_opponent, seed + 1)
+        self.ts = env.reset()
+        self.action = np.zeros((task.n_robots, 2))
+        self.wall = 0.0
+        self.steps = 0
+        self.fixes, self.tracking, self.controllers = [0.0], [0.0], [0.0]
+
+    def run(self, steps: int) -> None:
+        from irss_mj.agents import team_view
+
+        env, ally, opponent, n_ally = self.env, self.ally, self.opponent, self.n_ally
+        sensor = env.task.observer.sensor
+        with _timed(sensor, "measure_fixes", self.fixes), \
+                _timed(sensor.tracker, "process", self.tracking):
+            start = time.perf_counter()
+            ts, action = self.ts, self.action
+            for _ in range(steps):
+                c0 = time.perf_counter()
+                action[:n_ally] = ally.act(team_view(ts.observation, "ally", n_ally))
+                action[n_ally:] = opponent.act(team_view(ts.observation, "opponent", n_ally))
+                c1 = time.perf_counter()
+                ts = env.step(action)
+                c2 = time.perf_counter()
+                ally.observe(team_view(ts.observation, "ally", n_ally), ts.reward or 0.0)
+                self.controllers[0] += (c1 - c0) + (time.perf_counter() - c2)
+                if ts.last():
+                    ts = env.reset()
+            self.ts = ts
+            self.wall += time.perf_counter() - start
+            self.steps += steps
+
+
 def full_match_rate(env, ally, opponent, steps: int, n_sub: int, seed: int) -> dict:
     """Steps/s of the full match and its parts' wall seconds."""
-    from irss_mj.agents import team_view
-
-    task = env.task
-    n_ally = task.scene.n_ally
-    ally.reset(n_ally, seed)
-    opponent.reset(task.scene.n_opponent, seed + 1)
-    ts = env.reset()
-    sensor = task.observer.sensor
-    fixes, tracking, controllers = [0.0], [0.0], [0.0]
-    action = np.zeros((task.n_robots, 2))
-    with _timed(sensor, "measure_fixes", fixes), _timed(sensor.tracker, "process", tracking):
-        start = time.perf_counter()
-        for _ in range(steps):
-            c0 = time.perf_counter()
-            action[:n_ally] = ally.act(team_view(ts.observation, "ally", n_ally))
-            action[n_ally:] = opponent.act(team_view(ts.observation, "opponent", n_ally))
-            controllers[0] += time.perf_counter() - c0
-            ts = env.step(action)
-            c0 = time.perf_counter()
-            ally.observe(team_view(ts.observation, "ally", n_ally), ts.reward or 0.0)
-            controllers[0] += time.perf_counter() - c0
-            if ts.last():
-                ts = env.reset()
-        wall = time.perf_counter() - start
-    return {"steps_per_s": steps * n_sub / wall, "wall_s": wall, "fixes_s": fixes[0],
-            "tracking_s": tracking[0], "controllers_s": controllers[0]}
+    loop = FullMatch(env, ally, opponent, seed)
+    loop.run(steps)
+    return {"steps_per_s": steps * n_sub / loop.wall, "wall_s": loop.wall,
+            "fixes_s": loop.fixes[0], "tracking_s": loop.tracking[0],
+            "controllers_s": loop.controllers[0]}
 
 
 def render_fps(model, frames: int = 30, width: int = 640, height: int = 480) -> float | None:
@@ -177,13 +197,37 @@ def run(rounds: int = 5, seconds: float = 2.0, render: bool = True, seed: int = 
     n_sub = int(round(ideal.control_timestep() / ideal.physics.timestep()))
     steps = int(round(seconds / ideal.control_timestep()))
     ally, opponent = make_team("learning"), make_team("opponent_balanced")
+    warm = FullMatch(full, ally, opponent, seed)
+    warm.run(30)  # builds the sensor's tables and compiles its kernels outside the timing
     raw, env, whole, parts = [], [], [], []
+    chunk = 30  # control steps: the three loops alternate every half simulated second
     for r in tqdm(range(rounds), desc="bench", disable=not progress):
         actions = held_commands(steps, ideal.physics.n_robots, seed=seed + r)
-        raw.append(raw_rate(ideal, actions, n_sub))
-        env.append(env_rate(ideal, actions, n_sub))
-        parts.append(full_match_rate(full, ally, opponent, steps, n_sub, seed + r))
-        whole.append(parts[-1]["steps_per_s"])
+        loop = FullMatch(full, ally, opponent, seed + r)
+        # raw and environment loops run on from one kickoff too, so all three meet the
+        # contacts of ongoing play rather than of fresh kickoffs
+        ideal.reset()
+        p = ideal.physics
+        m, d = p.model.ptr, mujoco.MjData(p.model.ptr)
+        mujoco.mj_copyData(d, m, p.data.ptr)
+        t_raw = t_env = 0.0
+        for c in range(0, steps, chunk):
+            a = actions[c:c + chunk]
+            t0 = time.perf_counter()
+            for u in a:
+                d.ctrl[p.layout.ctrl] = u
+                mujoco.mj_step(m, d, n_sub)
+            t1 = time.perf_counter()
+            for u in a:
+                ideal.step(u)
+            t2 = time.perf_counter()
+            t_raw, t_env = t_raw + (t1 - t0), t_env + (t2 - t1)
+            loop.run(len(a))
+        raw.append(steps * n_sub / t_raw)
+        env.append(steps * n_sub / t_env)
+        whole.append(steps * n_sub / loop.wall)
+        parts.append({"fixes_s": loop.fixes[0], "tracking_s": loop.tracking[0],
+                      "controllers_s": loop.controllers[0]})
     sim_s = steps * ideal.control_timestep()
 
     def per_sim_s(key: str) -> float:
