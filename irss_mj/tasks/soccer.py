@@ -70,6 +70,22 @@ class _Layout:
         return self.root_qpos[:, None] + np.arange(7)
 
     @functools.cached_property
+    def planar_qpos(self) -> np.ndarray:
+        """(n + 1, 2) qpos indices of x, y of every robot, then of the ball."""
+        roots = np.append(self.root_qpos, self.ball_qpos)
+        return roots[:, None] + np.arange(2)
+
+    @functools.cached_property
+    def height_qpos(self) -> np.ndarray:
+        """(n + 1,) qpos indices of the height of every robot, then of the ball."""
+        return np.append(self.root_qpos, self.ball_qpos) + 2
+
+    @functools.cached_property
+    def tilt_qpos(self) -> np.ndarray:
+        """(n, 2) qpos indices of the qx, qy quaternion parts of every robot."""
+        return self.root_qpos[:, None] + np.array([4, 5])
+
+    @functools.cached_property
     def velocity_qvel(self) -> np.ndarray:
         """(n, 3) qvel indices of vx, vy and the body-frame turn rate."""
         return self.root_qvel[:, None] + np.array([0, 1, 5])
@@ -363,15 +379,21 @@ class Soccer(base.Task):
         d = physics.data.ptr
         if not (np.isfinite(d.qpos.sum()) and np.isfinite(d.qvel.sum())):
             return "non_finite", "non-finite qpos or qvel"
-        q = d.qpos[physics.layout.pose_qpos]  # (n, 7): x y z qw qx qy qz
-        b = d.qpos[physics.layout.ball_qpos:physics.layout.ball_qpos + 3]
-        f = physics.field
+        lay, f = physics.layout, physics.field
         margin = 0.05  # 5 cm beyond the walls: squeezed through or thrown out
-        xy_max = np.abs(np.vstack([q[:, :2], b[None, :2]])).max(axis=0)
-        tilt = (q[:, 4] ** 2 + q[:, 5] ** 2).max()  # 1 - uprightness, halved
-        if (xy_max[0] <= f.half_length + margin and xy_max[1] <= f.half_width + margin
-                and np.abs(q[:, 2]).max() <= 0.1 and b[2] <= 0.2 and tilt < 0.25):
+        xy = np.abs(d.qpos[lay.planar_qpos])  # robots, then the ball
+        ax, ay = xy[:, 0], xy[:, 1]
+        in_goal = (ax <= f.half_length + f.goal_depth_m + margin) & (
+            ay <= f.half_goal_width + margin)
+        inside = (ay <= f.half_width + margin) & ((ax <= f.half_length + margin) | in_goal)
+        z = d.qpos[lay.height_qpos]
+        tilt = d.qpos[lay.tilt_qpos]
+        # tilt: qx^2 + qy^2 = (1 - uprightness) / 2; 0.25 is uprightness 0.5
+        if inside.all() and z.max() <= 0.2 and z[:-1].min() >= -0.1 and (
+                (tilt * tilt).sum(axis=1).max() < 0.25) and np.abs(z[:-1]).max() <= 0.1:
             return None
+        q = d.qpos[lay.pose_qpos]  # (n, 7): x y z qw qx qy qz
+        b = d.qpos[lay.ball_qpos:lay.ball_qpos + 3]
         pose = physics.robot_pose()
         outside = ~f.inside(pose[:, :2], margin_m=-margin) | (np.abs(q[:, 2]) > 0.1)
         if outside.any():
