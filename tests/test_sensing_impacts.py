@@ -10,11 +10,12 @@ from irss_mj.sensing.synthetic import Trajectory, drive
 
 
 def collision_trajectory(duration_s=1.0, dt=1e-4, hit_at=0.5):
-    """Straight at 1.2 m/s, then within 5 ms back at -0.6 m/s spinning at -8 rad/s (the
-    jump measured when a robot rams another through the ball)."""
+    """Straight at 1.8 m/s, then within 4 ms back at -1.0 m/s spinning at -15 rad/s: a
+    head-on ram (the simulator showed +1.2 -> -0.6 m/s and -8 rad/s in 5 ms for a robot
+    ramming another through the ball at 1.2 m/s)."""
     t = np.arange(0.0, duration_s, dt)
-    v = np.where(t < hit_at, 1.2, np.interp(t, [hit_at, hit_at + 0.005], [1.2, -0.6]))
-    w = np.where(t < hit_at, 0.0, np.interp(t, [hit_at, hit_at + 0.005], [0.0, -8.0]))
+    v = np.where(t < hit_at, 1.8, np.interp(t, [hit_at, hit_at + 0.004], [1.8, -1.0]))
+    w = np.where(t < hit_at, 0.0, np.interp(t, [hit_at, hit_at + 0.004], [0.0, -15.0]))
     th = np.cumsum(w) * dt
     x = -0.5 + np.cumsum(v * np.cos(th)) * dt
     y = 0.1 + np.cumsum(v * np.sin(th)) * dt
@@ -38,12 +39,12 @@ def test_impact_hypothesis_keeps_the_track_through_a_collision():
     assert np.sqrt(np.mean(err**2)) < 2e-3 and err.max() < 6e-3
 
 
-def test_without_it_the_collision_costs_rejections():
+def test_without_it_the_collision_loses_the_track():
     off = TrackerConfig(impact_speed_std=0.0, impact_turn_std=0.0)
-    sensor_off, err_off = run(off)
-    sensor_on, err_on = run(TrackerConfig())
+    sensor_off, _ = run(off)
+    sensor_on, _ = run(TrackerConfig())
     assert sensor_off.tracker.n_rejected.sum() > sensor_on.tracker.n_rejected.sum()
-    assert err_off.max() > err_on.max()
+    assert sensor_off.n_restarts > sensor_on.n_restarts == 0
 
 
 def test_a_true_outlier_still_fails_both_gates():

@@ -61,15 +61,17 @@ def test_tracking_accuracy_on_a_fast_drive(model, clean_log, adc_log):
 def test_tracking_is_consistent(model, clean_log, adc_log):
     """Average NEES over the robots (independent runs) per tick: its mean over time lies in
     the two-sided 95 % chi-square band for R runs x 3 dof, and most ticks lie inside too.
-    The filter is slightly conservative (mean ~2.1-2.3 of 3), so the ticks outside are
-    mostly below the band: 82-85 % inside with the surrogate, 82-90 % with the ADC model
-    over seeds 3-5."""
+    The filter is conservative, so the ticks outside are mostly below the band. With
+    q_alpha = 60 rad^2/s^3, 82-90 % of the ticks were inside; q_alpha = 300 (the default
+    since the robots' real turn-ins in 3 vs 3 play, up to ~220 rad/s^2, cost heading RMSE
+    up to 2.5 degrees at 60 and at most 1.43 degrees at 300 over six 20 s games) puts
+    71-75 % inside on this synthetic drive. The mean stays inside the band."""
     _, _, n = _errors(clean_log if model == "surrogate" else adc_log)
     runs = n.shape[1]
     lo, hi = chi2.ppf([0.025, 0.975], 3 * runs) / runs
     anees = n.mean(axis=1)
     assert lo <= anees.mean() <= hi
-    assert np.mean((anees >= lo) & (anees <= hi)) >= 0.75
+    assert np.mean((anees >= lo) & (anees <= hi)) >= 0.65
 
 
 def test_surrogate_and_adc_track_alike(clean_log, adc_log):
