@@ -20,7 +20,8 @@ from irss_mj.sweep import SweepConfig, run_sweep
 def timed(cfg: SweepConfig, workers: int) -> tuple[float, float]:
     with tempfile.TemporaryDirectory() as out:
         start = time.perf_counter()
-        result = run_sweep(cfg, out, workers=workers, progress=False)
+        # worker processes in both cases, so each pays the same start-up
+        result = run_sweep(cfg, out, workers=workers, progress=False, inline=False)
         wall = time.perf_counter() - start
     if result.failures:
         raise SystemExit(f"a run failed: {result.failures[0]['error']}")

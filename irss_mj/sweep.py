@@ -206,8 +206,8 @@ class SweepResult:
     run_wall_seconds: dict[str, float]
 
 
-def _map_local(fn: Callable, jobs: list, workers: int) -> Iterable[dict]:
-    if workers <= 1:
+def _map_local(fn: Callable, jobs: list, workers: int, inline: bool) -> Iterable[dict]:
+    if inline:
         for job in jobs:
             yield fn(*job)
         return
@@ -241,8 +241,11 @@ def _map_ray(fn: Callable, jobs: list, address: str | None) -> Iterable[dict]:
 
 def run_sweep(config: SweepConfig, out: str | os.PathLike, backend: str = "local",
               workers: int | None = None, address: str | None = None,
-              progress: bool = True) -> SweepResult:
-    """Run every (grid point, seed) not already done in ``out``; gather all rows."""
+              progress: bool = True, inline: bool | None = None) -> SweepResult:
+    """Run every (grid point, seed) not already done in ``out``; gather all rows.
+
+    ``inline`` runs the local backend in this process (default: when ``workers`` is 1).
+    """
     from tqdm import tqdm
 
     if backend not in BACKENDS:
@@ -257,7 +260,8 @@ def run_sweep(config: SweepConfig, out: str | os.PathLike, backend: str = "local
     workers = workers or min(len(jobs), os.cpu_count() or 1) or 1
     start = time.perf_counter()
     results = (_map_ray(execute, jobs, address) if backend == "ray"
-               else _map_local(execute, jobs, workers))
+               else _map_local(execute, jobs, workers,
+                               workers <= 1 if inline is None else inline))
     by_id = {r["id"]: r for r in runs}
     for result in tqdm(results, total=len(jobs), desc="sweep", disable=not progress):
         run = by_id[result["id"]]
