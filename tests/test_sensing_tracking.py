@@ -232,3 +232,18 @@ def test_reset_starts_from_known_poses(trajectories):
     sensor.reset(truth, 0.0)
     assert np.all(np.isfinite(sensor.poses(0.0)))
     np.testing.assert_allclose(sensor.poses(0.0), truth)
+
+
+@pytest.mark.parametrize("model", ["surrogate", "adc"])
+def test_faults_saturated_channels(trajectories, model):
+    """Two channels stuck at the ADC rail (an x-wire under the centre and a y-wire): the
+    calibration marks them unusable and the fits go on without them; stated bound:
+    position RMSE <= 2 mm, heading RMSE <= 2 deg, no track lost."""
+    fe = replace(FE, saturated_channels=(40, FE.grid.nx + 35))
+    sensor = MagneticPoseSensor(fe, seed=6, fix_model=model)
+    log = drive(sensor, trajectories, DURATION)
+    pos, head, _ = _errors(log)
+    assert np.all(np.isfinite(pos))
+    assert np.sqrt(np.mean(pos**2)) <= 2e-3
+    assert np.degrees(np.sqrt(np.mean(head**2))) <= 2.0
+    assert sensor.n_restarts == fe.n_robots  # only the start-up, never lost
