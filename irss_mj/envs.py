@@ -172,10 +172,22 @@ class _Match:
             self._renderer = None
 
 
+class _RenderClose:
+    """``render`` (``rgb_array``) and ``close`` shared by both views (``self.match``)."""
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            return self.match.render()
+        return None
+
+    def close(self) -> None:
+        self.match.close()
+
+
 _GymBase = gymnasium.Env if gymnasium is not None else object
 
 
-class SoccerGymEnv(_GymBase):
+class SoccerGymEnv(_RenderClose, _GymBase):
     """One learning robot of the ally team (see the module docstring for the spaces)."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 60}
@@ -221,13 +233,6 @@ class SoccerGymEnv(_GymBase):
         info = {"score": dict(self.match.task.stats.goals)}
         return self._obs(), float(ts.reward or 0.0), terminated, bool(truncated), info
 
-    def render(self):
-        if self.render_mode == "rgb_array":
-            return self.match.render()
-        return None
-
-    def close(self) -> None:
-        self.match.close()
 
 
 def gym_env(task: str = "match", **kwargs: Any) -> SoccerGymEnv:
@@ -250,7 +255,7 @@ def agent_name(team: str, k: int) -> str:
     return f"{team}_{k}"
 
 
-class SoccerParallelEnv(_ParallelBase):
+class SoccerParallelEnv(_RenderClose, _ParallelBase):
     """One PettingZoo agent per robot (``ally_0`` ... ``opponent_2``); team rewards.
 
     ``agents`` selects which robots are learners (default: all); the others are played by
@@ -326,13 +331,6 @@ class SoccerParallelEnv(_ParallelBase):
             self.agents = []
         return obs, rewards, terminations, truncations, infos
 
-    def render(self):
-        if self.render_mode == "rgb_array":
-            return self.match.render()
-        return None
-
-    def close(self) -> None:
-        self.match.close()
 
 
 def parallel_env(task: str = "match", **kwargs: Any) -> SoccerParallelEnv:

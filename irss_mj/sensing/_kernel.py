@@ -20,6 +20,61 @@ except ImportError:  # pragma: no cover - numba is a dependency; this keeps impo
 DIM_X = 5
 
 
+def _predict_row(xi, Pi, dt, q_accel, q_alpha, q_pos, xo, Po, F, FP):
+    """One robot's unicycle predict (``unicycle_predict``): state ``xi`` (5,) and covariance
+    ``Pi`` (5, 5) over ``dt`` into ``xo`` and ``Po`` (``xo`` may be ``xi``); ``F``, ``FP``
+    are scratch (5, 5)."""
+    th, v, om = xi[2], xi[3], xi[4]
+    phi = th + 0.5 * om * dt
+    c, s = math.cos(phi), math.sin(phi)
+    for a in range(5):
+        for b in range(5):
+            F[a, b] = 1.0 if a == b else 0.0
+    F[0, 2] = -v * s * dt
+    F[0, 3] = c * dt
+    F[0, 4] = -0.5 * v * s * dt * dt
+    F[1, 2] = v * c * dt
+    F[1, 3] = s * dt
+    F[1, 4] = 0.5 * v * c * dt * dt
+    F[2, 4] = dt
+    x0, x1 = xi[0], xi[1]
+    xo[0] = x0 + v * c * dt
+    xo[1] = x1 + v * s * dt
+    xo[2] = (th + om * dt + math.pi) % (2 * math.pi) - math.pi
+    xo[3] = v
+    xo[4] = om
+    for a in range(5):
+        for b in range(5):
+            acc_ab = 0.0
+            for m in range(5):
+                acc_ab += F[a, m] * Pi[m, b]
+            FP[a, b] = acc_ab
+    for a in range(5):
+        for b in range(5):
+            acc_ab = 0.0
+            for m in range(5):
+                acc_ab += FP[a, m] * F[b, m]
+            Po[a, b] = acc_ab
+    d2, d3 = dt * dt, dt * dt * dt
+    Po[0, 0] += q_accel * d3 / 3 * c * c + q_pos * dt
+    Po[0, 1] += q_accel * d3 / 3 * c * s
+    Po[1, 0] += q_accel * d3 / 3 * s * c
+    Po[1, 1] += q_accel * d3 / 3 * s * s + q_pos * dt
+    Po[0, 3] += q_accel * d2 / 2 * c
+    Po[1, 3] += q_accel * d2 / 2 * s
+    Po[3, 0] += q_accel * d2 / 2 * c
+    Po[3, 1] += q_accel * d2 / 2 * s
+    Po[3, 3] += q_accel * dt
+    Po[2, 2] += q_alpha * d3 / 3
+    Po[2, 4] += q_alpha * d2 / 2
+    Po[4, 2] += q_alpha * d2 / 2
+    Po[4, 4] += q_alpha * dt
+
+
+if njit is not None:
+    _predict_row = njit(cache=True, nogil=True)(_predict_row)
+
+
 def _process(x, P, t_robot, times, robots, dxy, z, r, order, q_accel, q_alpha, q_pos, gate,
              r_floor2, inflation, imp, impacts, acc, n_acc, n_rej, n_imp, consec, rate):
     F = np.empty((5, 5))
@@ -34,49 +89,7 @@ def _process(x, P, t_robot, times, robots, dxy, z, r, order, q_accel, q_alpha, q
         dt = tk - t_robot[i]
         t_robot[i] = tk
         # ---- predict (unicycle_predict)
-        th, v, om = x[i, 2], x[i, 3], x[i, 4]
-        phi = th + 0.5 * om * dt
-        c, s = math.cos(phi), math.sin(phi)
-        for a in range(5):
-            for b in range(5):
-                F[a, b] = 1.0 if a == b else 0.0
-        F[0, 2] = -v * s * dt
-        F[0, 3] = c * dt
-        F[0, 4] = -0.5 * v * s * dt * dt
-        F[1, 2] = v * c * dt
-        F[1, 3] = s * dt
-        F[1, 4] = 0.5 * v * c * dt * dt
-        F[2, 4] = dt
-        x[i, 0] += v * c * dt
-        x[i, 1] += v * s * dt
-        x[i, 2] = (th + om * dt + math.pi) % (2 * math.pi) - math.pi
-        for a in range(5):
-            for b in range(5):
-                acc_ab = 0.0
-                for m in range(5):
-                    acc_ab += F[a, m] * P[i, m, b]
-                FP[a, b] = acc_ab
-        for a in range(5):
-            for b in range(5):
-                acc_ab = 0.0
-                for m in range(5):
-                    acc_ab += FP[a, m] * F[b, m]
-                Pn[a, b] = acc_ab
-        dt2, dt3 = dt * dt, dt * dt * dt
-        u0, u1 = c, s
-        Pn[0, 0] += q_accel * dt3 / 3 * u0 * u0 + q_pos * dt
-        Pn[0, 1] += q_accel * dt3 / 3 * u0 * u1
-        Pn[1, 0] += q_accel * dt3 / 3 * u1 * u0
-        Pn[1, 1] += q_accel * dt3 / 3 * u1 * u1 + q_pos * dt
-        Pn[0, 3] += q_accel * dt2 / 2 * u0
-        Pn[1, 3] += q_accel * dt2 / 2 * u1
-        Pn[3, 0] += q_accel * dt2 / 2 * u0
-        Pn[3, 1] += q_accel * dt2 / 2 * u1
-        Pn[3, 3] += q_accel * dt
-        Pn[2, 2] += q_alpha * dt3 / 3
-        Pn[2, 4] += q_alpha * dt2 / 2
-        Pn[4, 2] += q_alpha * dt2 / 2
-        Pn[4, 4] += q_alpha * dt
+        _predict_row(x[i], P[i], dt, q_accel, q_alpha, q_pos, x[i], Pn, F, FP)
         # ---- update: h = p + R(theta) d, H = [I2 | dh/dtheta | 0 0]
         th = x[i, 2]
         c, s = math.cos(th), math.sin(th)
@@ -145,51 +158,7 @@ def _predict(x, P, dt, q_accel, q_alpha, q_pos, xo, Po):
     F = np.empty((5, 5))
     FP = np.empty((5, 5))
     for i in range(x.shape[0]):
-        d = dt[i]
-        th, v, om = x[i, 2], x[i, 3], x[i, 4]
-        phi = th + 0.5 * om * d
-        c, s = math.cos(phi), math.sin(phi)
-        for a in range(5):
-            for b in range(5):
-                F[a, b] = 1.0 if a == b else 0.0
-        F[0, 2] = -v * s * d
-        F[0, 3] = c * d
-        F[0, 4] = -0.5 * v * s * d * d
-        F[1, 2] = v * c * d
-        F[1, 3] = s * d
-        F[1, 4] = 0.5 * v * c * d * d
-        F[2, 4] = d
-        xo[i, 0] = x[i, 0] + v * c * d
-        xo[i, 1] = x[i, 1] + v * s * d
-        xo[i, 2] = (th + om * d + math.pi) % (2 * math.pi) - math.pi
-        xo[i, 3] = v
-        xo[i, 4] = om
-        for a in range(5):
-            for b in range(5):
-                acc_ab = 0.0
-                for m in range(5):
-                    acc_ab += F[a, m] * P[i, m, b]
-                FP[a, b] = acc_ab
-        for a in range(5):
-            for b in range(5):
-                acc_ab = 0.0
-                for m in range(5):
-                    acc_ab += FP[a, m] * F[b, m]
-                Po[i, a, b] = acc_ab
-        d2, d3 = d * d, d * d * d
-        Po[i, 0, 0] += q_accel * d3 / 3 * c * c + q_pos * d
-        Po[i, 0, 1] += q_accel * d3 / 3 * c * s
-        Po[i, 1, 0] += q_accel * d3 / 3 * s * c
-        Po[i, 1, 1] += q_accel * d3 / 3 * s * s + q_pos * d
-        Po[i, 0, 3] += q_accel * d2 / 2 * c
-        Po[i, 1, 3] += q_accel * d2 / 2 * s
-        Po[i, 3, 0] += q_accel * d2 / 2 * c
-        Po[i, 3, 1] += q_accel * d2 / 2 * s
-        Po[i, 3, 3] += q_accel * d
-        Po[i, 2, 2] += q_alpha * d3 / 3
-        Po[i, 2, 4] += q_alpha * d2 / 2
-        Po[i, 4, 2] += q_alpha * d2 / 2
-        Po[i, 4, 4] += q_alpha * d
+        _predict_row(x[i], P[i], dt[i], q_accel, q_alpha, q_pos, xo[i], Po[i], F, FP)
 
 
 def _hermite_coils(times, robot, coil, t0, t1, p0, v0, p1, v1, offsets, out):
