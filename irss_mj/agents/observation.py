@@ -31,6 +31,9 @@ class TeamObservation:
     time_left: float  #: seconds left in the game
 
 
+_TURN = np.array([-1.0, -1.0, 1.0])  # a 180-degree turn of (x, y, angle) about the centre
+
+
 def team_view(observation: Mapping[str, np.ndarray], team: Team, n_ally: int) -> TeamObservation:
     """The observation as ``team`` sees it (see the module docstring)."""
     pose = np.asarray(observation["robot_pose"], dtype=float)
@@ -43,11 +46,10 @@ def team_view(observation: Mapping[str, np.ndarray], team: Team, n_ally: int) ->
         own, other = slice(0, n_ally), slice(n_ally, None)
         return TeamObservation(team, pose[own], vel[own], pose[other], vel[other], ball, ball_v,
                                (int(score[0]), int(score[1])), time_left)
-    pose = pose.copy()
-    pose[:, :2] *= -1.0
-    pose[:, 2] = (pose[:, 2] + 2 * np.pi) % (2 * np.pi) - np.pi  # heading + pi, wrapped
-    vel = vel.copy()
-    vel[:, :2] *= -1.0
+    pose = pose * _TURN  # x, y negated; the heading gets + pi, wrapped, just below
+    h = pose[:, 2]
+    h += np.where(h > 0.0, -np.pi, np.pi)  # heading + pi in (-pi, pi]
+    vel = vel * _TURN
     own, other = slice(n_ally, None), slice(0, n_ally)
     return TeamObservation(team, pose[own], vel[own], pose[other], vel[other], -ball, -ball_v,
                            (int(score[1]), int(score[0])), time_left)
