@@ -80,9 +80,9 @@ def test_unknown_sensing_mode():
 
 def test_tracking_in_scripted_3v3_play_with_collisions():
     """Robots at up to their top speed, ramming each other and the ball (velocity jumps of
-    ~2 m/s in 5 ms). The issue's targets: position RMSE <= 2 mm (met), heading RMSE
-    <= 1.5 degrees (met on 2 of 4 seeds of 20 s: 0.95 to 1.73 degrees; asserted here at
-    2 degrees and reported as open in the notes)."""
+    ~2 m/s in 5 ms). Targets: position RMSE <= 2 mm and heading RMSE <= 1.5 degrees
+    (benchmarks/tracking_match.py: 0.47-0.85 mm and 0.66-1.43 degrees over six 20 s
+    games)."""
     from irss_mj.agents import make_team, team_view
 
     env = tasks.load("match", random=1, game_seconds=10.0)
@@ -100,7 +100,7 @@ def test_tracking_in_scripted_3v3_play_with_collisions():
         head_err.append(wrap(sensed[:, 2] - true[:, 2]))
     pos_err, head_err = np.array(pos_err), np.array(head_err)
     assert np.sqrt(np.mean(pos_err**2)) < 2e-3
-    assert np.degrees(np.sqrt(np.mean(head_err**2))) < 2.0
+    assert np.degrees(np.sqrt(np.mean(head_err**2))) <= 1.5
     assert np.percentile(pos_err, 95) < 2e-3
     tracker = env.task.observer.sensor.tracker
     assert tracker.n_impacts.sum() > 0  # collisions happened and were absorbed
