@@ -79,3 +79,57 @@ def test_game_length_is_checked(game_seconds):
         return  # valid: building the environment here would only be slow
     with pytest.raises(ValueError, match="game_seconds"):
         tasks.soccer.Soccer(game_seconds=game_seconds)
+
+
+FILE_BYTES = st.one_of(st.binary(max_size=300), st.text(max_size=200).map(str.encode))
+
+
+@settings(max_examples=60, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=FILE_BYTES)
+def test_corrupt_qtable_files_fail_with_one_line(tmp_path, data):
+    from irss_mj.agents import LearningConfig, StateConfig, load_qtables
+    from irss_mj.agents.qlearning import QTableFormatError
+
+    path = tmp_path / "q.npz"
+    path.write_bytes(data)
+    with pytest.raises(QTableFormatError) as e:
+        load_qtables(path, StateConfig(), {"attacker": LearningConfig(),
+                                           "defender": LearningConfig()})
+    assert "\n" not in str(e.value)
+
+
+@settings(max_examples=60, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=FILE_BYTES)
+def test_corrupt_recordings_fail_with_one_line(tmp_path, data):
+    from irss_mj import recording
+
+    path = tmp_path / "r.npz"
+    path.write_bytes(data)
+    with pytest.raises(recording.RecordingError) as e:
+        recording.load(path)
+    assert "\n" not in str(e.value)
+
+
+JSONISH = st.recursive(st.one_of(st.none(), st.booleans(), st.integers(-5, 5), st.floats(),
+                                 st.text(max_size=5)),
+                       lambda inner: st.one_of(st.lists(inner, max_size=3),
+                                               st.dictionaries(st.text(max_size=8), inner,
+                                                               max_size=4)), max_leaves=12)
+
+
+@settings(max_examples=150, deadline=None)
+@given(raw=st.one_of(JSONISH, st.fixed_dictionaries(
+    {"experiment": JSONISH, "grid": JSONISH}, optional={"seeds": JSONISH, "games": JSONISH,
+                                                        "settings": JSONISH})))
+def test_malformed_sweep_configs_fail_cleanly(raw):
+    from irss_mj.sweep import SweepConfig, SweepConfigError
+
+    try:
+        cfg = SweepConfig.from_mapping(raw)
+    except SweepConfigError as e:
+        assert "\n" not in str(e)
+        return
+    assert cfg.games >= 1 and cfg.seeds and isinstance(cfg.experiment, str)
+    cfg.runs()  # a valid config always expands
