@@ -247,3 +247,27 @@ def test_faults_saturated_channels(trajectories, model):
     assert np.sqrt(np.mean(pos**2)) <= 2e-3
     assert np.degrees(np.sqrt(np.mean(head**2))) <= 2.0
     assert sensor.n_restarts == fe.n_robots  # only the start-up, never lost
+
+
+def test_faults_stuck_coil(trajectories):
+    """Robot 0's left coil never switches on: its filter runs on the right coil alone (the
+    heading is then seen only through the motion); the others are untouched. Stated bound
+    for the one-coil robot: position RMSE <= 3 mm and heading RMSE <= 5 deg; the others as
+    the clean drive (<= 2 mm, <= 1.5 deg); no track lost. A one-coil robot cannot start
+    its filter from fixes (that needs both coils), so the filters start from the known
+    poses, as the tasks do at every kickoff."""
+    fe = replace(FE, stuck_coils=((0, 0),))
+    sensor = MagneticPoseSensor(fe, seed=8)
+    start = np.array([tr.state[0] for tr in trajectories])
+    sensor.reset(start[:, :3], 0.0, start[:, 3:])
+    log = drive(sensor, trajectories, DURATION)
+    pos, head, _ = _errors(log)
+    assert np.all(np.isfinite(pos))
+    one, rest = (slice(0, 1), slice(1, None))
+    assert np.sqrt(np.mean(pos[:, one] ** 2)) <= 3e-3
+    assert np.degrees(np.sqrt(np.mean(head[:, one] ** 2))) <= 5.0
+    assert np.sqrt(np.mean(pos[:, rest] ** 2)) <= 2e-3
+    assert np.degrees(np.sqrt(np.mean(head[:, rest] ** 2))) <= 1.5
+    assert sensor.n_restarts == 0  # started from the known poses, never lost
+    with pytest.raises(ValueError, match="stuck coil"):
+        replace(FE, stuck_coils=((0, 2),))

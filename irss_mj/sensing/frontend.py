@@ -65,6 +65,9 @@ class FrontEnd:
     drop_prob: float = 0.0
     dead_channels: tuple[int, ...] = ()
     saturated_channels: tuple[int, ...] = ()
+    # A stuck coil: (robot, coil) pairs (coil 0 left, 1 right) whose MFG never switches on
+    # (a failed driver or relay); every slot of such a coil yields no fix.
+    stuck_coils: tuple[tuple[int, int], ...] = ()
     # Seed of the per-channel gain and offset errors (one physical board).
     seed: int = 0
 
@@ -87,6 +90,10 @@ class FrontEnd:
             raise ValueError(f"drop_prob must be in [0, 1), got {self.drop_prob}")
         if self.n_robots < 1:
             raise ValueError(f"n_robots must be >= 1, got {self.n_robots}")
+        for r, c in self.stuck_coils:
+            if not (0 <= r < self.n_robots and c in (0, 1)):
+                raise ValueError(f"stuck coil {(r, c)} outside robots 0..{self.n_robots - 1}, "
+                                 "coils 0 (left) or 1 (right)")
         for ch in self.dead_channels + self.saturated_channels:
             if not 0 <= ch < self.grid.n_channels:
                 raise ValueError(f"channel {ch} outside 0..{self.grid.n_channels - 1}")

@@ -169,6 +169,10 @@ class MagneticPoseSensor:
         fix = self.measure_fixes(xyz, start)
         self.n_slots += len(t)
         ok = fix.ok
+        if self.frontend.stuck_coils:  # a coil that never switches on gives no fix
+            stuck = np.zeros((self.n_robots, 2), bool)
+            stuck[tuple(np.array(self.frontend.stuck_coils).T)] = True
+            ok = ok & ~stuck[ri, ci]
         trk = self.tracker
         tracked = trk.initialized[ri]
         use = ok & tracked
