@@ -3,12 +3,11 @@
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import sys
 
 from experiments import EXPERIMENTS
-from experiments._common import add_common_arguments, run_experiment
+from experiments._common import OneLineParser, add_common_arguments, run_experiment
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -17,12 +16,13 @@ def main(argv: list[str] | None = None) -> int:
         from experiments import sweep
 
         return sweep.main(argv[1:])
-    parser = argparse.ArgumentParser(prog="python -m experiments",
+    parser = OneLineParser(prog="python -m experiments",
                                      description="Reproduce the paper's experiments (section "
                                                  "4) and the studies beyond it.",
                                      epilog="python -m experiments sweep CONFIG runs a grid "
                                             "of settings x seeds (see experiments/sweep.py)")
-    sub = parser.add_subparsers(dest="name", required=True, metavar="NAME")
+    sub = parser.add_subparsers(dest="name", required=True, metavar="NAME",
+                                parser_class=OneLineParser)
     modules = {}
     for name, module_name in EXPERIMENTS.items():
         module = importlib.import_module(module_name)

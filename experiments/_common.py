@@ -11,6 +11,20 @@ from irss_mj.io import write_json
 from irss_mj.runs import CheckpointMismatch, Interrupted, package_versions, write_csv
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, but a bad argument is one line on stderr and exit status 2 (no usage)."""
+
+    def error(self, message: str):
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def fail(message: str):
+    """Bad input found after parsing: one line on stderr, exit status 2."""
+    print(f"error: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
 def add_common_arguments(p: argparse.ArgumentParser, module) -> None:
     d = module.DEFAULTS
     p.add_argument("--out", type=Path, required=True, help="output folder (created)")
@@ -39,7 +53,7 @@ def settings(module, args) -> dict:
     if args.games is not None:
         d["games"] = args.games
     if d["seeds"] < 1 or d["games"] < 1:
-        raise SystemExit("--seeds and --games must be at least 1")
+        fail("--seeds and --games must be at least 1")
     d["seed_list"] = list(range(args.seed, args.seed + d["seeds"]))
     return d
 
@@ -69,6 +83,6 @@ def run_experiment(module, args) -> int:
 
 def standalone(module) -> None:
     """``python -m experiments.MODULE ...`` (the same options as the dispatcher)."""
-    p = argparse.ArgumentParser(prog=f"python -m {module.__name__}", description=module.HELP)
+    p = OneLineParser(prog=f"python -m {module.__name__}", description=module.HELP)
     add_common_arguments(p, module)
     sys.exit(run_experiment(module, p.parse_args()))

@@ -10,7 +10,6 @@ others; running the same command again resumes (finished runs are skipped).
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -18,9 +17,10 @@ HELP = "a grid of settings x seeds, locally or on a Ray cluster (resumable)"
 
 
 def main(argv: list[str] | None = None) -> int:
+    from experiments._common import OneLineParser
     from irss_mj.sweep import BACKENDS, SweepConfig, SweepConfigError, run_sweep
 
-    p = argparse.ArgumentParser(prog="python -m experiments sweep", description=HELP)
+    p = OneLineParser(prog="python -m experiments sweep", description=HELP)
     p.add_argument("config", type=Path, help="sweep config, .yaml/.yml or .json")
     p.add_argument("--out", type=Path, default=None,
                    help="output folder (default outputs/sweeps/<config name>)")

@@ -133,3 +133,23 @@ def test_malformed_sweep_configs_fail_cleanly(raw):
         return
     assert cfg.games >= 1 and cfg.seeds and isinstance(cfg.experiment, str)
     cfg.runs()  # a valid config always expands
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["case1", "--out", "OUT", "--games", "abc"], "--games"),
+    (["case1", "--out", "OUT", "--seeds", "0"], "--seeds and --games"),
+    (["no-such-experiment"], "invalid choice"),
+    (["sweep"], "config"),
+    (["sweep", "missing.yaml"], "cannot read sweep config"),
+])
+def test_experiments_cli_exit_2_one_line(argv, needle, tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    argv = [str(tmp_path / "out") if a == "OUT" else a for a in argv]
+    r = subprocess.run([sys.executable, "-m", "experiments", *argv], capture_output=True,
+                       text=True, cwd=Path(__file__).resolve().parents[1], timeout=120)
+    assert r.returncode == 2
+    err = r.stderr.strip()
+    assert needle in err and "\n" not in err and "Traceback" not in err
