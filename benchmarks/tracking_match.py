@@ -1,6 +1,7 @@
 """Tracked pose accuracy in 3 vs 3 play: scripted teams at up to top speed, with collisions.
 
-    python benchmarks/tracking_match.py [--seeds 6] [--seconds 20]
+    python benchmarks/tracking_match.py [--seeds 6] [--seconds 20] [--ally scripted]
+           [--opponent scripted] [--drop-prob 0] [--dead-channel N]
 
 Per seed: position and heading RMSE and 95th percentiles of the observed (sensed) poses
 against the true ones at every control tick, the pose NEES (x, y, heading) of the filters
@@ -16,14 +17,17 @@ from scipy.stats import chi2
 
 from irss_mj import tasks
 from irss_mj.agents import make_team, team_view
-from irss_mj.sensing import nees
+from irss_mj.sensing import FrontEnd, nees
+from irss_mj.tasks.observers import SensingConfig
 
 LO, HI = chi2.ppf([0.025, 0.975], 3 * 6) / 6  # band of the per-tick mean over 6 robots, 3 dof
 
 
-def run(seed: int, seconds: float) -> dict:
-    env = tasks.load("match", random=seed, game_seconds=seconds)
-    ally, opp = make_team("scripted"), make_team("scripted")
+def run(seed: int, seconds: float, ally: str = "scripted", opponent: str = "scripted",
+        frontend: FrontEnd | None = None) -> dict:
+    env = tasks.load("match", random=seed, game_seconds=seconds,
+                     sensing=SensingConfig(frontend=frontend))
+    ally, opp = make_team(ally), make_team(opponent)
     ally.reset(3, seed)
     opp.reset(3, seed + 1)
     ts = env.reset()
@@ -57,12 +61,18 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, default=6)
     parser.add_argument("--seconds", type=float, default=20.0)
+    parser.add_argument("--ally", default="scripted")
+    parser.add_argument("--opponent", default="scripted")
+    parser.add_argument("--drop-prob", type=float, default=0.0, help="radio slot loss")
+    parser.add_argument("--dead-channel", type=int, action="append", default=[])
     args = parser.parse_args()
+    frontend = FrontEnd(drop_prob=args.drop_prob, dead_channels=tuple(args.dead_channel))
     lo, hi = LO, HI
-    print(f"{args.seeds} games of {args.seconds:g} s, scripted 3 vs 3, physical sensing; "
+    print(f"{args.seeds} games of {args.seconds:g} s, {args.ally} vs {args.opponent}, "
+          f"drop {args.drop_prob:g}, dead {args.dead_channel}; "
           f"NEES band for the 6-robot mean [{lo:.2f}, {hi:.2f}]")
     for seed in range(args.seeds):
-        r = run(seed, args.seconds)
+        r = run(seed, args.seconds, args.ally, args.opponent, frontend)
         print(f"  seed {seed}: position RMSE {r['pos_rmse_mm']:.2f} mm (p95 "
               f"{r['pos_p95_mm']:.2f}), heading RMSE {r['head_rmse_deg']:.2f} deg (p95 "
               f"{r['head_p95_deg']:.2f}), NEES mean {r['nees_mean']:.2f} median "
