@@ -115,15 +115,6 @@ class FullMatch:
             self.steps += steps
 
 
-def full_match_rate(env, ally, opponent, steps: int, n_sub: int, seed: int) -> dict:
-    """Steps/s of the full match and its parts' wall seconds."""
-    loop = FullMatch(env, ally, opponent, seed)
-    loop.run(steps)
-    return {"steps_per_s": steps * n_sub / loop.wall, "wall_s": loop.wall,
-            "fixes_s": loop.fixes[0], "tracking_s": loop.tracking[0],
-            "controllers_s": loop.controllers[0]}
-
-
 def render_fps(model, frames: int = 30, width: int = 640, height: int = 480) -> float | None:
     """Offscreen frames per second, or None where no GL backend works."""
     try:

@@ -88,10 +88,6 @@ class FieldGeometry:
             return "opponent"
         return None
 
-    def half_of(self, x: float | np.ndarray) -> np.ndarray:
-        """True where ``x`` lies in the ally half (x < 0)."""
-        return np.asarray(x) < 0.0
-
     def lateral_zone(self, y: float | np.ndarray, team: Team = "ally",
                      boundary_m: float | None = None) -> np.ndarray:
         """Lateral zone index (0 = LW, 1 = Mid, 2 = RW) seen by ``team``.

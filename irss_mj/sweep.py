@@ -296,7 +296,8 @@ def gather(config: SweepConfig, out: Path, skipped: int = 0,
     failures_path = out / "failures.json"
     failures = json.loads(failures_path.read_text()) if failures_path.exists() else []
     failures = [f for f in failures if f["id"] not in done_ids]
-    write_json(failures_path, failures) if failures_path.exists() else None
+    if failures_path.exists():  # runs that have since succeeded leave the list
+        write_json(failures_path, failures)
     if rows:
         write_csv(out / "results.csv", rows)
     else:

@@ -63,6 +63,15 @@ def test_field_constants_match_the_model():
         assert getattr(read, f) == pytest.approx(getattr(FIELD, f), abs=1e-6), f
 
 
+def test_penalty_areas():
+    # 35 cm deep and 80 cm wide in front of each goal line
+    assert FIELD.in_penalty_area(np.array([-0.60, 0.35]), "ally")
+    assert not FIELD.in_penalty_area(np.array([-0.30, 0.0]), "ally")  # 45 cm out
+    assert not FIELD.in_penalty_area(np.array([-0.60, 0.45]), "ally")  # beside it
+    assert not FIELD.in_penalty_area(np.array([-0.60, 0.0]), "opponent")  # the other end
+    assert FIELD.in_penalty_area(np.array([0.50, -0.1]), "opponent")
+
+
 def test_lateral_zones_turn_with_the_team():
     y = np.array([0.5, 0.0, -0.5])
     assert FIELD.lateral_zone(y, "ally").tolist() == [0, 1, 2]
