@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import threading
 import time
 
 import numpy as np
@@ -324,8 +325,10 @@ def play(seconds: float | None = None, ally: str = "learning", opponent: str = "
     model, data = physics.model.ptr, physics.data.ptr
     dt = env.control_timestep()
     late = 0
+    threads_before = set(threading.enumerate())
     with mujoco.viewer.launch_passive(model, data, key_callback=on_key,
                                       show_left_ui=False, show_right_ui=False) as viewer:
+        viewer_threads = set(threading.enumerate()) - threads_before
         viewer.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
         viewer.cam.fixedcamid = model.camera("top").id
         options = viewer.opt.flags.copy()
@@ -376,6 +379,12 @@ def play(seconds: float | None = None, ally: str = "learning", opponent: str = "
             elif behind > 0.25:
                 late += 1
                 start += behind
+    # Leaving the block asks the viewer to close, but its render thread (a daemon the
+    # handle does not expose) tears the window down on its own time. Wait for it: a process
+    # exiting meanwhile runs glfw.terminate against the live window, which deadlocks or
+    # dies with GLXBadDrawable (both seen under Xvfb).
+    for thread in viewer_threads:
+        thread.join(timeout=10.0)
     wall = time.monotonic() - session_start
     for side in goals:
         goals[side] += env.task.stats.goals[side]

@@ -157,15 +157,9 @@ def test_play_runs_a_few_seconds_under_xvfb():
     if shutil.which("xdotool"):  # press keys in the viewer window as a person would
         keys = ("sleep 2; xdotool search --sync --onlyvisible --name MuJoCo windowfocus --sync "
                 "key Right Up Page_Down Home Return >/dev/null 2>&1;")
-    for _attempt in range(3):
-        proc = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", "sh", "-c",
-                               f"{play_cmd} & {keys} wait"],
-                              capture_output=True, text=True, timeout=120, env=env)
-        # Mesa's GLX under Xvfb now and then kills the viewer's render thread with
-        # GLXBadDrawable in SwapBuffers (seen once in several clean-clone runs, never in
-        # our code's path); such a run is tried again, anything else fails at once.
-        if proc.returncode == 0 or "GLXBadDrawable" not in proc.stderr:
-            break
+    proc = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", "sh", "-c",
+                           f"{play_cmd} & {keys} wait"],
+                          capture_output=True, text=True, timeout=120, env=env)
     assert proc.returncode == 0, proc.stderr[-2000:]
     out = proc.stdout.strip()
     assert out.startswith("played"), out
