@@ -92,7 +92,9 @@ def main() -> None:
     if args.resume and path.exists():
         with path.open() as f:
             rows = list(csv.DictReader(f))
-    sensing = SensingConfig(frontend=FrontEnd(drop_prob=args.drop_prob, dead_channels=(40,)))
+    centre_wire = FrontEnd().grid.x_channel(0.0)
+    sensing = SensingConfig(frontend=FrontEnd(drop_prob=args.drop_prob,
+                                              dead_channels=(centre_wire,)))
     for game in tqdm(range(len(rows), args.games), desc="soak", initial=len(rows),
                      total=args.games):
         rows.append(play_game(game, args.seconds, args.fault_rate, args.seed, sensing))

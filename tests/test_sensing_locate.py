@@ -120,10 +120,14 @@ def test_dropped_slot_is_flagged():
 
 
 def test_dead_and_saturated_channels_are_found_and_masked():
-    fe = replace(FE, dead_channels=(40,), saturated_channels=(81 + 36,))
+    g = FE.grid
+    dead, sat = g.x_channel(0.0), g.y_channel(0.02)  # the wires under the test points
+    np.testing.assert_allclose([g.x_positions[dead], g.y_positions[sat - g.nx]], [0, 0.02],
+                               atol=1e-12)
+    fe = replace(FE, dead_channels=(dead,), saturated_channels=(sat,))
     cal = fe.calibrate(np.random.default_rng(5))
-    assert not cal.ok_x[40] and not cal.ok_y[36]
-    assert cal.ok_x.sum() == 80 and cal.ok_y.sum() == 70
+    assert not cal.ok_x[dead] and not cal.ok_y[sat - g.nx]
+    assert cal.ok_x.sum() == g.nx - 1 and cal.ok_y.sum() == g.ny - 1
     xy = np.array([[0.0, 0.02], [0.003, 0.011], [0.4, -0.3]])
     pos = np.c_[xy, np.full(len(xy), Z)]
     rng = np.random.default_rng(6)
@@ -177,13 +181,13 @@ def test_bad_locate_inputs_raise():
     with pytest.raises(ValueError, match="shape"):
         locate_batch(np.zeros((2, 10)), np.zeros((2, 71)))
     with pytest.raises(ValueError):
-        locate(np.zeros((1, 81)), np.zeros((1, 71)))
+        locate(np.zeros((1, FE.grid.nx)), np.zeros((1, 71)))
     with pytest.raises(ValueError, match="mask"):
-        locate_batch(np.zeros((1, 81)), np.zeros((1, 71)), mask_x=np.ones(3, bool))
+        locate_batch(np.zeros((1, FE.grid.nx)), np.zeros((1, 71)), mask_x=np.ones(3, bool))
     with pytest.raises(ValueError, match="above"):
         crlb(np.array([0.0, 0.0, -0.01]))
 
 
 def test_no_signal_gives_nan():
-    x, y = locate(np.zeros(81), np.zeros(71))
+    x, y = locate(np.zeros(FE.grid.nx), np.zeros(71))
     assert np.isnan(x) and np.isnan(y)

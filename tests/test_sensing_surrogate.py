@@ -72,24 +72,30 @@ def test_reported_covariance_is_the_error_covariance():
     np.testing.assert_allclose(res.cov, exact, rtol=0.02, atol=2e-9)  # diagonal ~7e-8
 
 
-def test_no_fix_region_matches_adc_in_the_goal():
-    """A coil beyond the last wire (inside a goal) gets no fix in either model; up to
-    ~1.5 cm inside the grid's end both fix every slot."""
-    x = np.array([0.70, 0.75, 0.78, 0.80, 0.82, 0.85, 0.88, 0.90])
-    xy = np.c_[np.r_[x, -x], np.tile([0.0, 0.15, -0.19, 0.05], 4)]
+def test_goal_mouths_are_fixed_and_the_no_fix_region_matches_adc():
+    """Inside a goal (to |x| = 0.90 m) every slot is fixed in both models; a coil beyond the
+    grid's last wire (0.96 m) gets no fix in either; up to ~1.5 cm inside it both fix
+    every slot."""
+    x = np.array([0.70, 0.75, 0.80, 0.85, 0.88, 0.90])
+    xy = np.c_[np.r_[x, -x], np.tile([0.0, 0.15, -0.19], 4)]
     fx = _fixes(FE, xy, 60, seed=3)
     rate = {m: ok.mean(axis=0) for m, (_e, ok) in fx.items()}
-    np.testing.assert_array_equal(rate["adc"], rate["surrogate"])
-    assert np.all(rate["adc"][np.abs(xy[:, 0]) >= 0.80] == 0)
-    assert np.all(rate["adc"][np.abs(xy[:, 0]) <= 0.78] == 1)
+    assert np.all(rate["adc"] == 1) and np.all(rate["surrogate"] == 1)
     lo, hi = fix_table(FE).region[:2]
-    assert 0.78 < hi < 0.80 and -0.80 < lo < -0.78
+    assert 0.90 < hi < FE.grid.x_extent_m[1] and FE.grid.x_extent_m[0] < lo < -0.90
+    x = np.array([0.90, 0.93, 0.94, 0.95, 0.96, 0.98])
+    xy = np.c_[np.r_[x, -x], np.tile([0.0, 0.15, -0.19], 4)]
+    fx = _fixes(FE, xy, 60, seed=4)
+    rate = {m: ok.mean(axis=0) for m, (_e, ok) in fx.items()}
+    np.testing.assert_array_equal(rate["adc"], rate["surrogate"])
+    assert np.all(rate["adc"][np.abs(xy[:, 0]) >= 0.96] == 0)
+    assert np.all(rate["adc"][np.abs(xy[:, 0]) <= 0.94] == 1)
 
 
 def test_drops_and_a_dead_channel_match_adc():
     """20 % radio loss and a dead x-wire under the coil: same loss rate and the same
     (larger) error there in both models."""
-    fe = replace(FE, drop_prob=0.2, dead_channels=(40,))
+    fe = replace(FE, drop_prob=0.2, dead_channels=(FE.grid.x_channel(0.0),))
     xy = np.array([[0.0, 0.02], [0.003, 0.011], [0.4, -0.3]])
     fx = _fixes(fe, xy, 800, seed=6)
     rates = {m: ok.mean() for m, (_e, ok) in fx.items()}

@@ -126,11 +126,12 @@ def test_vertical_coil_profile_shape():
 
 def test_default_grid_is_sorted_and_covers_the_field():
     g = WireGrid.default()
-    for pos, lim in ((g.x_positions, 0.75), (g.y_positions, 0.65)):
+    # along x the goals too: a robot inside a goal mouth reaches |x| = 0.90 - 0.0375 m
+    for pos, lim in ((g.x_positions, 0.90), (g.y_positions, 0.65)):
         assert np.all(np.diff(pos) > 0)
         np.testing.assert_allclose(np.diff(pos), g.pitch_m)
         assert pos[0] < -lim and pos[-1] > lim
-    assert (g.nx, g.ny) == (81, 71)
+    assert (g.nx, g.ny) == (97, 71)
 
 
 def test_loops_are_closed_rectangles():

@@ -43,15 +43,18 @@ class WireGrid:
 
     Defaults: pitch 20 mm (below the 30 mm coil-wire height, so at least three wires sit
     inside the +-h peak of the profile and the dense-wire CRLB law
-    ``sigma ~ sqrt(pitch h^3)`` holds; 81 + 71 = 152 channels cover the field), depth
-    10 mm (wire under the floor board), extent = playing area 1.50 x 1.30 m plus 5 cm margin
-    on every side (coils of a robot pressed to a wall are still 5 cm inside the grid's
-    outer wire), return 15 cm outside the grid.
+    ``sigma ~ sqrt(pitch h^3)`` holds; 97 + 71 = 168 channels cover the field), depth
+    10 mm (wire under the floor board), extent: along x the playing area and both goals
+    (15 cm deep, to |x| = 0.90 m) plus 6 cm, so a robot inside a goal mouth is still fixed
+    (with the grid ending at the field's 0.80 m its filter coasted there without fixes and
+    ran off by half a metre in learning-team play); along y the playing area 1.30 m plus
+    5 cm on each side (coils of a robot pressed to a wall are still 5 cm inside the grid's
+    outer wire); return 15 cm outside the grid.
     """
 
     pitch_m: float = 0.02
     depth_m: float = 0.010
-    x_extent_m: tuple[float, float] = (-0.80, 0.80)
+    x_extent_m: tuple[float, float] = (-0.96, 0.96)
     y_extent_m: tuple[float, float] = (-0.70, 0.70)
     return_offset_m: float = 0.15
 
@@ -93,6 +96,14 @@ class WireGrid:
     @property
     def nx(self) -> int:
         return len(self.x_positions)
+
+    def x_channel(self, x: float) -> int:
+        """Front-end channel index of the x-wire nearest to ``x`` (m)."""
+        return int(np.argmin(np.abs(self.x_positions - x)))
+
+    def y_channel(self, y: float) -> int:
+        """Front-end channel index of the y-wire nearest to ``y`` (m) (after the x-wires)."""
+        return self.nx + int(np.argmin(np.abs(self.y_positions - y)))
 
     @property
     def ny(self) -> int:
