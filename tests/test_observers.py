@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy.stats import chi2
 
 from irss_mj import tasks
 from irss_mj.sensing.camera import BallCamera, BallCameraConfig
@@ -78,32 +79,71 @@ def test_unknown_sensing_mode():
         SensingConfig(camera=BallCameraConfig(noise_m=-1.0))
 
 
-def test_tracking_in_scripted_3v3_play_with_collisions():
-    """Robots at up to their top speed, ramming each other and the ball (velocity jumps of
-    ~2 m/s in 5 ms). Targets: position RMSE <= 2 mm and heading RMSE <= 1.5 degrees
-    (benchmarks/tracking_match.py: 0.47-0.85 mm and 0.66-1.43 degrees over six 20 s
-    games)."""
+def play_tracked(ally, opponent, seed, seconds=10.0, drop_prob=0.0, tracker=None):
+    """One sensed game; per-tick position / heading errors of the observed poses, the pose
+    NEES of the filters (mean over the robots, ticks where all are tracked), the sensor."""
     from irss_mj.agents import make_team, team_view
+    from irss_mj.sensing import FrontEnd, nees
 
-    env = tasks.load("match", random=1, game_seconds=10.0)
-    ally, opp = make_team("scripted"), make_team("scripted")
-    ally.reset(3, 1)
-    opp.reset(3, 2)
+    sensing = SensingConfig(frontend=FrontEnd(drop_prob=drop_prob), tracker=tracker)
+    env = tasks.load("match", random=seed, game_seconds=seconds, sensing=sensing)
+    teams = make_team(ally), make_team(opponent)
+    teams[0].reset(3, seed)
+    teams[1].reset(3, seed + 1)
     ts = env.reset()
-    pos_err, head_err = [], []
+    sensor = env.task.observer.sensor
+    pos_err, head_err, ne = [], [], []
     while not ts.last():
-        action = np.vstack([ally.act(team_view(ts.observation, "ally", 3)),
-                            opp.act(team_view(ts.observation, "opponent", 3))])
+        action = np.vstack([teams[0].act(team_view(ts.observation, "ally", 3)),
+                            teams[1].act(team_view(ts.observation, "opponent", 3))])
         ts = env.step(action)
         true, sensed = env.physics.robot_pose(), ts.observation["robot_pose"]
         pos_err.append(np.hypot(*(sensed[:, :2] - true[:, :2]).T))
         head_err.append(wrap(sensed[:, 2] - true[:, 2]))
-    pos_err, head_err = np.array(pos_err), np.array(head_err)
-    assert np.sqrt(np.mean(pos_err**2)) < 2e-3
-    assert np.degrees(np.sqrt(np.mean(head_err**2))) <= 1.5
-    assert np.percentile(pos_err, 95) < 2e-3
-    tracker = env.task.observer.sensor.tracker
-    assert tracker.n_impacts.sum() > 0  # collisions happened and were absorbed
+        x, p = sensor.states(env.physics.data.time)
+        if sensor.tracker.initialized.all():
+            truth = np.zeros_like(x)
+            truth[:, :3] = true
+            ne.append(nees(x, p, truth).mean())
+    return np.array(pos_err), np.degrees(np.array(head_err)), np.array(ne), sensor
+
+
+NEES_BAND = chi2.ppf([0.025, 0.975], 3 * 6) / 6  # per-tick mean over 6 robots, 3 dof
+
+
+def test_tracking_in_scripted_3v3_play_with_collisions():
+    """Robots at up to their top speed, ramming each other and the ball (velocity jumps of
+    ~2 m/s in 5 ms). Targets: position RMSE <= 2 mm and heading RMSE <= 1.5 degrees, the
+    per-tick pose NEES's mean inside its 95 % band; the filter is on the conservative side
+    (median about 1.4, nominal 3), never over-confident (benchmarks/tracking_match.py over
+    six 20 s games: see docs/sensing.md)."""
+    pos, head, ne, sensor = play_tracked("scripted", "scripted", seed=1)
+    assert np.sqrt(np.mean(pos**2)) < 2e-3 and np.percentile(pos, 95) < 2e-3
+    assert np.sqrt(np.mean(head**2)) <= 1.5
+    lo, hi = NEES_BAND
+    assert lo <= ne.mean() <= hi and 1.0 <= np.median(ne) <= hi
+    assert sensor.n_restarts == 0  # never lost (kickoffs start the filters from the pose)
+
+
+def test_tracking_in_pushing_play_with_radio_drops():
+    """The learning team against the balanced opponent pushes and spins (sideways speeds up
+    to 0.4 m/s, turn rates over 10 rad/s) and 5 % of the slots are lost. Stated bound:
+    position RMSE <= 2 mm, heading RMSE <= 2 degrees, NEES mean inside the band, at most
+    two restarts in 10 s. Without the side-slip term (q_lateral = 0) the filters explain a
+    push as a turn and lose the track again and again (12.9 mm RMSE and 28 restarts in a
+    30 s game before the term existed)."""
+    pos, head, ne, sensor = play_tracked("learning", "opponent_balanced", seed=0,
+                                         drop_prob=0.05)
+    assert np.sqrt(np.mean(pos**2)) <= 2e-3
+    assert np.sqrt(np.mean(head**2)) <= 2.0
+    lo, hi = NEES_BAND
+    assert lo <= ne.mean() <= hi
+    assert sensor.n_restarts <= 2
+    from irss_mj.sensing import TrackerConfig
+
+    _, _, _, no_slip = play_tracked("learning", "opponent_balanced", seed=0, drop_prob=0.05,
+                                    tracker=TrackerConfig(q_lateral=0.0, q_skid=0.0))
+    assert no_slip.n_restarts >= 3 * max(1, sensor.n_restarts)
 
 
 def test_hermite_coil_positions_compiled_equal_numpy():

@@ -7,6 +7,7 @@ import pytest
 
 from irss_mj.sensing import BatchTracker, FrontEnd, MagneticPoseSensor, RobotTracker, TrackerConfig
 from irss_mj.sensing.synthetic import Trajectory, drive
+from irss_mj.sensing.tracking import unicycle_predict
 
 
 def collision_trajectory(duration_s=1.0, dt=1e-4, hit_at=0.5):
@@ -96,7 +97,8 @@ def test_compiled_kernel_equals_the_numpy_rounds():
     b.compiled = False
     x0 = np.c_[rng.uniform(-0.5, 0.5, (3, 2)), rng.uniform(-3, 3, 3), np.ones(3), np.zeros(3)]
     for tr in (a, b):
-        tr.init_robot(np.arange(3), x0, 0.0)
+        tr.init_robot(np.arange(3), x0 + [0, 0, 0, 0, 4.0], 0.0)  # turning: skid noise on
+        tr.slip_scale[:] = [1.0, 0.0, 2.0]  # per-robot sideways noise, as the sensor sets it
     t0 = 0.0
     for tick in range(40):
         times, robot, coil = fe.slot_schedule(t0, t0 + 1 / 60)
@@ -129,11 +131,35 @@ def test_compiled_estimate_equals_the_numpy_prediction():
     a = rng.normal(size=(4, 5, 5))
     bt.init_robot(np.arange(4), rng.normal(size=(4, 5)), rng.uniform(0, 0.01, 4),
                   a @ a.transpose(0, 2, 1))
+    bt.slip_scale[:] = [1.0, 0.0, 0.5, 3.0]
     x1, p1 = bt.estimate(0.02)
     bt.compiled = False
     x2, p2 = bt.estimate(0.02)
     np.testing.assert_allclose(x1, x2, atol=1e-12)
     np.testing.assert_allclose(p1, p2, atol=1e-12)
+    # and both equal unicycle_predict (the filterpy reference's model) robot by robot
+    for i in range(4):
+        x3, f, q = unicycle_predict(bt.x[i:i + 1], np.array([0.02 - bt.t[i]]), bt.cfg,
+                                    bt.slip_scale[i])
+        np.testing.assert_allclose(x2[i], x3[0], atol=1e-12)
+        np.testing.assert_allclose(p2[i], f[0] @ bt.P[i] @ f[0].T + q[0], atol=1e-12)
+
+
+def test_coasting_estimate_stops_after_max_coast_s():
+    """No fix for longer than max_coast_s: the estimate is predicted that far, no further,
+    and reported at rest (it does not run off at its last speed)."""
+    bt = BatchTracker(1, FrontEnd().coil_offsets)
+    bt.init_robot(0, np.array([0.0, 0.0, 0.0, 2.0, 0.0]), 0.0)
+    cap = bt.cfg.max_coast_s
+    x_short, _ = bt.estimate(0.5 * cap)
+    assert x_short[0, 0] == pytest.approx(2.0 * 0.5 * cap) and x_short[0, 3] == 2.0
+    x_long, _ = bt.estimate(10.0)
+    assert x_long[0, 0] == pytest.approx(2.0 * cap) and x_long[0, 3] == 0.0
+    bt.compiled = False
+    x_np, _ = bt.estimate(10.0)
+    np.testing.assert_allclose(x_np, x_long, atol=1e-12)
+    with pytest.raises(ValueError, match="max_coast_s"):
+        TrackerConfig(max_coast_s=0.0)
 
 
 def test_compiled_surrogate_draw_equals_numpy():

@@ -11,6 +11,10 @@ from irss_mj.sensing.synthetic import drive, random_trajectory
 from irss_mj.sensing.tracking import TrackerConfig, wrap_angle
 
 FE = FrontEnd()
+# The synthetic drive is an exact unicycle: no sideways slip, so the statistics that judge
+# the filter's tuning against its own model use the filter without the side-slip term (the
+# default's q_lateral is tuned to pushes in 3 vs 3 play: tests/test_observers.py).
+NO_SLIP = TrackerConfig(q_lateral=0.0, q_skid=0.0)
 DURATION = 4.0
 SETTLE = 0.5  # s, excluded from the statistics (filters start from one pair of fixes)
 
@@ -31,12 +35,30 @@ def trajectories():
 
 @pytest.fixture(scope="module")
 def clean_log(trajectories):
-    return drive(MagneticPoseSensor(FE, seed=3), trajectories, DURATION)
+    return drive(MagneticPoseSensor(FE, NO_SLIP, seed=3), trajectories, DURATION)
 
 
 @pytest.fixture(scope="module")
 def adc_log(trajectories):
-    return drive(MagneticPoseSensor(FE, seed=3, fix_model="adc"), trajectories, DURATION)
+    sensor = MagneticPoseSensor(FE, NO_SLIP, seed=3, fix_model="adc")
+    return drive(sensor, trajectories, DURATION)
+
+
+def test_default_tracker_on_a_skidding_drive():
+    """The drive with the cornering slip the simulated robots show (sideways velocity
+    -0.023 s x v omega, fitted to 3 vs 3 play; here up to 0.5 m/s): the default filter,
+    whose sideways noise grows with (v omega)^2, meets the accuracy targets and is never
+    over-confident; the plain unicycle filter loses the tracks."""
+    rng = np.random.default_rng(5)
+    trajs = [random_trajectory(DURATION, rng, skid_s=0.023) for _ in range(FE.n_robots)]
+    pos, head, n = _errors(drive(MagneticPoseSensor(FE, seed=3), trajs, DURATION))
+    assert np.sqrt(np.mean(pos**2)) <= 2e-3 and np.percentile(pos, 95) <= 2e-3
+    assert np.degrees(np.sqrt(np.mean(head**2))) <= 1.5
+    _, hi = chi2.ppf([0.025, 0.975], 3 * n.shape[1]) / n.shape[1]
+    assert n.mean(axis=1).mean() <= hi
+    plain = MagneticPoseSensor(FE, NO_SLIP, seed=3)
+    pos_u, _, _ = _errors(drive(plain, trajs, DURATION))
+    assert not np.isfinite(pos_u).all() or np.sqrt(np.mean(pos_u**2)) > 3e-3
 
 
 def test_drive_is_demanding(trajectories):
@@ -87,7 +109,7 @@ def test_surrogate_and_adc_track_alike(clean_log, adc_log):
 def test_faults_dropped_slots_and_dead_channel(trajectories):
     """20 % of slots lost over the radio and one dead x-wire under the centre: the filters
     coast through the gaps; stated bound: position RMSE <= 2 mm, heading RMSE <= 2 deg."""
-    fe = replace(FE, drop_prob=0.2, dead_channels=(40,))
+    fe = replace(FE, drop_prob=0.2, dead_channels=(FE.grid.x_channel(0.0),))
     sensor = MagneticPoseSensor(fe, seed=4)
     log = drive(sensor, trajectories, DURATION)
     pos, head, _ = _errors(log)
@@ -239,7 +261,7 @@ def test_faults_saturated_channels(trajectories, model):
     """Two channels stuck at the ADC rail (an x-wire under the centre and a y-wire): the
     calibration marks them unusable and the fits go on without them; stated bound:
     position RMSE <= 2 mm, heading RMSE <= 2 deg, no track lost."""
-    fe = replace(FE, saturated_channels=(40, FE.grid.nx + 35))
+    fe = replace(FE, saturated_channels=(FE.grid.x_channel(0.0), FE.grid.y_channel(0.0)))
     sensor = MagneticPoseSensor(fe, seed=6, fix_model=model)
     log = drive(sensor, trajectories, DURATION)
     pos, head, _ = _errors(log)

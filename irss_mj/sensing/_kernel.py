@@ -20,10 +20,10 @@ except ImportError:  # pragma: no cover - numba is a dependency; this keeps impo
 DIM_X = 5
 
 
-def _predict_row(xi, Pi, dt, q_accel, q_alpha, q_pos, xo, Po, F, FP):
-    """One robot's unicycle predict (``unicycle_predict``): state ``xi`` (5,) and covariance
-    ``Pi`` (5, 5) over ``dt`` into ``xo`` and ``Po`` (``xo`` may be ``xi``); ``F``, ``FP``
-    are scratch (5, 5)."""
+def _predict_row(xi, Pi, dt, q_accel, q_alpha, q_pos, q_lat, q_skid, xo, Po, F, FP):
+    """One robot's unicycle predict with sideways slip noise (``unicycle_predict``): state
+    ``xi`` (5,) and covariance ``Pi`` (5, 5) over ``dt`` into ``xo`` and ``Po`` (``xo`` may
+    be ``xi``); ``F``, ``FP`` are scratch (5, 5)."""
     th, v, om = xi[2], xi[3], xi[4]
     phi = th + 0.5 * om * dt
     c, s = math.cos(phi), math.sin(phi)
@@ -37,6 +37,7 @@ def _predict_row(xi, Pi, dt, q_accel, q_alpha, q_pos, xo, Po, F, FP):
     F[1, 3] = s * dt
     F[1, 4] = 0.5 * v * c * dt * dt
     F[2, 4] = dt
+    q_side = (q_lat + q_skid * (v * om) ** 2) * dt  # sideways slip (pushes, skids)
     x0, x1 = xi[0], xi[1]
     xo[0] = x0 + v * c * dt
     xo[1] = x1 + v * s * dt
@@ -56,10 +57,10 @@ def _predict_row(xi, Pi, dt, q_accel, q_alpha, q_pos, xo, Po, F, FP):
                 acc_ab += FP[a, m] * F[b, m]
             Po[a, b] = acc_ab
     d2, d3 = dt * dt, dt * dt * dt
-    Po[0, 0] += q_accel * d3 / 3 * c * c + q_pos * dt
-    Po[0, 1] += q_accel * d3 / 3 * c * s
-    Po[1, 0] += q_accel * d3 / 3 * s * c
-    Po[1, 1] += q_accel * d3 / 3 * s * s + q_pos * dt
+    Po[0, 0] += q_accel * d3 / 3 * c * c + q_pos * dt + q_side * s * s
+    Po[0, 1] += q_accel * d3 / 3 * c * s - q_side * c * s
+    Po[1, 0] += q_accel * d3 / 3 * s * c - q_side * c * s
+    Po[1, 1] += q_accel * d3 / 3 * s * s + q_pos * dt + q_side * c * c
     Po[0, 3] += q_accel * d2 / 2 * c
     Po[1, 3] += q_accel * d2 / 2 * s
     Po[3, 0] += q_accel * d2 / 2 * c
@@ -75,8 +76,9 @@ if njit is not None:
     _predict_row = njit(cache=True, nogil=True)(_predict_row)
 
 
-def _process(x, P, t_robot, times, robots, dxy, z, r, order, q_accel, q_alpha, q_pos, gate,
-             r_floor2, inflation, imp, impacts, acc, n_acc, n_rej, n_imp, consec, rate):
+def _process(x, P, t_robot, times, robots, dxy, z, r, order, q_accel, q_alpha, q_pos, q_lat,
+             q_skid, gate, r_floor2, inflation, imp, impacts, acc, n_acc, n_rej, n_imp, consec,
+             rate):
     F = np.empty((5, 5))
     FP = np.empty((5, 5))
     Pn = np.empty((5, 5))
@@ -89,7 +91,8 @@ def _process(x, P, t_robot, times, robots, dxy, z, r, order, q_accel, q_alpha, q
         dt = tk - t_robot[i]
         t_robot[i] = tk
         # ---- predict (unicycle_predict)
-        _predict_row(x[i], P[i], dt, q_accel, q_alpha, q_pos, x[i], Pn, F, FP)
+        _predict_row(x[i], P[i], dt, q_accel, q_alpha, q_pos, q_lat[i], q_skid[i], x[i], Pn, F,
+                     FP)
         # ---- update: h = p + R(theta) d, H = [I2 | dh/dtheta | 0 0]
         th = x[i, 2]
         c, s = math.cos(th), math.sin(th)
@@ -153,12 +156,14 @@ def _process(x, P, t_robot, times, robots, dxy, z, r, order, q_accel, q_alpha, q
         acc[k] = good
 
 
-def _predict(x, P, dt, q_accel, q_alpha, q_pos, xo, Po):
-    """Every robot's state and covariance predicted over ``dt`` (n,) into ``xo``, ``Po``."""
+def _predict(x, P, dt, q_accel, q_alpha, q_pos, q_lat, q_skid, xo, Po):
+    """Every robot's state and covariance predicted over ``dt`` (n,) into ``xo``, ``Po``
+    (``q_lat``, ``q_skid``: per robot (n,))."""
     F = np.empty((5, 5))
     FP = np.empty((5, 5))
     for i in range(x.shape[0]):
-        _predict_row(x[i], P[i], dt[i], q_accel, q_alpha, q_pos, xo[i], Po[i], F, FP)
+        _predict_row(x[i], P[i], dt[i], q_accel, q_alpha, q_pos, q_lat[i], q_skid[i], xo[i],
+                     Po[i], F, FP)
 
 
 def _hermite_coils(times, robot, coil, t0, t1, p0, v0, p1, v1, offsets, out):

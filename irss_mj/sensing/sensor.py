@@ -62,6 +62,8 @@ class MagneticPoseSensor:
             self._cal_seed = seed
             self.table = fix_table(fe)
         self.tracker = BatchTracker(fe.n_robots, fe.coil_offsets, tracker)
+        for r, _c in fe.stuck_coils:  # one coil left: hold that robot to the plain unicycle
+            self.tracker.slip_scale[r] = 0.0
         self.max_consecutive_rejects = max_consecutive_rejects
         self._recent = np.full((fe.n_robots, 3, 4), np.nan)  # last fixes (t, coil, x, y)
         self.n_slots = 0

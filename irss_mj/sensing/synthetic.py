@@ -43,13 +43,16 @@ def random_trajectory(
     tau_omega: float = 0.05,
     period_v: float = 2.0,
     box: tuple[float, float] = (0.45, 0.35),
+    skid_s: float = 0.0,
 ) -> Trajectory:
     """Curves and turns at up to ``v_max`` m/s, staying well inside the playing area.
 
     Speed follows ``v_min + (v_max - v_min) (1 - cos(2 pi t / period_v)) / 2``, slowed near the
     walls; the heading is steered towards random waypoints inside ``box`` (half-extents)
     with a proportional law limited to ``omega_max`` and a lag ``tau_omega`` (finite angular
-    acceleration).  Integrated with the midpoint-heading unicycle at ``dt``.
+    acceleration).  Integrated with the midpoint-heading unicycle at ``dt``; ``skid_s`` > 0
+    adds the cornering slip of :class:`~irss_mj.sensing.TrackerConfig` (sideways velocity
+    ``-skid_s v omega``), as the simulated robots show.
     """
     n = int(round(duration_s / dt)) + 1
     t = np.arange(n) * dt
@@ -70,8 +73,9 @@ def random_trajectory(
         om += (om_cmd - om) * dt / tau_omega
         st[k] = (px, py, th, v, om)
         phi = th + 0.5 * om * dt
-        px += v * math.cos(phi) * dt
-        py += v * math.sin(phi) * dt
+        slide = skid_s * v * om * dt
+        px += v * math.cos(phi) * dt + slide * math.sin(phi)
+        py += v * math.sin(phi) * dt - slide * math.cos(phi)
         th = (th + om * dt + math.pi) % (2 * math.pi) - math.pi
     return Trajectory(t, st)
 

@@ -3,8 +3,9 @@
 State ``[x, y, theta, v, omega]`` (field frame, body origin; m, rad, m/s, rad/s).  Process:
 unicycle with the heading at the middle of the interval,
 ``p += v dt (cos, sin)(theta + omega dt / 2)``, ``theta += omega dt``, and white-noise
-forward and angular accelerations (plus a small positional diffusion for wheel slip and
-knocks).  Measurement: one coil fix ``z = p + R(theta) d_coil`` at the slot's own time
+forward and angular accelerations, a cornering slip (a robot turning at speed slides
+outward) and sideways diffusion for pushes (plus a small positional diffusion for knocks).
+Measurement: one coil fix ``z = p + R(theta) d_coil`` at the slot's own time
 (DESIGN.md section 4: the two coils of a robot are measured at different instants).
 
 Two implementations of the same equations: :class:`RobotTracker` wraps filterpy's
@@ -47,12 +48,26 @@ class TrackerConfig:
 
     ``q_accel``: PSD of the forward acceleration (m^2/s^3); ``q_alpha``: PSD of the angular
     acceleration (rad^2/s^3); ``q_pos``: positional diffusion (m^2/s) for wheel slip and
-    knocks.  ``q_alpha`` = 300: the robots turn in at up to 2 a / track = 220 rad/s^2; in
+    knocks; ``q_lateral``: positional diffusion across the heading (m^2/s), the sideways
+    slip that ``skid_s`` does not predict (pushes by other robots, the skid's lag).
+    ``skid_s`` (s): cornering slip. A robot turning at speed slides outward: its sideways
+    velocity is about ``-skid_s * v * omega`` (the centripetal acceleration times a slip
+    time). Least squares on the true velocities of robots clear of others in 30 s of 3 vs 3
+    play gave 0.0229 s (learning team) and 0.0238 s (scripted), correlation 0.82; the
+    sideways speed's 95th percentile is 0.15-0.23 m/s in learning-team play. It is a
+    property of the simulated robot (wheel friction, mass): refit it if those change; 0
+    gives the plain unicycle. Without either term the filter explained a slide as a turn:
+    5 % radio drops then cost 12.9 mm RMSE and 28 restarts in a 30 s learning-team game.
+    ``q_alpha`` = 300: the robots turn in at up to 2 a / track = 220 rad/s^2; in
     scripted 3 vs 3 play (20 s games, six seeds) 60 gave heading RMSE up to 2.5 degrees
     with filter restarts, 300 gives 0.66-1.43 degrees and position RMSE 0.47-0.85 mm. On
     the synthetic test drive it leaves the filter conservative (pose NEES below 3).
     ``gate_prob``: chi-square gate on the 2-dof innovation (reject beyond this quantile).
     ``r_floor_m``: lower bound on a fix's std so R is never 0.
+    ``max_coast_s``: an estimate asked for more than this long after the filter's last fix
+    is predicted only this far and reported at rest (a robot whose fixes stopped, e.g. all
+    slots lost over the radio, stays where its coast ended instead of running off at its
+    last speed).
     ``reject_inflation``: a gated fix multiplies P by this factor (fading memory), so a real
     manoeuvre the model did not expect is caught by the next fix while a lone outlier costs
     little; without it a sharp turn-in during a radio gap can lock the filter out.
@@ -73,6 +88,8 @@ class TrackerConfig:
     q_accel: float = 1.0
     q_alpha: float = 300.0
     q_pos: float = 3e-7
+    q_lateral: float = 3e-5
+    q_skid: float = 4e-5
     gate_prob: float = 0.9999
     r_floor_m: float = 2e-5
     reject_inflation: float = 2.0
@@ -83,13 +100,14 @@ class TrackerConfig:
     init_theta_std: float = 0.3
     init_v_std: float = 2.0
     init_omega_std: float = 10.0
+    max_coast_s: float = 0.1
 
     def __post_init__(self) -> None:
-        for name in ("q_accel", "q_alpha", "r_floor_m"):
+        for name in ("q_accel", "q_alpha", "r_floor_m", "max_coast_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0")
-        if self.q_pos < 0:
-            raise ValueError("q_pos must be >= 0")
+        if self.q_pos < 0 or self.q_lateral < 0 or self.q_skid < 0:
+            raise ValueError("q_pos, q_lateral and q_skid must be >= 0")
         if self.reject_inflation < 1:
             raise ValueError("reject_inflation must be >= 1")
         if min(self.impact_speed_std, self.impact_turn_std, self.impact_window_s) < 0:
@@ -117,12 +135,14 @@ class TrackerConfig:
         )
 
 
-def unicycle_predict(x: np.ndarray, dt: np.ndarray, cfg: TrackerConfig):
+def unicycle_predict(x: np.ndarray, dt: np.ndarray, cfg: TrackerConfig, slip_scale=1.0):
     """Predicted states, Jacobians F and process noise Q for states ``x`` (n, 5) over ``dt`` (n,).
 
     Midpoint-heading unicycle; Q from white forward acceleration along the midpoint heading
     (``q_accel [[dt^3/3, dt^2/2], [dt^2/2, dt]]`` on (along-track position, v)), white angular
-    acceleration on (theta, omega) the same way, and ``q_pos dt`` on x and y.
+    acceleration on (theta, omega) the same way, ``q_pos dt`` on x and y, and sideways
+    diffusion ``slip_scale (q_lateral + q_skid (v omega)^2) dt`` across the midpoint heading
+    (``slip_scale``: scalar or (n,); 0 for a robot held to the plain unicycle).
     """
     x = np.asarray(x, float)
     dt = np.asarray(dt, float)
@@ -149,6 +169,9 @@ def unicycle_predict(x: np.ndarray, dt: np.ndarray, cfg: TrackerConfig):
     q[:, :2, :2] = (qa * dt3 / 3)[:, None, None] * u[:, :, None] * u[:, None, :]
     q[:, 0, 0] += cfg.q_pos * dt
     q[:, 1, 1] += cfg.q_pos * dt
+    nrm = np.stack([-s, c], axis=1)  # sideways slip: diffusion across the midpoint heading
+    q_side = slip_scale * (cfg.q_lateral + cfg.q_skid * (v * om) ** 2) * dt
+    q[:, :2, :2] += q_side[:, None, None] * nrm[:, :, None] * nrm[:, None, :]
     q[:, :2, 3] = (qa * dt2 / 2)[:, None] * u
     q[:, 3, :2] = q[:, :2, 3]
     q[:, 3, 3] = qa * dt
@@ -232,6 +255,7 @@ class RobotTracker:
         self.n_rejected = 0
         self.n_accepted = 0
         self.n_impacts = 0
+        self.slip_scale = 1.0  # factor on the sideways-slip noise (see BatchTracker)
 
     @property
     def x(self) -> np.ndarray:
@@ -247,7 +271,8 @@ class RobotTracker:
         if dt < -1e-12:
             raise ValueError(f"cannot predict backwards ({dt:.3g} s)")
         if dt > 0:
-            _, f, q = unicycle_predict(self.ekf.x.reshape(1, DIM_X), np.array([dt]), self.cfg)
+            _, f, q = unicycle_predict(self.ekf.x.reshape(1, DIM_X), np.array([dt]), self.cfg,
+                                       self.slip_scale)
             self.ekf.F, self.ekf.Q, self.ekf.dt = f[0], q[0], dt
             self.ekf.predict()
             self.ekf.P = _symmetrise(self.ekf.P)
@@ -299,11 +324,12 @@ _ADJ = np.array([[1.0, -1.0], [-1.0, 1.0]])
 
 
 def _predict_basis(cfg: TrackerConfig) -> np.ndarray:
-    """(14, 50) map from the predict features to (F - I, Q) flattened (see ``_round``).
+    """(15, 50) map from the predict features to (F - I, Q) flattened (see ``_round``).
 
     Features (``_predict_all``): [v dt c, v dt s, dt c, dt s, v dt^2 c, v dt^2 s, dt, dt^2,
     dt^3, dt^3 cc, dt^3 cs, dt^3 sc, dt^3 ss, dt^2 c, dt^2 s] with (c, s) of the midpoint
-    heading; the entries are those of :func:`unicycle_predict`.
+    heading; the entries are those of :func:`unicycle_predict` without the sideways term,
+    which ``_predict_all`` adds per robot.
     """
     b = np.zeros((15, 2, DIM_X, DIM_X))
     fm, qm = b[:, 0], b[:, 1]
@@ -354,6 +380,10 @@ class BatchTracker:
         #: Use the compiled kernel (same equations) when numba is installed.
         self.compiled = True
         self.n_impacts = np.zeros(n, int)
+        #: Per-robot factor on the sideways-slip noise (q_lateral, q_skid); the sensor sets 0
+        #: for a robot with one working coil, whose heading is then seen only through the
+        #: unicycle's no-sideways-motion constraint.
+        self.slip_scale = np.ones(n)
         self.consecutive_rejects = np.zeros(n, int)
         self.reject_rate = np.zeros(n)  # exponential average over the last ~10 fixes
         self._gate = self.cfg.gate_chi2
@@ -378,7 +408,7 @@ class BatchTracker:
         if np.any(dt < -1e-12):
             raise ValueError("cannot predict backwards")
         dt = np.maximum(dt, 0.0)
-        xn, f, q = unicycle_predict(self.x[i], dt, self.cfg)
+        xn, f, q = unicycle_predict(self.x[i], dt, self.cfg, self.slip_scale[i])
         p = f @ self.P[i] @ np.swapaxes(f, 1, 2) + q
         self.x[i] = xn
         self.P[i] = _symmetrise(p)
@@ -498,6 +528,10 @@ class BatchTracker:
         xp[:, :2] += vu
         xp[:, 2] = (th + omdt + np.pi) % (2 * np.pi) - np.pi
         pp = f @ self.P @ f.transpose(0, 2, 1) + fq[:, 25:].reshape(-1, DIM_X, DIM_X)
+        cfg = self.cfg
+        q_side = self.slip_scale * (cfg.q_lateral + cfg.q_skid * (v * om) ** 2) * dt
+        nrm = u[:, ::-1] * _SIGN  # (-s, c): across the midpoint heading
+        pp[:, :2, :2] += q_side[:, None, None] * nrm[:, :, None] * nrm[:, None, :]
         return xp, pp
 
     def _round(self, dt, active, d, z, r) -> np.ndarray:
@@ -542,6 +576,7 @@ class BatchTracker:
         imp = np.diag(cfg.impact_covariance()).copy()
         process_kernel(self.x, self.P, self.t, t, i, self.coil_offsets[coil], z,
                        np.ascontiguousarray(r), order, cfg.q_accel, cfg.q_alpha, cfg.q_pos,
+                       self.slip_scale * cfg.q_lateral, self.slip_scale * cfg.q_skid,
                        self._gate, cfg.r_floor_m**2, cfg.reject_inflation, imp,
                        cfg.impacts_enabled, acc, self.n_accepted, self.n_rejected,
                        self.n_impacts, self.consecutive_rejects, self.reject_rate)
@@ -562,11 +597,20 @@ class BatchTracker:
         return xn, 0.5 * (pn + pn.transpose(0, 2, 1)), d2
 
     def estimate(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """States (n, 5) and covariances predicted to time ``t`` without changing the filter."""
-        dt = np.maximum(float(t) - self.t, 0.0)
+        """States (n, 5) and covariances predicted to time ``t`` without changing the filter.
+
+        A robot last fixed more than ``max_coast_s`` before ``t`` is predicted that far and
+        reported at rest (v = omega = 0).
+        """
+        cfg = self.cfg
+        dt = np.clip(float(t) - self.t, 0.0, cfg.max_coast_s)
         if self.compiled and predict_kernel is not None:
             x, p = np.empty_like(self.x), np.empty_like(self.P)
-            cfg = self.cfg
-            predict_kernel(self.x, self.P, dt, cfg.q_accel, cfg.q_alpha, cfg.q_pos, x, p)
-            return x, p
-        return self._predict_all(dt)
+            predict_kernel(self.x, self.P, dt, cfg.q_accel, cfg.q_alpha, cfg.q_pos,
+                           self.slip_scale * cfg.q_lateral, self.slip_scale * cfg.q_skid, x, p)
+        else:
+            x, p = self._predict_all(dt)
+        stale = float(t) - self.t > cfg.max_coast_s
+        if stale.any():
+            x[stale, 3:] = 0.0
+        return x, p
