@@ -62,9 +62,10 @@ class SweepConfig:
     def from_mapping(cls, raw: Any) -> SweepConfig:
         if not isinstance(raw, dict):
             raise SweepConfigError("a sweep config must be a mapping with 'experiment' and 'grid'")
-        unknown = sorted(set(raw) - {"experiment", "grid", "seeds", "games", "settings"})
+        known = {"experiment", "grid", "seeds", "games", "settings"}
+        unknown = sorted((k for k in raw if k not in known), key=repr)  # keys of any type
         if unknown:
-            raise SweepConfigError(f"unknown sweep config keys: {', '.join(unknown)}")
+            raise SweepConfigError(f"unknown sweep config keys: {', '.join(map(repr, unknown))}")
         experiment = raw.get("experiment")
         if not isinstance(experiment, str) or not experiment:
             raise SweepConfigError("'experiment' must be a name such as 'match' or 'sim-human'")
@@ -90,9 +91,9 @@ class SweepConfig:
         settings = raw.get("settings", {}) or {}
         if not isinstance(settings, dict):
             raise SweepConfigError("'settings' must be a mapping")
-        clash = sorted(set(settings) & set(grid))
+        clash = sorted(set(settings) & set(grid), key=repr)
         if clash:
-            raise SweepConfigError(f"settings both fixed and swept: {', '.join(clash)}")
+            raise SweepConfigError(f"settings both fixed and swept: {', '.join(map(repr, clash))}")
         return cls(experiment, grid, list(seeds), games, dict(settings))
 
     @classmethod
