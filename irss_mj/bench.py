@@ -99,17 +99,20 @@ class FullMatch:
                 _timed(sensor.tracker, "process", self.tracking):
             start = time.perf_counter()
             ts, action = self.ts, self.action
+            ally_view = team_view(ts.observation, "ally", n_ally)
             for _ in range(steps):
                 c0 = time.perf_counter()
-                action[:n_ally] = ally.act(team_view(ts.observation, "ally", n_ally))
+                action[:n_ally] = ally.act(ally_view)
                 action[n_ally:] = opponent.act(team_view(ts.observation, "opponent", n_ally))
                 c1 = time.perf_counter()
                 ts = env.step(action)
                 c2 = time.perf_counter()
-                ally.observe(team_view(ts.observation, "ally", n_ally), ts.reward or 0.0)
+                ally_view = team_view(ts.observation, "ally", n_ally)  # observed, then acted on
+                ally.observe(ally_view, ts.reward or 0.0)
                 self.controllers[0] += (c1 - c0) + (time.perf_counter() - c2)
                 if ts.last():
                     ts = env.reset()
+                    ally_view = team_view(ts.observation, "ally", n_ally)
             self.ts = ts
             self.wall += time.perf_counter() - start
             self.steps += steps

@@ -63,19 +63,21 @@ def play_match(env: control.Environment, ally: Controller, opponent: Controller,
     total = int(round(task.game_seconds / env.control_timestep()))
     bar = tqdm(total=total, desc="match", unit="step", disable=not progress, leave=False)
     action = np.zeros((n_ally + n_opp, 2))
+    observers = [(observe, team, sign) for controller, team, sign in
+                 ((ally, "ally", 1.0), (opponent, "opponent", -1.0))
+                 if (observe := getattr(controller, "observe", None)) is not None]
+    views = {team: team_view(ts.observation, team, n_ally) for team in ("ally", "opponent")}
     while not ts.last():
-        obs = ts.observation
-        ally_view = team_view(obs, "ally", n_ally)
-        opp_view = team_view(obs, "opponent", n_ally)
-        action[:n_ally] = ally.act(ally_view)
-        action[n_ally:] = opponent.act(opp_view)
+        action[:n_ally] = ally.act(views["ally"])
+        action[n_ally:] = opponent.act(views["opponent"])
         ts = env.step(action)
         steps += 1
         bar.update(1)
-        for controller, team, sign in ((ally, "ally", 1.0), (opponent, "opponent", -1.0)):
-            observe = getattr(controller, "observe", None)
-            if observe is not None:
-                observe(team_view(ts.observation, team, n_ally), sign * (ts.reward or 0.0))
+        # one view per team of each observation: what a team observes after this step is
+        # what it acts on in the next
+        views = {team: team_view(ts.observation, team, n_ally) for team in ("ally", "opponent")}
+        for observe, team, sign in observers:
+            observe(views[team], sign * (ts.reward or 0.0))
     bar.close()
     wall = time.perf_counter() - start
     stats = task.stats.as_dict()

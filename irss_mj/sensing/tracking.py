@@ -387,6 +387,7 @@ class BatchTracker:
         self.consecutive_rejects = np.zeros(n, int)
         self.reject_rate = np.zeros(n)  # exponential average over the last ~10 fixes
         self._gate = self.cfg.gate_chi2
+        self._impact_diag = np.diag(self.cfg.impact_covariance()).copy()
         self._basis = _predict_basis(self.cfg)
         self.version = 0  # bumped by every change of the filters (for callers' caches)
 
@@ -573,7 +574,7 @@ class BatchTracker:
     def _process_compiled(self, t, i, coil, z, r, order, acc) -> np.ndarray:
         """The same sequence of predicts and gated updates as the rounds, compiled."""
         cfg = self.cfg
-        imp = np.diag(cfg.impact_covariance()).copy()
+        imp = self._impact_diag
         process_kernel(self.x, self.P, self.t, t, i, self.coil_offsets[coil], z,
                        np.ascontiguousarray(r), order, cfg.q_accel, cfg.q_alpha, cfg.q_pos,
                        self.slip_scale * cfg.q_lateral, self.slip_scale * cfg.q_skid,
