@@ -116,3 +116,35 @@ def test_surrogate_is_reproducible_and_the_default():
     assert MagneticPoseSensor(FE, seed=9).fix_model == "surrogate"
     with pytest.raises(ValueError, match="fix_model"):
         MagneticPoseSensor(FE, fix_model="exact")
+
+
+def test_fix_table_disk_cache_round_trip_and_corruption(tmp_path, monkeypatch):
+    """The table is written to the cache on first use and read back bit for bit; a
+    damaged cache file is recomputed (same table) and replaced; ``off`` writes nothing."""
+    from irss_mj.sensing import WireGrid, surrogate
+
+    small = FrontEnd(grid=WireGrid(x_extent_m=(-0.2, 0.2), y_extent_m=(-0.15, 0.15)))
+    monkeypatch.setenv("IRSS_MJ_CACHE_DIR", str(tmp_path))
+    fix_table.cache_clear()
+    first = fix_table(small)
+    files = list(tmp_path.glob("fix_table_*.npz"))
+    assert len(files) == 1
+    fix_table.cache_clear()
+    again = fix_table(small)
+    for name in ("x", "y", "cov"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(first, name))
+    assert again.region == first.region
+    size = files[0].stat().st_size
+    files[0].write_bytes(files[0].read_bytes()[:1000])  # truncated by a crash elsewhere
+    fix_table.cache_clear()
+    rebuilt = fix_table(small)
+    np.testing.assert_array_equal(rebuilt.cov, first.cov)
+    assert files[0].stat().st_size == size  # replaced by a whole one
+    other = FrontEnd(grid=WireGrid(x_extent_m=(-0.2, 0.2), y_extent_m=(-0.1, 0.1)))
+    assert surrogate._cache_path(other) != files[0]  # another front end, another file
+    monkeypatch.setenv("IRSS_MJ_CACHE_DIR", "off")
+    assert surrogate.cache_dir() is None
+    fix_table.cache_clear()
+    fix_table(other)
+    assert len(list(tmp_path.glob("fix_table_*.npz"))) == 1  # nothing written
+    fix_table.cache_clear()

@@ -17,16 +17,22 @@ its edges, e.g. inside a goal beyond the last wire).
 
 from __future__ import annotations
 
+import hashlib
+import io
+import logging
+import os
 from dataclasses import dataclass, replace
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 
+from ..io import write_atomic
 from ._kernel import surrogate_draw_kernel
 from .frontend import FrontEnd
 from .reconstruct import _model, _window, locate_batch
 
-__all__ = ["EFFICIENCY", "FixTable", "fix_table"]
+__all__ = ["EFFICIENCY", "FixTable", "cache_dir", "fix_table"]
 
 #: RMS error of the ADC pipeline's fixes over the windowed bound (measured over 20000
 #: calibrated fixes across the field: 0.999 in x, 1.003 in y; over the full-grid CRLB it is
@@ -36,6 +42,10 @@ EFFICIENCY = 1.0
 #: interpolation at 5 mm follows it within 0.5 %.
 TABLE_STEP_M = 0.005
 _WINDOW = 11
+#: Bumped whenever the table's computation changes, so an old disk cache is not reused.
+TABLE_VERSION = 1
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -151,12 +161,65 @@ def _edge(fe: FrontEnd, axis: int, sign: int) -> float:
     return float(s[first] + sign * 0.0005)  # halfway to the first failing probe
 
 
+def cache_dir() -> Path | None:
+    """Where fix tables are kept between runs: ``$IRSS_MJ_CACHE_DIR`` (``off`` disables the
+    disk cache), else ``$XDG_CACHE_HOME/irss-mj``, else ``~/.cache/irss-mj``."""
+    env = os.environ.get("IRSS_MJ_CACHE_DIR")
+    if env is not None:
+        return None if env.strip().lower() in ("", "off", "0", "none") else Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "irss-mj"
+
+
+def _cache_path(fe: FrontEnd) -> Path | None:
+    root = cache_dir()
+    if root is None:
+        return None
+    key = repr((TABLE_VERSION, TABLE_STEP_M, EFFICIENCY, _WINDOW, fe))
+    return root / f"fix_table_{hashlib.sha256(key.encode()).hexdigest()[:20]}.npz"
+
+
+def _load(path: Path, key: str) -> FixTable | None:
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            if str(z["key"]) != key:
+                return None
+            x, y, cov, region = z["x"], z["y"], z["cov"], z["region"]
+        if cov.shape != (len(x), len(y), 3) or region.shape != (4,) or not np.isfinite(
+                cov).all():
+            return None
+        return FixTable(x, y, cov, tuple(float(r) for r in region))
+    except Exception:  # a corrupt, truncated or foreign file: recompute
+        return None
+
+
 @lru_cache(maxsize=16)
 def fix_table(fe: FrontEnd) -> FixTable:
-    """The fix table of front end ``fe`` (computed once per configuration and cached)."""
+    """The fix table of front end ``fe`` (computed once per configuration and cached, in
+    memory and on disk under :func:`cache_dir`; a damaged cache file is recomputed)."""
     key = replace(fe, drop_prob=0.0)  # radio loss does not change the table
     if key != fe:
         return fix_table(key)
+    path = _cache_path(fe)
+    fingerprint = repr((TABLE_VERSION, TABLE_STEP_M, EFFICIENCY, _WINDOW, fe))
+    if path is not None and path.exists():
+        table = _load(path, fingerprint)
+        if table is not None:
+            return table
+        log.info("fix table cache %s is unusable; recomputing it", path)
+    table = _compute(fe)
+    if path is not None:
+        buf = io.BytesIO()
+        np.savez(buf, key=np.array(fingerprint), x=table.x, y=table.y, cov=table.cov,
+                 region=np.array(table.region))
+        try:
+            write_atomic(path, buf.getvalue())
+        except OSError as e:  # a read-only home: the table still works, only uncached
+            log.info("cannot cache the fix table in %s: %s", path, e)
+    return table
+
+
+def _compute(fe: FrontEnd) -> FixTable:
     grid = fe.grid
     (xl, xh), (yl, yh) = grid.x_extent_m, grid.y_extent_m
     x = np.arange(xl, xh + 0.5 * TABLE_STEP_M, TABLE_STEP_M)
