@@ -581,6 +581,9 @@ def _intervals(prob: Problem, opt_params: sysid.ParameterDict, res, jac: np.ndar
     half = half * scale
     cov = cov * scale**2
     k = len(prob.names)
+    # With the noise declared by every recording the residual variance should be ~1; with
+    # an unknown noise (e.g. the magnetic sensor's) it is the noise's estimate instead.
+    declared = all(v is not None for v in prob.noise)
     sd = np.sqrt(np.clip(np.diag(cov)[:k], 1e-300, None))
     corr = cov[:k, :k] / np.outer(sd, sd)
     # A direction the data cannot see (scaled Hessian nearly singular) shows as a near-null
@@ -603,6 +606,9 @@ def _intervals(prob: Problem, opt_params: sysid.ParameterDict, res, jac: np.ndar
         if max_corr > MAX_CORRELATION:
             partner = prob.names[[i for i in range(k) if i != j][int(np.nanargmax(others))]]
             reasons.append(f"correlation {max_corr:.4f} with {partner}")
+        if declared and s2 > RESIDUAL_VARIANCE_WARN:  # a poor fit pins nothing down
+            reasons.append(f"the fit does not explain the data (residual variance {s2:.3g} x "
+                           "the noise): value and interval unreliable")
         out[name] = ParameterResult(
             name, value, value - h if math.isfinite(h) else -math.inf,
             value + h if math.isfinite(h) else math.inf, nom, not reasons,
