@@ -48,16 +48,18 @@ class TrackerConfig:
 
     ``q_accel``: PSD of the forward acceleration (m^2/s^3); ``q_alpha``: PSD of the angular
     acceleration (rad^2/s^3); ``q_pos``: positional diffusion (m^2/s) for wheel slip and
-    knocks; ``q_lateral``: positional diffusion across the heading (m^2/s), the sideways
-    slip that ``skid_s`` does not predict (pushes by other robots, the skid's lag).
-    ``skid_s`` (s): cornering slip. A robot turning at speed slides outward: its sideways
-    velocity is about ``-skid_s * v * omega`` (the centripetal acceleration times a slip
-    time). Least squares on the true velocities of robots clear of others in 30 s of 3 vs 3
-    play gave 0.0229 s (learning team) and 0.0238 s (scripted), correlation 0.82; the
-    sideways speed's 95th percentile is 0.15-0.23 m/s in learning-team play. It is a
-    property of the simulated robot (wheel friction, mass): refit it if those change; 0
-    gives the plain unicycle. Without either term the filter explained a slide as a turn:
-    5 % radio drops then cost 12.9 mm RMSE and 28 restarts in a 30 s learning-team game.
+    knocks; ``q_lateral`` (m^2/s) and ``q_skid`` (s^3): sideways slip, a diffusion
+    ``(q_lateral + q_skid (v omega)^2) dt`` across the midpoint heading. The unicycle cannot
+    move sideways but the simulated robots do: in 30 s of learning-team 3 vs 3 play the true
+    sideways speed has a 95th percentile of 0.15-0.23 m/s. Robots clear of others skid
+    outward in fast turns, with a sideways speed RMS of about 0.025-0.03 s x |v omega|
+    (correlation -0.82 to -0.87 with v omega, lagging it by ~33 ms); a diffusion with that
+    RMS and correlation time is 2 (0.025)^2 0.03 ~ 4e-5 s^3 x (v omega)^2, the ``q_skid``
+    default. ``q_lateral`` covers pushes by other robots (~0.05 m/s RMS). A deterministic
+    skid in the motion model (-0.023 s x v omega, the least-squares fit) did worse: the skid
+    lags the turn. Without either term the filter explained a slide as a turn: 5 % radio
+    drops cost 12.9 mm RMSE and 28 restarts in a 30 s learning-team game (now 0.6 mm, none).
+    ``BatchTracker.slip_scale`` switches the slip noise off per robot (one working coil).
     ``q_alpha`` = 300: the robots turn in at up to 2 a / track = 220 rad/s^2; in
     scripted 3 vs 3 play (20 s games, six seeds) 60 gave heading RMSE up to 2.5 degrees
     with filter restarts, 300 gives 0.66-1.43 degrees and position RMSE 0.47-0.85 mm. On
