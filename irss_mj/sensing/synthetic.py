@@ -51,8 +51,8 @@ def random_trajectory(
     walls; the heading is steered towards random waypoints inside ``box`` (half-extents)
     with a proportional law limited to ``omega_max`` and a lag ``tau_omega`` (finite angular
     acceleration).  Integrated with the midpoint-heading unicycle at ``dt``; ``skid_s`` > 0
-    adds the cornering slip of :class:`~irss_mj.sensing.TrackerConfig` (sideways velocity
-    ``-skid_s v omega``), as the simulated robots show.
+    adds a cornering slip, sideways velocity ``-skid_s v omega`` (0.023 s fits the
+    simulated robots; see :class:`~irss_mj.sensing.TrackerConfig`).
     """
     n = int(round(duration_s / dt)) + 1
     t = np.arange(n) * dt
