@@ -69,8 +69,7 @@ def plot_panels(rows, seeds, arms, out_dir, n_games, panels=PANELS, title_prefix
     for col, fname, ylabel, paper in panels:
         fig, ax = figures.figure(width_in=4.2, height_in=2.8)
         for arm in arms:
-            y = stats.moving_average(by_run(rows, col, seeds, arm=arm), w)
-            mean, lo, hi = stats.mean_band(y)
+            mean, lo, hi = stats.window_band(by_run(rows, col, seeds, arm=arm), w)
             # counts and durations are never negative: the t band is cut at zero
             figures.band(ax, x, mean, np.maximum(lo, 0.0), hi, label=arm,
                          color=figures.COLORS.get(arm))
@@ -79,7 +78,8 @@ def plot_panels(rows, seeds, arms, out_dir, n_games, panels=PANELS, title_prefix
         ax.set_xlabel("game")
         ax.set_ylabel(ylabel)
         smooth = f"{w}-game mean" if w > 1 else "per game"
-        ax.set_title(f"{title_prefix}{paper}: {len(seeds)} seed(s), {smooth}, 95% band")
+        ax.set_title(f"{title_prefix}{paper}: {len(seeds)} seed(s), {smooth}, 95% band",
+                     fontsize="medium")
         ax.legend(frameon=False)
         figures.save(fig, out_dir / fname)
         names.append(fname)

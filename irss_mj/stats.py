@@ -40,6 +40,27 @@ def mean_band(runs: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.nda
     return mean, mean - half, mean + half
 
 
+def window_band(runs: np.ndarray, window: int, level: float = 0.95
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Trailing ``window``-game mean pooled over the seeds (axis 0) and its ``level`` t band.
+
+    At game i the sample is every seed's games i - window + 1 .. i (fewer at the start):
+    games are taken as independent draws given the learning state, so with k seeds the band
+    rests on k x window games, not on k means (with two seeds, t at one degree of freedom
+    is 12.7 and a band over seeds alone says nothing). Game-by-game panels use it."""
+    runs = np.atleast_2d(np.asarray(runs, dtype=float))
+    k, n = runs.shape
+    window = max(int(window), 1)
+    mean, lo, hi = (np.empty(n) for _ in range(3))
+    for i in range(n):
+        y = runs[:, max(0, i - window + 1):i + 1].ravel()
+        m = y.mean()
+        half = (_st.t.ppf(0.5 + level / 2, y.size - 1) * y.std(ddof=1) / np.sqrt(y.size)
+                if y.size > 1 else 0.0)
+        mean[i], lo[i], hi[i] = m, m - half, m + half
+    return mean, lo, hi
+
+
 @dataclasses.dataclass(frozen=True)
 class Trend:
     """OLS slope of y against x with its confidence interval."""

@@ -139,6 +139,21 @@ def test_mean_band_and_trend():
     assert np.allclose(stats.moving_average(np.arange(5.0), 2), [0, 0.5, 1.5, 2.5, 3.5])
 
 
+def test_window_band_pools_seeds_and_games():
+    rng = np.random.default_rng(1)
+    runs_ = 1.0 + rng.normal(0, 1, size=(2, 400))  # two seeds, as in a short study
+    mean, lo, hi = stats.window_band(runs_, 10)
+    np.testing.assert_allclose(mean[9:], stats.moving_average(runs_, 10).mean(axis=0)[9:])
+    y = runs_[:, 190:200].ravel()  # game 199's sample: 2 seeds x 10 games
+    half = hi[199] - mean[199]
+    assert half == pytest.approx(2.093 * y.std(ddof=1) / np.sqrt(20), rel=1e-3)  # t(19)
+    covered = (lo[9:] < 1.0) & (1.0 < hi[9:])
+    assert 0.85 < covered.mean() <= 1.0  # about 95 %
+    assert np.all(hi[9:] - lo[9:] < 1.5)  # the over-seeds t band (t = 12.7) is ~10 wide
+    _, lo1, hi1 = stats.window_band(runs_[:1], 10)  # one seed still has a band
+    assert np.all(hi1[1:] > lo1[1:])
+
+
 @pytest.mark.slow
 @pytest.mark.xfail(reason="not reproduced: the simulated operator's passes rarely reach the "
                    "attacker from the case1 placement; see docs/experiments.md, Case 1",
