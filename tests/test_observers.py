@@ -123,6 +123,7 @@ def test_tracking_in_scripted_3v3_play_with_collisions():
     lo, hi = NEES_BAND
     assert lo <= ne.mean() <= hi and 1.0 <= np.median(ne) <= hi
     assert sensor.n_restarts == 0  # never lost (kickoffs start the filters from the pose)
+    assert sensor.tracker.n_impacts.sum() > 0  # collisions happened and were absorbed
 
 
 def test_tracking_in_pushing_play_with_radio_drops():

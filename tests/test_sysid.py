@@ -177,13 +177,12 @@ def test_fit_outputs_and_validate_beats_nominal(noisy_wheels, tmp_path, capsys):
 def test_a_fit_that_does_not_explain_the_data_is_not_reported_as_precise():
     """Ball-robot restitution from two shots at a robot: Gauss-Newton stalls (the bounce's
     onset makes the rollout jump between physics steps), leaving residuals ~30x the noise
-    and the value near nominal. That fit must not call the parameter identifiable."""
+    and the value near nominal. That fit must not call the parameter identifiable (when the
+    fit is made to converge, this test changes to a recovery test)."""
     truth = {"ball.robot_damping": 100.0}
     rec = record("ball", truth, noise=0.0, names=["robot_0", "robot_20"])
     result = ident.fit([rec], list(truth), global_samples=8)
     p = result.parameters["ball.robot_damping"]
-    if abs(p.value / truth["ball.robot_damping"] - 1) > 0.05:  # the stalled fit
-        assert not result.fits_to_noise
-        assert not p.identifiable and "does not explain the data" in p.reason
-    else:  # should the fit ever converge here, it must then be precise
-        assert result.fits_to_noise and p.identifiable
+    assert abs(p.value / truth["ball.robot_damping"] - 1) > 0.05  # the stall (docs/sysid.md)
+    assert not result.fits_to_noise
+    assert not p.identifiable and "does not explain the data" in p.reason

@@ -171,12 +171,17 @@ def cache_dir() -> Path | None:
     return Path(base) / "irss-mj"
 
 
+def _fingerprint(fe: FrontEnd) -> str:
+    """Everything the table depends on (stored in the file and hashed into its name)."""
+    return repr((TABLE_VERSION, TABLE_STEP_M, EFFICIENCY, _WINDOW, fe))
+
+
 def _cache_path(fe: FrontEnd) -> Path | None:
     root = cache_dir()
     if root is None:
         return None
-    key = repr((TABLE_VERSION, TABLE_STEP_M, EFFICIENCY, _WINDOW, fe))
-    return root / f"fix_table_{hashlib.sha256(key.encode()).hexdigest()[:20]}.npz"
+    digest = hashlib.sha256(_fingerprint(fe).encode()).hexdigest()[:20]
+    return root / f"fix_table_{digest}.npz"
 
 
 def _load(path: Path, key: str) -> FixTable | None:
@@ -201,7 +206,7 @@ def fix_table(fe: FrontEnd) -> FixTable:
     if key != fe:
         return fix_table(key)
     path = _cache_path(fe)
-    fingerprint = repr((TABLE_VERSION, TABLE_STEP_M, EFFICIENCY, _WINDOW, fe))
+    fingerprint = _fingerprint(fe)
     if path is not None and path.exists():
         table = _load(path, fingerprint)
         if table is not None:
