@@ -10,8 +10,9 @@ alike and the ratios hold even when absolute rates drift:
   ball camera), a learning team (simulated operator + Q-learning attacker and defender)
   against the pre-programmed opponent.
 
-Inside the full match the sensing (front end and fixes), the tracking and the six
-controllers are timed separately and reported per simulated second.
+Inside the full match the sensing (slot schedule, coil positions, fixes), the tracking
+(the filters' updates and estimates) and the six controllers are timed separately and
+reported per simulated second.
 """
 
 from __future__ import annotations
@@ -95,8 +96,13 @@ class FullMatch:
 
         env, ally, opponent, n_ally = self.env, self.ally, self.opponent, self.n_ally
         sensor = env.task.observer.sensor
-        with _timed(sensor, "measure_fixes", self.fixes), \
-                _timed(sensor.tracker, "process", self.tracking):
+        # the sensor's whole interval (slots, coil fixes, filters) into ``fixes``, the
+        # filters' part of it also into ``tracking`` (subtracted from ``fixes`` below)
+        trk = sensor.tracker
+        with _timed(sensor, "track_interval", self.fixes), \
+                _timed(trk, "process", self.tracking), \
+                _timed(trk, "process_in_order", self.tracking), \
+                _timed(trk, "estimate", self.tracking):
             start = time.perf_counter()
             ts, action = self.ts, self.action
             ally_view = team_view(ts.observation, "ally", n_ally)
@@ -220,7 +226,7 @@ def run(rounds: int = 5, seconds: float = 2.0, render: bool = True, seed: int = 
         raw.append(steps * n_sub / t_raw)
         env.append(steps * n_sub / t_env)
         whole.append(steps * n_sub / loop.wall)
-        parts.append({"fixes_s": loop.fixes[0], "tracking_s": loop.tracking[0],
+        parts.append({"fixes_s": loop.fixes[0] - loop.tracking[0], "tracking_s": loop.tracking[0],
                       "controllers_s": loop.controllers[0]})
     sim_s = steps * ideal.control_timestep()
 

@@ -156,16 +156,6 @@ def _process(x, P, t_robot, times, robots, dxy, z, r, order, q_accel, q_alpha, q
         acc[k] = good
 
 
-def _predict(x, P, dt, q_accel, q_alpha, q_pos, q_lat, q_skid, xo, Po):
-    """Every robot's state and covariance predicted over ``dt`` (n,) into ``xo``, ``Po``
-    (``q_lat``, ``q_skid``: per robot (n,))."""
-    F = np.empty((5, 5))
-    FP = np.empty((5, 5))
-    for i in range(x.shape[0]):
-        _predict_row(x[i], P[i], dt[i], q_accel, q_alpha, q_pos, q_lat[i], q_skid[i], xo[i],
-                     Po[i], F, FP)
-
-
 def _hermite_coils(times, robot, coil, t0, t1, p0, v0, p1, v1, offsets, out):
     """True coil centres at slot ``times``: cubic Hermite robot poses inside [t0, t1]."""
     h = t1 - t0
@@ -208,8 +198,80 @@ def _surrogate_draw(xy, noise, x0, y0, step, nx, ny, flat, region, fix, cov, ok)
         ok[n] = (region[0] < fix[n, 0] < region[1]) and (region[2] < fix[n, 1] < region[3])
 
 
+def _estimate(x, P, t_robot, t, max_coast, q_accel, q_alpha, q_pos, slip, q_lateral, q_skid,
+              xo, Po):
+    """:meth:`BatchTracker.estimate`: every robot predicted to ``t`` (at most ``max_coast``
+    past its last fix; a robot coasting longer is reported at rest); ``slip`` (n,) scales
+    the sideways-slip noise ``q_lateral``, ``q_skid`` per robot."""
+    F = np.empty((5, 5))
+    FP = np.empty((5, 5))
+    for i in range(x.shape[0]):
+        gap = t - t_robot[i]
+        dt = min(max(gap, 0.0), max_coast)
+        _predict_row(x[i], P[i], dt, q_accel, q_alpha, q_pos, slip[i] * q_lateral,
+                     slip[i] * q_skid, xo[i], Po[i], F, FP)
+        if gap > max_coast:
+            xo[i, 3] = 0.0
+            xo[i, 4] = 0.0
+
+
+def _interval_fixes(k0, slot_s, n_robots, t0, t1, p0, v0, p1, v1, offsets, noise, drop,
+                    drop_prob, x0, y0, step, nx, ny, flat, region, times, robot, coil, fix,
+                    cov, ok):
+    """The slots k0, k0+1, ... of one physics interval [t0, t1] in one pass: each slot's
+    time, robot and coil (:meth:`FrontEnd.slot_schedule`), the true coil centre
+    (:func:`_hermite_coils`), the surrogate fix (:func:`_surrogate_draw` with the standard
+    normals ``noise``) and the radio drop (``drop`` uniforms against ``drop_prob``).
+    Compiled only (it calls the other compiled kernels)."""
+    n_coils = 2 * n_robots
+    for m in range(times.shape[0]):
+        k = k0 + m
+        times[m] = (k + 0.5) * slot_s
+        j = k % n_coils
+        robot[m] = j % n_robots
+        coil[m] = j // n_robots
+    xyz = np.empty((times.shape[0], 3))
+    hermite_coils_kernel(times, robot, coil, t0, t1, p0, v0, p1, v1, offsets, xyz)
+    surrogate_draw_kernel(xyz, noise, x0, y0, step, nx, ny, flat, region, fix, cov, ok)
+    if drop_prob > 0:
+        for m in range(times.shape[0]):
+            ok[m] = ok[m] and drop[m] >= drop_prob
+
+
+def _observed_motion(x, tracked, pose, velocity, pose_out, velocity_out):
+    """Poses (n, 3) and field-frame velocities (vx, vy, turn rate) from filter states
+    ``x`` (n, 5); a robot not ``tracked`` (or with a non-finite state) keeps ``pose``,
+    ``velocity``."""
+    for i in range(x.shape[0]):
+        if tracked[i] and math.isfinite(x[i, 0]):
+            th, v = x[i, 2], x[i, 3]
+            pose_out[i, 0], pose_out[i, 1], pose_out[i, 2] = x[i, 0], x[i, 1], th
+            velocity_out[i, 0] = v * math.cos(th)
+            velocity_out[i, 1] = v * math.sin(th)
+            velocity_out[i, 2] = x[i, 4]
+        else:
+            for a in range(3):
+                pose_out[i, a] = pose[i, a]
+                velocity_out[i, a] = velocity[i, a]
+
+
 process_kernel = njit(cache=True, nogil=True)(_process) if njit is not None else None
-predict_kernel = njit(cache=True, nogil=True)(_predict) if njit is not None else None
 hermite_coils_kernel = njit(cache=True, nogil=True)(_hermite_coils) if njit is not None else None
+_observed_motion_kernel = (njit(cache=True, nogil=True)(_observed_motion) if njit is not None
+                           else _observed_motion)
+
+
+def observed_motion(x, tracked, pose, velocity):
+    """:func:`_observed_motion` into new arrays: ``(pose, velocity)``, each (n, 3)."""
+    pose_out, velocity_out = np.empty((x.shape[0], 3)), np.empty((x.shape[0], 3))
+    _observed_motion_kernel(x, tracked, pose, velocity, pose_out, velocity_out)
+    return pose_out, velocity_out
+
+
+#: :func:`_hermite_coils`, compiled where numba is installed.
+hermite_coils = hermite_coils_kernel if njit is not None else _hermite_coils
 surrogate_draw_kernel = (njit(cache=True, nogil=True)(_surrogate_draw) if njit is not None
+                         else None)
+estimate_kernel = njit(cache=True, nogil=True)(_estimate) if njit is not None else None
+interval_fixes_kernel = (njit(cache=True, nogil=True)(_interval_fixes) if njit is not None
                          else None)

@@ -41,32 +41,57 @@ class BallCameraConfig:
 
 
 class BallCamera:
-    """Measures the ball once per control frame; returns (position, velocity) estimates."""
+    """Measures the ball once per control frame; returns (position, velocity) estimates.
+
+    Runs in Python floats (two coordinates: numpy's per-call cost would dominate) and
+    draws its pixel noise in blocks, which gives the same numbers as one draw per frame.
+    """
+
+    _BLOCK = 256  # frames of noise drawn at a time
 
     def __init__(self, config: BallCameraConfig | None = None, frame_s: float = 1 / 60,
                  seed: int = 0) -> None:
         self.config = config or BallCameraConfig()
         self.frame_s = float(frame_s)
         self.rng = np.random.default_rng(seed)
+        self._noise: list[list[float]] = []
+        self._next = 0
         self.reset(np.zeros(2))
+
+    @property
+    def position(self) -> np.ndarray:
+        """The filter's position estimate (m), (2,)."""
+        return np.array(self._position)
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """The filter's velocity estimate (m/s), (2,)."""
+        return np.array(self._velocity)
 
     def reset(self, xy: np.ndarray, velocity: np.ndarray | None = None) -> None:
         """Start (or restart, e.g. at a kickoff) with the ball known at ``xy``."""
-        xy = np.asarray(xy, dtype=float)
-        v = np.zeros(2) if velocity is None else np.asarray(velocity, dtype=float)
-        self._queue = collections.deque([xy.copy()] * self.config.latency_frames)
-        self.position = xy.copy()
-        self.velocity = v.copy()
+        x, y = (float(v) for v in np.asarray(xy, dtype=float).reshape(2))
+        v = (0.0, 0.0) if velocity is None else tuple(
+            float(u) for u in np.asarray(velocity, dtype=float).reshape(2))
+        self._queue = collections.deque([(x, y)] * self.config.latency_frames)
+        self._position = (x, y)
+        self._velocity = v
 
     def observe(self, true_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Take this frame's image of the ball at ``true_xy``; return the delivered
         (delayed, noisy) position and the filtered velocity."""
         c = self.config
-        measured = np.asarray(true_xy, dtype=float) + self.rng.normal(0.0, c.noise_m, 2)
-        self._queue.append(measured)
-        z = self._queue.popleft()
-        predicted = self.position + self.velocity * self.frame_s
-        residual = z - predicted
-        self.position = predicted + c.alpha * residual
-        self.velocity = self.velocity + c.beta / self.frame_s * residual
-        return z.copy(), self.velocity.copy()
+        if self._next == len(self._noise):
+            self._noise = self.rng.normal(0.0, c.noise_m, (self._BLOCK, 2)).tolist()
+            self._next = 0
+        nx, ny = self._noise[self._next]
+        self._next += 1
+        self._queue.append((float(true_xy[0]) + nx, float(true_xy[1]) + ny))
+        zx, zy = self._queue.popleft()
+        (px, py), (vx, vy) = self._position, self._velocity
+        px, py = px + vx * self.frame_s, py + vy * self.frame_s  # predicted
+        rx, ry = zx - px, zy - py
+        gain = c.beta / self.frame_s
+        self._position = (px + c.alpha * rx, py + c.alpha * ry)
+        self._velocity = (vx + gain * rx, vy + gain * ry)
+        return np.array((zx, zy)), np.array(self._velocity)

@@ -11,8 +11,11 @@ estimator's tabulated error covariance (:mod:`irss_mj.sensing.surrogate`);
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from ._kernel import hermite_coils, interval_fixes_kernel
 from .frontend import Calibration, FrontEnd
 from .reconstruct import LocateResult, locate_batch, pose_from_coils
 from .surrogate import fix_table
@@ -166,11 +169,50 @@ class MagneticPoseSensor:
         zp[~trk.initialized[ri]] = np.nan
         return zp
 
+    def track_interval(self, t0: float, t1: float, p0: np.ndarray, v0: np.ndarray,
+                       p1: np.ndarray, v1: np.ndarray, coil_offsets: np.ndarray) -> np.ndarray:
+        """Measure every slot of the physics interval [t0, t1) and return the filter states
+        (n_robots, 5) at ``t1`` (read-only; NaN-free but stale for robots not tracked).
+
+        The robots' true poses ``p`` (n, 3) and velocities ``v`` (n, 3: vx, vy, turn rate)
+        at both ends give the coil centres at the slot times (cubic Hermite, see
+        :mod:`irss_mj.tasks.observers`; ``coil_offsets`` (2, 3) in the body frame). The
+        same fixes, random draws and filter updates as :meth:`slot_schedule`, coil
+        interpolation and :meth:`step`, in one compiled pass where it can (the surrogate
+        fix model with numba installed).
+        """
+        fe = self.frontend
+        k0 = max(math.ceil(t0 / fe.slot_s - 0.5 - 1e-9), 0)
+        n = max(math.ceil(t1 / fe.slot_s - 0.5 - 1e-9), 0) - k0
+        if n <= 0:
+            return self._estimate(t1)[0]
+        if not (self.fix_model == "surrogate" and self.table.compiled
+                and interval_fixes_kernel is not None):
+            times, ri, ci = self.slot_schedule(t0, t1)
+            xyz = np.empty((n, 3))
+            hermite_coils(times, ri, ci, t0, t1, p0, v0, p1, v1, coil_offsets, xyz)
+            self.step(times, ri, ci, xyz, t_now=t1)
+            return self._estimate(t1)[0]
+        noise = self.rng.standard_normal((n, 2))  # the draws of measure_fixes, in its order
+        drop = self.rng.random(n) if fe.drop_prob > 0 else noise[:, 0]
+        times, xy, cov = np.empty(n), np.empty((n, 2)), np.empty((n, 2, 2))
+        ri, ci, ok = np.empty(n, np.intp), np.empty(n, np.intp), np.empty(n, bool)
+        interval_fixes_kernel(k0, fe.slot_s, fe.n_robots, t0, t1, p0, v0, p1, v1,
+                              coil_offsets, noise, drop, fe.drop_prob, *self.table.kernel_args,
+                              times, ri, ci, xy, cov, ok)
+        self._cache = None
+        self._apply(times, ri, ci, xy, cov, ok, in_order=True)
+        return self._estimate(t1)[0]
+
     def _fuse(self, t, ri, ci, xyz) -> None:
         start = self._predicted_coils(t, ri, ci) if self.fix_model == "adc" else None
         fix = self.measure_fixes(xyz, start)
+        self._apply(t, ri, ci, fix.xy, fix.cov, fix.ok)
+
+    def _apply(self, t, ri, ci, xy, cov, ok, in_order: bool = False) -> None:
+        """Feed the fixes ``xy`` (N, 2) with covariances ``cov`` where ``ok`` to the filters
+        (``in_order``: the fixes are in time order, none before its filter's time)."""
         self.n_slots += len(t)
-        ok = fix.ok
         if self.frontend.stuck_coils:  # a coil that never switches on gives no fix
             stuck = np.zeros((self.n_robots, 2), bool)
             stuck[tuple(np.array(self.frontend.stuck_coils).T)] = True
@@ -186,12 +228,14 @@ class MagneticPoseSensor:
                     if trk.initialized[ri[k]]:
                         use[k] = True
                     else:
-                        self._try_start(ri[k], ci[k], t[k], fix.xy[k])
+                        self._try_start(ri[k], ci[k], t[k], xy[k])
             if not use.any():
                 return
-            acc = trk.process(t[use], ri[use], ci[use], fix.xy[use], fix.cov[use])
+            acc = trk.process(t[use], ri[use], ci[use], xy[use], cov[use])
+        elif in_order:
+            acc = trk.process_in_order(t, ri, ci, xy, cov)
         else:
-            acc = trk.process(t, ri, ci, fix.xy, fix.cov)
+            acc = trk.process(t, ri, ci, xy, cov)
         if acc.all():  # no gated fix: no filter can have become lost
             return
         lost = trk.initialized & (

@@ -71,6 +71,10 @@ class FixTable:
         b = c[:, 1] / a
         d = np.sqrt(np.maximum(c[:, 2] - b * b, 0.0))
         object.__setattr__(self, "_flat", np.c_[c, a, b, d])
+        # the compiled kernels' table arguments, converted once
+        object.__setattr__(self, "kernel_args", (
+            float(self.x[0]), float(self.y[0]), float(self.x[1] - self.x[0]), len(self.x),
+            len(self.y), self._flat, np.asarray(self.region, float)))
 
     def _interp(self, xy: np.ndarray) -> np.ndarray:
         step = self.x[1] - self.x[0]
@@ -100,9 +104,7 @@ class FixTable:
             xy = np.ascontiguousarray(xy, dtype=float)
             fix, cov = np.empty((len(xy), 2)), np.empty((len(xy), 2, 2))
             ok = np.empty(len(xy), bool)
-            surrogate_draw_kernel(xy, n, self.x[0], self.y[0], self.x[1] - self.x[0],
-                                  len(self.x), len(self.y), self._flat,
-                                  np.asarray(self.region, float), fix, cov, ok)
+            surrogate_draw_kernel(xy, n, *self.kernel_args, fix, cov, ok)
             return fix, cov, ok
         c = self._interp(xy)
         fix = xy + c[:, 3:5] * n[:, :1]

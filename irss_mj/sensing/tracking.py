@@ -22,7 +22,7 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 from scipy.stats import chi2
 
-from ._kernel import predict_kernel, process_kernel
+from ._kernel import estimate_kernel, process_kernel
 
 __all__ = [
     "TrackerConfig",
@@ -390,6 +390,7 @@ class BatchTracker:
         self.reject_rate = np.zeros(n)  # exponential average over the last ~10 fixes
         self._gate = self.cfg.gate_chi2
         self._impact_diag = np.diag(self.cfg.impact_covariance()).copy()
+        self._orders: dict[int, np.ndarray] = {}  # np.arange(n) by n, for process_in_order
         self._basis = _predict_basis(self.cfg)
         self.version = 0  # bumped by every change of the filters (for callers' caches)
 
@@ -507,6 +508,20 @@ class BatchTracker:
         acc[slot[active]] = good[active]
         return acc
 
+    def process_in_order(self, t: np.ndarray, i: np.ndarray, coil: np.ndarray, z: np.ndarray,
+                         r: np.ndarray) -> np.ndarray:
+        """:meth:`process` for fixes the caller guarantees are in time order and no earlier
+        than their filters' times (a sensor's slots), with the arrays already of the right
+        types: the same updates without the sorting and checks."""
+        if not (self.compiled and process_kernel is not None):
+            return self.process(t, i, coil, z, r)
+        nf = len(t)
+        self.version += 1
+        order = self._orders.get(nf)
+        if order is None:
+            order = self._orders[nf] = np.arange(nf)
+        return self._process_compiled(t, i, coil, z, r, order, np.zeros(nf, bool))
+
     def _predict_all(self, dt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """States and covariances of all n robots predicted over ``dt`` (n,) (no commit).
 
@@ -606,13 +621,14 @@ class BatchTracker:
         reported at rest (v = omega = 0).
         """
         cfg = self.cfg
-        dt = np.clip(float(t) - self.t, 0.0, cfg.max_coast_s)
-        if self.compiled and predict_kernel is not None:
+        if self.compiled and estimate_kernel is not None:
             x, p = np.empty_like(self.x), np.empty_like(self.P)
-            predict_kernel(self.x, self.P, dt, cfg.q_accel, cfg.q_alpha, cfg.q_pos,
-                           self.slip_scale * cfg.q_lateral, self.slip_scale * cfg.q_skid, x, p)
-        else:
-            x, p = self._predict_all(dt)
+            estimate_kernel(self.x, self.P, self.t, float(t), cfg.max_coast_s, cfg.q_accel,
+                            cfg.q_alpha, cfg.q_pos, self.slip_scale, cfg.q_lateral, cfg.q_skid,
+                            x, p)
+            return x, p
+        dt = np.clip(float(t) - self.t, 0.0, cfg.max_coast_s)
+        x, p = self._predict_all(dt)
         stale = float(t) - self.t > cfg.max_coast_s
         if stale.any():
             x[stale, 3:] = 0.0

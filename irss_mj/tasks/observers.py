@@ -19,7 +19,7 @@ import dataclasses
 import numpy as np
 
 from irss_mj.sensing import FrontEnd, MagneticPoseSensor, TrackerConfig
-from irss_mj.sensing._kernel import hermite_coils_kernel
+from irss_mj.sensing._kernel import hermite_coils_kernel, observed_motion
 from irss_mj.sensing.camera import BallCamera, BallCameraConfig
 
 SENSING_MODES = ("physical", "ideal")
@@ -88,24 +88,25 @@ class Observer:
         self._start = (float(physics.data.time), physics.robot_pose(),
                        physics.robot_velocity())
 
-    def end_step(self, physics) -> None:
-        """Measure every slot of the control step just taken; update the estimates."""
+    def end_step(self, physics, pose: np.ndarray | None = None,
+                 velocity: np.ndarray | None = None, ball: np.ndarray | None = None) -> None:
+        """Measure every slot of the control step just taken; update the estimates.
+
+        ``pose``, ``velocity``, ``ball``: the true robot poses, velocities and ball position
+        now, where the caller has them (else read from ``physics``).
+        """
         if self.ideal or self._start is None:
             return
         t0, p0, v0 = self._start
         t1 = float(physics.data.time)
-        p1, v1 = physics.robot_pose(), physics.robot_velocity()  # vx, vy (world), turn rate
-        times, robot, coil = self.sensor.slot_schedule(t0, t1)
-        if len(times):
-            xyz = self._coil_positions(times, robot, coil, t0, t1, p0, v0, p1, v1)
-            self.sensor.step(times, robot, coil, xyz, t_now=t1)
-        x, _ = self.sensor.states(t1)
-        ok = np.isfinite(x[:, 0]) & self.sensor.tracker.initialized
+        p1 = physics.robot_pose() if pose is None else pose
+        v1 = physics.robot_velocity() if velocity is None else velocity  # world vx, vy, turn
+        x = self.sensor.track_interval(t0, t1, p0, v0, p1, v1, self.coil_offsets)
         # A robot whose track is (re)starting keeps its last estimate.
-        self.robot_pose = np.where(ok[:, None], x[:, :3], self.robot_pose)
-        vel = np.stack([x[:, 3] * np.cos(x[:, 2]), x[:, 3] * np.sin(x[:, 2]), x[:, 4]], axis=1)
-        self.robot_velocity = np.where(ok[:, None], vel, self.robot_velocity)
-        self.ball_position, self.ball_velocity = self.camera.observe(physics.ball_position())
+        self.robot_pose, self.robot_velocity = observed_motion(
+            x, self.sensor.tracker.initialized, self.robot_pose, self.robot_velocity)
+        self.ball_position, self.ball_velocity = self.camera.observe(
+            physics.ball_position() if ball is None else ball)
 
     # ---- helpers -----------------------------------------------------------------------
     def _coil_positions(self, times, robot, coil, t0, t1, p0, v0, p1, v1) -> np.ndarray:

@@ -11,6 +11,7 @@ import collections
 import dataclasses
 import functools
 import logging
+import math
 
 import mujoco
 import numpy as np
@@ -21,6 +22,7 @@ from dm_env import specs
 
 from irss_mj.field import FIELD, TEAMS, FieldGeometry, Team, kickoff_positions, other_team
 from irss_mj.scene import SceneConfig, build_model, robot_names
+from irss_mj.tasks import _kernel
 from irss_mj.tasks.observers import Observer, SensingConfig
 
 CONTROL_TIMESTEP_S = 1.0 / 60.0  #: 60 Hz control, the camera rate of MiroSot systems
@@ -131,15 +133,37 @@ class Physics(dm_mujoco.Physics):
     def n_ally(self) -> int:
         return self.layout.n_ally
 
+    #: Beyond these the state is suspect (:meth:`Soccer.check_faults` names the fault):
+    #: 5 cm past the walls (squeezed through or thrown out), 0.2 m up, a robot 0.1 m off
+    #: the floor or tilted past uprightness 0.5 (qx^2 + qy^2 = (1 - uprightness) / 2).
+    FAULT_MARGIN_M, FAULT_TOP_M, FAULT_ROBOT_Z_M, FAULT_TILT = 0.05, 0.2, 0.1, 0.25
+
+    @functools.cached_property
+    def _state_limits(self) -> np.ndarray:
+        f, m = self.field, self.FAULT_MARGIN_M
+        return np.array([f.half_length + f.goal_depth_m + m, f.half_goal_width + m,
+                         f.half_width + m, f.half_length + m, self.FAULT_TOP_M,
+                         self.FAULT_ROBOT_Z_M, self.FAULT_TILT])
+
+    def snapshot(self) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+        """``(status, pose, velocity, ball)`` in one compiled read of the state: robot
+        poses and velocities as :meth:`robot_pose` and :meth:`robot_velocity`, the ball's
+        (x, y, vx, vy) (4,), and the quick fault test (``_kernel.STATE_*``)."""
+        lay = self.layout
+        n = len(lay.root_qpos)
+        pose, velocity, ball = np.empty((n, 3)), np.empty((n, 3)), np.empty(4)
+        heading_x = np.empty(n)
+        d = self.data.ptr
+        status = _kernel.snapshot(d.qpos, d.qvel, lay.root_qpos, lay.root_qvel, lay.ball_qpos,
+                                  lay.ball_qvel, self._state_limits, pose, heading_x, velocity,
+                                  ball)
+        np.arctan2(pose[:, 2], heading_x, out=pose[:, 2])
+        return status, pose, velocity, ball
+
     # ---- robots ------------------------------------------------------------------------
     def robot_pose(self) -> np.ndarray:
         """(n, 3): x, y (m) and heading (rad, yaw of body x) of every robot."""
-        q = self.data.ptr.qpos[self.layout.pose_qpos]
-        out = np.empty((len(q), 3))
-        out[:, :2] = q[:, :2]
-        w, x, y, z = q[:, 3], q[:, 4], q[:, 5], q[:, 6]
-        out[:, 2] = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-        return out
+        return self.snapshot()[1]
 
     def robot_velocity(self) -> np.ndarray:
         """(n, 3): vx, vy (m/s, field frame) and turn rate (rad/s) of every robot."""
@@ -240,9 +264,11 @@ class Physics(dm_mujoco.Physics):
 
     def set_wheel_commands(self, commands: np.ndarray) -> None:
         """Rim-speed commands (n, 2) in m/s, clipped to the actuator range."""
-        vmax = self.robot_geometry.max_wheel_speed
-        c = np.clip(np.asarray(commands, dtype=float).reshape(self.n_robots, 2), -vmax, vmax)
-        self.data.ptr.ctrl[self.layout.ctrl] = c
+        c = np.asarray(commands, dtype=float)
+        if c.shape != (self.n_robots, 2):
+            c = c.reshape(self.n_robots, 2)
+        _kernel.set_wheels(self.data.ptr.ctrl, self.layout.ctrl, c,
+                           self.robot_geometry.max_wheel_speed)
 
 
 @dataclasses.dataclass
@@ -325,7 +351,7 @@ class Soccer(base.Task):
         physics.forward()
         self._pose_at = None
         self.observer.reset(physics)
-        self._stuck_anchor = np.zeros(2)
+        self._stuck_anchor = (0.0, 0.0)
         self._stuck_since = physics.data.time
 
     def free_ball(self, physics: Physics) -> None:
@@ -346,7 +372,7 @@ class Soccer(base.Task):
         self._pose_at = None
         self.observer.reset(physics)
         self.stats.free_balls += 1
-        self._stuck_anchor = spot.copy()
+        self._stuck_anchor = (float(spot[0]), float(spot[1]))
         self._stuck_since = physics.data.time
 
     # ---- dm_control Task API -----------------------------------------------------------
@@ -368,30 +394,24 @@ class Soccer(base.Task):
         physics.set_wheel_commands(action)
         self.observer.begin_step(physics)
 
-    def check_faults(self, physics: Physics) -> tuple[str, str] | None:
+    def check_faults(self, physics: Physics, status: int | None = None
+                     ) -> tuple[str, str] | None:
         """``(kind, detail)`` of what is wrong with the state, or None.
 
-        One cheap test of the whole state per control step; the precise, named diagnosis
+        One cheap test of the whole state per control step (``status`` from
+        :meth:`Physics.snapshot`, where the caller has it); the precise, named diagnosis
         runs only when it fails.
         """
         if physics.fault is not None:
             return "physics_error", physics.fault
-        d = physics.data.ptr
-        if not (np.isfinite(d.qpos.sum()) and np.isfinite(d.qvel.sum())):
-            return "non_finite", "non-finite qpos or qvel"
-        lay, f = physics.layout, physics.field
-        margin = 0.05  # 5 cm beyond the walls: squeezed through or thrown out
-        xy = np.abs(d.qpos[lay.planar_qpos])  # robots, then the ball
-        ax, ay = xy[:, 0], xy[:, 1]
-        in_goal = (ax <= f.half_length + f.goal_depth_m + margin) & (
-            ay <= f.half_goal_width + margin)
-        inside = (ay <= f.half_width + margin) & ((ax <= f.half_length + margin) | in_goal)
-        z = d.qpos[lay.height_qpos]
-        tilt = d.qpos[lay.tilt_qpos]
-        # tilt: qx^2 + qy^2 = (1 - uprightness) / 2; 0.25 is uprightness 0.5
-        if inside.all() and z.max() <= 0.2 and z[:-1].min() >= -0.1 and (
-                (tilt * tilt).sum(axis=1).max() < 0.25) and np.abs(z[:-1]).max() <= 0.1:
+        if status is None:
+            status = physics.snapshot()[0]
+        if status == _kernel.STATE_OK:
             return None
+        if status == _kernel.STATE_NON_FINITE:
+            return "non_finite", "non-finite qpos or qvel"
+        d, f, margin = physics.data.ptr, physics.field, physics.FAULT_MARGIN_M
+        lay = physics.layout
         q = d.qpos[lay.pose_qpos]  # (n, 7): x y z qw qx qy qz
         b = d.qpos[lay.ball_qpos:lay.ball_qpos + 3]
         pose = physics.robot_pose()
@@ -424,40 +444,44 @@ class Soccer(base.Task):
     def after_step(self, physics: Physics) -> None:
         dt = CONTROL_TIMESTEP_S
         self._reward = 0.0
-        fault = self.check_faults(physics)
+        status, pose, velocity, ball_state = physics.snapshot()
+        fault = self.check_faults(physics, status)
         if fault is not None:
             self.recover(physics, *fault)
             return
-        ball = physics.ball_position()
-        pose = physics.robot_pose()
-        scorer = physics.goal_scored()
+        ball = ball_state[:2]
+        scorer = physics.field.goal_scored(ball)
         if scorer is not None:
             self.stats.goals[scorer] += 1
             self.stats.goal_times.append((float(physics.data.time), scorer))
             self._reward = 1.0 if scorer == "ally" else -1.0
             self.kickoff(physics, other_team(scorer))
             return
-        half = "ally_half" if ball[0] < 0 else "opponent_half"
+        bx, by, bvx, bvy = ball_state.tolist()
+        half = "ally_half" if bx < 0 else "opponent_half"
         self.stats.ball_time[half] += dt
         self._pose_at = (physics.data.time, pose)  # reused by get_observation
-        self._update_possession(physics, pose, ball, dt)
-        self.observer.end_step(physics)
-        if np.hypot(*(ball - self._stuck_anchor)) > self.stuck_distance_m:
-            self._stuck_anchor = ball
+        self._update_possession(physics, pose, (bx, by), (bvx, bvy), dt)
+        self.observer.end_step(physics, pose, velocity, ball)
+        ax, ay = self._stuck_anchor
+        if math.hypot(bx - ax, by - ay) > self.stuck_distance_m:
+            self._stuck_anchor = (bx, by)
             self._stuck_since = physics.data.time
         elif physics.data.time - self._stuck_since >= self.free_ball_seconds:
             self.free_ball(physics)
 
-    def _update_possession(self, physics: Physics, poses: np.ndarray, ball: np.ndarray,
+    def _update_possession(self, physics: Physics, poses: np.ndarray,
+                           ball: tuple[float, float], ball_velocity: tuple[float, float],
                            dt: float) -> None:
-        dist = np.hypot(poses[:, 0] - ball[0], poses[:, 1] - ball[1])
-        nearest = int(np.argmin(dist))
+        bx, by = ball
+        dist = [math.hypot(x - bx, y - by) for x, y, _ in poses.tolist()]
+        nearest = min(range(len(dist)), key=dist.__getitem__)  # the first of equals
         n_ally = self.scene.n_ally
         team = "ally" if nearest < n_ally else "opponent"
         in_reach = dist[nearest] < self.possession_radius_m
         self.stats.possession[team if in_reach else "none"] += dt
         if not in_reach:
-            self._count_shot(physics, ball)
+            self._count_shot(physics, ball, ball_velocity)
             return
         # A touch: a pass when the previous toucher was a different robot of the same team.
         if self._last_touch is not None and self._last_touch != nearest:
@@ -468,18 +492,19 @@ class Soccer(base.Task):
             self._shot_counted = False
         self._last_touch = nearest
 
-    def _count_shot(self, physics: Physics, ball: np.ndarray) -> None:
+    def _count_shot(self, physics: Physics, ball: tuple[float, float],
+                    ball_velocity: tuple[float, float]) -> None:
         """A shot: after a touch, the ball heads into the mouth of the goal the toucher attacks."""
         if self._shot_counted or self._last_touch is None:
             return
         team: Team = "ally" if self._last_touch < self.scene.n_ally else "opponent"
-        goal = physics.field.attacked_goal_center(team)
-        v = physics.ball_velocity()
-        dx = goal[0] - ball[0]
-        if np.sign(v[0]) != np.sign(dx) or abs(v[0]) < 0.3:
+        f = physics.field
+        vx, vy = ball_velocity
+        dx = (f.half_length if team == "ally" else -f.half_length) - ball[0]
+        if dx == 0 or (vx > 0) != (dx > 0) or abs(vx) < 0.3:
             return
-        y_at_line = ball[1] + v[1] * dx / v[0]
-        if abs(y_at_line) < physics.field.half_goal_width:
+        y_at_line = ball[1] + vy * dx / vx
+        if abs(y_at_line) < f.half_goal_width:
             self.stats.shots[team] += 1
             self._shot_counted = True
 

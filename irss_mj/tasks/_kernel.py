@@ -1,0 +1,84 @@
+"""Compiled (numba) per-control-step reads of the soccer state: the robots' poses and
+velocities, the ball, and the one cheap test of the whole state that
+:meth:`Soccer.check_faults` runs every step. Each is one call instead of a dozen numpy
+operations on arrays of six robots (numpy's per-call cost dominated them). Where numba is
+missing the same functions run as plain Python, and tests check them against the numpy
+forms.
+"""
+
+from __future__ import annotations
+
+import math
+
+try:
+    from numba import njit
+except ImportError:  # pragma: no cover - numba is a dependency; this keeps imports working
+    njit = None
+
+#: Codes returned by :func:`snapshot`.
+STATE_OK, STATE_NON_FINITE, STATE_SUSPECT = 0, 1, 2
+
+
+def _snapshot(qpos, qvel, roots, vroots, ball_q, ball_v, limits, pose, heading_x, velocity,
+              ball):
+    """Fill ``pose`` (n, 3), ``velocity`` (n, 3: vx, vy, body turn rate) and ``ball``
+    (4: x, y, vx, vy) from ``qpos``/``qvel`` (free joints at ``roots``/``vroots``,
+    the ball's at ``ball_q``/``ball_v``) and test the whole state. ``pose`` gets x, y and
+    the numerator of the heading's atan2, ``heading_x`` its denominator: the caller takes
+    numpy's ``arctan2``, which rounds differently from libm's in the last bit, so the
+    games stay identical to those of the numpy pose.
+
+    ``limits``: (x inside a goal, y inside a goal, |y| on the field, |x| on the field,
+    highest ball or robot, highest |robot height|, largest qx^2 + qy^2). Returns
+    STATE_NON_FINITE when any qpos or qvel is not finite, STATE_SUSPECT when a robot or
+    the ball is beyond a limit (the caller then names the fault), STATE_OK otherwise.
+    """
+    total = 0.0
+    for k in range(qpos.shape[0]):
+        total += qpos[k]
+    for k in range(qvel.shape[0]):
+        total += qvel[k]
+    status = STATE_OK if math.isfinite(total) else STATE_NON_FINITE
+    x_goal, y_goal, y_field, x_field, z_top, z_robot, tilt_max = (
+        limits[0], limits[1], limits[2], limits[3], limits[4], limits[5], limits[6])
+    n = roots.shape[0]
+    for i in range(n + 1):
+        a = roots[i] if i < n else ball_q
+        ax, ay, z = abs(qpos[a]), abs(qpos[a + 1]), qpos[a + 2]
+        in_goal = ax <= x_goal and ay <= y_goal
+        inside = ay <= y_field and (ax <= x_field or in_goal)
+        if status == STATE_OK and not (inside and z <= z_top):
+            status = STATE_SUSPECT
+        if i == n:
+            break
+        w, qx, qy, qz = qpos[a + 3], qpos[a + 4], qpos[a + 5], qpos[a + 6]
+        if status == STATE_OK and not (abs(z) <= z_robot and qx * qx + qy * qy < tilt_max):
+            status = STATE_SUSPECT
+        pose[i, 0] = qpos[a]
+        pose[i, 1] = qpos[a + 1]
+        pose[i, 2] = 2.0 * (w * qz + qx * qy)  # the caller takes the heading's atan2
+        heading_x[i] = 1.0 - 2.0 * (qy * qy + qz * qz)
+        d = vroots[i]
+        velocity[i, 0] = qvel[d]
+        velocity[i, 1] = qvel[d + 1]
+        velocity[i, 2] = qvel[d + 5]
+    ball[0], ball[1] = qpos[ball_q], qpos[ball_q + 1]
+    ball[2], ball[3] = qvel[ball_v], qvel[ball_v + 1]
+    return status
+
+
+def _set_wheels(ctrl, index, commands, vmax):
+    """``ctrl[index[i, j]] = commands[i, j]`` clipped to [-vmax, vmax] (NaN stays NaN, as
+    with ``np.clip``)."""
+    for i in range(index.shape[0]):
+        for j in range(2):
+            c = commands[i, j]
+            if c > vmax:
+                c = vmax
+            elif c < -vmax:
+                c = -vmax
+            ctrl[index[i, j]] = c
+
+
+snapshot = njit(cache=True, nogil=True)(_snapshot) if njit is not None else _snapshot
+set_wheels = njit(cache=True, nogil=True)(_set_wheels) if njit is not None else _set_wheels
