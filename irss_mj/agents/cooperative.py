@@ -186,8 +186,17 @@ class CooperativeTeam:
             other_list = other.tolist()
             bx, by = float(ball[0]), float(ball[1])
             hx, hy = float(own[human, 0]), float(own[human, 1])
-            ob = min(other_list, key=lambda p: (p[0] - bx) ** 2 + (p[1] - by) ** 2)[:2]
-            ot = min(other_list, key=lambda p: (p[0] - hx) ** 2 + (p[1] - hy) ** 2)[:2]
+            ob = ot = other_list[0]  # the nearest to the ball, to R_t (first of equals)
+            db = (ob[0] - bx) ** 2 + (ob[1] - by) ** 2
+            dt = (ot[0] - hx) ** 2 + (ot[1] - hy) ** 2
+            for p in other_list[1:]:
+                d = (p[0] - bx) ** 2 + (p[1] - by) ** 2
+                if d < db:
+                    ob, db = p, d
+                d = (p[0] - hx) ** 2 + (p[1] - hy) ** 2
+                if d < dt:
+                    ot, dt = p, d
+            ob, ot = ob[:2], ot[:2]
         else:  # nobody to mark: the opponents' stand-in is their empty goal
             ob = ot = (float(self._goal[0]), float(self._goal[1]))
         return Situation(own, other, ball, ball_velocity, human, tuple(ob), tuple(ot))

@@ -86,6 +86,7 @@ def wheels_toward(poses: list, targets: list, speeds: list, limits: DriveLimits,
     """
     vmax, half_track = limits.max_wheel_speed, 0.5 * limits.track_width_m * turn_gain
     out = []
+    # (clamps as conditional expressions: builtin min/max calls cost more than the law)
     for (x, y, th), (tx, ty), speed in zip(poses, targets, speeds, strict=True):
         dx, dy = tx - x, ty - y
         e = (math.atan2(dy, dx) - th + _PI) % _TWO_PI - _PI
@@ -94,8 +95,14 @@ def wheels_toward(poses: list, targets: list, speeds: list, limits: DriveLimits,
             e, sign = e - _PI, -1.0
         elif e < -_HALF_PI:
             e, sign = e + _PI, -1.0
-        v = sign * speed * min(math.hypot(dx, dy) / slow_radius_m, 1.0) * max(math.cos(e), 0.0)
-        out.append(_limit(v - half_track * e, v + half_track * e, vmax))
+        near = math.hypot(dx, dy) / slow_radius_m
+        cos_e = math.cos(e)
+        v = sign * speed * (near if near < 1.0 else 1.0) * (cos_e if cos_e > 0.0 else 0.0)
+        left, right = v - half_track * e, v + half_track * e
+        if -vmax <= left <= vmax and -vmax <= right <= vmax:
+            out.append((left, right))
+        else:
+            out.append(_limit(left, right, vmax))
     return out
 
 
@@ -132,25 +139,28 @@ class StuckRecovery:
         """The commands to send (n, 2): ``command`` (an array or a list of (left, right))
         except for robots that are backing off."""
         # Per robot in Python floats: a team has at most three robots (see module doc).
-        rows = command.tolist() if isinstance(command, np.ndarray) else [list(c) for c in command]
+        rows = command.tolist() if isinstance(command, np.ndarray) else list(command)
+        min_command, min_turn = self.min_command, self.min_turn
+        stuck_time, backoff_left = self.stuck_time, self.backoff_left
         for i, (vx, vy, turn) in enumerate(velocity.tolist()):
             left, right = rows[i]
-            if self.backoff_left[i] > 0:
-                self.stuck_time[i] = 0.0
-            elif (max(abs(left), abs(right)) > self.min_command
-                  and math.hypot(vx, vy) < self.min_speed and abs(turn) < self.min_turn):
-                self.stuck_time[i] += self.dt
-                if self.stuck_time[i] >= self.patience_s:
+            if backoff_left[i] > 0:
+                stuck_time[i] = 0.0
+            elif ((left > min_command or left < -min_command or right > min_command
+                   or right < -min_command) and -min_turn < turn < min_turn
+                  and math.hypot(vx, vy) < self.min_speed):
+                stuck_time[i] += self.dt
+                if stuck_time[i] >= self.patience_s:
                     x, y, th = pose[i].tolist()
                     toward_centre = -(x * math.cos(th) + y * math.sin(th))
                     self.backoff_dir[i] = 1.0 if toward_centre >= 0 else -1.0
-                    self.backoff_left[i] = self.backoff_s
-                    self.stuck_time[i] = 0.0
+                    backoff_left[i] = self.backoff_s
+                    stuck_time[i] = 0.0
             else:
-                self.stuck_time[i] = 0.0
-            if self.backoff_left[i] > 0:
-                rows[i] = [self.backoff_dir[i] * self.backoff_speed] * 2
-                self.backoff_left[i] = max(self.backoff_left[i] - self.dt, 0.0)
+                stuck_time[i] = 0.0
+            if backoff_left[i] > 0:
+                rows[i] = (self.backoff_dir[i] * self.backoff_speed,) * 2
+                backoff_left[i] = max(backoff_left[i] - self.dt, 0.0)
         return np.array(rows, dtype=float).reshape(-1, 2)
 
 

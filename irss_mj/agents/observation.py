@@ -8,17 +8,19 @@ wheel commands a controller returns need no transformation back.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping
+from typing import NamedTuple
 
 import numpy as np
 
 from irss_mj.field import Team
 
 
-@dataclasses.dataclass(frozen=True)
-class TeamObservation:
-    """What one team's controller sees (field frame turned to the team's side)."""
+class TeamObservation(NamedTuple):
+    """What one team's controller sees (field frame turned to the team's side).
+
+    A named tuple (immutable, and several times cheaper to build than a frozen dataclass:
+    two are built every control step)."""
 
     team: Team
     own_pose: np.ndarray  #: (k, 3) x, y, heading of the team's robots
@@ -40,16 +42,14 @@ def team_view(observation: Mapping[str, np.ndarray], team: Team, n_ally: int) ->
     vel = np.asarray(observation["robot_velocity"], dtype=float)
     ball = np.asarray(observation["ball_position"], dtype=float)
     ball_v = np.asarray(observation["ball_velocity"], dtype=float)
-    score = np.asarray(observation["score"]).astype(int)
-    time_left = float(np.asarray(observation["time_left"]).reshape(-1)[0])
+    score = [int(g) for g in np.ravel(observation["score"])[:2].tolist()]
+    time_left = float(np.ravel(observation["time_left"])[0])
     if team == "ally":
-        own, other = slice(0, n_ally), slice(n_ally, None)
-        return TeamObservation(team, pose[own], vel[own], pose[other], vel[other], ball, ball_v,
-                               (int(score[0]), int(score[1])), time_left)
+        return TeamObservation(team, pose[:n_ally], vel[:n_ally], pose[n_ally:], vel[n_ally:],
+                               ball, ball_v, (score[0], score[1]), time_left)
     pose = pose * _TURN  # x, y negated; the heading gets + pi, wrapped, just below
     h = pose[:, 2]
     h += np.where(h > 0.0, -np.pi, np.pi)  # heading + pi in (-pi, pi]
     vel = vel * _TURN
-    own, other = slice(n_ally, None), slice(0, n_ally)
-    return TeamObservation(team, pose[own], vel[own], pose[other], vel[other], -ball, -ball_v,
-                           (int(score[1]), int(score[0])), time_left)
+    return TeamObservation(team, pose[n_ally:], vel[n_ally:], pose[:n_ally], vel[:n_ally],
+                           -ball, -ball_v, (score[1], score[0]), time_left)

@@ -67,6 +67,7 @@ class OpponentTeam:
         margin = 0.0375 + 0.005  # a robot's half-size plus 5 mm off the walls
         self._lo = np.array([-geometry.half_length + margin, -geometry.half_width + margin])
         self._hi = -self._lo
+        self._box = (tuple(self._lo.tolist()), tuple(self._hi.tolist()))
 
     def reset(self, n_robots: int, seed: int | None = None) -> None:
         self.n_robots = n_robots
@@ -88,7 +89,10 @@ class OpponentTeam:
         # Job order: chaser first (nearest the ball), then keeper (nearest the own goal).
         order = sorted(range(n), key=d.__getitem__)
         if n > 1 and st.keeper:
-            keeper = min(range(n), key=lambda i: pose[i][0])
+            keeper = 0
+            for i in range(1, n):  # the robot deepest in its own half (first of equals)
+                if pose[i][0] < pose[keeper][0]:
+                    keeper = i
             if keeper == order[0] and pose[keeper][0] > -half_length + 0.25:
                 keeper = order[1]  # out of its area and nearest the ball: it chases
             rest = [i for i in order if i != keeper]
@@ -111,15 +115,20 @@ class OpponentTeam:
         else:  # the third robot of a keeper-less team trails instead of doubling up
             second = support
             third = (min(max(bx - st.support_offset_m, -0.5), 0.4), -lane)
-        (lo_x, lo_y), (hi_x, hi_y) = self._lo.tolist(), self._hi.tolist()
+        (lo_x, lo_y), (hi_x, hi_y) = self._box
         targets, speeds = [None] * n, [0.0] * n
+        last = len(self._speeds) - 1
         for job, i in enumerate(ranking):
             if job == 0:
-                t = push_target(pose[i][0], pose[i][1], bx, by, self._aim_xy[0], self._aim_xy[1])
+                tx, ty = push_target(pose[i][0], pose[i][1], bx, by, self._aim_xy[0],
+                                     self._aim_xy[1])
             else:
-                t = second if job == 1 else third
-            targets[i] = (min(max(t[0], lo_x), hi_x), min(max(t[1], lo_y), hi_y))
-            speeds[i] = self._speeds[min(job, len(self._speeds) - 1)]
+                tx, ty = second if job == 1 else third
+            # inside the walls (conditional clamps: cheaper than min/max calls)
+            tx = lo_x if tx < lo_x else (hi_x if tx > hi_x else tx)
+            ty = lo_y if ty < lo_y else (hi_y if ty > hi_y else ty)
+            targets[i] = (tx, ty)
+            speeds[i] = self._speeds[job if job < last else last]
         command = wheels_toward(pose, targets, speeds, self.limits)
         return self.recovery.apply(obs.own_pose, obs.own_velocity, command)
 

@@ -84,6 +84,7 @@ def _process(x, P, t_robot, times, robots, dxy, z, r, order, q_accel, q_alpha, q
     Pn = np.empty((5, 5))
     Pt = np.empty((5, 5))
     pht = np.empty((5, 2))
+    gated = 0  # fixes that failed the gate (returned)
     for o in range(order.shape[0]):
         k = order[o]
         i = robots[k]
@@ -153,7 +154,9 @@ def _process(x, P, t_robot, times, robots, dxy, z, r, order, q_accel, q_alpha, q
             n_rej[i] += 1
             consec[i] += 1
             rate[i] -= 0.1 * (rate[i] - 1.0)
+            gated += 1
         acc[k] = good
+    return gated
 
 
 def _hermite_coils(times, robot, coil, t0, t1, p0, v0, p1, v1, offsets, out):
@@ -216,12 +219,14 @@ def _estimate(x, P, t_robot, t, max_coast, q_accel, q_alpha, q_pos, slip, q_late
 
 
 def _interval_fixes(k0, slot_s, n_robots, t0, t1, p0, v0, p1, v1, offsets, noise, drop,
-                    drop_prob, x0, y0, step, nx, ny, flat, region, times, robot, coil, fix,
-                    cov, ok):
+                    drop_prob, stuck, tracked, x0, y0, step, nx, ny, flat, region, times,
+                    robot, coil, fix, cov, ok):
     """The slots k0, k0+1, ... of one physics interval [t0, t1] in one pass: each slot's
     time, robot and coil (:meth:`FrontEnd.slot_schedule`), the true coil centre
     (:func:`_hermite_coils`), the surrogate fix (:func:`_surrogate_draw` with the standard
-    normals ``noise``) and the radio drop (``drop`` uniforms against ``drop_prob``).
+    normals ``noise``), the radio drop (``drop`` uniforms against ``drop_prob``) and the
+    coils that never switch on (``stuck`` (n_robots, 2)). Returns how many slots give no
+    fix for a ``tracked`` robot (0: every fix goes straight to a running filter).
     Compiled only (it calls the other compiled kernels)."""
     n_coils = 2 * n_robots
     for m in range(times.shape[0]):
@@ -233,9 +238,15 @@ def _interval_fixes(k0, slot_s, n_robots, t0, t1, p0, v0, p1, v1, offsets, noise
     xyz = np.empty((times.shape[0], 3))
     hermite_coils_kernel(times, robot, coil, t0, t1, p0, v0, p1, v1, offsets, xyz)
     surrogate_draw_kernel(xyz, noise, x0, y0, step, nx, ny, flat, region, fix, cov, ok)
-    if drop_prob > 0:
-        for m in range(times.shape[0]):
-            ok[m] = ok[m] and drop[m] >= drop_prob
+    unusable = 0
+    for m in range(times.shape[0]):
+        if drop_prob > 0 and drop[m] < drop_prob:
+            ok[m] = False
+        if stuck[robot[m], coil[m]]:
+            ok[m] = False
+        if not (ok[m] and tracked[robot[m]]):
+            unusable += 1
+    return unusable
 
 
 def _observed_motion(x, tracked, pose, velocity, pose_out, velocity_out):

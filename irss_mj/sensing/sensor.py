@@ -68,6 +68,9 @@ class MagneticPoseSensor:
         for r, _c in fe.stuck_coils:  # one coil left: hold that robot to the plain unicycle
             self.tracker.slip_scale[r] = 0.0
         self.max_consecutive_rejects = max_consecutive_rejects
+        self._stuck = np.zeros((fe.n_robots, 2), bool)  # coils that never switch on
+        for r, c in fe.stuck_coils:
+            self._stuck[r, c] = True
         self._recent = np.full((fe.n_robots, 3, 4), np.nan)  # last fixes (t, coil, x, y)
         self.n_slots = 0
         self.n_lost = 0  # slots with no usable fix (radio loss, fit failure, off the grid)
@@ -197,11 +200,18 @@ class MagneticPoseSensor:
         drop = self.rng.random(n) if fe.drop_prob > 0 else noise[:, 0]
         times, xy, cov = np.empty(n), np.empty((n, 2)), np.empty((n, 2, 2))
         ri, ci, ok = np.empty(n, np.intp), np.empty(n, np.intp), np.empty(n, bool)
-        interval_fixes_kernel(k0, fe.slot_s, fe.n_robots, t0, t1, p0, v0, p1, v1,
-                              coil_offsets, noise, drop, fe.drop_prob, *self.table.kernel_args,
-                              times, ri, ci, xy, cov, ok)
+        trk = self.tracker
+        unusable = interval_fixes_kernel(
+            k0, fe.slot_s, fe.n_robots, t0, t1, p0, v0, p1, v1, coil_offsets, noise, drop,
+            fe.drop_prob, self._stuck, trk.initialized, *self.table.kernel_args, times, ri, ci,
+            xy, cov, ok)
         self._cache = None
-        self._apply(times, ri, ci, xy, cov, ok, in_order=True)
+        if unusable:  # lost slots, or a filter (re)starting: the general path
+            self._apply(times, ri, ci, xy, cov, ok, in_order=True)
+        else:
+            self.n_slots += n
+            if trk.process_in_order(times, ri, ci, xy, cov):  # some fixes were gated
+                self._drop_lost_tracks()
         return self._estimate(t1)[0]
 
     def _fuse(self, t, ri, ci, xyz) -> None:
@@ -214,9 +224,7 @@ class MagneticPoseSensor:
         (``in_order``: the fixes are in time order, none before its filter's time)."""
         self.n_slots += len(t)
         if self.frontend.stuck_coils:  # a coil that never switches on gives no fix
-            stuck = np.zeros((self.n_robots, 2), bool)
-            stuck[tuple(np.array(self.frontend.stuck_coils).T)] = True
-            ok = ok & ~stuck[ri, ci]
+            ok = ok & ~self._stuck[ri, ci]
         trk = self.tracker
         tracked = trk.initialized[ri]
         use = ok & tracked
@@ -231,13 +239,19 @@ class MagneticPoseSensor:
                         self._try_start(ri[k], ci[k], t[k], xy[k])
             if not use.any():
                 return
+            if in_order and not len(cold):  # lost slots only: the rest keep their order
+                if trk.process_in_order(t[use], ri[use], ci[use], xy[use], cov[use]):
+                    self._drop_lost_tracks()
+                return
             acc = trk.process(t[use], ri[use], ci[use], xy[use], cov[use])
-        elif in_order:
-            acc = trk.process_in_order(t, ri, ci, xy, cov)
         else:
             acc = trk.process(t, ri, ci, xy, cov)
-        if acc.all():  # no gated fix: no filter can have become lost
-            return
+        if not acc.all():  # a gated fix: a filter may have become lost
+            self._drop_lost_tracks()
+
+    def _drop_lost_tracks(self) -> None:
+        """Stop the filters that have lost their robot (see the class docstring)."""
+        trk = self.tracker
         lost = trk.initialized & (
             (trk.consecutive_rejects >= self.max_consecutive_rejects) | (trk.reject_rate > 0.3)
         )

@@ -509,18 +509,25 @@ class BatchTracker:
         return acc
 
     def process_in_order(self, t: np.ndarray, i: np.ndarray, coil: np.ndarray, z: np.ndarray,
-                         r: np.ndarray) -> np.ndarray:
+                         r: np.ndarray) -> int:
         """:meth:`process` for fixes the caller guarantees are in time order and no earlier
         than their filters' times (a sensor's slots), with the arrays already of the right
-        types: the same updates without the sorting and checks."""
-        if not (self.compiled and process_kernel is not None):
-            return self.process(t, i, coil, z, r)
+        types: the same updates without the sorting and checks. Returns how many fixes the
+        gate rejected."""
         nf = len(t)
+        if not (self.compiled and process_kernel is not None):
+            return nf - int(self.process(t, i, coil, z, r).sum())
         self.version += 1
         order = self._orders.get(nf)
         if order is None:
             order = self._orders[nf] = np.arange(nf)
-        return self._process_compiled(t, i, coil, z, r, order, np.zeros(nf, bool))
+        cfg = self.cfg
+        return process_kernel(
+            self.x, self.P, self.t, t, i, self.coil_offsets[coil], z, r, order, cfg.q_accel,
+            cfg.q_alpha, cfg.q_pos, self.slip_scale * cfg.q_lateral,
+            self.slip_scale * cfg.q_skid, self._gate, cfg.r_floor_m**2, cfg.reject_inflation,
+            self._impact_diag, cfg.impacts_enabled, np.empty(nf, bool), self.n_accepted,
+            self.n_rejected, self.n_impacts, self.consecutive_rejects, self.reject_rate)
 
     def _predict_all(self, dt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """States and covariances of all n robots predicted over ``dt`` (n,) (no commit).

@@ -80,5 +80,22 @@ def _set_wheels(ctrl, index, commands, vmax):
             ctrl[index[i, j]] = c
 
 
+def _save_warnings(warnings, before):
+    """``before[:] = warnings`` (MuJoCo's warning counters before a step)."""
+    for k in range(warnings.shape[0]):
+        before[k] = warnings[k]
+
+
+def _new_warnings(warnings, before, new):
+    """Mark in ``new`` the warnings whose counters grew; True when any did."""
+    grew = False
+    for k in range(warnings.shape[0]):
+        new[k] = warnings[k] > before[k]
+        grew = grew or new[k]
+    return grew
+
+
 snapshot = njit(cache=True, nogil=True)(_snapshot) if njit is not None else _snapshot
 set_wheels = njit(cache=True, nogil=True)(_set_wheels) if njit is not None else _set_wheels
+save_warnings = njit(cache=True, nogil=True)(_save_warnings) if njit is not None else _save_warnings
+new_warnings = njit(cache=True, nogil=True)(_new_warnings) if njit is not None else _new_warnings

@@ -228,22 +228,42 @@ class Physics(dm_mujoco.Physics):
     fault: str | None = None
 
     def step(self, nstep: int = 1) -> None:
-        """dm_control's step, but a diverged simulation is flagged instead of raised, so
-        the game can restart (MuJoCo has already reset the state when it warns)."""
-        t_start = self.data.ptr.time
-        t_end = t_start + nstep * self.model.ptr.opt.timestep
-        try:
-            super().step(nstep)
-        except control.PhysicsError as e:
-            self.fault = str(e).splitlines()[0]
-            self.data.ptr.time = t_end  # MuJoCo's reset zeroed the clock; the game goes on
+        """dm_control's step (its legacy step: the state's derived quantities stay in sync
+        with qpos and qvel), but a diverged simulation is flagged instead of raised, so
+        the game can restart (MuJoCo has already reset the state when it warns).
+
+        The same MuJoCo calls and warning check as ``dm_control.mujoco.Physics.step``,
+        without its context manager and wrappers (they cost as much as a physics substep).
+        """
+        m, d = self.model.ptr, self.data.ptr
+        t_start = d.time
+        _kernel.save_warnings(self._warnings, self._warnings_before)
+        if not self.legacy_step:
+            mujoco.mj_step(m, d, nstep)
         else:
-            # MuJoCo resets an unstable state itself; dm_control only raises when a warning
-            # counter grows, which a second reset (counters restart at zero) can hide. The
-            # clock running backwards gives every reset away.
-            if self.data.ptr.time < t_start:
-                self.fault = "MuJoCo reset an unstable simulation"
-                self.data.ptr.time = t_end
+            if m.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4:
+                mujoco.mj_step2(m, d)  # mj_step1 of this state ran at the end of the last step
+                if nstep > 1:
+                    mujoco.mj_step(m, d, nstep - 1)
+            else:
+                mujoco.mj_step(m, d, nstep)
+            mujoco.mj_step1(m, d)
+        if _kernel.new_warnings(self._warnings, self._warnings_before, self._new_warnings):
+            names = ", ".join(np.compress(self._new_warnings,
+                                          list(mujoco.mjtWarning.__members__)))
+            message = f"Physics state is invalid. Warning(s) raised: {names}"
+            if not self._warnings_cause_exception:  # inside suppress_physics_errors()
+                log.warning(message)
+            else:
+                self.fault = message
+                d.time = t_start + nstep * m.opt.timestep  # MuJoCo's reset zeroed the clock
+                return
+        # MuJoCo resets an unstable state itself; the warning counters only show it when
+        # they grow, which a second reset (counters restart at zero) can hide. The clock
+        # running backwards gives every reset away.
+        if d.time < t_start:
+            self.fault = "MuJoCo reset an unstable simulation"
+            d.time = t_start + nstep * m.opt.timestep
 
     def inject_fault(self, kind: str, robot: int = 0) -> None:
         """Break the state on purpose (for tests and soak runs): ``non_finite``,
