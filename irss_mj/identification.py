@@ -72,6 +72,15 @@ FD_STEP = 1e-3
 #: Levenberg-Marquardt stalled at 1% (its regulariser climbed and it stopped on
 #: insufficient reduction).
 OPTIMIZER = {"optimizer": "scipy_parallel_fd", "diff_step": FD_STEP, "x_scale": "jac"}
+#: Samples kept clear of a ball's first contact in the launch fit (the first guess of the
+#: launch, from which the contact time is predicted, is off by a sample or so).
+FREE_ROLL_MARGIN = 2
+#: The raggedness test of ball fits with bounces (:func:`_flag_ragged`): launch steps (mm,
+#: cm/s), the largest ratio of intervals that still counts as smooth, and the residual
+#: variance (in noise units) below which the fit is exact and the test is skipped.
+RAGGED_STEPS = (0.1, 1.0)
+RAGGED_RATIO = 2.0
+RAGGED_EXACT_FIT = 1e-6
 #: Ball start nuisance: offsets in mm and cm/s, within these bounds.
 NUISANCE_POS_MM = 30.0
 NUISANCE_VEL_CMS = 30.0
@@ -359,6 +368,9 @@ class Problem:
                 seq.time[1:].copy(), meas[1:].copy(),
                 {"measured": (sysid.SignalType.CustomObs, np.arange(meas.shape[1]))}))
         self._seq_of = {id(s): i for i, s in enumerate(states)}
+        #: While True, residuals count only the free roll before each ball's first contact.
+        self.free_roll_only = False
+        self._free_roll: list[int] | None = None
         self._sigma = [sigmas(self.kind, nz) for nz in self.noise]
         self._models: dict[tuple, mujoco.MjModel] = {}
         with _quiet():
@@ -437,6 +449,9 @@ class Problem:
         if self.kind == "wheels":
             res[:, 2] = wrap(res[:, 2])
         res = res / self._sigma[i]
+        if self.free_roll_only:  # the launch fit: only samples before the first contact
+            res = res.copy()
+            res[self.free_roll_samples()[i]:] = 0.0
         ts = sysid.TimeSeries(measured_sensordata.times, pred,
                               measured_sensordata.signal_mapping)
         return res, ts, measured_sensordata
@@ -446,6 +461,31 @@ class Problem:
             if ts is measured:
                 return i
         raise RuntimeError("unknown sequence")
+
+    def free_roll_samples(self) -> list[int]:
+        """Ball sequences: how many residual rows (samples after the first) come before the
+        ball's first contact with anything but the floor, with a margin of
+        ``FREE_ROLL_MARGIN`` samples, in the nominal model from the first-guess launch."""
+        if self._free_roll is None:
+            m = self.model0
+            ball = m.geom("ball").id
+            floor = {g for g in range(m.ngeom) if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE}
+            out = []
+            for i, seq in enumerate(self.sequences):
+                d = mujoco.MjData(m)
+                mujoco.mj_setState(m, d, self.sequences_.initial_state[i],
+                                   mujoco.mjtState.mjSTATE_FULLPHYSICS)
+                t_contact = math.inf
+                while d.time < seq.time[-1] and not math.isfinite(t_contact):
+                    mujoco.mj_step(m, d)
+                    for c in d.contact[:d.ncon]:
+                        if ball in (c.geom1, c.geom2) and not {c.geom1, c.geom2} - {ball} <= floor:
+                            t_contact = d.time
+                            break
+                first = int(np.searchsorted(seq.time, t_contact))  # first sample after it
+                out.append(max(first - 1 - FREE_ROLL_MARGIN, 0))
+            self._free_roll = out
+        return self._free_roll
 
     def cost(self, x: np.ndarray) -> np.ndarray:
         """Sum of squared normalised residuals at one point (n,) or many (n, k)."""
@@ -522,15 +562,22 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
     # Gauss-Newton from the global start and from the nominal values (when they differ):
     # the wheel problem has a spurious basin (low mass and low tyre friction, wheels
     # slipping) that a lucky quasi-random point can fall into.
-    starts = [best_x[:k]]
+    starts = [(best_x[:k], None)]
     if not np.allclose(best_x[:k], xs[:k]):
-        starts.append(xs[:k])
+        starts.append((xs[:k], None))
+    bounces = prob.kind == "ball" and any(
+        n < len(seq.time) - 1 for n, seq in zip(prob.free_roll_samples(), prob.sequences,
+                                                strict=True))
+    if bounces:
+        starts.append(_free_roll_start(prob, best_x, max_iters))
+        say(f"[{time.perf_counter() - t0:.1f} s] launches from the free roll, then the "
+            f"physical parameters: cost {float(prob.cost(starts[-1][1])):.4g}")
     best = None
-    for x_start in starts:
+    for x_start, full_start in starts:
         x_phys = x_start
         for stage in stages:
             start = stage.params.copy()
-            xv = start.as_vector()
+            xv = start.as_vector() if full_start is None else full_start.copy()
             xv[:k] = x_phys
             start.update_from_vector(xv)
             start.move_off_bounds()
@@ -550,9 +597,98 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
 
     jac = np.asarray(opt_result.jac)
     results, corr = _intervals(prob, opt_params, res, jac)
+    if bounces:
+        _flag_ragged(prob, opt_params, res, results)
     wall = time.perf_counter() - t0
     return FitResult(prob.kind, results, corr, cost0, best_cost, cost, wall, prob,
                      opt_params, opt_result, cost / max(prob.n_residuals() - len(x), 1))
+
+
+def _free_roll_start(prob: Problem, x: np.ndarray, max_iters: int
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """A start for ball problems, ``(physical, full vector)``: the launches fitted to the
+    free roll before each first contact, then the physical parameters with the launches
+    held.
+
+    A bounce starts in the physics step where the ball first touches, so the rollout's
+    dependence on the launch is a saw-tooth with the period of one step's travel (0.8 mm at
+    0.8 m/s): Gauss-Newton on launch and restitution together can stall on it far from the
+    optimum (it did for ball-robot restitution, at nominal, 36 % off). The free roll has
+    no contact, so the launch fit is smooth; with the launches held the bounce starts in
+    the same step for every restitution, so that fit is smooth too.
+    """
+    k = len(prob.names)
+    pd = prob.params.copy()
+    pd.update_from_vector(x)
+    for n in prob.names:
+        pd[n].frozen = True
+    prob.free_roll_only = True
+    try:
+        with _quiet():
+            launch, _ = sysid.optimize(pd, prob.residual_fn, verbose=False,
+                                       max_iters=max_iters, **OPTIMIZER)
+    finally:
+        prob.free_roll_only = False
+    full = x.copy()
+    full[k:] = launch.as_vector()
+    pd = prob.params.copy()
+    pd.update_from_vector(full)
+    for names in prob._nuisance:
+        for c in names:
+            pd[c].frozen = True
+    pd.move_off_bounds()
+    with _quiet():
+        phys, _ = sysid.optimize(pd, prob.residual_fn, verbose=False, max_iters=max_iters,
+                                 **OPTIMIZER)
+    full[:k] = phys.as_vector()
+    return full[:k].copy(), full
+
+
+def _flag_ragged(prob: Problem, opt_params: sysid.ParameterDict, res,
+                 results: dict[str, ParameterResult]) -> None:
+    """Flag the physical parameters of a ball fit with bounces whose interval is not to be
+    trusted: the cost is ragged in the launches (see :func:`_free_roll_start`) and the data
+    are noisy.
+
+    Ragged: the intervals from central-difference Jacobians with launch steps of
+    ``RAGGED_STEPS`` (mm, cm/s) differ by more than ``RAGGED_RATIO``; on a smooth cost they
+    agree (the coast-downs: within 10 %). With noise-free data the fit lands on the tooth
+    of the saw-tooth that reproduces the data exactly (cost ~0) and the value holds; with
+    noise a neighbouring tooth fits as well, a physics step's travel away, and the
+    restitution moves with it (0.5 mm noise, two shots at a robot: +14 % with an interval
+    of +-6 %).
+    """
+    r = np.concatenate([np.asarray(v).ravel() for v in res])
+    s2 = float(r @ r) / max(r.size - len(opt_params.as_vector()), 1)
+    if s2 < RAGGED_EXACT_FIT:
+        return
+    x = opt_params.as_vector()
+    k = len(prob.names)
+    halves = []
+    for h_launch in RAGGED_STEPS:
+        steps = np.r_[np.full(k, FD_STEP), np.full(len(x) - k, h_launch)]
+        xs = np.repeat(x[:, None], 2 * len(x), axis=1)
+        cols = np.arange(len(x))
+        xs[cols, 2 * cols] += steps
+        xs[cols, 2 * cols + 1] -= steps
+        with _quiet():
+            rs, _, _ = prob.residual_fn(xs, opt_params.copy())
+        rr = np.concatenate([np.asarray(v).reshape(-1, 2 * len(x)) for v in rs])
+        jac = (rr[:, 0::2] - rr[:, 1::2]) / (2 * steps)
+        with _quiet():
+            _, half = sysid.calculate_intervals([r], jac)
+        halves.append(np.asarray(half, float)[:k])
+    halves = np.array(halves)
+    ratio = halves.max(axis=0) / np.maximum(halves.min(axis=0), 1e-300)
+    for j, name in enumerate(prob.names):
+        if ratio[j] > RAGGED_RATIO:
+            p = results[name]
+            why = (f"the cost is ragged in the ball's launch (intervals change {ratio[j]:.1f}x "
+                   "with the finite-difference step: a bounce starts in whichever physics "
+                   "step the ball first touches); with noisy data value and interval "
+                   "unreliable")
+            p.identifiable = False
+            p.reason = f"{p.reason}; {why}" if p.reason else why
 
 
 def _intervals(prob: Problem, opt_params: sysid.ParameterDict, res, jac: np.ndarray):

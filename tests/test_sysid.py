@@ -174,15 +174,27 @@ def test_fit_outputs_and_validate_beats_nominal(noisy_wheels, tmp_path, capsys):
     assert rmse["fitted"]["heading_rad"] < rmse["nominal"]["heading_rad"]
 
 
-def test_a_fit_that_does_not_explain_the_data_is_not_reported_as_precise():
-    """Ball-robot restitution from two shots at a robot: Gauss-Newton stalls (the bounce's
-    onset makes the rollout jump between physics steps), leaving residuals ~30x the noise
-    and the value near nominal. That fit must not call the parameter identifiable (when the
-    fit is made to converge, this test changes to a recovery test)."""
+def test_noise_free_ball_robot_restitution_recovered_from_the_free_roll_start():
+    """Ball-robot restitution from two shots at a robot. The bounce starts in whichever
+    physics step the ball first touches, so the cost is a saw-tooth in the launch and the
+    joint Gauss-Newton stalled at nominal (36 % off); launching from the free roll before
+    the contact first, then fitting the restitution with the launch held, recovers it."""
     truth = {"ball.robot_damping": 100.0}
     rec = record("ball", truth, noise=0.0, names=["robot_0", "robot_20"])
     result = ident.fit([rec], list(truth), global_samples=8)
     p = result.parameters["ball.robot_damping"]
-    assert abs(p.value / truth["ball.robot_damping"] - 1) > 0.05  # the stall (docs/sysid.md)
-    assert not result.fits_to_noise
-    assert not p.identifiable and "does not explain the data" in p.reason
+    assert abs(p.value / truth["ball.robot_damping"] - 1) < 0.01
+    assert p.identifiable and p.ci_low <= 100.0 <= p.ci_high
+
+
+@pytest.mark.slow  # ~40 s
+def test_noisy_bounce_fit_on_a_ragged_cost_is_not_reported_as_precise():
+    """With 0.5 mm noise a neighbouring tooth of the saw-tooth fits as well: the value
+    moves (+14 % here) and the linearised interval (+-6 %) misses the truth. The
+    raggedness test must flag it."""
+    truth = {"ball.robot_damping": 100.0}
+    rec = record("ball", truth, noise=5e-4, seed=0, names=["robot_0", "robot_20"])
+    result = ident.fit([rec], list(truth), global_samples=8)
+    p = result.parameters["ball.robot_damping"]
+    assert not p.identifiable and "ragged" in p.reason
+    assert not p.ci_low <= 100.0 <= p.ci_high  # what the flag guards against
