@@ -8,6 +8,7 @@ wheel commands a controller returns need no transformation back.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import NamedTuple
 
@@ -36,20 +37,54 @@ class TeamObservation(NamedTuple):
 _TURN = np.array([-1.0, -1.0, 1.0])  # a 180-degree turn of (x, y, angle) about the centre
 
 
+def _turn(pose, vel, ball, ball_v, pose_out, vel_out, ball_out, ball_v_out):
+    """The 180-degree turn of :func:`team_view` into the ``_out`` arrays: x, y and the
+    velocities negated, the heading + pi wrapped to (-pi, pi] (the same operations as the
+    numpy form, so the same numbers)."""
+    for i in range(pose.shape[0]):
+        h = pose[i, 2]
+        pose_out[i, 0], pose_out[i, 1] = pose[i, 0] * -1.0, pose[i, 1] * -1.0
+        pose_out[i, 2] = h + (-math.pi if h > 0.0 else math.pi)
+        vel_out[i, 0], vel_out[i, 1], vel_out[i, 2] = vel[i, 0] * -1.0, vel[i, 1] * -1.0, vel[i, 2]
+    for k in range(2):
+        ball_out[k], ball_v_out[k] = -ball[k], -ball_v[k]
+
+
+try:
+    from numba import njit
+
+    _turn_kernel = njit(cache=True, nogil=True)(_turn)
+except ImportError:  # pragma: no cover - numba is a dependency
+    _turn_kernel = None
+
+
 def team_view(observation: Mapping[str, np.ndarray], team: Team, n_ally: int) -> TeamObservation:
     """The observation as ``team`` sees it (see the module docstring)."""
     pose = np.asarray(observation["robot_pose"], dtype=float)
     vel = np.asarray(observation["robot_velocity"], dtype=float)
     ball = np.asarray(observation["ball_position"], dtype=float)
     ball_v = np.asarray(observation["ball_velocity"], dtype=float)
-    score = [int(g) for g in np.ravel(observation["score"])[:2].tolist()]
-    time_left = float(np.ravel(observation["time_left"])[0])
+    s = observation["score"]
+    if isinstance(s, np.ndarray) and s.shape == (2,):
+        score = (int(s[0]), int(s[1]))
+    else:
+        g = np.ravel(s)
+        score = (int(g[0]), int(g[1]))
+    t = observation["time_left"]
+    time_left = float(t[0]) if isinstance(t, np.ndarray) and t.shape == (1,) else float(
+        np.ravel(t)[0])
     if team == "ally":
         return TeamObservation(team, pose[:n_ally], vel[:n_ally], pose[n_ally:], vel[n_ally:],
-                               ball, ball_v, (score[0], score[1]), time_left)
-    pose = pose * _TURN  # x, y negated; the heading gets + pi, wrapped, just below
-    h = pose[:, 2]
-    h += np.where(h > 0.0, -np.pi, np.pi)  # heading + pi in (-pi, pi]
-    vel = vel * _TURN
+                               ball, ball_v, score, time_left)
+    if _turn_kernel is not None and pose.ndim == 2 and ball.shape == ball_v.shape == (2,):
+        turned = np.empty_like(pose), np.empty_like(vel), np.empty(2), np.empty(2)
+        _turn_kernel(pose, vel, ball, ball_v, *turned)
+        pose, vel, ball, ball_v = turned
+    else:
+        pose = pose * _TURN  # x, y negated; the heading gets + pi, wrapped, just below
+        h = pose[:, 2]
+        h += np.where(h > 0.0, -np.pi, np.pi)  # heading + pi in (-pi, pi]
+        vel = vel * _TURN
+        ball, ball_v = -ball, -ball_v
     return TeamObservation(team, pose[n_ally:], vel[n_ally:], pose[:n_ally], vel[:n_ally],
-                           -ball, -ball_v, (score[1], score[0]), time_left)
+                           ball, ball_v, (score[1], score[0]), time_left)

@@ -76,9 +76,14 @@ if njit is not None:
     _predict_row = njit(cache=True, nogil=True)(_predict_row)
 
 
-def _process(x, P, t_robot, times, robots, dxy, z, r, order, q_accel, q_alpha, q_pos, q_lat,
-             q_skid, gate, r_floor2, inflation, imp, impacts, acc, n_acc, n_rej, n_imp, consec,
-             rate):
+def _process(x, P, t_robot, times, robots, coils, offsets, z, r, order, cfg, slip, imp, acc,
+             n_acc, n_rej, n_imp, consec, rate):
+    """The fixes ``z`` (of coil ``coils[k]`` at body ``offsets``, covariance ``r``) in the
+    given ``order``; ``cfg``: (q_accel, q_alpha, q_pos, q_lateral, q_skid, gate chi^2,
+    r_floor^2, reject inflation, impacts on), ``slip`` (n,) scales the slip noise per
+    robot. Updates the filters and counters in place; returns how many fixes were gated."""
+    q_accel, q_alpha, q_pos, q_lateral, q_skid = cfg[0], cfg[1], cfg[2], cfg[3], cfg[4]
+    gate, r_floor2, inflation, impacts = cfg[5], cfg[6], cfg[7], cfg[8] > 0
     F = np.empty((5, 5))
     FP = np.empty((5, 5))
     Pn = np.empty((5, 5))
@@ -92,12 +97,12 @@ def _process(x, P, t_robot, times, robots, dxy, z, r, order, q_accel, q_alpha, q
         dt = tk - t_robot[i]
         t_robot[i] = tk
         # ---- predict (unicycle_predict)
-        _predict_row(x[i], P[i], dt, q_accel, q_alpha, q_pos, q_lat[i], q_skid[i], x[i], Pn, F,
-                     FP)
+        _predict_row(x[i], P[i], dt, q_accel, q_alpha, q_pos, slip[i] * q_lateral,
+                     slip[i] * q_skid, x[i], Pn, F, FP)
         # ---- update: h = p + R(theta) d, H = [I2 | dh/dtheta | 0 0]
         th = x[i, 2]
         c, s = math.cos(th), math.sin(th)
-        dx, dy = dxy[k, 0], dxy[k, 1]
+        dx, dy = offsets[coils[k], 0], offsets[coils[k], 1]
         rx, ry = c * dx - s * dy, s * dx + c * dy
         h0, h1 = -ry, rx
         y0 = z[k, 0] - x[i, 0] - rx

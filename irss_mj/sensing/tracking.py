@@ -391,6 +391,10 @@ class BatchTracker:
         self._gate = self.cfg.gate_chi2
         self._impact_diag = np.diag(self.cfg.impact_covariance()).copy()
         self._orders: dict[int, np.ndarray] = {}  # np.arange(n) by n, for process_in_order
+        c = self.cfg  # the process kernel's scalars, in its order
+        self._kernel_cfg = np.array([c.q_accel, c.q_alpha, c.q_pos, c.q_lateral, c.q_skid,
+                                     self._gate, c.r_floor_m**2, c.reject_inflation,
+                                     float(c.impacts_enabled)])
         self._basis = _predict_basis(self.cfg)
         self.version = 0  # bumped by every change of the filters (for callers' caches)
 
@@ -521,13 +525,11 @@ class BatchTracker:
         order = self._orders.get(nf)
         if order is None:
             order = self._orders[nf] = np.arange(nf)
-        cfg = self.cfg
         return process_kernel(
-            self.x, self.P, self.t, t, i, self.coil_offsets[coil], z, r, order, cfg.q_accel,
-            cfg.q_alpha, cfg.q_pos, self.slip_scale * cfg.q_lateral,
-            self.slip_scale * cfg.q_skid, self._gate, cfg.r_floor_m**2, cfg.reject_inflation,
-            self._impact_diag, cfg.impacts_enabled, np.empty(nf, bool), self.n_accepted,
-            self.n_rejected, self.n_impacts, self.consecutive_rejects, self.reject_rate)
+            self.x, self.P, self.t, t, i, coil, self.coil_offsets, z, r, order,
+            self._kernel_cfg, self.slip_scale, self._impact_diag, np.empty(nf, bool),
+            self.n_accepted, self.n_rejected, self.n_impacts, self.consecutive_rejects,
+            self.reject_rate)
 
     def _predict_all(self, dt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """States and covariances of all n robots predicted over ``dt`` (n,) (no commit).
@@ -597,14 +599,11 @@ class BatchTracker:
 
     def _process_compiled(self, t, i, coil, z, r, order, acc) -> np.ndarray:
         """The same sequence of predicts and gated updates as the rounds, compiled."""
-        cfg = self.cfg
         imp = self._impact_diag
-        process_kernel(self.x, self.P, self.t, t, i, self.coil_offsets[coil], z,
-                       np.ascontiguousarray(r), order, cfg.q_accel, cfg.q_alpha, cfg.q_pos,
-                       self.slip_scale * cfg.q_lateral, self.slip_scale * cfg.q_skid,
-                       self._gate, cfg.r_floor_m**2, cfg.reject_inflation, imp,
-                       cfg.impacts_enabled, acc, self.n_accepted, self.n_rejected,
-                       self.n_impacts, self.consecutive_rejects, self.reject_rate)
+        process_kernel(self.x, self.P, self.t, t, i, coil, self.coil_offsets, z,
+                       np.ascontiguousarray(r), order, self._kernel_cfg, self.slip_scale, imp,
+                       acc, self.n_accepted, self.n_rejected, self.n_impacts,
+                       self.consecutive_rejects, self.reject_rate)
         return acc
 
     @staticmethod
