@@ -68,6 +68,7 @@ class MagneticPoseSensor:
         for r, _c in fe.stuck_coils:  # one coil left: hold that robot to the plain unicycle
             self.tracker.slip_scale[r] = 0.0
         self.max_consecutive_rejects = max_consecutive_rejects
+        self._buffers: dict[int, tuple] = {}  # track_interval's arrays by slot count
         self._stuck = np.zeros((fe.n_robots, 2), bool)  # coils that never switch on
         for r, c in fe.stuck_coils:
             self._stuck[r, c] = True
@@ -196,10 +197,16 @@ class MagneticPoseSensor:
             hermite_coils(times, ri, ci, t0, t1, p0, v0, p1, v1, coil_offsets, xyz)
             self.step(times, ri, ci, xyz, t_now=t1)
             return self._estimate(t1)[0]
-        noise = self.rng.standard_normal((n, 2))  # the draws of measure_fixes, in its order
-        drop = self.rng.random(n) if fe.drop_prob > 0 else noise[:, 0]
-        times, xy, cov = np.empty(n), np.empty((n, 2)), np.empty((n, 2, 2))
-        ri, ci, ok = np.empty(n, np.intp), np.empty(n, np.intp), np.empty(n, bool)
+        buffers = self._buffers.get(n)  # reused: nothing keeps a reference past this call
+        if buffers is None:
+            buffers = self._buffers[n] = (
+                np.empty((n, 2)), np.empty(n), np.empty(n), np.empty((n, 2)),
+                np.empty((n, 2, 2)), np.empty(n, np.intp), np.empty(n, np.intp),
+                np.empty(n, bool))
+        noise, drop, times, xy, cov, ri, ci, ok = buffers
+        self.rng.standard_normal(out=noise)  # the draws of measure_fixes, in its order
+        if fe.drop_prob > 0:
+            self.rng.random(out=drop)
         trk = self.tracker
         unusable = interval_fixes_kernel(
             k0, fe.slot_s, fe.n_robots, t0, t1, p0, v0, p1, v1, coil_offsets, noise, drop,

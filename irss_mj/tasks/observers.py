@@ -85,8 +85,8 @@ class Observer:
     def begin_step(self, physics) -> None:
         if self.ideal:
             return
-        self._start = (float(physics.data.time), physics.robot_pose(),
-                       physics.robot_velocity())
+        _, pose, velocity, _ = physics.snapshot()
+        self._start = (float(physics.data.time), pose, velocity)
 
     def end_step(self, physics, pose: np.ndarray | None = None,
                  velocity: np.ndarray | None = None, ball: np.ndarray | None = None) -> None:
