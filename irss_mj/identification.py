@@ -599,6 +599,12 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
     results, corr = _intervals(prob, opt_params, res, jac)
     if bounces:
         _flag_ragged(prob, opt_params, res, results)
+    if getattr(opt_result, "status", 1) == 0:  # scipy: stopped at the evaluation limit
+        why = (f"the optimiser stopped at its iteration limit ({max_iters}) before "
+               "converging: value and interval unreliable (raise max_iters)")
+        for p in results.values():
+            p.identifiable = False
+            p.reason = f"{p.reason}; {why}" if p.reason else why
     wall = time.perf_counter() - t0
     return FitResult(prob.kind, results, corr, cost0, best_cost, cost, wall, prob,
                      opt_params, opt_result, cost / max(prob.n_residuals() - len(x), 1))

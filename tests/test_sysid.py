@@ -198,3 +198,16 @@ def test_noisy_bounce_fit_on_a_ragged_cost_is_not_reported_as_precise():
     p = result.parameters["ball.robot_damping"]
     assert not p.identifiable and "ragged" in p.reason
     assert not p.ci_low <= 100.0 <= p.ci_high  # what the flag guards against
+
+
+def test_a_fit_stopped_at_its_iteration_limit_is_not_reported_as_precise():
+    """All six wheel parameters from three runs, noise-free, with few iterations: the
+    optimiser stops before converging (kv +8 %, mass -1.2 % at 40 iterations, residuals
+    already below the 0.1 mm floor), so nothing may be called identifiable."""
+    rec = record("wheels", WHEELS, noise=0.0, names=WHEEL_RUNS)
+    names = ["wheel.kv", "wheel.tau", "wheel.damping", "wheel.armature", "wheel.friction",
+             "robot.mass"]
+    result = ident.fit([rec], names, global_samples=0, max_iters=3)
+    assert result.opt_result.status == 0
+    assert not any(p.identifiable for p in result.parameters.values())
+    assert all("iteration limit" in p.reason for p in result.parameters.values())
