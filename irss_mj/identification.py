@@ -57,6 +57,9 @@ MAX_CORRELATION = 0.995
 #: Above this residual variance (in units of the declared noise) the fit is reported as
 #: not explaining the data: intervals are then unreliable.
 RESIDUAL_VARIANCE_WARN = 4.0
+#: Noise-free recordings (declared noise 0) are reproduced exactly by a converged fit
+#: (residual variance ~1e-17 of the floor); above this it stalled short of the optimum.
+NOISE_FREE_RESIDUAL = 1e-6
 #: Eigenvalues of J^T J below this fraction of the largest are null directions.
 NULL_EIGENVALUE = 1e-12
 #: Fit range of each physical parameter: nominal / FIT_RANGE .. nominal * FIT_RANGE, inside
@@ -599,6 +602,16 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
     results, corr = _intervals(prob, opt_params, res, jac)
     if bounces:
         _flag_ragged(prob, opt_params, res, results)
+    r = np.concatenate([np.asarray(v).ravel() for v in res])
+    s2 = float(r @ r) / max(r.size - len(opt_params.as_vector()), 1)
+    if all(nz == 0 for nz in prob.noise) and s2 > NOISE_FREE_RESIDUAL:
+        why = (f"noise-free data not reproduced (residual RMS {math.sqrt(s2) * 1e3:.2g} x "
+               f"{POSITION_FLOOR_M * 1e3:g} mm): the fit stalled in a valley of traded-off "
+               "parameters; value and interval unreliable")
+        for p in results.values():
+            if p.identifiable:
+                p.identifiable = False
+                p.reason = f"{p.reason}; {why}" if p.reason else why
     if getattr(opt_result, "status", 1) == 0:  # scipy: stopped at the evaluation limit
         why = (f"the optimiser stopped at its iteration limit ({max_iters}) before "
                "converging: value and interval unreliable (raise max_iters)")

@@ -211,3 +211,21 @@ def test_a_fit_stopped_at_its_iteration_limit_is_not_reported_as_precise():
     assert result.opt_result.status == 0
     assert not any(p.identifiable for p in result.parameters.values())
     assert all("iteration limit" in p.reason for p in result.parameters.values())
+
+
+@pytest.mark.slow  # ~40 s
+def test_a_noise_free_fit_that_stalls_in_a_valley_is_not_reported_as_precise():
+    """All six wheel parameters from three noise-free runs: Gauss-Newton converges (xtol)
+    in a valley where kv, damping and armature trade off (kv +8 %, residual RMS 14 um,
+    below the 0.1 mm floor). Noise-free data a converged fit reproduces exactly, so the
+    stall is caught and nothing is called identifiable."""
+    rec = record("wheels", WHEELS, noise=0.0, names=WHEEL_RUNS)
+    names = ["wheel.kv", "wheel.tau", "wheel.damping", "wheel.armature", "wheel.friction",
+             "robot.mass"]
+    result = ident.fit([rec], names, global_samples=8, max_iters=100)
+    kv = result.parameters["wheel.kv"]
+    if abs(kv.value / WHEELS["wheel.kv"] - 1) < 0.01:  # converged (a better optimiser)
+        assert kv.identifiable and kv.ci_low <= WHEELS["wheel.kv"] <= kv.ci_high
+    else:
+        assert not any(p.identifiable for p in result.parameters.values())
+        assert "noise-free data not reproduced" in kv.reason
