@@ -600,27 +600,26 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
 
     jac = np.asarray(opt_result.jac)
     results, corr = _intervals(prob, opt_params, res, jac)
-    if bounces:
+    s2 = cost / max(prob.n_residuals() - len(x), 1)  # residual variance, in noise units
+    if bounces and s2 >= RAGGED_EXACT_FIT:
         _flag_ragged(prob, opt_params, res, results)
-    r = np.concatenate([np.asarray(v).ravel() for v in res])
-    s2 = float(r @ r) / max(r.size - len(opt_params.as_vector()), 1)
     if all(nz == 0 for nz in prob.noise) and s2 > NOISE_FREE_RESIDUAL:
-        why = (f"noise-free data not reproduced (residual RMS {math.sqrt(s2) * 1e3:.2g} x "
-               f"{POSITION_FLOOR_M * 1e3:g} mm): the fit stalled in a valley of traded-off "
-               "parameters; value and interval unreliable")
-        for p in results.values():
-            if p.identifiable:
-                p.identifiable = False
-                p.reason = f"{p.reason}; {why}" if p.reason else why
+        _flag(results.values(), f"noise-free data not reproduced (residual RMS "
+              f"{math.sqrt(s2) * 1e3:.2g} x {POSITION_FLOOR_M * 1e3:g} mm): the fit stalled "
+              "in a valley of traded-off parameters; value and interval unreliable")
     if getattr(opt_result, "status", 1) == 0:  # scipy: stopped at the evaluation limit
-        why = (f"the optimiser stopped at its iteration limit ({max_iters}) before "
-               "converging: value and interval unreliable (raise max_iters)")
-        for p in results.values():
-            p.identifiable = False
-            p.reason = f"{p.reason}; {why}" if p.reason else why
+        _flag(results.values(), f"the optimiser stopped at its iteration limit ({max_iters}) "
+              "before converging: value and interval unreliable (raise max_iters)")
     wall = time.perf_counter() - t0
     return FitResult(prob.kind, results, corr, cost0, best_cost, cost, wall, prob,
-                     opt_params, opt_result, cost / max(prob.n_residuals() - len(x), 1))
+                     opt_params, opt_result, s2)
+
+
+def _flag(results, why: str) -> None:
+    """Mark these parameter results not identifiable, adding ``why`` to their reasons."""
+    for p in results:
+        p.identifiable = False
+        p.reason = f"{p.reason}; {why}" if p.reason else why
 
 
 def _free_roll_start(prob: Problem, x: np.ndarray, max_iters: int
@@ -678,9 +677,6 @@ def _flag_ragged(prob: Problem, opt_params: sysid.ParameterDict, res,
     of +-6 %).
     """
     r = np.concatenate([np.asarray(v).ravel() for v in res])
-    s2 = float(r @ r) / max(r.size - len(opt_params.as_vector()), 1)
-    if s2 < RAGGED_EXACT_FIT:
-        return
     x = opt_params.as_vector()
     k = len(prob.names)
     halves = []
@@ -701,13 +697,10 @@ def _flag_ragged(prob: Problem, opt_params: sysid.ParameterDict, res,
     ratio = halves.max(axis=0) / np.maximum(halves.min(axis=0), 1e-300)
     for j, name in enumerate(prob.names):
         if ratio[j] > RAGGED_RATIO:
-            p = results[name]
-            why = (f"the cost is ragged in the ball's launch (intervals change {ratio[j]:.1f}x "
-                   "with the finite-difference step: a bounce starts in whichever physics "
-                   "step the ball first touches); with noisy data value and interval "
-                   "unreliable")
-            p.identifiable = False
-            p.reason = f"{p.reason}; {why}" if p.reason else why
+            _flag([results[name]], f"the cost is ragged in the ball's launch (intervals "
+                  f"change {ratio[j]:.1f}x with the finite-difference step: a bounce starts "
+                  "in whichever physics step the ball first touches); with noisy data value "
+                  "and interval unreliable")
 
 
 def _intervals(prob: Problem, opt_params: sysid.ParameterDict, res, jac: np.ndarray):

@@ -147,11 +147,25 @@ def test_tracking_in_pushing_play_with_radio_drops():
     assert no_slip.n_restarts >= 3 * max(1, sensor.n_restarts)
 
 
-def test_hermite_coil_positions_compiled_equal_numpy():
-    from irss_mj.tasks import observers
+def numpy_hermite_coils(times, robot, coil, t0, t1, p0, v0, p1, v1, offsets):
+    """The coil-centre interpolation as numpy expressions (the kernels' reference)."""
+    h = t1 - t0
+    s = ((times - t0) / h)[:, None]
+    s2, s3 = s * s, s * s * s
+    a0, a1 = 2 * s3 - 3 * s2 + 1, -2 * s3 + 3 * s2
+    b0, b1 = s3 - 2 * s2 + s, s3 - s2
+    q0, q1 = p0[robot], p1[robot].copy()
+    q1[:, 2] = q0[:, 2] + wrap(q1[:, 2] - q0[:, 2])  # unwrap the heading across the step
+    pose = a0 * q0 + a1 * q1 + h * (b0 * v0[robot] + b1 * v1[robot])
+    d = offsets[coil]
+    c, sn = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+    return np.stack([pose[:, 0] + c * d[:, 0] - sn * d[:, 1],
+                     pose[:, 1] + sn * d[:, 0] + c * d[:, 1], d[:, 2]], axis=1)
 
-    if observers.hermite_coils_kernel is None:
-        pytest.skip("numba not installed")
+
+def test_hermite_coil_positions_compiled_and_python_equal_numpy():
+    from irss_mj.sensing import _kernel
+
     env = tasks.load("match", random=0, game_seconds=1.0)
     env.reset()
     obs = env.task.observer
@@ -160,17 +174,16 @@ def test_hermite_coil_positions_compiled_equal_numpy():
     p0[:, 2], p1[:, 2] = 3.0, -3.0  # across the +-pi seam
     v0, v1 = rng.normal(size=(6, 3)), rng.normal(size=(6, 3))
     times, robot, coil = obs.sensor.slot_schedule(0.0, 1 / 60)
-    fast = obs._coil_positions(times, robot, coil, 0.0, 1 / 60, p0, v0, p1, v1)
-    kernel, observers.hermite_coils_kernel = observers.hermite_coils_kernel, None
-    try:
-        slow = obs._coil_positions(times, robot, coil, 0.0, 1 / 60, p0, v0, p1, v1)
-    finally:
-        observers.hermite_coils_kernel = kernel
-    np.testing.assert_allclose(fast, slow, atol=1e-12)
+    args = (times, robot, coil, 0.0, 1 / 60, p0, v0, p1, v1, obs.coil_offsets)
+    expect = numpy_hermite_coils(*args)
+    for fn in (_kernel.hermite_coils, _kernel._hermite_coils):  # compiled, plain Python
+        got = np.empty((len(times), 3))
+        fn(*args, got)
+        np.testing.assert_allclose(got, expect, atol=1e-12)
 
 
 def test_hermite_interpolation_is_exact_for_a_cubic_path():
-    from irss_mj.tasks.observers import Observer
+    from irss_mj.sensing._kernel import hermite_coils
 
     # A straight drive at constant speed: Hermite is exact, so coil centres are too.
     t = np.array([0.004, 0.008, 0.012])
@@ -178,10 +191,9 @@ def test_hermite_interpolation_is_exact_for_a_cubic_path():
     v = np.array([[1.0 * np.cos(0.3), 1.0 * np.sin(0.3), 0.0]])
     p1 = p0 + v * (1 / 60)
     offsets = np.array([[0.0, 0.0325, 0.02], [0.0, -0.0325, 0.02]])
-    dummy = Observer.__new__(Observer)
-    dummy.coil_offsets = offsets
-    got = dummy._coil_positions(t, np.zeros(3, int), np.array([0, 1, 0]), 0.0, 1 / 60,
-                                p0, v, p1, v)
+    got = np.empty((3, 3))
+    hermite_coils(t, np.zeros(3, np.intp), np.array([0, 1, 0]), 0.0, 1 / 60, p0, v, p1, v,
+                  offsets, got)
     centre = p0[0, :2] + v[0, :2] * t[:, None]
     expect_left = centre + 0.0325 * np.array([-np.sin(0.3), np.cos(0.3)])
     np.testing.assert_allclose(got[[0, 2], :2], expect_left[[0, 2]], atol=1e-12)

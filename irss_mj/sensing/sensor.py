@@ -65,13 +65,12 @@ class MagneticPoseSensor:
             self._cal_seed = seed
             self.table = fix_table(fe)
         self.tracker = BatchTracker(fe.n_robots, fe.coil_offsets, tracker)
-        for r, _c in fe.stuck_coils:  # one coil left: hold that robot to the plain unicycle
-            self.tracker.slip_scale[r] = 0.0
-        self.max_consecutive_rejects = max_consecutive_rejects
-        self._buffers: dict[int, tuple] = {}  # track_interval's arrays by slot count
         self._stuck = np.zeros((fe.n_robots, 2), bool)  # coils that never switch on
         for r, c in fe.stuck_coils:
             self._stuck[r, c] = True
+            self.tracker.slip_scale[r] = 0.0  # one coil left: the plain unicycle
+        self.max_consecutive_rejects = max_consecutive_rejects
+        self._buffers: dict[int, tuple] = {}  # track_interval's arrays by slot count
         self._recent = np.full((fe.n_robots, 3, 4), np.nan)  # last fixes (t, coil, x, y)
         self.n_slots = 0
         self.n_lost = 0  # slots with no usable fix (radio loss, fit failure, off the grid)

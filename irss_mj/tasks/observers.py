@@ -19,7 +19,7 @@ import dataclasses
 import numpy as np
 
 from irss_mj.sensing import FrontEnd, MagneticPoseSensor, TrackerConfig
-from irss_mj.sensing._kernel import hermite_coils_kernel, observed_motion
+from irss_mj.sensing._kernel import observed_motion
 from irss_mj.sensing.camera import BallCamera, BallCameraConfig
 
 SENSING_MODES = ("physical", "ideal")
@@ -40,9 +40,6 @@ class SensingConfig:
             raise ValueError(f"unknown sensing {self.mode!r}; choose one of "
                              f"{', '.join(SENSING_MODES)}")
 
-
-def _wrap(a: np.ndarray) -> np.ndarray:
-    return (a + np.pi) % (2 * np.pi) - np.pi
 
 
 class Observer:
@@ -107,27 +104,6 @@ class Observer:
             x, self.sensor.tracker.initialized, self.robot_pose, self.robot_velocity)
         self.ball_position, self.ball_velocity = self.camera.observe(
             physics.ball_position() if ball is None else ball)
-
-    # ---- helpers -----------------------------------------------------------------------
-    def _coil_positions(self, times, robot, coil, t0, t1, p0, v0, p1, v1) -> np.ndarray:
-        """True coil centres (N, 3) at the slot times: Hermite-interpolated robot poses."""
-        if hermite_coils_kernel is not None:
-            out = np.empty((len(times), 3))
-            hermite_coils_kernel(times, robot, coil, t0, t1, p0, v0, p1, v1,
-                                 self.coil_offsets, out)
-            return out
-        h = t1 - t0
-        s = ((times - t0) / h)[:, None]
-        s2, s3 = s * s, s * s * s
-        a0, a1 = 2 * s3 - 3 * s2 + 1, -2 * s3 + 3 * s2
-        b0, b1 = s3 - 2 * s2 + s, s3 - s2
-        q0, q1 = p0[robot], p1[robot].copy()
-        q1[:, 2] = q0[:, 2] + _wrap(q1[:, 2] - q0[:, 2])  # unwrap the heading across the step
-        pose = a0 * q0 + a1 * q1 + h * (b0 * v0[robot] + b1 * v1[robot])
-        d = self.coil_offsets[coil]
-        c, sn = np.cos(pose[:, 2]), np.sin(pose[:, 2])
-        return np.stack([pose[:, 0] + c * d[:, 0] - sn * d[:, 1],
-                         pose[:, 1] + sn * d[:, 0] + c * d[:, 1], d[:, 2]], axis=1)
 
     @property
     def counters(self) -> dict:

@@ -435,13 +435,14 @@ class Soccer(base.Task):
         q = d.qpos[lay.pose_qpos]  # (n, 7): x y z qw qx qy qz
         b = d.qpos[lay.ball_qpos:lay.ball_qpos + 3]
         pose = physics.robot_pose()
-        outside = ~f.inside(pose[:, :2], margin_m=-margin) | (np.abs(q[:, 2]) > 0.1)
+        outside = ~f.inside(pose[:, :2], margin_m=-margin) | (
+            np.abs(q[:, 2]) > physics.FAULT_ROBOT_Z_M)
         if outside.any():
             i = int(np.flatnonzero(outside)[0])
             return "left_field", f"{self.names[i]} at {np.round(q[i, :3], 3).tolist()}"
-        if not f.inside(b[:2], margin_m=-margin) or b[2] > 0.2:
+        if not f.inside(b[:2], margin_m=-margin) or b[2] > physics.FAULT_TOP_M:
             return "left_field", f"ball at {np.round(b, 3).tolist()}"
-        tipped = physics.robot_uprightness() < 0.5
+        tipped = physics.robot_uprightness() < 1.0 - 2.0 * physics.FAULT_TILT
         if tipped.any():
             return "tipped", f"{self.names[int(np.flatnonzero(tipped)[0])]} on its side"
         return None
