@@ -53,7 +53,7 @@ def run(args, s: dict):
     summary = {"goal_difference_second_half": {a: float(gd(a).mean()) for a in ARMS},
                "comparisons": comp,
                "config": {**config, "games": s["games"], "arms": list(ARMS)},
-               "seeds": seeds, "timing": sim_human.timing(results, rows)}
+               "seeds": seeds, "timing": sim_human.timing(results, rows, args.out)}
     return rows, summary, figs
 
 

@@ -56,7 +56,7 @@ def run(args, s: dict):
             comp[f"{arm}_minus_ideal"] = stats.difference(a, b).as_dict()
     summary = {"arms": arms, "comparisons": comp,
                "config": {**config, "games": s["games"], "arms": list(ARMS)},
-               "seeds": s["seed_list"], "timing": sim_human.timing(results, rows)}
+               "seeds": s["seed_list"], "timing": sim_human.timing(results, rows, args.out)}
     return rows, summary, figs
 
 

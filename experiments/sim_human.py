@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from irss_mj import figures, stats
+from irss_mj import figures, runs, stats
 from irss_mj.runs import RunSpec, by_run, run_all
 
 NAME = "sim-human"
@@ -119,12 +119,18 @@ def headline(rows, seeds, arms, n_games) -> dict:
     return out
 
 
-def timing(results, rows) -> dict:
+def timing(results, rows, out_dir) -> dict:
+    """Wall time of the games, and of the games whose checkpoints time their physics, the
+    wall time over the time in MuJoCo's step (issue 5's figure: within 1.5 x raw physics)."""
     wall = sum(w for _, _, w in results.values())
     sim = float(sum(r["sim_seconds"] for r in rows))
+    physics = runs.timing(out_dir, list(results))
     return {"wall_seconds_games": wall, "sim_seconds": sim,
             "realtime_factor_per_core": sim / wall if wall else None,
-            "wall_seconds_per_game": wall / max(len(rows), 1)}
+            "wall_seconds_per_game": wall / max(len(rows), 1),
+            "games_with_physics_time": physics["games_with_physics_time"],
+            "physics_seconds_games": physics["physics_seconds"],
+            "wall_over_physics": physics["wall_over_physics"]}
 
 
 def run(args, s: dict):
@@ -137,7 +143,7 @@ def run(args, s: dict):
     figs = plot_panels(rows, seeds, ARMS, args.out, s["games"])
     summary = {**headline(rows, seeds, ARMS, s["games"]),
                "config": {**config, "games": s["games"], "arms": list(ARMS)},
-               "seeds": seeds, "timing": timing(results, rows)}
+               "seeds": seeds, "timing": timing(results, rows, args.out)}
     return rows, summary, figs
 
 

@@ -103,7 +103,7 @@ def run(args, s: dict):
     figures.save(fig, args.out / "state_reduction.png")
     summary = {"variants": table,
                "config": {**config, "games": s["games"], "variants": variants},
-               "seeds": s["seed_list"], "timing": sim_human.timing(results, rows)}
+               "seeds": s["seed_list"], "timing": sim_human.timing(results, rows, args.out)}
     return rows, summary, ["state_reduction.png"]
 
 

@@ -59,7 +59,7 @@ def run(args, s: dict):
     summary = {**head, "by_operator": by_operator,
                "config": {**config, "games": s["games"], "arms": list(sim_human.ARMS),
                           "operator_A": "more skilled", "operator_B": "less skilled"},
-               "seeds": seeds, "timing": sim_human.timing(results, rows)}
+               "seeds": seeds, "timing": sim_human.timing(results, rows, args.out)}
     return rows, summary, figs
 
 

@@ -319,10 +319,16 @@ class FrameRenderer:
     def render(self, data: mujoco.MjData, overlay: Overlay | None = None,
                operator_xy: Sequence[float] | None = None, sensed_pose: np.ndarray | None = None,
                n_ally: int = 0) -> np.ndarray:
-        """The frame of ``data`` (H, W, 3) uint8, bottom row first, with its decorations."""
+        """The frame of ``data`` (H, W, 3) uint8, bottom row first, with its decorations.
+
+        The positions drawn are recomputed from ``data``'s state first (``mj_forward``:
+        after a plain ``mj_step`` they are those of the start of the last substep); that
+        changes nothing of the state or of the steps that follow.
+        """
         if self._context is None:
             raise RuntimeError("render called after close")
         self._gl.make_current()
+        mujoco.mj_forward(self.model, data)
         mujoco.mjv_updateScene(self.model, data, self.option, None, self.camera,
                                mujoco.mjtCatBit.mjCAT_ALL, self.scene)
         if operator_xy is not None:

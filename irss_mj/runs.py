@@ -28,6 +28,7 @@ import hashlib
 import importlib
 import io
 import json
+import math
 import multiprocessing as mp
 import os
 import pickle
@@ -117,7 +118,8 @@ def checkpoint_path(out_dir: str | os.PathLike, key: str) -> Path:
     return Path(out_dir) / "runs" / f"{key}.ckpt"
 
 
-def _load_checkpoint(path: Path, spec: RunSpec) -> tuple[list[dict], Any, list[float]]:
+def _load_checkpoint(path: Path, spec: RunSpec
+                     ) -> tuple[list[dict], Any, list[float], list[float]]:
     with open(path, "rb") as f:
         ck = pickle.load(f)
     if ck.get("version") != CHECKPOINT_VERSION or ck.get("fingerprint") != spec.fingerprint():
@@ -126,7 +128,33 @@ def _load_checkpoint(path: Path, spec: RunSpec) -> tuple[list[dict], Any, list[f
     if len(ck["rows"]) > spec.n_games:
         raise CheckpointMismatch(f"{path}: holds {len(ck['rows'])} games, more than the "
                                  f"{spec.n_games} asked for")
-    return ck["rows"], ck["state"], list(ck.get("wall_s", []))
+    return ck["rows"], ck["state"], list(ck.get("wall_s", [])), _physics_times(ck)
+
+
+def _physics_times(ck: dict) -> list[float]:
+    """A checkpoint's per-game physics seconds, one per timed game (NaN for the games timed
+    before physics time was recorded)."""
+    kept = list(ck.get("physics_s", []))
+    return [math.nan] * (len(ck.get("wall_s", [])) - len(kept)) + kept
+
+
+def timing(out_dir: str | os.PathLike, keys: Sequence[str]) -> dict:
+    """Wall time of the games of runs ``keys`` (from their checkpoints) and the part of it
+    spent in MuJoCo's step (:func:`irss_mj.tasks.soccer.physics_seconds`), with the ratio
+    of the two: the run's cost over raw physics on the same states."""
+    wall = phys = 0.0
+    games = 0
+    for key in keys:
+        path = checkpoint_path(out_dir, key)
+        if not path.exists():
+            continue
+        with open(path, "rb") as f:
+            ck = pickle.load(f)
+        for w, p in zip(ck.get("wall_s", []), _physics_times(ck), strict=True):
+            if math.isfinite(p):
+                wall, phys, games = wall + w, phys + p, games + 1
+    return {"games_with_physics_time": games, "wall_seconds": wall,
+            "physics_seconds": phys, "wall_over_physics": wall / phys if phys else None}
 
 
 def run_one(spec: RunSpec, out_dir: str | os.PathLike, resume: bool = False,
@@ -138,22 +166,26 @@ def run_one(spec: RunSpec, out_dir: str | os.PathLike, resume: bool = False,
     path = checkpoint_path(out_dir, spec.key)
     setup, play = _resolve(spec.setup), _resolve(spec.play)
     if resume and path.exists():
-        rows, state, walls = _load_checkpoint(path, spec)
+        rows, state, walls, physics = _load_checkpoint(path, spec)
         if report:
             report(len(rows))
     else:
-        rows, state, walls = [], setup(spec.config, spec.seed), []
+        rows, state, walls, physics = [], setup(spec.config, spec.seed), [], []
+    from irss_mj.tasks.soccer import physics_seconds
+
     played = 0
     while len(rows) < spec.n_games:
         if stop_after is not None and played >= stop_after:
             raise Interrupted(f"{spec.key}: stopped after {played} games")
         index = len(rows)
-        start = time.perf_counter()
+        start, clock = time.perf_counter(), physics_seconds()
         row = play(state, spec.config, index, game_seed(spec.seed, index))
         walls.append(time.perf_counter() - start)
+        physics.append(physics_seconds() - clock)
         rows.append({**spec.labels, "game": index, **row})
         blob = pickle.dumps({"version": CHECKPOINT_VERSION, "fingerprint": spec.fingerprint(),
-                             "rows": rows, "state": state, "wall_s": walls},
+                             "rows": rows, "state": state, "wall_s": walls,
+                             "physics_s": physics},
                             protocol=pickle.HIGHEST_PROTOCOL)
         write_atomic(path, blob)
         played += 1

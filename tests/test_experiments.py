@@ -174,3 +174,26 @@ def test_case2_attacker_switches_to_blocking(tmp_path):
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["preferred_before_switch"] == "wait_for_pass"
     assert summary["preferred_at_end"] == "blocking"
+
+
+def _play_physics(state, config, index, seed):
+    env = runs.environment("match", sensing="ideal", game_seconds=1.0)
+    env.reset()
+    for _ in range(config["ticks"]):
+        env.step(np.zeros((6, 2)))
+    return {"ticks": config["ticks"]}
+
+
+def test_runner_times_the_physics_inside_each_game_and_keeps_it_across_resume(tmp_path):
+    spec = runs.RunSpec("p", "test_experiments:_setup", "test_experiments:_play_physics",
+                        {"ticks": 20}, 0, 3)
+    with pytest.raises(runs.Interrupted):
+        runs.run_one(spec, tmp_path, stop_after=2)
+    runs.run_one(spec, tmp_path, resume=True)
+    t = runs.timing(tmp_path, ["p", "missing"])
+    assert t["games_with_physics_time"] == 3
+    assert 0 < t["physics_seconds"] < t["wall_seconds"]
+    assert t["wall_over_physics"] == pytest.approx(t["wall_seconds"] / t["physics_seconds"])
+    idle = runs.RunSpec("q", "test_experiments:_setup", "test_experiments:_play", {}, 0, 2)
+    runs.run_one(idle, tmp_path)  # games without physics
+    assert runs.timing(tmp_path, ["q"])["wall_over_physics"] is None

@@ -84,7 +84,10 @@ def test_snapshot_equals_the_numpy_reads_and_fault_test(env):
             if not np.isfinite(q).all() or not np.isfinite(v).all():
                 assert status == tk.STATE_NON_FINITE
                 continue
-            np.testing.assert_array_equal(pose, numpy_pose(q, p.layout.root_qpos))
+            expected = numpy_pose(q, p.layout.root_qpos)
+            np.testing.assert_array_equal(pose[:, :2], expected[:, :2])
+            # libm's atan2 against numpy's (vector code on AVX-512 CPUs): the last bit
+            np.testing.assert_allclose(pose[:, 2], expected[:, 2], rtol=0, atol=1e-15)
             np.testing.assert_array_equal(velocity, v[p.layout.velocity_qvel])
             b, bv = p.layout.ball_qpos, p.layout.ball_qvel
             np.testing.assert_array_equal(ball, np.r_[q[b:b + 2], v[bv:bv + 2]])
@@ -103,10 +106,10 @@ def test_snapshot_compiled_equals_python(env):
     n = len(lay.root_qpos)
     outs = []
     for fn in (tk.snapshot, tk._snapshot):
-        pose, hx, vel, ball = np.empty((n, 3)), np.empty(n), np.empty((n, 3)), np.empty(4)
+        pose, vel, ball = np.empty((n, 3)), np.empty((n, 3)), np.empty(4)
         status = fn(d.qpos, d.qvel, lay.root_qpos, lay.root_qvel, lay.ball_qpos,
-                    lay.ball_qvel, p._state_limits, pose, hx, vel, ball)
-        outs.append((status, pose, hx, vel, ball))
+                    lay.ball_qvel, p._state_limits, pose, vel, ball)
+        outs.append((status, pose, vel, ball))
     assert outs[0][0] == outs[1][0]
     for a, b in zip(outs[0][1:], outs[1][1:], strict=True):
         np.testing.assert_array_equal(a, b)
@@ -281,3 +284,33 @@ def test_opponent_team_view_compiled_equals_numpy():
     list_obs = {k: np.asarray(v).tolist() for k, v in obs.items()}  # plain lists work too
     np.testing.assert_array_equal(ob.team_view(list_obs, "opponent", 3).own_pose,
                                   fast.own_pose)
+
+
+def test_plain_mj_step_plays_the_legacy_steps_game_and_the_clock_counts_it():
+    """The environment steps with plain ``mj_step`` (derived quantities one substep
+    behind); dm_control's legacy step (a trailing ``mj_step1``) gives the same game bit for
+    bit, and :func:`physics_seconds` grows by the time spent stepping."""
+    from irss_mj.tasks.soccer import physics_seconds
+
+    rng = np.random.default_rng(1)
+    commands = rng.uniform(-2.0, 2.0, size=(90, 6, 2))
+    states = []
+    for legacy in (False, True):
+        env = tasks.load("match", random=4, sensing="ideal",
+                         environment_kwargs={"legacy_step": legacy})
+        assert env.physics.legacy_step is legacy
+        env.reset()
+        clock = physics_seconds()
+        for u in commands:
+            ts = env.step(u)
+        assert physics_seconds() > clock
+        p = env.physics
+        states.append((p.data.qpos.copy(), p.data.qvel.copy(), ts.observation["robot_pose"]))
+        if not legacy:  # xpos lags the state until forward() (as the renderer calls it)
+            chassis = p.model.body(f"{p.layout.names[0]}/chassis").id
+            lagging = p.data.xpos[chassis].copy()
+            p.forward()
+            assert not np.array_equal(lagging, p.data.xpos[chassis])
+    for a, b in zip(*states, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert tasks.load("match", random=0).physics.legacy_step is False

@@ -19,14 +19,12 @@ except ImportError:  # pragma: no cover - numba is a dependency; this keeps impo
 STATE_OK, STATE_NON_FINITE, STATE_SUSPECT = 0, 1, 2
 
 
-def _snapshot(qpos, qvel, roots, vroots, ball_q, ball_v, limits, pose, heading_x, velocity,
-              ball):
+def _snapshot(qpos, qvel, roots, vroots, ball_q, ball_v, limits, pose, velocity, ball):
     """Fill ``pose`` (n, 3), ``velocity`` (n, 3: vx, vy, body turn rate) and ``ball``
     (4: x, y, vx, vy) from ``qpos``/``qvel`` (free joints at ``roots``/``vroots``,
-    the ball's at ``ball_q``/``ball_v``) and test the whole state. ``pose`` gets x, y and
-    the numerator of the heading's atan2, ``heading_x`` its denominator: the caller takes
-    numpy's ``arctan2``, which rounds differently from libm's in the last bit, so the
-    games stay identical to those of the numpy pose.
+    the ball's at ``ball_q``/``ball_v``) and test the whole state. The heading is libm's
+    ``atan2`` (numpy's ``arctan2`` may differ from it in the last bit, by CPU: it uses
+    vector code where the CPU has AVX-512).
 
     ``limits``: (x inside a goal, y inside a goal, |y| on the field, |x| on the field,
     highest ball or robot, highest |robot height|, largest qx^2 + qy^2). Returns
@@ -56,8 +54,7 @@ def _snapshot(qpos, qvel, roots, vroots, ball_q, ball_v, limits, pose, heading_x
             status = STATE_SUSPECT
         pose[i, 0] = qpos[a]
         pose[i, 1] = qpos[a + 1]
-        pose[i, 2] = 2.0 * (w * qz + qx * qy)  # the caller takes the heading's atan2
-        heading_x[i] = 1.0 - 2.0 * (qy * qy + qz * qz)
+        pose[i, 2] = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         d = vroots[i]
         velocity[i, 0] = qvel[d]
         velocity[i, 1] = qvel[d + 1]

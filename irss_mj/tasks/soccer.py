@@ -12,6 +12,7 @@ import dataclasses
 import functools
 import logging
 import math
+import time
 
 import mujoco
 import numpy as np
@@ -110,6 +111,15 @@ class _Layout:
                    ctrl, int(ball.qposadr[0]), int(ball.dofadr[0]))
 
 
+_physics_seconds = 0.0
+
+
+def physics_seconds() -> float:
+    """Wall seconds this process has spent in MuJoCo's step inside :meth:`Physics.step`
+    (the raw-physics share of a run: differences of two readings time a stretch)."""
+    return _physics_seconds
+
+
 class Physics(dm_mujoco.Physics):
     """Soccer physics with named accessors (no bare indices outside this class)."""
 
@@ -152,12 +162,9 @@ class Physics(dm_mujoco.Physics):
         lay = self.layout
         n = len(lay.root_qpos)
         pose, velocity, ball = np.empty((n, 3)), np.empty((n, 3)), np.empty(4)
-        heading_x = np.empty(n)
         d = self.data.ptr
         status = _kernel.snapshot(d.qpos, d.qvel, lay.root_qpos, lay.root_qvel, lay.ball_qpos,
-                                  lay.ball_qvel, self._state_limits, pose, heading_x, velocity,
-                                  ball)
-        np.arctan2(pose[:, 2], heading_x, out=pose[:, 2])
+                                  lay.ball_qvel, self._state_limits, pose, velocity, ball)
         return status, pose, velocity, ball
 
     # ---- robots ------------------------------------------------------------------------
@@ -227,14 +234,25 @@ class Physics(dm_mujoco.Physics):
     #: task reads and clears it after the control step.
     fault: str | None = None
 
+    #: MuJoCo's plain ``mj_step``: after :meth:`step` the quantities derived from the
+    #: state (``xpos``, contacts, ...) are those computed at the start of the last
+    #: substep, as with dm_control's ``legacy_step = False``; :meth:`forward` refreshes
+    #: them (the renderer does). dm_control's default (``True``: a trailing ``mj_step1``
+    #: keeps them in sync) gives the same trajectory bit for bit and costs about 4 % more
+    #: in a game, the substep's data going cold between the ``mj_step1`` and the next
+    #: ``mj_step2`` while the task and controllers run.
+    legacy_step = False
+
     def step(self, nstep: int = 1) -> None:
-        """dm_control's step (its legacy step: the state's derived quantities stay in sync
-        with qpos and qvel), but a diverged simulation is flagged instead of raised, so
+        """dm_control's step, but a diverged simulation is flagged instead of raised, so
         the game can restart (MuJoCo has already reset the state when it warns).
 
         The same MuJoCo calls and warning check as ``dm_control.mujoco.Physics.step``,
         without its context manager and wrappers (they cost as much as a physics substep).
+        The time spent is added to :func:`physics_seconds`.
         """
+        global _physics_seconds
+        start = time.perf_counter()
         m, d = self.model.ptr, self.data.ptr
         t_start = d.time
         _kernel.save_warnings(self._warnings, self._warnings_before)
@@ -248,6 +266,7 @@ class Physics(dm_mujoco.Physics):
             else:
                 mujoco.mj_step(m, d, nstep)
             mujoco.mj_step1(m, d)
+        _physics_seconds += time.perf_counter() - start
         if _kernel.new_warnings(self._warnings, self._warnings_before, self._new_warnings):
             names = ", ".join(np.compress(self._new_warnings,
                                           list(mujoco.mjtWarning.__members__)))
@@ -565,9 +584,9 @@ def make_environment(task: Soccer, overrides: dict | None = None,
     n_sub_steps = CONTROL_TIMESTEP_S / physics.timestep()
     if abs(n_sub_steps - round(n_sub_steps)) > 1e-6:
         raise ValueError(f"timestep {physics.timestep()} s does not divide the 60 Hz control step")
+    kwargs = {"legacy_step": Physics.legacy_step, **(environment_kwargs or {})}
     return control.Environment(physics, task, time_limit=task.game_seconds,
-                               n_sub_steps=int(round(n_sub_steps)),
-                               **(environment_kwargs or {}))
+                               n_sub_steps=int(round(n_sub_steps)), **kwargs)
 
 
 def match(game_seconds: float = 120.0, random=None, overrides: dict | None = None,
