@@ -193,6 +193,41 @@ def test_track_interval_equals_schedule_interpolate_and_step(drop_prob, stuck):
         assert fast.n_lost > 0
 
 
+@pytest.mark.parametrize("drop_prob", [0.0, 0.1])
+def test_fused_interval_kernel_equals_its_three_kernels(drop_prob, monkeypatch):
+    """track_interval's one call (fixes, filters, estimate) gives bit for bit what the
+    fix, process and estimate kernels give called one after the other."""
+    from irss_mj.sensing import sensor as sensor_module
+
+    if sk.interval_track_kernel is None:
+        pytest.skip("numba not installed")
+    runs = []
+    for fused in (True, False):
+        if not fused:
+            monkeypatch.setattr(sensor_module, "interval_track_kernel", None)
+        s, _ = sensor_pair(drop_prob)
+        offsets = s.frontend.coil_offsets
+        rng = np.random.default_rng(2)
+        pose = np.c_[rng.uniform(-0.5, 0.5, (3, 2)), rng.uniform(-3, 3, 3)]
+        s.reset(pose, 0.0)
+        velocity = np.zeros((3, 3))
+        out = []
+        for k in range(60):
+            v_new = velocity + rng.normal(0, 0.3, (3, 3))
+            p_new = pose + 0.5 / 60 * (velocity + v_new)
+            if k == 30:
+                p_new[0, :2] += 0.2  # gated, dropped, restarted
+            x = s.track_interval(k / 60, (k + 1) / 60, pose, velocity, p_new, v_new, offsets)
+            out.append(np.r_[x.ravel(), s.states((k + 1) / 60)[1].ravel()])
+            pose, velocity = p_new, v_new
+        runs.append((np.array(out), (s.n_slots, s.n_lost, s.n_restarts),
+                     s.tracker.n_rejected.copy(), s.tracker.version))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    assert runs[0][1] == runs[1][1] and runs[0][1][2] >= 1
+    np.testing.assert_array_equal(runs[0][2], runs[1][2])
+    assert runs[0][3] == runs[1][3]
+
+
 def test_estimate_kernel_equals_the_numpy_predict():
     fast, slow = sensor_pair(0.0)
     if sk.estimate_kernel is None:

@@ -254,6 +254,32 @@ def _interval_fixes(k0, slot_s, n_robots, t0, t1, p0, v0, p1, v1, offsets, noise
     return unusable
 
 
+def _interval_track(k0, slot_s, n_robots, t0, t1, p0, v0, p1, v1, offsets, noise, drop,
+                    drop_prob, stuck, tracked, x0, y0, step, nx, ny, flat, region, times,
+                    robot, coil, fix, cov, ok, x, P, t_robot, trk_offsets, order, cfg, slip,
+                    imp, acc, n_acc, n_rej, n_imp, consec, rate, max_coast, xo, Po):
+    """One physics interval of a sensor in one call: :func:`_interval_fixes`, then, when
+    every fix goes to a running filter, :func:`_process` of them in time order and, when
+    none was gated, :func:`_estimate` of every filter at ``t1`` into ``xo``, ``Po``.
+
+    Returns -1 when some slot gave no usable fix (nothing processed: the caller takes the
+    general path with the fixes made), the number of gated fixes when any was (processed,
+    not estimated: a filter may have become lost), 0 when all is done. The same
+    operations in the same order as the three calls. Compiled only."""
+    unusable = interval_fixes_kernel(
+        k0, slot_s, n_robots, t0, t1, p0, v0, p1, v1, offsets, noise, drop, drop_prob,
+        stuck, tracked, x0, y0, step, nx, ny, flat, region, times, robot, coil, fix, cov, ok)
+    if unusable:
+        return -1
+    gated = process_kernel(x, P, t_robot, times, robot, coil, trk_offsets, fix, cov, order,
+                           cfg, slip, imp, acc, n_acc, n_rej, n_imp, consec, rate)
+    if gated:
+        return gated
+    estimate_kernel(x, P, t_robot, t1, max_coast, cfg[0], cfg[1], cfg[2], slip, cfg[3],
+                    cfg[4], xo, Po)
+    return 0
+
+
 def _observed_motion(x, tracked, pose, velocity, pose_out, velocity_out):
     """Poses (n, 3) and field-frame velocities (vx, vy, turn rate) from filter states
     ``x`` (n, 5); a robot not ``tracked`` (or with a non-finite state) keeps ``pose``,
@@ -290,4 +316,6 @@ surrogate_draw_kernel = (njit(cache=True, nogil=True)(_surrogate_draw) if njit i
                          else None)
 estimate_kernel = njit(cache=True, nogil=True)(_estimate) if njit is not None else None
 interval_fixes_kernel = (njit(cache=True, nogil=True)(_interval_fixes) if njit is not None
+                         else None)
+interval_track_kernel = (njit(cache=True, nogil=True)(_interval_track) if njit is not None
                          else None)

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from ._kernel import hermite_coils, interval_fixes_kernel
+from ._kernel import hermite_coils, interval_fixes_kernel, interval_track_kernel
 from .frontend import Calibration, FrontEnd
 from .reconstruct import LocateResult, locate_batch, pose_from_coils
 from .surrogate import fix_table
@@ -207,11 +207,33 @@ class MagneticPoseSensor:
         if fe.drop_prob > 0:
             self.rng.random(out=drop)
         trk = self.tracker
+        self._cache = None
+        if trk.compiled and interval_track_kernel is not None:
+            # fixes, filters and the estimate at t1 in one call (the same operations as
+            # the branch below)
+            order, acc = trk.order_buffers(n)
+            xo, po = np.empty_like(trk.x), np.empty_like(trk.P)
+            status = interval_track_kernel(
+                k0, fe.slot_s, fe.n_robots, t0, t1, p0, v0, p1, v1, coil_offsets, noise, drop,
+                fe.drop_prob, self._stuck, trk.initialized, *self.table.kernel_args, times, ri,
+                ci, xy, cov, ok, trk.x, trk.P, trk.t, trk.coil_offsets, order, trk._kernel_cfg,
+                trk.slip_scale, trk._impact_diag, acc, trk.n_accepted, trk.n_rejected,
+                trk.n_impacts, trk.consecutive_rejects, trk.reject_rate, trk.cfg.max_coast_s,
+                xo, po)
+            if status < 0:  # lost slots, or a filter (re)starting: the general path
+                self._apply(times, ri, ci, xy, cov, ok, in_order=True)
+                return self._estimate(t1)[0]
+            trk.version += 1
+            self.n_slots += n
+            if status > 0:  # some fixes were gated: a filter may have become lost
+                self._drop_lost_tracks()
+                return self._estimate(t1)[0]
+            self._cache = ((float(t1), trk.version), xo, po)
+            return xo
         unusable = interval_fixes_kernel(
             k0, fe.slot_s, fe.n_robots, t0, t1, p0, v0, p1, v1, coil_offsets, noise, drop,
             fe.drop_prob, self._stuck, trk.initialized, *self.table.kernel_args, times, ri, ci,
             xy, cov, ok)
-        self._cache = None
         if unusable:  # lost slots, or a filter (re)starting: the general path
             self._apply(times, ri, ci, xy, cov, ok, in_order=True)
         else:

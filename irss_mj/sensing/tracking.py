@@ -390,7 +390,7 @@ class BatchTracker:
         self.reject_rate = np.zeros(n)  # exponential average over the last ~10 fixes
         self._gate = self.cfg.gate_chi2
         self._impact_diag = np.diag(self.cfg.impact_covariance()).copy()
-        self._orders: dict[int, np.ndarray] = {}  # np.arange(n) by n, for process_in_order
+        self._orders: dict[int, tuple] = {}  # (arange(n), accept flags) by n: order_buffers
         c = self.cfg  # the process kernel's scalars, in its order
         self._kernel_cfg = np.array([c.q_accel, c.q_alpha, c.q_pos, c.q_lateral, c.q_skid,
                                      self._gate, c.r_floor_m**2, c.reject_inflation,
@@ -522,14 +522,21 @@ class BatchTracker:
         if not (self.compiled and process_kernel is not None):
             return nf - int(self.process(t, i, coil, z, r).sum())
         self.version += 1
-        order = self._orders.get(nf)
-        if order is None:
-            order = self._orders[nf] = np.arange(nf)
+        order, acc = self.order_buffers(nf)
         return process_kernel(
             self.x, self.P, self.t, t, i, coil, self.coil_offsets, z, r, order,
-            self._kernel_cfg, self.slip_scale, self._impact_diag, np.empty(nf, bool),
+            self._kernel_cfg, self.slip_scale, self._impact_diag, acc,
             self.n_accepted, self.n_rejected, self.n_impacts, self.consecutive_rejects,
             self.reject_rate)
+
+    def order_buffers(self, nf: int) -> tuple[np.ndarray, np.ndarray]:
+        """The process kernel's in-order index ``arange(nf)`` and a scratch array of ``nf``
+        accept flags, kept per ``nf`` (the kernel writes the flags; nobody reads them
+        after the call)."""
+        b = self._orders.get(nf)
+        if b is None:
+            b = self._orders[nf] = (np.arange(nf), np.empty(nf, bool))
+        return b
 
     def _predict_all(self, dt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """States and covariances of all n robots predicted over ``dt`` (n,) (no commit).
