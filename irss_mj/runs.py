@@ -22,6 +22,7 @@ name); the environments a process needs are built once per process and cached
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import csv
 import dataclasses
 import hashlib
@@ -33,7 +34,9 @@ import multiprocessing as mp
 import os
 import pickle
 import platform
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -53,6 +56,10 @@ class CheckpointMismatch(ValueError):
 
 class Interrupted(RuntimeError):
     """Raised by a run stopped on purpose (``stop_after``), as a kill would stop it."""
+
+
+class Terminated(Interrupted):
+    """The run was sent SIGTERM (its workers are stopped; the checkpoints hold)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -194,11 +201,59 @@ def run_one(spec: RunSpec, out_dir: str | os.PathLike, resume: bool = False,
     return rows, state, float(sum(walls))
 
 
+def _run_pool(specs, out_dir, resume, workers, stop_after, bar, results) -> None:
+    ctx = mp.get_context("spawn")
+    with ctx.Manager() as manager, cf.ProcessPoolExecutor(workers, mp_context=ctx) as ex:
+        queue = manager.Queue()
+        futures = {ex.submit(_worker, s, str(out_dir), resume, stop_after, queue): s.key
+                   for s in specs}
+        pending = set(futures)
+        try:
+            while pending:
+                done, pending = cf.wait(pending, timeout=0.5)
+                while not queue.empty():
+                    bar.update(queue.get())
+                for f in done:
+                    results[futures[f]] = f.result()
+        except (Terminated, KeyboardInterrupt):  # a failed run lets the others finish
+            _stop_workers(ex)
+            raise
+        while not queue.empty():
+            bar.update(queue.get())
+
+
 def _worker(spec: RunSpec, out_dir: str, resume: bool, stop_after: int | None, queue):
     def report(n: int) -> None:
         queue.put(n)
     rows, state, wall = run_one(spec, out_dir, resume, stop_after, report)
     return rows, state, wall
+
+
+@contextlib.contextmanager
+def _terminate_as_interrupt():
+    """SIGTERM (``kill``, a batch system's time limit) raises :class:`Interrupted` here
+    instead of ending the process on the spot, so the workers are stopped too."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise Terminated("terminated (SIGTERM); the games played so far are checkpointed: "
+                          "run again with --resume")
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _stop_workers(ex: cf.ProcessPoolExecutor) -> None:
+    """End the pool's worker processes now: a worker left running would play on, unseen,
+    through its whole run and into the checkpoints a resumed run is writing."""
+    ex.shutdown(wait=False, cancel_futures=True)
+    for proc in list((getattr(ex, "_processes", None) or {}).values()):
+        proc.terminate()
 
 
 def run_all(specs: Sequence[RunSpec], out_dir: str | os.PathLike, resume: bool = False,
@@ -217,24 +272,12 @@ def run_all(specs: Sequence[RunSpec], out_dir: str | os.PathLike, resume: bool =
                disable=not progress, file=sys.stderr)
     results: dict[str, tuple] = {}
     try:
-        if workers == 1:
-            for s in specs:
-                results[s.key] = run_one(s, out_dir, resume, stop_after, bar.update)
-        else:
-            ctx = mp.get_context("spawn")
-            with ctx.Manager() as manager, cf.ProcessPoolExecutor(workers, mp_context=ctx) as ex:
-                queue = manager.Queue()
-                futures = {ex.submit(_worker, s, str(out_dir), resume, stop_after, queue): s.key
-                           for s in specs}
-                pending = set(futures)
-                while pending:
-                    done, pending = cf.wait(pending, timeout=0.5)
-                    while not queue.empty():
-                        bar.update(queue.get())
-                    for f in done:
-                        results[futures[f]] = f.result()
-                while not queue.empty():
-                    bar.update(queue.get())
+        with _terminate_as_interrupt():
+            if workers == 1:
+                for s in specs:
+                    results[s.key] = run_one(s, out_dir, resume, stop_after, bar.update)
+            else:
+                _run_pool(specs, out_dir, resume, workers, stop_after, bar, results)
     finally:
         bar.close()
     return {k: results[k] for k in keys}

@@ -41,6 +41,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
+from irss_mj import runs
 from irss_mj.io import write_atomic, write_json
 
 BACKENDS = ("local", "ray")
@@ -212,10 +213,14 @@ def _map_local(fn: Callable, jobs: list, workers: int, inline: bool) -> Iterable
         for job in jobs:
             yield fn(*job)
         return
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with runs._terminate_as_interrupt(), ProcessPoolExecutor(max_workers=workers) as pool:
         futures = [pool.submit(fn, *job) for job in jobs]
-        for f in as_completed(futures):
-            yield f.result()
+        try:
+            for f in as_completed(futures):
+                yield f.result()
+        except (runs.Terminated, KeyboardInterrupt, GeneratorExit):
+            runs._stop_workers(pool)  # nothing is left playing on unseen
+            raise
 
 
 def _map_ray(fn: Callable, jobs: list, address: str | None) -> Iterable[dict]:

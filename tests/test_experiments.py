@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
+import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -197,3 +200,74 @@ def test_runner_times_the_physics_inside_each_game_and_keeps_it_across_resume(tm
     idle = runs.RunSpec("q", "test_experiments:_setup", "test_experiments:_play", {}, 0, 2)
     runs.run_one(idle, tmp_path)  # games without physics
     assert runs.timing(tmp_path, ["q"])["wall_over_physics"] is None
+
+
+def _play_slowly(state, config, index, seed):
+    time.sleep(0.05)
+    return {"index": index}
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads /proc")
+def test_sigterm_stops_the_worker_processes_and_keeps_the_checkpoints(tmp_path):
+    """A run sent SIGTERM exits 3 with one line, leaves no worker playing on (a worker
+    left running would write into the checkpoints of a resumed run) and the games played
+    stay checkpointed."""
+    script = textwrap.dedent(f"""
+        import sys
+        from irss_mj import runs
+        from irss_mj.runs import Terminated
+        specs = [runs.RunSpec(k, "test_experiments:_setup", "test_experiments:_play_slowly",
+                              {{}}, 0, 100000) for k in ("a", "b")]
+        try:
+            runs.run_all(specs, {str(tmp_path)!r}, workers=2, progress=False)
+        except Terminated as e:
+            print(e, file=sys.stderr)
+            sys.exit(3)
+    """)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parent),
+                                                        os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.Popen([sys.executable, "-c", script], env=env, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not all(
+                runs.checkpoint_path(tmp_path, k).exists() for k in ("a", "b")):
+            time.sleep(0.2)
+        workers = [c for c in _children(proc.pid) if _alive(c)]
+        assert len(workers) >= 2  # the pool's two workers (and the resource tracker)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == 3
+    assert "SIGTERM" in err and "--resume" in err
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.1)
+    assert not any(_alive(w) for w in workers)
+    for k in ("a", "b"):  # what was played is there, whole
+        rows, _, walls, _ = runs._load_checkpoint(runs.checkpoint_path(tmp_path, k),
+                                                 runs.RunSpec(k, "test_experiments:_setup",
+                                                              "test_experiments:_play_slowly",
+                                                              {}, 0, 100000))
+        assert len(rows) == len(walls) >= 1
