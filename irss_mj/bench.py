@@ -10,9 +10,12 @@ alike and the ratios hold even when absolute rates drift:
   ball camera), a learning team (simulated operator + Q-learning attacker and defender)
   against the pre-programmed opponent.
 
-Inside the full match the sensing (slot schedule, coil positions, fixes), the tracking
-(the filters' updates and estimates) and the six controllers are timed separately and
-reported per simulated second.
+Inside the full match the sensor's whole interval and the six controllers are timed and
+reported per simulated second. The sensor makes an interval's fixes (slot schedule, coil
+positions, surrogate fixes), updates its filters and estimates them in one compiled call;
+its time is split into sensing (fixes) and tracking (filters) in the proportions of a
+replay of recorded intervals through the sensor's path of separate calls, where the
+filters' part is timed on its own (:func:`tracking_share`).
 """
 
 from __future__ import annotations
@@ -89,20 +92,15 @@ class FullMatch:
         self.action = np.zeros((task.n_robots, 2))
         self.wall = 0.0
         self.steps = 0
-        self.fixes, self.tracking, self.controllers = [0.0], [0.0], [0.0]
+        self.fixes, self.controllers = [0.0], [0.0]  # sensor interval, both teams
 
     def run(self, steps: int) -> None:
         from irss_mj.agents import team_view
 
         env, ally, opponent, n_ally = self.env, self.ally, self.opponent, self.n_ally
         sensor = env.task.observer.sensor
-        # the sensor's whole interval (slots, coil fixes, filters) into ``fixes``, the
-        # filters' part of it also into ``tracking`` (subtracted from ``fixes`` below)
-        trk = sensor.tracker
-        with _timed(sensor, "track_interval", self.fixes), \
-                _timed(trk, "process", self.tracking), \
-                _timed(trk, "process_in_order", self.tracking), \
-                _timed(trk, "estimate", self.tracking):
+        # the sensor's whole interval (slots, coil fixes, filters, estimate) into ``fixes``
+        with _timed(sensor, "track_interval", self.fixes):
             start = time.perf_counter()
             ts, action = self.ts, self.action
             ally_view = team_view(ts.observation, "ally", n_ally)
@@ -122,6 +120,53 @@ class FullMatch:
             self.ts = ts
             self.wall += time.perf_counter() - start
             self.steps += steps
+
+
+def record_intervals(env, ally, opponent, seed: int, steps: int) -> list[tuple]:
+    """The arguments of ``steps`` calls of the sensor's ``track_interval`` in a full match
+    (copies), for :func:`tracking_share`."""
+    sensor = env.task.observer.sensor
+    calls: list[tuple] = []
+    original = sensor.track_interval
+
+    def recording(*args):
+        calls.append(tuple(np.array(a, copy=True) if isinstance(a, np.ndarray) else a
+                           for a in args))
+        return original(*args)
+
+    sensor.track_interval = recording
+    try:
+        FullMatch(env, ally, opponent, seed).run(steps)
+    finally:
+        del sensor.track_interval
+    return calls
+
+
+def tracking_share(sensor, calls: list[tuple], repeats: int = 3) -> float:
+    """The filters' share of the sensor's interval time: ``calls`` replayed through its
+    path of separate calls (fixes kernel, then the filters' ``process_in_order`` and
+    ``estimate``, each timed), the median of ``repeats`` replays. The replay runs on after
+    the game (earlier times than the filters' are held at their times), so the sensor's
+    state is not the game's afterwards."""
+    from irss_mj.sensing import sensor as sensor_module
+
+    trk = sensor.tracker
+    shares = []
+    fused = sensor_module.interval_track_kernel
+    sensor_module.interval_track_kernel = None
+    try:
+        for _ in range(repeats):
+            whole, filters = [0.0], [0.0]
+            with _timed(sensor, "track_interval", whole), \
+                    _timed(trk, "process", filters), \
+                    _timed(trk, "process_in_order", filters), \
+                    _timed(trk, "estimate", filters):
+                for args in calls:
+                    sensor.track_interval(*args)
+            shares.append(filters[0] / whole[0] if whole[0] > 0 else 0.0)
+    finally:
+        sensor_module.interval_track_kernel = fused
+    return statistics.median(shares)
 
 
 def render_fps(model, frames: int = 30, width: int = 640, height: int = 480) -> float | None:
@@ -174,7 +219,7 @@ class BenchResult:
             f"    raw physics      {self.physics_ms_per_sim_s:7.1f} ms",
             f"    sensing (fixes)  {self.sensing_ms_per_sim_s:7.1f} ms  "
             f"({self.sensing_ms_per_sim_s / self.physics_ms_per_sim_s:.0%} of physics)",
-            f"    tracking         {self.tracking_ms_per_sim_s:7.1f} ms  "
+            f"    tracking filters {self.tracking_ms_per_sim_s:7.1f} ms  "
             f"({self.tracking_ms_per_sim_s / self.physics_ms_per_sim_s:.0%})",
             f"    6 controllers    {self.controllers_ms_per_sim_s:7.1f} ms  "
             f"({self.controllers_ms_per_sim_s / self.physics_ms_per_sim_s:.0%})",
@@ -226,9 +271,12 @@ def run(rounds: int = 5, seconds: float = 2.0, render: bool = True, seed: int = 
         raw.append(steps * n_sub / t_raw)
         env.append(steps * n_sub / t_env)
         whole.append(steps * n_sub / loop.wall)
-        parts.append({"fixes_s": loop.fixes[0] - loop.tracking[0], "tracking_s": loop.tracking[0],
-                      "controllers_s": loop.controllers[0]})
+        parts.append({"sensor_s": loop.fixes[0], "controllers_s": loop.controllers[0]})
     sim_s = steps * ideal.control_timestep()
+    share = tracking_share(full.task.observer.sensor,
+                           record_intervals(full, ally, opponent, seed, steps=120))
+    for p in parts:
+        p["fixes_s"], p["tracking_s"] = (1 - share) * p["sensor_s"], share * p["sensor_s"]
 
     def per_sim_s(key: str) -> float:
         return 1e3 * statistics.median(p[key] for p in parts) / sim_s
