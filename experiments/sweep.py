@@ -18,6 +18,7 @@ HELP = "a grid of settings x seeds, locally or on a Ray cluster (resumable)"
 
 def main(argv: list[str] | None = None) -> int:
     from experiments._common import OneLineParser
+    from irss_mj.runs import Terminated, terminate_as_interrupt
     from irss_mj.sweep import BACKENDS, SweepConfig, SweepConfigError, run_sweep
 
     p = OneLineParser(prog="python -m experiments sweep", description=HELP)
@@ -34,11 +35,15 @@ def main(argv: list[str] | None = None) -> int:
     try:
         config = SweepConfig.load(args.config)
         out = args.out or Path("outputs/sweeps") / args.config.stem
-        result = run_sweep(config, out, backend=args.backend, workers=args.workers,
-                           address=args.address, progress=not args.no_progress)
+        with terminate_as_interrupt("finished runs are kept: run the sweep again to go on"):
+            result = run_sweep(config, out, backend=args.backend, workers=args.workers,
+                               address=args.address, progress=not args.no_progress)
     except SweepConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except Terminated as e:
+        print(f"interrupted: {e}", file=sys.stderr)
+        return 3
     print(f"sweep: {result.done} runs done ({result.skipped} from before), "
           f"{len(result.failures)} failed, {len(result.rows)} rows in {out / 'results.csv'}")
     for f in result.failures:

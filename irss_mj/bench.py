@@ -80,7 +80,7 @@ def env_rate(env, actions: np.ndarray, n_sub: int) -> float:
 
 class FullMatch:
     """The full match as a resumable loop: ``run(steps)`` plays on and accumulates the
-    wall seconds of the whole and of its parts (fixes, tracking, controllers)."""
+    wall seconds of the whole and of its parts (the sensor's intervals, the controllers)."""
 
     def __init__(self, env, ally, opponent, seed: int) -> None:
         self.env, self.ally, self.opponent = env, ally, opponent
@@ -145,9 +145,9 @@ def record_intervals(env, ally, opponent, seed: int, steps: int) -> list[tuple]:
 def tracking_share(sensor, calls: list[tuple], repeats: int = 3) -> float:
     """The filters' share of the sensor's interval time: ``calls`` replayed through its
     path of separate calls (fixes kernel, then the filters' ``process_in_order`` and
-    ``estimate``, each timed), the median of ``repeats`` replays. The replay runs on after
-    the game (earlier times than the filters' are held at their times), so the sensor's
-    state is not the game's afterwards."""
+    ``estimate``, each timed), the median of ``repeats`` replays, each from the filters
+    reset to the first interval's true poses (the sensor's state is not the game's
+    afterwards)."""
     from irss_mj.sensing import sensor as sensor_module
 
     trk = sensor.tracker
@@ -161,6 +161,8 @@ def tracking_share(sensor, calls: list[tuple], repeats: int = 3) -> float:
                     _timed(trk, "process", filters), \
                     _timed(trk, "process_in_order", filters), \
                     _timed(trk, "estimate", filters):
+                t0, _, p0 = calls[0][:3]
+                sensor.reset(p0, t0)
                 for args in calls:
                     sensor.track_interval(*args)
             shares.append(filters[0] / whole[0] if whole[0] > 0 else 0.0)

@@ -203,23 +203,26 @@ def run_one(spec: RunSpec, out_dir: str | os.PathLike, resume: bool = False,
 
 def _run_pool(specs, out_dir, resume, workers, stop_after, bar, results) -> None:
     ctx = mp.get_context("spawn")
-    with ctx.Manager() as manager, cf.ProcessPoolExecutor(workers, mp_context=ctx) as ex:
-        queue = manager.Queue()
-        futures = {ex.submit(_worker, s, str(out_dir), resume, stop_after, queue): s.key
-                   for s in specs}
-        pending = set(futures)
+    with ctx.Manager() as manager:
+        ex = cf.ProcessPoolExecutor(workers, mp_context=ctx)
         try:
+            queue = manager.Queue()
+            futures = {ex.submit(_worker, s, str(out_dir), resume, stop_after, queue): s.key
+                       for s in specs}
+            pending = set(futures)
             while pending:
                 done, pending = cf.wait(pending, timeout=0.5)
                 while not queue.empty():
                     bar.update(queue.get())
                 for f in done:
                     results[futures[f]] = f.result()
-        except (Terminated, KeyboardInterrupt):  # a failed run lets the others finish
-            _stop_workers(ex)
+            while not queue.empty():
+                bar.update(queue.get())
+        except (Terminated, KeyboardInterrupt):
+            stop_workers(ex)
             raise
-        while not queue.empty():
-            bar.update(queue.get())
+        finally:
+            ex.shutdown(wait=True)  # a failed run lets the others finish
 
 
 def _worker(spec: RunSpec, out_dir: str, resume: bool, stop_after: int | None, queue):
@@ -230,30 +233,40 @@ def _worker(spec: RunSpec, out_dir: str, resume: bool, stop_after: int | None, q
 
 
 @contextlib.contextmanager
-def _terminate_as_interrupt():
-    """SIGTERM (``kill``, a batch system's time limit) raises :class:`Interrupted` here
-    instead of ending the process on the spot, so the workers are stopped too."""
+def terminate_as_interrupt(message: str = "the games played so far are checkpointed: run "
+                                          "again with --resume"):
+    """SIGTERM (``kill``, a batch system's time limit) raises :class:`Terminated` here
+    instead of ending the process on the spot, so that worker processes can be stopped
+    too (:func:`stop_workers`). Only in the main thread (elsewhere a no-op)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
     def handler(signum, frame):
-        raise Terminated("terminated (SIGTERM); the games played so far are checkpointed: "
-                          "run again with --resume")
+        raise Terminated(f"terminated (SIGTERM); {message}")
 
     previous = signal.signal(signal.SIGTERM, handler)
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
 
 
-def _stop_workers(ex: cf.ProcessPoolExecutor) -> None:
-    """End the pool's worker processes now: a worker left running would play on, unseen,
-    through its whole run and into the checkpoints a resumed run is writing."""
+def stop_workers(ex: cf.ProcessPoolExecutor, timeout_s: float = 30.0) -> None:
+    """End a pool's worker processes now (SIGTERM, then SIGKILL after ``timeout_s``): a
+    worker left running plays on, unseen, through its whole run and into the checkpoints
+    that a resumed run is writing. Further SIGTERMs are ignored meanwhile."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # terminate_as_interrupt restores it
+    procs = list((getattr(ex, "_processes", None) or {}).values())  # shutdown() drops them
     ex.shutdown(wait=False, cancel_futures=True)
-    for proc in list((getattr(ex, "_processes", None) or {}).values()):
+    for proc in procs:
         proc.terminate()
+    deadline = time.monotonic() + timeout_s
+    for proc in procs:
+        proc.join(max(deadline - time.monotonic(), 0.0))
+        if proc.is_alive():
+            proc.kill()
 
 
 def run_all(specs: Sequence[RunSpec], out_dir: str | os.PathLike, resume: bool = False,
@@ -272,7 +285,7 @@ def run_all(specs: Sequence[RunSpec], out_dir: str | os.PathLike, resume: bool =
                disable=not progress, file=sys.stderr)
     results: dict[str, tuple] = {}
     try:
-        with _terminate_as_interrupt():
+        with terminate_as_interrupt():
             if workers == 1:
                 for s in specs:
                     results[s.key] = run_one(s, out_dir, resume, stop_after, bar.update)

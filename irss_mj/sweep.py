@@ -32,6 +32,7 @@ import hashlib
 import itertools
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -169,9 +170,18 @@ def run_experiment_cli(name: str, point: dict, settings: dict, seed: int, games:
             cmd.append(flag)
         elif value is not False:
             cmd += [flag, str(value)]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        _, err = proc.communicate()
+    except BaseException:  # stopped: the experiment stops its own workers, keeps its games
+        proc.terminate()
+        try:
+            proc.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        raise
     if proc.returncode != 0:
-        last = (proc.stderr.strip().splitlines() or ["(no message)"])[-1]
+        last = (err.strip().splitlines() or ["(no message)"])[-1]
         raise RuntimeError(f"experiment {name} exited {proc.returncode}: {last}")
     return read_csv(out_dir / "results.csv")
 
@@ -213,14 +223,28 @@ def _map_local(fn: Callable, jobs: list, workers: int, inline: bool) -> Iterable
         for job in jobs:
             yield fn(*job)
         return
-    with runs._terminate_as_interrupt(), ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(fn, *job) for job in jobs]
+    with runs.terminate_as_interrupt("finished runs are kept: run the sweep again to go on"):
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=_exit_on_sigterm)
         try:
+            futures = [pool.submit(fn, *job) for job in jobs]
             for f in as_completed(futures):
                 yield f.result()
         except (runs.Terminated, KeyboardInterrupt, GeneratorExit):
-            runs._stop_workers(pool)  # nothing is left playing on unseen
+            runs.stop_workers(pool)  # nothing is left playing on unseen
             raise
+        finally:
+            pool.shutdown(wait=True)
+
+
+def _exit_on_sigterm() -> None:
+    """A sweep worker ends on SIGTERM by SystemExit, which no run's error handling takes
+    for a failed run, and which stops the experiment it is running (see
+    :func:`run_experiment_cli`)."""
+    signal.signal(signal.SIGTERM, _raise_exit)
+
+
+def _raise_exit(signum, frame):
+    raise SystemExit(128 + signum)
 
 
 def _map_ray(fn: Callable, jobs: list, address: str | None) -> Iterable[dict]:

@@ -203,7 +203,9 @@ def test_runner_times_the_physics_inside_each_game_and_keeps_it_across_resume(tm
 
 
 def _play_slowly(state, config, index, seed):
-    time.sleep(0.05)
+    # once the marker exists every game lasts a minute: a worker not stopped outright is
+    # still in it when the test looks
+    time.sleep(60.0 if Path(config["marker"]).exists() else 0.05)
     return {"index": index}
 
 
@@ -232,12 +234,14 @@ def test_sigterm_stops_the_worker_processes_and_keeps_the_checkpoints(tmp_path):
     """A run sent SIGTERM exits 3 with one line, leaves no worker playing on (a worker
     left running would write into the checkpoints of a resumed run) and the games played
     stay checkpointed."""
+    marker = tmp_path / "slow"
+    config = {"marker": str(marker)}
     script = textwrap.dedent(f"""
         import sys
         from irss_mj import runs
         from irss_mj.runs import Terminated
         specs = [runs.RunSpec(k, "test_experiments:_setup", "test_experiments:_play_slowly",
-                              {{}}, 0, 100000) for k in ("a", "b")]
+                              {config!r}, 0, 100000) for k in ("a", "b")]
         try:
             runs.run_all(specs, {str(tmp_path)!r}, workers=2, progress=False)
         except Terminated as e:
@@ -255,8 +259,10 @@ def test_sigterm_stops_the_worker_processes_and_keeps_the_checkpoints(tmp_path):
             time.sleep(0.2)
         workers = [c for c in _children(proc.pid) if _alive(c)]
         assert len(workers) >= 2  # the pool's two workers (and the resource tracker)
+        marker.touch()
+        time.sleep(0.5)  # both workers are in a minute-long game now
         proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=30)
+        _, err = proc.communicate(timeout=30)  # not waiting for the games to end
     finally:
         proc.kill()
     assert proc.returncode == 3
@@ -269,5 +275,5 @@ def test_sigterm_stops_the_worker_processes_and_keeps_the_checkpoints(tmp_path):
         rows, _, walls, _ = runs._load_checkpoint(runs.checkpoint_path(tmp_path, k),
                                                  runs.RunSpec(k, "test_experiments:_setup",
                                                               "test_experiments:_play_slowly",
-                                                              {}, 0, 100000))
+                                                              config, 0, 100000))
         assert len(rows) == len(walls) >= 1

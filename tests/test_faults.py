@@ -49,3 +49,25 @@ def test_repeated_faults_are_each_recovered():
         steps += 1
     assert env.task.stats.incidents["physics_error"] == 3
     assert steps == 180
+
+
+def test_a_state_that_diverged_in_the_last_substep_is_caught_in_the_same_control_step():
+    """Plain mj_step checks the state at the start of a step, so a blow-up in the control
+    step's last substep is still there after it: the task's own check (MuJoCo's bound,
+    mjMAXVAL) flags it as a physics error at once and the recovery resets the state."""
+    import mujoco
+
+    env = tasks.load("match", random=0, game_seconds=2.0)
+    env.reset()
+    for _ in range(10):
+        env.step(np.full((6, 2), 0.5))
+    p = env.physics
+    wheel = p.model.joint(f"{p.layout.names[1]}/wheel_left").dofadr[0]
+    p.data.qvel[wheel] = 5 * mujoco.mjMAXVAL  # finite, so only the bound catches it
+    env.task.after_step(p)
+    assert env.task.stats.incidents["physics_error"] == 1
+    assert "beyond" in env.task.stats.incident_log[0][2]
+    assert np.abs(p.data.qvel).max() < 1e3  # reset, then a kickoff
+    ts = env.step(np.full((6, 2), 0.5))
+    assert np.isfinite(ts.observation["robot_pose"]).all()
+    assert sum(env.task.stats.incidents.values()) == 1

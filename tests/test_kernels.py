@@ -8,6 +8,7 @@ what it stands for (the quaternion heading, the fault test, the sensor's general
 import dataclasses
 import logging
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -28,6 +29,8 @@ def numpy_state_ok(physics) -> bool:
     """The per-step fault test as numpy expressions (the form the kernel replaced)."""
     d, lay, f, m = physics.data.ptr, physics.layout, physics.field, 0.05
     if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+        return False
+    if max(np.abs(d.qpos).max(), np.abs(d.qvel).max()) > mujoco.mjMAXVAL:
         return False
     xy = np.abs(d.qpos[lay.planar_qpos])
     ax, ay = xy[:, 0], xy[:, 1]
@@ -66,6 +69,8 @@ def perturbed_states(physics, rng, n=200):
             q[a + 3:a + 7] = quat / np.linalg.norm(quat)
         elif kind == 3 and k % 3 == 0:
             (q if k % 2 else v)[rng.integers(len(q if k % 2 else v))] = np.nan
+        elif kind == 4 and k % 3 == 0:  # blown up but finite: beyond MuJoCo's mjMAXVAL
+            v[rng.integers(len(v))] = rng.choice([-1, 1]) * 10 ** rng.uniform(9.5, 12)
         yield q, v
 
 
@@ -81,8 +86,10 @@ def test_snapshot_equals_the_numpy_reads_and_fault_test(env):
             statuses.add(status)
             ok = numpy_state_ok(p)
             assert (status == tk.STATE_OK) == ok
-            if not np.isfinite(q).all() or not np.isfinite(v).all():
-                assert status == tk.STATE_NON_FINITE
+            bad = max(np.abs(q).max(), np.abs(v).max()) > mujoco.mjMAXVAL
+            if not np.isfinite(q).all() or not np.isfinite(v).all() or bad:
+                assert status == tk.STATE_BAD
+                assert env.task.check_faults(p, status)[0] == "physics_error"
                 continue
             expected = numpy_pose(q, p.layout.root_qpos)
             np.testing.assert_array_equal(pose[:, :2], expected[:, :2])
@@ -95,7 +102,7 @@ def test_snapshot_equals_the_numpy_reads_and_fault_test(env):
                 assert env.task.check_faults(p, status) is not None
     finally:
         p.data.qpos[:], p.data.qvel[:] = saved_q, saved_v
-    assert statuses == {tk.STATE_OK, tk.STATE_NON_FINITE, tk.STATE_SUSPECT}
+    assert statuses == {tk.STATE_OK, tk.STATE_BAD, tk.STATE_SUSPECT}
 
 
 def test_snapshot_compiled_equals_python(env):

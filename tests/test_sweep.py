@@ -1,6 +1,12 @@
 """Sweeps: grid expansion, gathering, failure isolation, resume, both backends."""
 
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -78,3 +84,35 @@ def test_ray_backend_on_a_local_ray(tmp_path):
 def test_unknown_backend(tmp_path):
     with pytest.raises(SweepConfigError, match="unknown backend"):
         run_sweep(SweepConfig.from_mapping(BASE), tmp_path, backend="slurm", progress=False)
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads /proc")
+def test_sigterm_ends_a_local_sweep_and_its_workers(tmp_path):
+    from test_experiments import _alive, _children
+
+    cfg = {**BASE, "grid": {"ally": ["scripted"]}, "games": 1,
+           "settings": {**BASE["settings"], "game_seconds": 3600.0}}
+    path = tmp_path / "long.json"
+    path.write_text(json.dumps(cfg))
+    proc = subprocess.Popen([sys.executable, "-m", "experiments", "sweep", str(path),
+                             "--out", str(tmp_path / "out"), "--workers", "2", "--no-progress"],
+                            cwd=Path(__file__).resolve().parents[1], stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        deadline = time.monotonic() + 60
+        workers: list[int] = []
+        while time.monotonic() < deadline and len(workers) < 2:
+            time.sleep(0.5)
+            workers = [c for c in _children(proc.pid) if _alive(c)]
+        assert len(workers) == 2
+        time.sleep(3.0)  # both are playing their hour-long game
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 3, err
+    assert "SIGTERM" in err and "sweep again" in err
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.1)
+    assert not any(_alive(w) for w in workers)

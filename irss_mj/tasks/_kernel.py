@@ -16,7 +16,9 @@ except ImportError:  # pragma: no cover - numba is a dependency; this keeps impo
     njit = None
 
 #: Codes returned by :func:`snapshot`.
-STATE_OK, STATE_NON_FINITE, STATE_SUSPECT = 0, 1, 2
+#: STATE_BAD: a qpos or qvel entry non-finite or beyond ``limits[7]`` (MuJoCo's mjMAXVAL,
+#: the bound of its own position and velocity checks).
+STATE_OK, STATE_BAD, STATE_SUSPECT = 0, 1, 2
 
 
 def _snapshot(qpos, qvel, roots, vroots, ball_q, ball_v, limits, pose, velocity, ball):
@@ -27,16 +29,19 @@ def _snapshot(qpos, qvel, roots, vroots, ball_q, ball_v, limits, pose, velocity,
     vector code where the CPU has AVX-512).
 
     ``limits``: (x inside a goal, y inside a goal, |y| on the field, |x| on the field,
-    highest ball or robot, highest |robot height|, largest qx^2 + qy^2). Returns
-    STATE_NON_FINITE when any qpos or qvel is not finite, STATE_SUSPECT when a robot or
-    the ball is beyond a limit (the caller then names the fault), STATE_OK otherwise.
+    highest ball or robot, highest |robot height|, largest qx^2 + qy^2, largest |qpos| or
+    |qvel|). Returns STATE_BAD when any qpos or qvel is not finite or beyond the last,
+    STATE_SUSPECT when a robot or the ball is beyond a limit (the caller then names the
+    fault), STATE_OK otherwise.
     """
-    total = 0.0
+    total, largest, bound = 0.0, 0.0, limits[7]
     for k in range(qpos.shape[0]):
         total += qpos[k]
+        largest = max(largest, abs(qpos[k]))
     for k in range(qvel.shape[0]):
         total += qvel[k]
-    status = STATE_OK if math.isfinite(total) else STATE_NON_FINITE
+        largest = max(largest, abs(qvel[k]))
+    status = STATE_OK if math.isfinite(total) and largest <= bound else STATE_BAD
     x_goal, y_goal, y_field, x_field, z_top, z_robot, tilt_max = (
         limits[0], limits[1], limits[2], limits[3], limits[4], limits[5], limits[6])
     n = roots.shape[0]

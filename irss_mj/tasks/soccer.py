@@ -153,7 +153,7 @@ class Physics(dm_mujoco.Physics):
         f, m = self.field, self.FAULT_MARGIN_M
         return np.array([f.half_length + f.goal_depth_m + m, f.half_goal_width + m,
                          f.half_width + m, f.half_length + m, self.FAULT_TOP_M,
-                         self.FAULT_ROBOT_Z_M, self.FAULT_TILT])
+                         self.FAULT_ROBOT_Z_M, self.FAULT_TILT, mujoco.mjMAXVAL])
 
     def snapshot(self) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
         """``(status, pose, velocity, ball)`` in one compiled read of the state: robot
@@ -447,8 +447,12 @@ class Soccer(base.Task):
             status = physics.snapshot()[0]
         if status == _kernel.STATE_OK:
             return None
-        if status == _kernel.STATE_NON_FINITE:
-            return "non_finite", "non-finite qpos or qvel"
+        if status == _kernel.STATE_BAD:
+            # What MuJoCo's own check at the start of the next step would flag (and what
+            # dm_control's legacy step, checking after the step, reported as a physics
+            # error): a state that diverged in the control step's last substep.
+            return "physics_error", (f"qpos or qvel non-finite or beyond {mujoco.mjMAXVAL:g} "
+                                     "after the step")
         d, f, margin = physics.data.ptr, physics.field, physics.FAULT_MARGIN_M
         lay = physics.layout
         q = d.qpos[lay.pose_qpos]  # (n, 7): x y z qw qx qy qz
@@ -475,7 +479,9 @@ class Soccer(base.Task):
                     detail)
         physics.fault = None
         d = physics.data.ptr
-        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+        bound = mujoco.mjMAXVAL
+        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()
+                and np.abs(d.qpos).max() <= bound and np.abs(d.qvel).max() <= bound):
             physics.data.ptr.qpos[:] = physics.model.ptr.qpos0
             physics.data.ptr.qvel[:] = 0.0
         physics.data.ptr.qacc_warmstart[:] = 0.0
