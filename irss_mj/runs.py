@@ -40,6 +40,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from queue import Empty
 from typing import Any
 
 import numpy as np
@@ -203,33 +204,46 @@ def run_one(spec: RunSpec, out_dir: str | os.PathLike, resume: bool = False,
 
 def _run_pool(specs, out_dir, resume, workers, stop_after, bar, results) -> None:
     ctx = mp.get_context("spawn")
-    with ctx.Manager() as manager:
-        ex = cf.ProcessPoolExecutor(workers, mp_context=ctx)
+    queue = ctx.Queue()  # games played, for the progress bar (no manager process to outlive us)
+    ex = cf.ProcessPoolExecutor(workers, mp_context=ctx, initializer=_pool_init,
+                                initargs=(os.getpid(), queue))
+    try:
+        futures = {ex.submit(_worker, s, str(out_dir), resume, stop_after): s.key
+                   for s in specs}
+        pending = set(futures)
+        while pending:
+            done, pending = cf.wait(pending, timeout=0.5)
+            _drain(queue, bar)
+            for f in done:
+                results[futures[f]] = f.result()
+        _drain(queue, bar)
+    except (Terminated, KeyboardInterrupt):
+        stop_workers(ex)
+        raise
+    finally:
+        ex.shutdown(wait=True)  # a failed run lets the others finish
+        queue.close()
+
+
+def _drain(queue, bar) -> None:
+    while True:
         try:
-            queue = manager.Queue()
-            futures = {ex.submit(_worker, s, str(out_dir), resume, stop_after, queue): s.key
-                       for s in specs}
-            pending = set(futures)
-            while pending:
-                done, pending = cf.wait(pending, timeout=0.5)
-                while not queue.empty():
-                    bar.update(queue.get())
-                for f in done:
-                    results[futures[f]] = f.result()
-            while not queue.empty():
-                bar.update(queue.get())
-        except (Terminated, KeyboardInterrupt):
-            stop_workers(ex)
-            raise
-        finally:
-            ex.shutdown(wait=True)  # a failed run lets the others finish
+            bar.update(queue.get_nowait())
+        except Empty:
+            return
 
 
-def _worker(spec: RunSpec, out_dir: str, resume: bool, stop_after: int | None, queue):
-    def report(n: int) -> None:
-        queue.put(n)
-    rows, state, wall = run_one(spec, out_dir, resume, stop_after, report)
-    return rows, state, wall
+_PROGRESS = None  # in a pool worker: the queue its games are reported to
+
+
+def _pool_init(parent: int, queue) -> None:
+    global _PROGRESS
+    _PROGRESS = queue
+    exit_when_orphaned(parent)
+
+
+def _worker(spec: RunSpec, out_dir: str, resume: bool, stop_after: int | None):
+    return run_one(spec, out_dir, resume, stop_after, _PROGRESS.put)
 
 
 @contextlib.contextmanager
@@ -250,6 +264,20 @@ def terminate_as_interrupt(message: str = "the games played so far are checkpoin
         yield
     finally:
         signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
+
+
+def exit_when_orphaned(parent: int, period_s: float = 1.0) -> None:
+    """In a worker process: end it when its parent ``parent`` is gone (killed outright,
+    SIGKILL, so that it could not stop its workers), instead of playing on unseen or
+    waiting forever for work. A pool initializer; the checkpoints are written atomically,
+    so a worker ended mid-game loses only that game."""
+    def watch() -> None:
+        while True:
+            time.sleep(period_s)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="exit-when-orphaned", daemon=True).start()
 
 
 def stop_workers(ex: cf.ProcessPoolExecutor, timeout_s: float = 30.0) -> None:

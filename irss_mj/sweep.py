@@ -224,7 +224,8 @@ def _map_local(fn: Callable, jobs: list, workers: int, inline: bool) -> Iterable
             yield fn(*job)
         return
     with runs.terminate_as_interrupt("finished runs are kept: run the sweep again to go on"):
-        pool = ProcessPoolExecutor(max_workers=workers, initializer=_exit_on_sigterm)
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=_exit_on_sigterm,
+                                   initargs=(os.getpid(),))
         try:
             futures = [pool.submit(fn, *job) for job in jobs]
             for f in as_completed(futures):
@@ -236,11 +237,12 @@ def _map_local(fn: Callable, jobs: list, workers: int, inline: bool) -> Iterable
             pool.shutdown(wait=True)
 
 
-def _exit_on_sigterm() -> None:
+def _exit_on_sigterm(parent: int) -> None:
     """A sweep worker ends on SIGTERM by SystemExit, which no run's error handling takes
     for a failed run, and which stops the experiment it is running (see
-    :func:`run_experiment_cli`)."""
+    :func:`run_experiment_cli`); it ends by itself when its parent ``parent`` is killed."""
     signal.signal(signal.SIGTERM, _raise_exit)
+    runs.exit_when_orphaned(parent)
 
 
 def _raise_exit(signum, frame):

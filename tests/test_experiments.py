@@ -252,6 +252,7 @@ def test_sigterm_stops_the_worker_processes_and_keeps_the_checkpoints(tmp_path):
                                                         os.environ.get("PYTHONPATH", "")])}
     proc = subprocess.Popen([sys.executable, "-c", script], env=env, stderr=subprocess.PIPE,
                             text=True)
+    workers: list[int] = []
     try:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and not all(
@@ -265,6 +266,10 @@ def test_sigterm_stops_the_worker_processes_and_keeps_the_checkpoints(tmp_path):
         _, err = proc.communicate(timeout=30)  # not waiting for the games to end
     finally:
         proc.kill()
+        for w in workers:  # the pool's workers end by themselves once their parent is gone
+            deadline = time.monotonic() + 10
+            while time.monotonic() < deadline and _alive(w):
+                time.sleep(0.1)
     assert proc.returncode == 3
     assert "SIGTERM" in err and "--resume" in err
     deadline = time.monotonic() + 10
@@ -277,3 +282,33 @@ def test_sigterm_stops_the_worker_processes_and_keeps_the_checkpoints(tmp_path):
                                                               "test_experiments:_play_slowly",
                                                               config, 0, 100000))
         assert len(rows) == len(walls) >= 1
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads /proc")
+def test_workers_end_by_themselves_when_the_run_is_killed_outright(tmp_path):
+    """SIGKILL gives the parent no chance to stop its workers: they notice and exit."""
+    script = textwrap.dedent(f"""
+        from irss_mj import runs
+        specs = [runs.RunSpec(k, "test_experiments:_setup", "test_experiments:_play_slowly",
+                              {{"marker": {str(tmp_path / "never")!r}}}, 0, 100000)
+                 for k in ("a", "b")]
+        runs.run_all(specs, {str(tmp_path)!r}, workers=2, progress=False)
+    """)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parent),
+                                                        os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.Popen([sys.executable, "-c", script], env=env)
+    try:
+        deadline = time.monotonic() + 60
+        workers: list[int] = []
+        while time.monotonic() < deadline and not all(
+                runs.checkpoint_path(tmp_path, k).exists() for k in ("a", "b")):
+            time.sleep(0.2)
+        workers = [c for c in _children(proc.pid) if _alive(c)]
+        assert len(workers) >= 2
+    finally:
+        proc.kill()
+        proc.wait()
+    deadline = time.monotonic() + 15
+    while time.monotonic() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.2)
+    assert not any(_alive(w) for w in workers)
