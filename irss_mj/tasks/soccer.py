@@ -478,10 +478,7 @@ class Soccer(base.Task):
         log.warning("physics incident at t=%.3f s: %s (%s); restarting at kickoff", t, kind,
                     detail)
         physics.fault = None
-        d = physics.data.ptr
-        bound = mujoco.mjMAXVAL
-        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()
-                and np.abs(d.qpos).max() <= bound and np.abs(d.qvel).max() <= bound):
+        if physics.snapshot()[0] == _kernel.STATE_BAD:  # non-finite or beyond mjMAXVAL
             physics.data.ptr.qpos[:] = physics.model.ptr.qpos0
             physics.data.ptr.qvel[:] = 0.0
         physics.data.ptr.qacc_warmstart[:] = 0.0
