@@ -20,6 +20,16 @@ ball's launch position and velocity (first guess: a line through the first sampl
 wheel sequences the offsets of the robot's start pose (first guess: the mean of the still
 samples before the first command).  They are fitted with the physical parameters and
 count in the intervals.
+
+Wheel sequences may also measure the wheel encoders, and may be run on a *stand*: the
+robot clamped above the floor with its wheels spinning free (``mount: "stand"`` in the
+recording).  On the floor, gain, damping and the inertias enter the motion almost only as
+ratios (of the robot's effective mass); on the stand the robot's mass drops out and the
+wheel's own inertia (known from its geometry) is the yardstick, so stand runs pin down
+``wheel.kv``, ``wheel.tau``, ``wheel.damping`` and ``wheel.armature`` and floor runs then
+``robot.mass``.  Stand sequences are simulated in the sysid scene with the measured robot's
+free joint removed (a second ``ModelSequences`` on that spec), and their encoders' zero is a
+nuisance parameter.
 """
 
 from __future__ import annotations
@@ -39,7 +49,7 @@ from mujoco import sysid
 from scipy.stats import qmc
 
 from irss_mj import params as registry
-from irss_mj.recording import MEASURED_ROBOT, RecordedSequence, Recording
+from irss_mj.recording import MEASURED_ROBOT, MOUNTS, RecordedSequence, Recording
 from irss_mj.scene import SceneConfig, build_spec
 
 #: Robots settle on their wheels for this long (zero command) before a sequence starts.
@@ -47,6 +57,19 @@ SETTLE_S = 0.25
 #: Noise floor (m) used to weight residuals and to judge identifiability when a recording
 #: declares no noise: what a very good sensor (0.1 mm) could resolve.
 POSITION_FLOOR_M = 1e-4
+#: Angle noise floor (rad) of wheel encoders that declare no noise (about a 1000-line
+#: quadrature encoder's resolution).
+ENCODER_FLOOR_RAD = 1e-3
+#: How far above the floor the stand holds the robot (m): its wheels touch nothing.
+STAND_HEIGHT_M = 0.05
+#: The stand scene steps this many times per match physics step, with the Euler
+#: integrator.  A free wheel's servo settles in I / (kv r^2) = 1.3 ms, about one match
+#: step; at that step ``implicitfast`` switches between two very different updates as the
+#: motor enters and leaves its force limit (MuJoCo drops a clamped actuator's velocity
+#: derivative), so the rollout jumps with the parameters (measured: the finite-difference
+#: Jacobian of the armature changed 6x with the step).  At 1/8 of the step, Euler resolves
+#: the servo (dt / tau = 0.1) and the rollout is smooth.
+STAND_SUBSTEPS = 8
 #: Coil spacing (m) that turns a position sigma into a heading sigma, sigma_p sqrt(2) / b
 #: (DESIGN.md section 4; models/robot.xml).
 COIL_SPACING_M = 0.065
@@ -88,33 +111,56 @@ RAGGED_EXACT_FIT = 1e-6
 NUISANCE_POS_MM = 30.0
 NUISANCE_VEL_CMS = 30.0
 NUISANCE_HEADING_MRAD = 100.0
+NUISANCE_ENCODER_MRAD = 100.0
 
 
-def sysid_spec(overrides: Mapping[str, float] | None = None) -> mujoco.MjSpec:
-    """The sysid scene: one robot per team and the ball, with parameter overrides."""
-    return build_spec(SceneConfig(n_ally=1, n_opponent=1, overrides=dict(overrides or {})))
+def sysid_spec(overrides: Mapping[str, float] | None = None, stand: bool = False
+               ) -> mujoco.MjSpec:
+    """The sysid scene: one robot per team and the ball, with parameter overrides.  With
+    ``stand`` the measured robot is fixed :data:`STAND_HEIGHT_M` above its kickoff spot (its
+    free joint removed), wheels spinning free."""
+    spec = build_spec(SceneConfig(n_ally=1, n_opponent=1, overrides=dict(overrides or {})))
+    if stand:
+        root = spec.joint(f"{MEASURED_ROBOT}/root")
+        body = root.parent
+        spec.delete(root)
+        body.pos = [body.pos[0], body.pos[1], body.pos[2] + STAND_HEIGHT_M]
+        spec.option.timestep /= STAND_SUBSTEPS
+        spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
+        # Nothing touches anything on the stand: the parked robot and the ball stay where
+        # they are without contacts or gravity (a wheel spinning about its own centre of
+        # mass feels neither), and the rollout costs a third as much.
+        spec.option.disableflags |= (mujoco.mjtDisableBit.mjDSBL_CONTACT
+                                     | mujoco.mjtDisableBit.mjDSBL_GRAVITY)
+    return spec
 
 
 # ---- forward model of one sequence ---------------------------------------------------------
 
 @dataclasses.dataclass(frozen=True)
 class _Index:
-    robots: dict[str, tuple[int, int]]  # name -> (qpos adr, dof adr) of the free joint
+    #: name -> (qpos adr, dof adr) of the free joint, for the robots that have one (the
+    #: measured robot on a stand has none)
+    robots: dict[str, tuple[int, int]]
     ball_qpos: int
     ball_dof: int
     ctrl: tuple[int, int]  # measured robot's left, right actuator ids
+    wheels: tuple[int, int]  # qpos adr of the measured robot's left, right wheel joints
     ball_radius: float
 
     @classmethod
     def of(cls, model: mujoco.MjModel) -> _Index:
         robots = {}
         for name in ("ally0", "opponent0"):
-            j = model.joint(f"{name}/root")
-            robots[name] = (int(j.qposadr[0]), int(j.dofadr[0]))
+            j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{name}/root")
+            if j >= 0:
+                robots[name] = (int(model.jnt_qposadr[j]), int(model.jnt_dofadr[j]))
         ball = model.joint("ball")
         ctrl = (model.actuator(f"{MEASURED_ROBOT}/wheel_left").id,
                 model.actuator(f"{MEASURED_ROBOT}/wheel_right").id)
-        return cls(robots, int(ball.qposadr[0]), int(ball.dofadr[0]), ctrl,
+        wheels = (int(model.joint(f"{MEASURED_ROBOT}/wheel_left").qposadr[0]),
+                  int(model.joint(f"{MEASURED_ROBOT}/wheel_right").qposadr[0]))
+        return cls(robots, int(ball.qposadr[0]), int(ball.dofadr[0]), ctrl, wheels,
                    float(model.geom("ball").size[0]))
 
 
@@ -188,6 +234,17 @@ def shifted_robot(model: mujoco.MjModel, state: np.ndarray, dx: float, dy: float
     return get_state(model, data)
 
 
+def with_wheel_angles(model: mujoco.MjModel, state: np.ndarray,
+                      angles: Sequence[float]) -> np.ndarray:
+    """``state`` with the measured robot's wheel joints at ``angles`` (rad, left, right)."""
+    idx = _Index.of(model)
+    data = mujoco.MjData(model)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    mujoco.mj_setState(model, data, state, spec)
+    data.qpos[idx.wheels[0]], data.qpos[idx.wheels[1]] = float(angles[0]), float(angles[1])
+    return get_state(model, data)
+
+
 def control_series(model: mujoco.MjModel, seq: RecordedSequence) -> sysid.TimeSeries:
     """The sequence's commands held (zero-order) over every physics step: ``n + 1`` rows for
     ``n`` steps (the toolbox drops the last), opponent motors at zero."""
@@ -202,18 +259,40 @@ def control_series(model: mujoco.MjModel, seq: RecordedSequence) -> sysid.TimeSe
     return sysid.TimeSeries(times, ctrl, sysid.TimeSeries.compute_all_control_mapping(model))
 
 
+#: Columns of each measured channel: the robot's pose (x, y, heading), its wheel encoders
+#: (left, right) and the ball (x, y).
+CHANNEL_WIDTH = {"pose": 3, "wheels": 2, "ball": 2}
+
+
+def channels(kind: str, seq: RecordedSequence) -> tuple[str, ...]:
+    """What a sequence measures, in column order: ``("ball",)`` for ball sequences; for
+    wheel sequences ``"pose"`` (on the floor) and/or ``"wheels"`` (encoders)."""
+    if kind == "ball":
+        return ("ball",)
+    return (("pose",) if seq.has_pose else ()) + (("wheels",) if seq.has_encoders else ())
+
+
 def measured_of(kind: str, seq: RecordedSequence) -> np.ndarray:
-    return seq.robot_pose if kind == "wheels" else seq.ball_xy
+    """The sequence's measurements (T, k), columns as :func:`channels`."""
+    parts = {"pose": seq.robot_pose, "wheels": seq.wheel_angle, "ball": seq.ball_xy}
+    return np.column_stack([parts[c] for c in channels(kind, seq)])
 
 
-def predicted_of(kind: str, model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
-    """Measured quantity from qpos rows (T, nq): robot pose (T, 3) or ball x, y (T, 2)."""
+def predicted_of(kind: str, model: mujoco.MjModel, qpos: np.ndarray,
+                 chans: Sequence[str] | None = None) -> np.ndarray:
+    """Measured quantities from qpos rows (T, nq), columns as ``chans`` (default: the
+    robot's pose for ``wheels``, the ball's x, y for ``ball``)."""
     idx = _Index.of(model)
-    if kind == "wheels":
-        qa = idx.robots[MEASURED_ROBOT][0]
-        return np.column_stack([qpos[:, qa], qpos[:, qa + 1], _yaw(qpos[:, qa + 3:qa + 7])])
-    b = idx.ball_qpos
-    return qpos[:, b:b + 2].copy()
+    cols = []
+    for c in chans or (("pose",) if kind == "wheels" else ("ball",)):
+        if c == "pose":
+            qa = idx.robots[MEASURED_ROBOT][0]
+            cols += [qpos[:, qa], qpos[:, qa + 1], _yaw(qpos[:, qa + 3:qa + 7])]
+        elif c == "wheels":
+            cols += [qpos[:, idx.wheels[0]], qpos[:, idx.wheels[1]]]
+        else:
+            cols += [qpos[:, idx.ball_qpos], qpos[:, idx.ball_qpos + 1]]
+    return np.column_stack(cols)
 
 
 def start_pose(seq: RecordedSequence) -> tuple[float, float, float]:
@@ -236,37 +315,49 @@ def ball_start(seq: RecordedSequence, n: int = 6) -> tuple[np.ndarray, np.ndarra
 def initial_state(model: mujoco.MjModel, kind: str, seq: RecordedSequence,
                   ball: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Where a sequence starts.  Wheels: every robot settled, the measured one at its mean
-    still pose.  Ball: robots settled where the metadata says, the ball launched from
-    ``ball`` (position, velocity; default :func:`ball_start`) with the sequence's spin."""
+    still pose (or on the stand), its wheels at the first encoder reading.  Ball: robots
+    settled where the metadata says, the ball launched from ``ball`` (position, velocity;
+    default :func:`ball_start`) with the sequence's spin."""
     robots = dict(seq.robots)
     if kind == "wheels":
-        robots[MEASURED_ROBOT] = start_pose(seq)
-        return settled_state(model, robots, seq.ball)
+        if seq.has_pose:
+            robots[MEASURED_ROBOT] = start_pose(seq)
+        state = settled_state(model, robots, seq.ball)
+        if seq.has_encoders:
+            state = with_wheel_angles(model, state, seq.wheel_angle[0])
+        return state
     state = settled_state(model, robots, (0.0, 0.6))
     xy, v = ball if ball is not None else ball_start(seq)
     return with_ball(model, state, xy, v, seq.ball_spin or "rolling")
 
 
-def sigmas(kind: str, noise_m: float | None) -> np.ndarray:
-    """Per-channel residual scale: position noise (floored) and, for poses, the heading
-    noise of two coils ``COIL_SPACING_M`` apart."""
+def sigmas(kind: str, noise_m: float | None, chans: Sequence[str] | None = None,
+           encoder_noise_rad: float | None = None) -> np.ndarray:
+    """Per-column residual scale: position noise (floored at :data:`POSITION_FLOOR_M`), for
+    poses the heading noise of two coils ``COIL_SPACING_M`` apart, for encoders their angle
+    noise (floored at :data:`ENCODER_FLOOR_RAD`)."""
     s = max(float(noise_m or 0.0), POSITION_FLOOR_M)
-    if kind == "wheels":
-        return np.array([s, s, math.sqrt(2.0) * s / COIL_SPACING_M])
-    return np.array([s, s])
+    e = max(float(encoder_noise_rad or 0.0), ENCODER_FLOOR_RAD)
+    per = {"pose": [s, s, math.sqrt(2.0) * s / COIL_SPACING_M], "wheels": [e, e],
+           "ball": [s, s]}
+    return np.array([v for c in chans or (("pose",) if kind == "wheels" else ("ball",))
+                     for v in per[c]])
 
 
 def simulate(model: mujoco.MjModel, kind: str, seq: RecordedSequence,
-             state0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+             state0: np.ndarray, chans: Sequence[str] | None = None
+             ) -> tuple[np.ndarray, np.ndarray]:
     """Roll a sequence out from ``state0``; returns (qpos at every physics step (n, nq),
-    measured quantity at the sequence's sample times (T, k), first row the start)."""
+    measured quantities ``chans`` (default :func:`channels`) at the sequence's sample times
+    (T, k), first row the start)."""
     ctrl = control_series(model, seq)
     traj = sysid.sysid_rollout(model, mujoco.MjData(model), ctrl, state0)[0]
     qpos = traj.state.data[:, 1:1 + model.nq]
     q0 = state0[1:1 + model.nq][None]
     rows = np.rint(seq.time / model.opt.timestep).astype(int) - 1
     allq = np.vstack([q0, qpos])
-    return qpos, predicted_of(kind, model, allq[rows + 1])
+    return qpos, predicted_of(kind, model, allq[rows + 1],
+                              chans if chans is not None else channels(kind, seq))
 
 
 # ---- the sysid problem ------------------------------------------------------------------
@@ -337,51 +428,81 @@ class Problem:
         self.nominal = {n: registry.get_parameter(n).get(self.spec) for n in self.names}
         self.model0 = self.spec.compile()
         self.dt = self.model0.opt.timestep
-        self.sequences: list[RecordedSequence] = []
-        self.noise: list[float | None] = []
+        picked: list[tuple[RecordedSequence, Recording]] = []
         for rec in recordings:
             for seq in rec.sequences():
                 if select is None or select(seq):
-                    self.sequences.append(seq)
-                    self.noise.append(rec.noise_m)
-        if not self.sequences:
+                    picked.append((seq, rec))
+        if not picked:
             raise ValueError("no sequences to fit")
+        # Floor sequences first, then stand ones: the order of the residuals (one
+        # ModelSequences per mount, each on its own scene).
+        picked.sort(key=lambda sr: MOUNTS.index(sr[0].mount))
+        self.sequences: list[RecordedSequence] = [sq for sq, _ in picked]
+        self.noise: list[float | None] = [r.noise_m for _, r in picked]
+        self.encoder_noise: list[float | None] = [r.encoder_noise_rad for _, r in picked]
+        self.channels = [channels(self.kind, sq) for sq in self.sequences]
+        #: One scene per mount in use: the match's (floor) and the stand's.
+        self.specs = {"floor": self.spec}
+        self.models0 = {"floor": self.model0}
+        if any(sq.on_stand for sq in self.sequences):
+            self.specs["stand"] = sysid_spec(nominal, stand=True)
+            self.models0["stand"] = self.specs["stand"].compile()
         self.params = sysid.ParameterDict()
         for n in self.names:
             self.params.add(self._physical(n))
         self._nuisance: list[tuple[str, ...]] = []
         self._ball0: list[tuple[np.ndarray, np.ndarray]] = []
-        states, controls, measured = [], [], []
+        self._initial: list[np.ndarray] = []
+        self._sensordata: list[sysid.TimeSeries] = []
+        by_mount: dict[str, tuple[list, list, list, list]] = {}
         for i, seq in enumerate(self.sequences):
+            model = self.models0[seq.mount]
             if self.kind == "ball":
                 self._ball0.append(ball_start(seq))
                 bounds = (NUISANCE_POS_MM, NUISANCE_POS_MM, NUISANCE_VEL_CMS, NUISANCE_VEL_CMS)
-                names_i = tuple(f"seq{i}.{c}" for c in ("x0", "y0", "vx0", "vy0"))
-            else:  # the start pose: offsets in mm, mm and mrad from the still samples' mean
-                bounds = (NUISANCE_POS_MM, NUISANCE_POS_MM, NUISANCE_HEADING_MRAD)
-                names_i = tuple(f"seq{i}.{c}" for c in ("x0", "y0", "heading0"))
+                cols = ("x0", "y0", "vx0", "vy0")
+            else:  # start pose offsets (mm, mm, mrad) from the still samples' mean; the
+                # encoders' zero offsets (mrad) from their first reading
+                bounds, cols = (), ()
+                if seq.has_pose:
+                    bounds += (NUISANCE_POS_MM, NUISANCE_POS_MM, NUISANCE_HEADING_MRAD)
+                    cols += ("x0", "y0", "heading0")
+                if seq.has_encoders:
+                    bounds += (NUISANCE_ENCODER_MRAD, NUISANCE_ENCODER_MRAD)
+                    cols += ("left0", "right0")
+            names_i = tuple(f"seq{i}.{c}" for c in cols)
             for c, bound in zip(names_i, bounds, strict=True):
                 self.params.add(sysid.Parameter(c, 0.0, -bound, bound))
             self._nuisance.append(names_i)
-            states.append(initial_state(self.model0, self.kind, seq,
-                                        self._ball0[i] if self._ball0 else None))
-            controls.append(control_series(self.model0, seq))
+            state = initial_state(model, self.kind, seq,
+                                  self._ball0[i] if self._ball0 else None)
             meas = measured_of(self.kind, seq)
-            measured.append(sysid.TimeSeries(
+            ts = sysid.TimeSeries(
                 seq.time[1:].copy(), meas[1:].copy(),
-                {"measured": (sysid.SignalType.CustomObs, np.arange(meas.shape[1]))}))
-        self._seq_of = {id(s): i for i, s in enumerate(states)}
+                {"measured": (sysid.SignalType.CustomObs, np.arange(meas.shape[1]))})
+            self._initial.append(state)
+            self._sensordata.append(ts)
+            group = by_mount.setdefault(seq.mount, ([], [], [], []))
+            for lst, v in zip(group, (seq.name, state, control_series(model, seq), ts),
+                              strict=True):
+                lst.append(v)
+        self._seq_of = {id(st): i for i, st in enumerate(self._initial)}
         #: While True, residuals count only the free roll before each ball's first contact.
         self.free_roll_only = False
         self._free_roll: list[int] | None = None
-        self._sigma = [sigmas(self.kind, nz) for nz in self.noise]
+        self._sigma = [sigmas(self.kind, nz, ch, en) for nz, ch, en in
+                       zip(self.noise, self.channels, self.encoder_noise, strict=True)]
         self._models: dict[tuple, mujoco.MjModel] = {}
         with _quiet():
-            self.sequences_ = sysid.ModelSequences(
-                f"irss_mj_{self.kind}", self.spec, [s.name for s in self.sequences], states,
-                controls, measured, allow_missing_sensors=True)
+            #: The toolbox's groups: one ``ModelSequences`` per mount, floor first.
+            self.model_sequences = [
+                sysid.ModelSequences(
+                    f"irss_mj_{self.kind}" + ("" if mount == "floor" else f"_{mount}"),
+                    self.specs[mount], *by_mount[mount], allow_missing_sensors=True)
+                for mount in MOUNTS if mount in by_mount]
         self.residual_fn = sysid.build_residual_fn(
-            models_sequences=[self.sequences_], build_model=self.build_model,
+            models_sequences=self.model_sequences, build_model=self.build_model,
             modify_residual=self._modify_residual, custom_rollout=self._rollout,
             resample_true=False, n_threads=n_threads or os.cpu_count() or 1)
 
@@ -404,7 +525,7 @@ class Problem:
 
     def build_model(self, pd: sysid.ParameterDict, spec: mujoco.MjSpec) -> mujoco.MjModel:
         """Compile the candidate (cached: nuisance-only changes reuse the model)."""
-        key = tuple(float(pd[n].value[0]) for n in self.names)
+        key = (id(spec), *(float(pd[n].value[0]) for n in self.names))
         model = self._models.get(key)
         for n in self.names:  # frozen ones too (validation holds them at given values)
             pd[n].apply_modifier(spec)
@@ -419,8 +540,12 @@ class Problem:
         if not self._nuisance[i]:
             return base
         if self.kind == "wheels":
-            dx, dy, dth = (float(pd[c].value[0]) for c in self._nuisance[i])
-            return shifted_robot(model, base, 1e-3 * dx, 1e-3 * dy, 1e-3 * dth)
+            seq = self.sequences[i]
+            off = [1e-3 * float(pd[c].value[0]) for c in self._nuisance[i]]
+            state = shifted_robot(model, base, *off[:3]) if seq.has_pose else base
+            if seq.has_encoders and any(off[-2:]):
+                state = with_wheel_angles(model, state, seq.wheel_angle[0] + np.array(off[-2:]))
+            return state
         dx, dy, dvx, dvy = (float(pd[c].value[0]) for c in self._nuisance[i])
         xy, v = self._ball0[i]
         return with_ball(model, base, xy + 1e-3 * np.array([dx, dy]),
@@ -446,10 +571,10 @@ class Problem:
     def _modify_residual(self, params, pred_sensordata, measured_sensordata, model,
                          return_pred_all, state=None, **_):
         i = self._seq_of_times(measured_sensordata)
-        rows = np.rint(measured_sensordata.times / self.dt).astype(int) - 1
-        pred = predicted_of(self.kind, model, state[rows, 1:1 + model.nq])
+        rows = np.rint(measured_sensordata.times / model.opt.timestep).astype(int) - 1
+        pred = predicted_of(self.kind, model, state[rows, 1:1 + model.nq], self.channels[i])
         res = measured_sensordata.data - pred
-        if self.kind == "wheels":
+        if "pose" in self.channels[i]:
             res[:, 2] = wrap(res[:, 2])
         res = res / self._sigma[i]
         if self.free_roll_only:  # the launch fit: only samples before the first contact
@@ -460,7 +585,7 @@ class Problem:
         return res, ts, measured_sensordata
 
     def _seq_of_times(self, measured: sysid.TimeSeries) -> int:
-        for i, ts in enumerate(self.sequences_.sensordata):
+        for i, ts in enumerate(self._sensordata):
             if ts is measured:
                 return i
         raise RuntimeError("unknown sequence")
@@ -476,7 +601,7 @@ class Problem:
             out = []
             for i, seq in enumerate(self.sequences):
                 d = mujoco.MjData(m)
-                mujoco.mj_setState(m, d, self.sequences_.initial_state[i],
+                mujoco.mj_setState(m, d, self._initial[i],
                                    mujoco.mjtState.mjSTATE_FULLPHYSICS)
                 t_contact = math.inf
                 while d.time < seq.time[-1] and not math.isfinite(t_contact):
@@ -497,8 +622,8 @@ class Problem:
         return sum((np.asarray(r) ** 2).sum(axis=0) for r in res)
 
     def n_residuals(self) -> int:
-        return sum((len(s.time) - 1) * (3 if self.kind == "wheels" else 2)
-                   for s in self.sequences)
+        return sum((len(s.time) - 1) * sum(CHANNEL_WIDTH[c] for c in ch)
+                   for s, ch in zip(self.sequences, self.channels, strict=True))
 
 
 @contextlib.contextmanager
@@ -517,7 +642,10 @@ def _quiet():
 def gentle(seq: RecordedSequence, limit_ms: float = 0.15) -> bool:
     """A sequence whose forward command stays small (spins allowed): the robot never pitches
     hard onto a caster, so its cost is smooth in the parameters.  Hard straight steps make
-    the cost ragged away from the optimum (pitching onto the casters comes and goes)."""
+    the cost ragged away from the optimum (pitching onto the casters comes and goes).
+    Stand runs are always gentle."""
+    if seq.on_stand:
+        return True
     forward = np.abs(seq.control.mean(axis=1))
     return bool(forward.max() <= limit_ms)
 
@@ -528,10 +656,27 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
         progress: Callable[[str], None] | None = None) -> FitResult:
     """Fit physical parameters to recordings: a coarse global start, Gauss-Newton on the
     gentle sequences (when there are both gentle and hard ones), Gauss-Newton on all of
-    them from there, then intervals and identifiability."""
+    them from there, then intervals and identifiability.
+
+    A parameter the recordings do not excite at all (no sensitivity at the nominal model,
+    e.g. the tyres' friction when the wheels never slip) is held at its nominal value and
+    reported ``identifiable: false``: left free, it drifts along its null direction and
+    doubles the optimiser's iterations (45 against 21 evaluations on the six wheel
+    parameters)."""
     t0 = time.perf_counter()
     say = progress or (lambda _msg: None)
     prob = Problem(recordings, names, nominal)
+    held = _unexcited(prob)
+    if held:
+        keep = [n for n in prob.names if n not in held]
+        if not keep:
+            raise ValueError(f"the recordings excite none of {', '.join(prob.names)}: "
+                             "nothing to fit (see docs/sysid.md for what excites what)")
+        say(f"[{time.perf_counter() - t0:.1f} s] not excited by these recordings, held at "
+            f"nominal: {', '.join(held)}")
+        all_names, held_nominal = prob.names, {n: prob.nominal[n] for n in held}
+        prob = Problem(recordings, keep, nominal)
+        names = keep
     stages = [prob]
     if prob.kind == "wheels":
         n_gentle = sum(gentle(s) for s in prob.sequences)
@@ -605,14 +750,44 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
         _flag_ragged(prob, opt_params, res, results)
     if all(nz == 0 for nz in prob.noise) and s2 > NOISE_FREE_RESIDUAL:
         _flag(results.values(), f"noise-free data not reproduced (residual RMS "
-              f"{math.sqrt(s2) * 1e3:.2g} x {POSITION_FLOOR_M * 1e3:g} mm): the fit stalled "
-              "in a valley of traded-off parameters; value and interval unreliable")
+              f"{math.sqrt(s2):.2g} x the noise floor, {POSITION_FLOOR_M * 1e3:g} mm and "
+              f"{ENCODER_FLOOR_RAD * 1e3:g} mrad): the fit stalled in a valley of traded-off "
+              "parameters; value and interval unreliable")
     if getattr(opt_result, "status", 1) == 0:  # scipy: stopped at the evaluation limit
         _flag(results.values(), f"the optimiser stopped at its iteration limit ({max_iters}) "
               "before converging: value and interval unreliable (raise max_iters)")
+    if held:
+        for n, v in held_nominal.items():
+            reg = registry.get_parameter(n)
+            results[n] = ParameterResult(
+                n, v, -math.inf, math.inf, v, False, "not excited by these recordings (no "
+                "sensitivity at the nominal model): held at its nominal value", reg.unit,
+                reg.group)
+        results = {n: results[n] for n in all_names}
     wall = time.perf_counter() - t0
     return FitResult(prob.kind, results, corr, cost0, best_cost, cost, wall, prob,
                      opt_params, opt_result, s2)
+
+
+#: A physical parameter whose residual sensitivity (central differences at the nominal
+#: model) is below this fraction of the largest one is not excited by the recordings.
+UNEXCITED = 1e-6
+
+
+def _unexcited(prob: Problem) -> list[str]:
+    """The physical parameters the recordings do not excite at the nominal model."""
+    x = prob.params.as_vector()
+    k = len(prob.names)
+    xs = np.repeat(x[:, None], 2 * k, axis=1)
+    for j in range(k):
+        xs[j, 2 * j] += FD_STEP
+        xs[j, 2 * j + 1] -= FD_STEP
+    with _quiet():
+        rs, _, _ = prob.residual_fn(xs, prob.params.copy())
+    rr = np.concatenate([np.asarray(v).reshape(-1, 2 * k) for v in rs])
+    norms = np.linalg.norm(rr[:, 0::2] - rr[:, 1::2], axis=0) / (2 * FD_STEP)
+    top = float(norms.max()) if norms.size else 0.0
+    return [n for n, v in zip(prob.names, norms, strict=True) if v <= UNEXCITED * top]
 
 
 def _flag(results, why: str) -> None:
@@ -777,24 +952,33 @@ def predictions(prob: Problem, values: Mapping[str, float],
     pd = (nuisance or prob.params).copy()
     for n in prob.names:
         pd[n].value = np.atleast_1d(values[n] / prob.nominal[n])
-    model = prob.build_model(pd, prob.spec)
+    models = {mount: prob.build_model(pd, spec) for mount, spec in prob.specs.items()}
     out = []
     for i, seq in enumerate(prob.sequences):
-        base = prob.sequences_.initial_state[i]
-        s0 = prob._start(model, i, pd, base)
-        out.append(simulate(model, prob.kind, seq, s0)[1])
+        model = models[seq.mount]
+        s0 = prob._start(model, i, pd, prob._initial[i])
+        out.append(simulate(model, prob.kind, seq, s0, prob.channels[i])[1])
     return out
 
 
-def rmse(kind: str, measured: Sequence[np.ndarray], predicted: Sequence[np.ndarray]
-         ) -> dict[str, float]:
-    """Position RMSE (m) over all samples and, for poses, heading RMSE (rad)."""
-    m = np.concatenate(measured)
-    p = np.concatenate(predicted)
-    out = {"position_m": float(np.sqrt(np.mean(np.sum((m[:, :2] - p[:, :2]) ** 2, axis=1))))}
-    if kind == "wheels":
-        out["heading_rad"] = float(np.sqrt(np.mean(wrap(m[:, 2] - p[:, 2]) ** 2)))
-    return out
+def rmse(kind: str, sequences: Sequence[RecordedSequence], measured: Sequence[np.ndarray],
+         predicted: Sequence[np.ndarray]) -> dict[str, float]:
+    """RMSE over all samples of the sequences that measure each: position (m; robot or
+    ball), heading (rad) and wheel encoder angle (rad)."""
+    parts: dict[str, list[np.ndarray]] = {"position_m": [], "heading_rad": [],
+                                          "wheel_angle_rad": []}
+    for seq, m, p in zip(sequences, measured, predicted, strict=True):
+        col = 0
+        for c in channels(kind, seq):
+            d = m[:, col:col + CHANNEL_WIDTH[c]] - p[:, col:col + CHANNEL_WIDTH[c]]
+            if c == "wheels":
+                parts["wheel_angle_rad"].append((d**2).ravel())
+            else:
+                parts["position_m"].append((d[:, :2] ** 2).sum(axis=1))
+                if c == "pose":
+                    parts["heading_rad"].append(wrap(d[:, 2]) ** 2)
+            col += CHANNEL_WIDTH[c]
+    return {k: float(np.sqrt(np.mean(np.concatenate(v)))) for k, v in parts.items() if v}
 
 
 def fit_nuisance(prob: Problem, values: Mapping[str, float], max_iters: int = 20

@@ -4,7 +4,8 @@ A recording is one ``.npz`` file holding a flat table (one row per measurement s
 a JSON metadata string.  Any logger can write it; :func:`save` and :func:`load` are the
 reference implementation, and :func:`load` validates everything it reads.
 
-Schema, ``FORMAT = "irss-mj-sysid-recording"``, ``VERSION = 1``:
+Schema, ``FORMAT = "irss-mj-sysid-recording"``, ``VERSION = 2`` (version 1 files, which
+have no ``wheel_angle`` and no ``mount``, still load):
 
 =================  ==========  ===========================================================
 key                shape       meaning
@@ -20,6 +21,9 @@ key                shape       meaning
                                field frame; NaN where not measured (``ball`` recordings)
 ``ball_xy``        (N, 2)      measured ball centre x, y (m); NaN where not measured
                                (``wheels`` recordings)
+``wheel_angle``    (N, 2)      wheel encoder angles (rad, left then right, positive when
+                               the rim moves forward) of the measured robot; NaN where
+                               not measured (optional in version 2; absent in version 1)
 =================  ==========  ===========================================================
 
 Metadata keys: ``format``, ``version``, ``kind`` (``"wheels"`` or ``"ball"``),
@@ -34,6 +38,14 @@ the ball for ``wheels`` sequences, where it rests) and for ``ball`` sequences ``
 (``"rolling"``: launched rolling, e.g. off a ramp; ``"sliding"``: launched without spin,
 e.g. kicked).  ``wheels`` sequences must start with the robot at rest and the commands at
 zero for at least one sample.
+
+Version 2 adds wheel encoders and the *stand*.  A ``wheels`` sequence's metadata may give
+``mount``: ``"floor"`` (default: the robot drives on the field and ``robot_pose`` is
+measured) or ``"stand"`` (the robot is clamped above the floor with its wheels spinning
+free, as on a test stand: ``robot_pose`` is NaN and ``wheel_angle`` is measured).  A
+sequence's ``wheel_angle`` is either measured on every sample or on none.  Top-level
+``encoder_noise_rad`` is the encoders' angle noise sigma (0 for none, null or absent if
+unknown).  Encoder angles need only be consistent within a sequence: their zero is fitted.
 """
 
 from __future__ import annotations
@@ -52,9 +64,12 @@ import numpy as np
 from irss_mj.io import write_atomic
 
 FORMAT = "irss-mj-sysid-recording"
-VERSION = 1
+VERSION = 2
+READABLE_VERSIONS = (1, 2)
 KINDS = ("wheels", "ball")
 BALL_SPINS = ("rolling", "sliding")
+MOUNTS = ("floor", "stand")
+ARRAYS = ("time", "sequence", "control", "robot_pose", "ball_xy", "wheel_angle")
 MEASURED_ROBOT = "ally0"
 
 
@@ -75,10 +90,25 @@ class RecordedSequence:
     robots: dict[str, tuple[float, float, float]]
     ball: tuple[float, float]
     ball_spin: str | None
+    wheel_angle: np.ndarray | None = None  # (T, 2) encoder angles, None if not measured
+    mount: str = "floor"
 
     @property
     def duration_s(self) -> float:
         return float(self.time[-1])
+
+    @property
+    def on_stand(self) -> bool:
+        return self.mount == "stand"
+
+    @property
+    def has_pose(self) -> bool:
+        """Whether the robot's pose is measured (wheels sequences on the floor)."""
+        return not self.on_stand
+
+    @property
+    def has_encoders(self) -> bool:
+        return self.wheel_angle is not None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -92,6 +122,7 @@ class Recording:
     control: np.ndarray
     robot_pose: np.ndarray
     ball_xy: np.ndarray
+    wheel_angle: np.ndarray
 
     @property
     def n_sequences(self) -> int:
@@ -106,10 +137,16 @@ class Recording:
         v = self.metadata.get("noise_m")
         return None if v is None else float(v)
 
+    @property
+    def encoder_noise_rad(self) -> float | None:
+        v = self.metadata.get("encoder_noise_rad")
+        return None if v is None else float(v)
+
     def sequences(self) -> list[RecordedSequence]:
         out = []
         for i, meta in enumerate(self.metadata["sequences"]):
             rows = self.sequence == i
+            angles = self.wheel_angle[rows]
             out.append(RecordedSequence(
                 name=str(meta.get("name", f"seq{i}")),
                 experiment=str(meta.get("experiment", "")),
@@ -117,19 +154,21 @@ class Recording:
                 robot_pose=self.robot_pose[rows], ball_xy=self.ball_xy[rows],
                 robots={k: tuple(float(x) for x in v) for k, v in meta["robots"].items()},
                 ball=tuple(float(x) for x in meta.get("ball", (0.0, 0.0))),
-                ball_spin=meta.get("ball_spin")))
+                ball_spin=meta.get("ball_spin"),
+                wheel_angle=angles if np.all(np.isfinite(angles)) else None,
+                mount=str(meta.get("mount", "floor"))))
         return out
 
 
 def build(kind: str, sequences: Sequence[Mapping[str, Any]], *, sample_rate_hz: float,
           sensing: str, noise_m: float | None, params: Mapping[str, float] | None = None,
-          seed: int | None = None, source: str = "simulation") -> Recording:
+          seed: int | None = None, source: str = "simulation",
+          encoder_noise_rad: float | None = None) -> Recording:
     """Assemble a recording from per-sequence dicts with keys ``time``, ``control``,
-    ``robot_pose`` and/or ``ball_xy`` (arrays) plus the metadata keys listed in the module
-    docstring (``name``, ``experiment``, ``robots``, ``ball``, ``ball_spin``)."""
-    arrays: dict[str, list[np.ndarray]] = {k: [] for k in
-                                           ("time", "sequence", "control", "robot_pose",
-                                            "ball_xy")}
+    ``robot_pose``, ``ball_xy`` and/or ``wheel_angle`` (arrays) plus the metadata keys
+    listed in the module docstring (``name``, ``experiment``, ``robots``, ``ball``,
+    ``ball_spin``, ``mount``)."""
+    arrays: dict[str, list[np.ndarray]] = {k: [] for k in ARRAYS}
     metas = []
     for i, seq in enumerate(sequences):
         t = np.asarray(seq["time"], float)
@@ -140,8 +179,10 @@ def build(kind: str, sequences: Sequence[Mapping[str, Any]], *, sample_rate_hz: 
         arrays["robot_pose"].append(np.asarray(seq.get("robot_pose", np.full((n, 3), np.nan)),
                                                float))
         arrays["ball_xy"].append(np.asarray(seq.get("ball_xy", np.full((n, 2), np.nan)), float))
-        meta = {k: seq[k] for k in ("name", "experiment", "robots", "ball", "ball_spin")
-                if k in seq}
+        arrays["wheel_angle"].append(np.asarray(seq.get("wheel_angle",
+                                                        np.full((n, 2), np.nan)), float))
+        meta = {k: seq[k] for k in ("name", "experiment", "robots", "ball", "ball_spin",
+                                    "mount") if k in seq}
         meta["robots"] = {k: [float(x) for x in v] for k, v in meta["robots"].items()}
         if "ball" in meta:
             meta["ball"] = [float(x) for x in meta["ball"]]
@@ -150,9 +191,11 @@ def build(kind: str, sequences: Sequence[Mapping[str, Any]], *, sample_rate_hz: 
                 "sample_rate_hz": float(sample_rate_hz), "sensing": sensing,
                 "noise_m": None if noise_m is None else float(noise_m),
                 "params": {k: float(v) for k, v in (params or {}).items()},
-                "seed": seed, "source": source, "sequences": metas}
-    rec = Recording(kind, metadata, *(np.concatenate(arrays[k]) for k in
-                                      ("time", "sequence", "control", "robot_pose", "ball_xy")))
+                "seed": seed, "source": source,
+                "encoder_noise_rad": None if encoder_noise_rad is None
+                else float(encoder_noise_rad),
+                "sequences": metas}
+    rec = Recording(kind, metadata, *(np.concatenate(arrays[k]) for k in ARRAYS))
     validate(rec)
     return rec
 
@@ -164,7 +207,7 @@ def save(recording: Recording, path: str | os.PathLike) -> Path:
     np.savez_compressed(buf, metadata=np.array(json.dumps(recording.metadata)),
                         time=recording.time, sequence=recording.sequence,
                         control=recording.control, robot_pose=recording.robot_pose,
-                        ball_xy=recording.ball_xy)
+                        ball_xy=recording.ball_xy, wheel_angle=recording.wheel_angle)
     return write_atomic(path, buf.getvalue())
 
 
@@ -176,28 +219,31 @@ def load(path: str | os.PathLike) -> Recording:
     try:
         with np.load(path, allow_pickle=False) as npz:
             keys = set(npz.files)
-            missing = {"metadata", "time", "sequence", "control", "robot_pose",
-                       "ball_xy"} - keys
-            if "metadata" in missing:
+            if "metadata" not in keys:
                 raise RecordingError(f"{path}: not a sysid recording (no 'metadata' entry)")
             metadata = json.loads(str(npz["metadata"]))
             _check_header(metadata, path)
+            needed = set(ARRAYS) - ({"wheel_angle"} if metadata["version"] == 1 else set())
+            missing = needed - keys
             if missing:
                 raise RecordingError(f"{path}: missing entries {sorted(missing)}")
-            arrays = {k: npz[k] for k in ("time", "sequence", "control", "robot_pose",
-                                          "ball_xy")}
+            arrays = {k: npz[k] for k in needed}
     except RecordingError:
         raise
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as e:
         reason = str(e).splitlines()[0] if str(e) else type(e).__name__
         raise RecordingError(f"{path}: unreadable or truncated recording ({reason})") from None
-    rec = Recording(metadata["kind"], metadata, arrays["time"].astype(float),
-                    arrays["sequence"].astype(np.int64), arrays["control"].astype(float),
-                    arrays["robot_pose"].astype(float), arrays["ball_xy"].astype(float))
+    if "wheel_angle" not in arrays:  # version 1: no encoders
+        arrays["wheel_angle"] = np.full((len(arrays["time"]), 2), np.nan)
     try:
+        rec = Recording(metadata["kind"], metadata,
+                        *(arrays[k].astype(np.int64 if k == "sequence" else float)
+                          for k in ARRAYS))
         validate(rec)
     except RecordingError as e:
         raise RecordingError(f"{path}: {e}") from None
+    except (ValueError, TypeError) as e:  # e.g. a table of strings
+        raise RecordingError(f"{path}: malformed table ({str(e).splitlines()[0]})") from None
     return rec
 
 
@@ -206,9 +252,10 @@ def _check_header(metadata: Any, where: Any = "recording") -> None:
         raise RecordingError(f"{where}: metadata is not a JSON object")
     if metadata.get("format") != FORMAT:
         raise RecordingError(f"{where}: format {metadata.get('format')!r} is not {FORMAT!r}")
-    if metadata.get("version") != VERSION:
+    if metadata.get("version") not in READABLE_VERSIONS:
         raise RecordingError(f"{where}: format version {metadata.get('version')!r} is not "
-                             f"supported (this reader reads version {VERSION})")
+                             f"supported (this reader reads versions "
+                             f"{', '.join(map(str, READABLE_VERSIONS))})")
     if metadata.get("kind") not in KINDS:
         raise RecordingError(f"{where}: kind {metadata.get('kind')!r} is not one of {KINDS}")
 
@@ -219,7 +266,7 @@ def validate(rec: Recording) -> None:
     _check_header(md)
     n = len(rec.time)
     shapes = {"time": (n,), "sequence": (n,), "control": (n, 2), "robot_pose": (n, 3),
-              "ball_xy": (n, 2)}
+              "ball_xy": (n, 2), "wheel_angle": (n, 2)}
     for key, shape in shapes.items():
         if getattr(rec, key).shape != shape:
             raise RecordingError(f"'{key}' has shape {getattr(rec, key).shape}, expected {shape}")
@@ -239,8 +286,9 @@ def validate(rec: Recording) -> None:
     if rec.sequence[-1] != len(seqs) - 1:
         raise RecordingError(f"{rec.sequence[-1] + 1} sequences in the table but "
                              f"{len(seqs)} in the metadata (truncated?)")
-    measured = rec.robot_pose if rec.kind == "wheels" else rec.ball_xy
-    what = "robot_pose" if rec.kind == "wheels" else "ball_xy"
+    noise = md.get("encoder_noise_rad")
+    if noise is not None and not (isinstance(noise, int | float) and noise >= 0):
+        raise RecordingError(f"encoder_noise_rad must be >= 0 or null, got {noise!r}")
     for i, meta in enumerate(seqs):
         rows = rec.sequence == i
         t = rec.time[rows]
@@ -248,11 +296,27 @@ def validate(rec: Recording) -> None:
             raise RecordingError(f"sequence {i} has {len(t)} samples (at least 3 needed)")
         if t[0] != 0.0 or np.any(np.diff(t) <= 0):
             raise RecordingError(f"sequence {i}: time must start at 0 and strictly increase")
-        if not np.all(np.isfinite(measured[rows])):
-            raise RecordingError(f"sequence {i}: '{what}' has non-finite values")
         if not isinstance(meta, dict) or not isinstance(meta.get("robots"), dict) \
                 or MEASURED_ROBOT not in meta["robots"]:
             raise RecordingError(f"sequence {i}: metadata needs 'robots' with {MEASURED_ROBOT!r}")
+        mount = meta.get("mount", "floor")
+        if mount not in MOUNTS or (mount == "stand" and rec.kind != "wheels"):
+            raise RecordingError(f"sequence {i}: mount must be one of {MOUNTS} "
+                                 "('stand' only for wheels recordings)")
+        angles = np.isfinite(rec.wheel_angle[rows])
+        if angles.any() and not angles.all():
+            raise RecordingError(f"sequence {i}: 'wheel_angle' must be measured on every "
+                                 "sample of a sequence or on none")
+        if rec.kind == "ball":
+            what, measured = "ball_xy", rec.ball_xy
+        elif mount == "floor":
+            what, measured = "robot_pose", rec.robot_pose
+        else:
+            what, measured = "wheel_angle", rec.wheel_angle
+        if not np.all(np.isfinite(measured[rows])):
+            raise RecordingError(f"sequence {i}: '{what}' has non-finite values"
+                                 + (" (a stand sequence measures the wheel encoders)"
+                                    if what == "wheel_angle" else ""))
         for name, pose in meta["robots"].items():
             if not (isinstance(pose, list) and len(pose) == 3):
                 raise RecordingError(f"sequence {i}: robot {name!r} pose must be [x, y, heading]")

@@ -100,14 +100,17 @@ def write_outputs(result: ident.FitResult, out: Path, report: bool = True,
     spec.to_file(str(out / "fitted_scene.xml"))
     initial = prob.params.copy()
     with ident._quiet():
-        sysid.save_results(out, [prob.sequences_], initial, result.opt_params,
+        sysid.save_results(out, prob.model_sequences, initial, result.opt_params,
                            result.opt_result, prob.residual_fn)
-    spec.to_file(str(out / f"{prob.sequences_.name}.xml"))  # save_results wrote a candidate
+    for ms in prob.model_sequences:  # save_results wrote candidates: write the fitted scenes
+        fitted = ident.sysid_spec(values, stand=ms.name.endswith("_stand"))
+        fitted.compile()
+        fitted.to_file(str(out / f"{ms.name}.xml"))
     plot_trajectories(result, out / "trajectories.png")
     if report:
         try:
             with ident._quiet():
-                sysid.default_report([prob.sequences_], initial, result.opt_params,
+                sysid.default_report(prob.model_sequences, initial, result.opt_params,
                                      prob.residual_fn, result.opt_result,
                                      title=f"irss-mj sysid: {result.kind}", save_path=out,
                                      build_model=prob.build_model, generate_videos=False)
@@ -132,7 +135,21 @@ def plot_trajectories(result: ident.FitResult, path: Path) -> None:
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
     for ax, seq, pn, pf in zip(axes.flat, prob.sequences, pred_nom, pred_fit, strict=False):
         meas = ident.measured_of(prob.kind, seq)
-        if prob.kind == "wheels":
+        if seq.on_stand:
+            # Wheel speeds (rad/s) from the encoders' successive readings against time:
+            # the spin-up and braking show the motor's limit, lag and loss.
+            tm = 0.5 * (seq.time[1:] + seq.time[:-1])
+            dt = np.diff(seq.time)
+            for w, colour in ((0, "C0"), (1, "C3")):
+                ax.plot(tm, np.diff(meas[:, w]) / dt, ".", ms=2,
+                        color="k" if w == 0 else "0.5", label="measured" if w == 0 else None)
+                ax.plot(tm, np.diff(pf[:, w]) / dt, "-", color=colour,
+                        label="fitted" if w == 0 else None)
+                ax.plot(tm, np.diff(pn[:, w]) / dt, "--", color=colour, alpha=0.6,
+                        label="nominal" if w == 0 else None)
+            ax.set_xlabel("time (s)")
+            ax.set_ylabel("wheel speed on the stand (rad/s)\nleft blue, right red")
+        elif prob.kind == "wheels":
             # Distance along the start heading (m) and heading change (rad) against time.
             th0 = meas[0, 2]
             u = (math.cos(th0), math.sin(th0))

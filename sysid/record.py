@@ -7,7 +7,10 @@ Experiments (60 Hz commands and samples; each starts still for ``PRE_ROLL_S``):
 - wheels: small straight steps at several amplitudes (the servo gain and lag), spin steps
   at several amplitudes (the larger ones saturate the motors: turning inertia, so mass),
   a small straight chirp and a spin chirp (0.5 to 8 Hz); a hard straight step
-  (``step_0.8``, on request) pitches the robot onto its casters;
+  (``step_0.8``, on request) pitches the robot onto its casters; and steps on the *stand*
+  (the robot clamped above the floor, wheels spinning free, encoders logged) at rim speeds
+  from 0.1 to 2.5 m/s, the faster ones saturating the motors (gain, lag, gearbox damping
+  and rotor inertia without the robot's mass);
 - ball: coast-downs launched rolling at several speeds (rolling friction), launched
   sliding (sliding friction, until the ball rolls), straight wall shots at several angles
   (wall restitution) and shots at a parked robot's face (ball-robot restitution).
@@ -16,6 +19,9 @@ Experiments (60 Hz commands and samples; each starts still for ``PRE_ROLL_S``):
 sqrt(2) sigma / 6.5 cm, as for two coils); ``--sensing physical`` measures the robot with
 the magnetic pose sensor (:class:`irss_mj.sensing.MagneticPoseSensor`: coils, buried wires,
 front end, EKF); the ball is always seen by the overhead camera (ideal plus ``--noise``).
+Wheel encoders (stand runs always, floor runs with ``--encoders``) read the wheel joints'
+angles plus Gaussian noise of ``--encoder-noise`` rad (default 1 mrad, 0 when ``--noise``
+is 0).
 """
 
 from __future__ import annotations
@@ -34,27 +40,43 @@ RATE_HZ = 60.0
 PRE_ROLL_S = 0.15
 PARKED = {"ally0": [-0.6, 0.5, 0.0], "opponent0": [0.6, -0.5, math.pi]}
 BALL_PARKED = [0.6, 0.5]
+#: Rim-speed steps on the stand (m/s; the left wheel's, the right one runs backwards at
+#: half of it): the motors saturate above about 0.3 m/s.
+STAND_SPEEDS = (0.1, 0.5, 1.5, 2.5)
+#: Stand runs log the encoders (and hold the commands) at the physics rate: a free wheel's
+#: servo settles in ~1.3 ms, its saturated spin-up lasts ~25 ms.
+STAND_RATE_HZ = 960.0
+#: A wheel on a stand starts still without settling: a short still lead-in suffices.
+STAND_PRE_ROLL_S = 0.03
+#: Encoder angle noise sigma (rad) when ``--noise`` is not 0 and none is given.
+ENCODER_NOISE_RAD = 1e-3
 
 
 # ---- experiment design ----------------------------------------------------------------------
 
-def _hold(t_cmd: np.ndarray, left: np.ndarray, right: np.ndarray) -> dict:
-    n0 = int(round(PRE_ROLL_S * RATE_HZ))
-    t = np.arange(n0 + len(t_cmd)) / RATE_HZ
+def _hold(t_cmd: np.ndarray, left: np.ndarray, right: np.ndarray,
+          rate_hz: float = RATE_HZ, pre_roll_s: float = PRE_ROLL_S) -> dict:
+    n0 = int(round(pre_roll_s * rate_hz))
+    t = np.arange(n0 + len(t_cmd)) / rate_hz
     ctrl = np.zeros((len(t), 2))
     ctrl[n0:, 0], ctrl[n0:, 1] = left, right
     return {"time": t, "control": ctrl}
 
 
+def _step(v_left: float, v_right: float, on_s: float = 0.5, off_s: float = 0.3,
+          rate_hz: float = RATE_HZ, pre_roll_s: float = PRE_ROLL_S) -> dict:
+    t = np.arange(int(round((on_s + off_s) * rate_hz))) / rate_hz
+    on = t < on_s
+    return _hold(t, np.where(on, v_left, 0.0), np.where(on, v_right, 0.0), rate_hz,
+                 pre_roll_s)
+
+
 def wheel_experiments() -> list[dict]:
-    """Steps, spins and chirps; each dict has time, control, name, experiment, robots."""
+    """Steps, spins and chirps on the floor, steps on the stand; each dict has time,
+    control, name, experiment, robots, ball and mount."""
     out = []
     start = {"ally0": [-0.55, 0.0, 0.0], "opponent0": PARKED["opponent0"]}
-
-    def step(v_left, v_right, on_s=0.5, off_s=0.3):
-        t = np.arange(int(round((on_s + off_s) * RATE_HZ))) / RATE_HZ
-        on = t < on_s
-        return _hold(t, np.where(on, v_left, 0.0), np.where(on, v_right, 0.0))
+    step = _step
 
     for v in (0.03, 0.06, 0.1):
         out.append({**step(v, v), "name": f"step_{v:g}", "experiment": "step"})
@@ -72,9 +94,15 @@ def wheel_experiments() -> list[dict]:
     for v in (0.8,):
         out.append({**step(v, v), "name": f"step_{v:g}", "experiment": "step",
                     "default": False})
+    for v in STAND_SPEEDS:
+        out.append({**step(v, -v / 2, on_s=0.2, off_s=0.15, rate_hz=STAND_RATE_HZ,
+                           pre_roll_s=STAND_PRE_ROLL_S),
+                    "name": f"stand_{v:g}",
+                    "experiment": "stand_step", "mount": "stand"})
     for seq in out:
         seq["robots"] = start
         seq["ball"] = BALL_PARKED
+        seq.setdefault("mount", "floor")
     return out
 
 
@@ -152,17 +180,23 @@ def _magnetic(model, qpos: np.ndarray, dt: float, times: np.ndarray, seed: int) 
 
 
 def record(kind: str, overrides: dict[str, float] | None = None, sensing: str = "ideal",
-           noise: float = 1e-3, seed: int = 0, names: list[str] | None = None
+           noise: float = 1e-3, seed: int = 0, names: list[str] | None = None,
+           encoders: bool = False, encoder_noise: float | None = None
            ) -> recording.Recording:
-    """Simulate the experiments of ``kind`` (all, or those named) on the overridden model."""
+    """Simulate the experiments of ``kind`` (all, or those named) on the overridden model.
+    Stand runs log the wheel encoders; floor runs too with ``encoders``."""
     if kind not in recording.KINDS:
         raise RecordingError(f"kind must be one of {recording.KINDS}, got {kind!r}")
     if sensing not in ("ideal", "physical"):
         raise RecordingError(f"sensing must be 'ideal' or 'physical', got {sensing!r}")
     if not (noise >= 0 and math.isfinite(noise)):
         raise RecordingError(f"--noise must be >= 0, got {noise}")
-    model = ident.sysid_spec(overrides).compile()
-    dt = model.opt.timestep
+    if encoder_noise is None:
+        encoder_noise = ENCODER_NOISE_RAD if noise > 0 else 0.0
+    if not (encoder_noise >= 0 and math.isfinite(encoder_noise)):
+        raise RecordingError(f"--encoder-noise must be >= 0, got {encoder_noise}")
+    models = {"floor": ident.sysid_spec(overrides).compile()}
+    dt = models["floor"].opt.timestep
     rng = np.random.default_rng(seed)
     design = wheel_experiments() if kind == "wheels" else ball_experiments()
     if names:
@@ -172,13 +206,20 @@ def record(kind: str, overrides: dict[str, float] | None = None, sensing: str = 
         design = [d for d in design if d["name"] in names]
     else:
         design = [d for d in design if d.get("default", True)]
+    if any(d.get("mount") == "stand" for d in design):
+        models["stand"] = ident.sysid_spec(overrides, stand=True).compile()
     seqs = []
+    logged = False  # whether any sequence logs encoders
     for i, d in enumerate(design):
+        model = models[d.get("mount", "floor")]
         if kind == "wheels":
+            n = len(d["time"])
+            on_stand = d["mount"] == "stand"
             seq = recording.RecordedSequence(
                 d["name"], d["experiment"], d["time"], d["control"],
-                np.zeros((len(d["time"]), 3)), np.zeros((len(d["time"]), 2)),
-                d["robots"], tuple(d["ball"]), None)
+                np.zeros((n, 3)), np.zeros((n, 2)), d["robots"], tuple(d["ball"]), None,
+                wheel_angle=np.zeros((n, 2)), mount=d["mount"])
+            chans = ("wheels",) if on_stand else ("pose", "wheels")
             state0 = ident.settled_state(model, d["robots"], d["ball"])
         else:
             t = np.arange(int(round(d["duration"] * RATE_HZ)) + 1) / RATE_HZ
@@ -188,12 +229,22 @@ def record(kind: str, overrides: dict[str, float] | None = None, sensing: str = 
                 d["ball_spin"])
             base = ident.settled_state(model, d["robots"], (0.0, 0.6))
             state0 = ident.with_ball(model, base, *d["launch"], d["ball_spin"])
-        qpos, truth = ident.simulate(model, kind, seq, state0)
+        qpos, truth = ident.simulate(model, kind, seq, state0,
+                                     chans if kind == "wheels" else None)
         row = {"time": seq.time, "control": seq.control, "name": d["name"],
                "experiment": d["experiment"], "robots": d["robots"]}
         if kind == "wheels":
             row["ball"] = d["ball"]
-            if sensing == "physical":
+            row["mount"] = d["mount"]
+            angles, truth = truth[:, -2:], truth[:, :-2]
+            if on_stand or encoders:
+                logged = True
+                row["wheel_angle"] = angles + (
+                    rng.standard_normal(angles.shape) * encoder_noise if encoder_noise > 0
+                    else 0.0)
+            if on_stand:
+                pass  # the robot does not move: no pose
+            elif sensing == "physical":
                 allq = np.vstack([state0[1:1 + model.nq][None], qpos])
                 row["robot_pose"] = _magnetic(model, allq, dt, seq.time, seed * 1000 + i)
             else:
@@ -206,7 +257,8 @@ def record(kind: str, overrides: dict[str, float] | None = None, sensing: str = 
     if kind == "wheels" and sensing == "physical":
         noise_m = None  # the sensor's own noise: intervals use the fitted residual variance
     return recording.build(kind, seqs, sample_rate_hz=RATE_HZ, sensing=sensing,
-                           noise_m=noise_m, params=overrides or {}, seed=seed)
+                           noise_m=noise_m, params=overrides or {}, seed=seed,
+                           encoder_noise_rad=encoder_noise if logged else None)
 
 
 def read_params_json(path: str | None) -> dict[str, float]:
@@ -235,12 +287,18 @@ def add_parser(sub) -> None:
                    help="position noise sigma in m (0: noise-free); default 1 mm")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--experiments", help="comma-separated subset of experiment names")
+    p.add_argument("--encoders", action="store_true",
+                   help="wheels: also log the wheel encoders on the floor runs "
+                        "(stand runs always log them)")
+    p.add_argument("--encoder-noise", type=float, default=None,
+                   help="encoder angle noise sigma in rad (default 1 mrad; 0 with --noise 0)")
 
 
 def run(args) -> int:
     overrides = read_params_json(args.params)
     names = [s for s in args.experiments.split(",") if s] if args.experiments else None
-    rec = record(args.kind, overrides, args.sensing, args.noise, args.seed, names)
+    rec = record(args.kind, overrides, args.sensing, args.noise, args.seed, names,
+                 encoders=args.encoders, encoder_noise=args.encoder_noise)
     path = recording.save(rec, args.out)
     noise = "magnetic sensor" if rec.noise_m is None else f"noise {rec.noise_m:g} m"
     print(f"wrote {path}: {rec.n_sequences} sequences, {len(rec.time)} samples "

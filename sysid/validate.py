@@ -1,9 +1,10 @@
 """``python -m sysid validate --params DIR/params.json --data FILE``: trajectory RMSE of the
 fitted model on held-out recordings, against the nominal model's.
 
-Both models get the same treatment: wheel sequences start at rest at the measured pose;
-ball sequences have their launch state (position and velocity offsets) fitted for each
-model with its physical parameters held, since a held-out log never records it.
+Both models get the same treatment, since a held-out log never records where a sequence
+starts exactly: the start (wheel sequences: pose and encoder zero offsets; ball sequences:
+launch position and velocity offsets) is fitted for each model with its physical
+parameters held.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ def validate(values: dict[str, float], recs: list[recording.Recording]) -> dict:
         start = ident.fit_nuisance(prob, vals)
         pred = ident.predictions(prob, vals, start)
         meas = [ident.measured_of(prob.kind, s) for s in prob.sequences]
-        out[label] = ident.rmse(prob.kind, meas, pred)
+        out[label] = ident.rmse(prob.kind, prob.sequences, meas, pred)
     out["kind"] = prob.kind
     out["sequences"] = len(prob.sequences)
     return out
@@ -47,7 +48,7 @@ def run(args) -> int:
     for key in result["nominal"]:
         nom, fit = result["nominal"][key], result["fitted"][key]
         unit = "mm" if key.endswith("_m") else "mrad"
-        print(f"  RMSE {key[:-2] if key.endswith('_m') else key[:-4]:9s} nominal "
+        print(f"  RMSE {key[:-2] if key.endswith('_m') else key[:-4]:11s} nominal "
               f"{1e3 * nom:8.3f} {unit}   fitted {1e3 * fit:8.3f} {unit}   "
               f"({fit / nom if nom else float('nan'):.2f} x)")
     return 0

@@ -13,6 +13,12 @@ from sysid.record import record
 
 WHEELS = {"wheel.kv": 12.0, "robot.mass": 0.45}  # truth: 20% and 12.5% off nominal
 WHEEL_RUNS = ["step_0.1", "spin_0.3", "spin_0.6"]
+#: All wheel parameters but the tyres' friction off nominal, for fits with the stand.
+SIX = {"wheel.kv": 12.0, "robot.mass": 0.45, "wheel.tau": 0.006, "wheel.damping": 1.3e-5,
+       "wheel.armature": 2.5e-6}
+STAND_RUNS = ["stand_0.1", "stand_0.5", "stand_2.5"]
+SIX_NAMES = ["wheel.kv", "wheel.tau", "wheel.damping", "wheel.armature", "wheel.friction",
+             "robot.mass"]
 
 
 def recovery(result, truth):
@@ -47,6 +53,96 @@ def test_recording_round_trip(tmp_path):
     assert back.params == {"ball.rolling_friction": 2e-3}
     np.testing.assert_array_equal(back.ball_xy, rec.ball_xy)
     assert [s.ball_spin for s in back.sequences()] == ["rolling", "rolling"]
+
+
+def test_stand_and_encoder_recording_round_trip(tmp_path):
+    rec = record("wheels", WHEELS, noise=5e-4, seed=2, names=["step_0.03", "stand_0.5"],
+                 encoders=True)
+    back = recording.load(recording.save(rec, tmp_path / "w.npz"))
+    assert back.metadata["version"] == recording.VERSION == 2
+    assert back.encoder_noise_rad == pytest.approx(1e-3)
+    floor, stand = back.sequences()
+    assert (floor.mount, stand.mount) == ("floor", "stand")
+    assert floor.has_pose and floor.has_encoders
+    assert stand.has_encoders and not stand.has_pose and np.isnan(stand.robot_pose).all()
+    np.testing.assert_array_equal(back.wheel_angle, rec.wheel_angle)
+    # the stand logs at the physics rate: 960 Hz
+    assert np.diff(stand.time) == pytest.approx(1 / 960)
+
+
+def test_version_1_recording_still_loads(tmp_path):
+    rec = record("wheels", {}, noise=0.0, names=["step_0.03"])
+    path = recording.save(rec, tmp_path / "v2.npz")
+    with np.load(path) as npz:
+        arrays = {k: npz[k] for k in npz.files if k != "wheel_angle"}
+    md = json.loads(str(arrays["metadata"]))
+    md["version"] = 1
+    del md["encoder_noise_rad"]
+    arrays["metadata"] = np.array(json.dumps(md))
+    np.savez(tmp_path / "v1.npz", **arrays)
+    back = recording.load(tmp_path / "v1.npz")
+    (seq,) = back.sequences()
+    assert seq.mount == "floor" and not seq.has_encoders
+    np.testing.assert_array_equal(seq.robot_pose, rec.sequences()[0].robot_pose)
+
+
+def test_stand_sequence_without_encoders_is_one_clear_line(tmp_path, capsys):
+    rec = record("wheels", {}, noise=0.0, names=["stand_0.1"])
+    path = recording.save(rec, tmp_path / "stand.npz")
+    with np.load(path) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    arrays["wheel_angle"] = np.full_like(arrays["wheel_angle"], np.nan)
+    np.savez(tmp_path / "bad.npz", **arrays)
+    assert main(["fit", "wheels", "--data", str(tmp_path / "bad.npz"), "--out",
+                 str(tmp_path / "fit")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "wheel_angle" in err and "stand" in err
+
+
+def test_stand_wheel_obeys_the_motor_law():
+    """On the stand a wheel is a rotor driven by a velocity servo: while the motor is at its
+    force limit F it spins up at (F r - d w) / I, and at rest it turns at the speed where
+    servo torque kv r (u - r w) equals the gearbox loss d w."""
+    import mujoco
+
+    from irss_mj import params
+
+    spec = ident.sysid_spec(stand=True)
+    kv, d, arm = (params.get_parameter(n).get(spec)
+                  for n in ("wheel.kv", "wheel.damping", "wheel.armature"))
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    joint = model.joint("ally0/wheel_left")
+    act = model.actuator("ally0/wheel_left")
+    r = float(act.gear[0])
+    force = float(act.forcerange[1])
+    inertia = float(model.body(joint.bodyid[0]).inertia[1]) + arm  # about the axle
+    data.ctrl[act.id] = 2.0  # rim speed, m/s: saturates
+    mujoco.mj_step(model, data, 80)  # 10 ms: still spinning up
+    dof = int(joint.dofadr[0])
+    w = float(data.qvel[dof])
+    mujoco.mj_step(model, data)
+    accel = (float(data.qvel[dof]) - w) / model.opt.timestep
+    assert data.actuator_force[act.id] == pytest.approx(force)
+    assert accel == pytest.approx((force * r - d * w) / inertia, rel=1e-3)
+    data.ctrl[act.id] = 0.5
+    mujoco.mj_step(model, data, 4000)  # 0.5 s: steady
+    w_ss = 0.5 * kv * r / (kv * r * r + d)
+    assert float(data.qvel[dof]) == pytest.approx(w_ss, rel=1e-6)
+    assert w_ss < 0.5 / r * (1 - 1e-3)  # the loss is visible: 0.25 % below the command
+
+
+def test_forward_model_reproduces_stand_and_encoder_recordings():
+    """Noise-free recordings (floor with encoders, stand) cost ~0 at the truth and far
+    more at the nominal values: the fit's forward model is the recorder's."""
+    rec = record("wheels", SIX, noise=0.0, names=["spin_0.3", "stand_0.5"], encoders=True)
+    prob = ident.Problem([rec], list(SIX))
+    assert prob.channels == [("pose", "wheels"), ("wheels",)]
+    x = prob.params.as_vector()
+    at_nominal = float(prob.cost(x))
+    for j, name in enumerate(prob.names):
+        x[j] = SIX[name] / prob.nominal[name]
+    assert float(prob.cost(x)) < 1e-12 < 1e3 < at_nominal
 
 
 def _write_bad(tmp_path, how):
@@ -140,6 +236,33 @@ def test_magnetically_sensed_wheels_within_10_percent():
         assert abs(err) < 0.10, (name, err)
 
 
+def test_all_six_wheel_parameters_noise_free_with_the_stand():
+    """Stand runs (wheels spinning free, encoders) pin gain, lag, damping and armature
+    without the robot's mass; floor runs then the mass. The tyres' friction is never
+    excited (the motors cannot exceed the grip) and must be flagged, the rest recovered."""
+    rec = record("wheels", SIX, noise=0.0, names=WHEEL_RUNS + STAND_RUNS)
+    result = ident.fit([rec], SIX_NAMES, global_samples=0)
+    errors = recovery(result, SIX)
+    for name in SIX:
+        p = result.parameters[name]
+        assert p.identifiable, (name, p.reason)
+        assert abs(errors[name]) < 0.01, (name, errors[name])
+    assert not result.parameters["wheel.friction"].identifiable
+
+
+def test_all_six_wheel_parameters_with_noise_and_the_stand():
+    rec = record("wheels", SIX, noise=5e-4, seed=3, names=WHEEL_RUNS + STAND_RUNS)
+    result = ident.fit([rec], SIX_NAMES, global_samples=0)
+    errors = recovery(result, SIX)
+    for name in SIX:
+        p = result.parameters[name]
+        assert p.identifiable, (name, p.reason)
+        assert abs(errors[name]) < 0.05, (name, errors[name])
+        assert p.ci_low <= SIX[name] <= p.ci_high, (name, p.ci_low, p.ci_high)
+    assert not result.parameters["wheel.friction"].identifiable
+    assert result.fits_to_noise
+
+
 def test_collinear_damping_is_flagged():
     # Small straight steps: wheel damping only lowers the steady speed by ~0.2% (d / r^2
     # against kv), which 0.5 mm of noise cannot tell from a smaller kv.
@@ -210,7 +333,10 @@ def test_a_fit_stopped_at_its_iteration_limit_is_not_reported_as_precise():
     result = ident.fit([rec], names, global_samples=0, max_iters=3)
     assert result.opt_result.status == 0
     assert not any(p.identifiable for p in result.parameters.values())
-    assert all("iteration limit" in p.reason for p in result.parameters.values())
+    # the tyres' friction is not excited at all: held at nominal, flagged for that
+    assert "not excited" in result.parameters["wheel.friction"].reason
+    assert all("iteration limit" in p.reason for n, p in result.parameters.items()
+               if n != "wheel.friction")
 
 
 @pytest.mark.slow  # ~40 s
