@@ -32,7 +32,7 @@ CASES = {
                ["step_0.1", "spin_0.3", "spin_0.6"], ("noise-free", "noisy", "sensed")),
     "wheels_stand": ({"wheel.kv": 12.0, "robot.mass": 0.45, "wheel.tau": 0.006,
                       "wheel.damping": 1.3e-5, "wheel.armature": 2.5e-6, "wheel.friction": 1.0},
-                     ["step_0.1", "spin_0.3", "spin_0.6", "stand_0.1", "stand_0.5",
+                     ["spin_0.1", "spin_0.3", "spin_0.6", "stand_0.1", "stand_0.5",
                       "stand_2.5"], ("noise-free", "noisy", "sensed")),
     "ball_friction": ({"ball.rolling_friction": 1.2e-3, "ball.sliding_friction": 0.36},
                       ["coast_rolling_1", "coast_sliding_1.5"], ("noise-free", "noisy")),
@@ -87,7 +87,7 @@ def main() -> None:
     if args.coverage > 0:
         print(f"\n95% interval coverage over {args.coverage} noise seeds (noisy variant)")
         print(f"{'case':14s} {'parameter':22s} {'held truth':>10s} {'median |error|':>15s} "
-              f"{'identifiable':>12s} {'median fit s':>12s}")
+              f"{'identifiable':>12s} {'held, of those':>14s} {'median fit s':>12s}")
         for name in names:
             runs = [run_case(name, "noisy", args.global_samples, seed=100 + i)
                     for i in range(args.coverage)]
@@ -95,12 +95,15 @@ def main() -> None:
                 col = [run[j] for run in runs]
                 cov = sum(r["covered"] for r in col)
                 ok = sum(r["identifiable"] for r in col)
+                ok_cov = sum(r["identifiable"] and r["covered"] for r in col)
                 err = sorted(abs(r["error"]) for r in col)[len(col) // 2]
                 fit_s = sorted(r["fit_s"] for r in col)[len(col) // 2]
                 print(f"{name:14s} {first['parameter']:22s} {cov:>4d} / {len(col):<3d} "
-                      f"{100 * err:14.2f}% {ok:>6d} / {len(col):<3d} {fit_s:12.1f}", flush=True)
+                      f"{100 * err:14.2f}% {ok:>6d} / {len(col):<3d} {ok_cov:>7d} / {ok:<4d} "
+                      f"{fit_s:12.1f}", flush=True)
                 rows.append({"case": name, "data": "coverage", "parameter": first["parameter"],
                              "seeds": len(col), "covered": cov, "identifiable": ok,
+                             "covered_when_identifiable": ok_cov,
                              "median_abs_error": err, "median_fit_s": fit_s})
     if args.json:
         with open(args.json, "w") as f:

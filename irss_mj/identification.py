@@ -744,10 +744,11 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
     cost, opt_params, opt_result, res = best
 
     jac = np.asarray(opt_result.jac)
-    results, corr = _intervals(prob, opt_params, res, jac)
+    results, corr, cov = _intervals(prob, opt_params, res, jac)
     s2 = cost / max(prob.n_residuals() - len(x), 1)  # residual variance, in noise units
-    if bounces and s2 >= RAGGED_EXACT_FIT:
-        _flag_ragged(prob, opt_params, res, results)
+    if s2 >= RAGGED_EXACT_FIT:
+        _flag_ragged(prob, opt_params, res, results, bounces)
+    _flag_nonlinear(prob, opt_params, cost, cov, max(s2, 1.0), results)
     if all(nz == 0 for nz in prob.noise) and s2 > NOISE_FREE_RESIDUAL:
         _flag(results.values(), f"noise-free data not reproduced (residual RMS "
               f"{math.sqrt(s2):.2g} x the noise floor, {POSITION_FLOOR_M * 1e3:g} mm and "
@@ -838,25 +839,34 @@ def _free_roll_start(prob: Problem, x: np.ndarray, max_iters: int
 
 
 def _flag_ragged(prob: Problem, opt_params: sysid.ParameterDict, res,
-                 results: dict[str, ParameterResult]) -> None:
-    """Flag the physical parameters of a ball fit with bounces whose interval is not to be
-    trusted: the cost is ragged in the launches (see :func:`_free_roll_start`) and the data
-    are noisy.
+                 results: dict[str, ParameterResult], bounces: bool = False) -> None:
+    """Flag the physical parameters of a fit to noisy data whose interval is not to be
+    trusted because the cost is ragged: the intervals from central-difference Jacobians
+    with two finite-difference steps differ by more than ``RAGGED_RATIO``. On a smooth cost
+    they agree (the coast-downs and the stand: within 10 %).
 
-    Ragged: the intervals from central-difference Jacobians with launch steps of
-    ``RAGGED_STEPS`` (mm, cm/s) differ by more than ``RAGGED_RATIO``; on a smooth cost they
-    agree (the coast-downs: within 10 %). With noise-free data the fit lands on the tooth
-    of the saw-tooth that reproduces the data exactly (cost ~0) and the value holds; with
-    noise a neighbouring tooth fits as well, a physics step's travel away, and the
-    restitution moves with it (0.5 mm noise, two shots at a robot: +14 % with an interval
-    of +-6 %).
+    Ball fits with bounces (``bounces``) vary the launch steps, ``RAGGED_STEPS`` (mm,
+    cm/s): the cost is a saw-tooth in the launch (see :func:`_free_roll_start`). With
+    noise-free data the fit lands on the tooth that reproduces the data exactly (cost ~0)
+    and the value holds; with noise a neighbouring tooth fits as well, a physics step's
+    travel away, and the restitution moves with it (0.5 mm noise, two shots at a robot:
+    +14 % with an interval of +-6 %).
+
+    Other fits vary every step, ``FD_STEP`` and a tenth of it. Floor wheel fits can land
+    where a caster's touch comes and goes between physics steps (measured: kv's Jacobian
+    column 54, 419, 91 at steps 1e-2, 1e-3, 1e-4 at one seed's optimum, 86 at every step
+    at another's); there the kv interval was 0.8 % wide with the truth 3.8 % away.
     """
     r = np.concatenate([np.asarray(v).ravel() for v in res])
     x = opt_params.as_vector()
     k = len(prob.names)
+    n = len(x)
+    if bounces:
+        step_sets = [np.r_[np.full(k, FD_STEP), np.full(n - k, h)] for h in RAGGED_STEPS]
+    else:
+        step_sets = [np.full(n, FD_STEP), np.full(n, FD_STEP / 10)]
     halves = []
-    for h_launch in RAGGED_STEPS:
-        steps = np.r_[np.full(k, FD_STEP), np.full(len(x) - k, h_launch)]
+    for steps in step_sets:
         xs = np.repeat(x[:, None], 2 * len(x), axis=1)
         cols = np.arange(len(x))
         xs[cols, 2 * cols] += steps
@@ -872,10 +882,11 @@ def _flag_ragged(prob: Problem, opt_params: sysid.ParameterDict, res,
     ratio = halves.max(axis=0) / np.maximum(halves.min(axis=0), 1e-300)
     for j, name in enumerate(prob.names):
         if ratio[j] > RAGGED_RATIO:
-            _flag([results[name]], f"the cost is ragged in the ball's launch (intervals "
-                  f"change {ratio[j]:.1f}x with the finite-difference step: a bounce starts "
-                  "in whichever physics step the ball first touches); with noisy data value "
-                  "and interval unreliable")
+            why = ("a bounce starts in whichever physics step the ball first touches"
+                   if bounces else "a contact comes and goes between physics steps")
+            _flag([results[name]], f"the cost is ragged (intervals change {ratio[j]:.1f}x "
+                  f"with the finite-difference step: {why}); with noisy data value and "
+                  "interval unreliable")
 
 
 def _intervals(prob: Problem, opt_params: sysid.ParameterDict, res, jac: np.ndarray):
@@ -936,7 +947,50 @@ def _intervals(prob: Problem, opt_params: sysid.ParameterDict, res, jac: np.ndar
             name, value, value - h if math.isfinite(h) else -math.inf,
             value + h if math.isfinite(h) else math.inf, nom, not reasons,
             "; ".join(reasons), p_reg.unit, p_reg.group)
-    return out, corr
+    return out, corr, cov
+
+
+#: The quadratic-model check of the intervals (:func:`_flag_nonlinear`): a parameter is
+#: flagged when, at either end of its 95% interval along the linearised profile, the cost
+#: rises by less than this fraction of what the quadratic model predicts.
+NONLINEAR_RATIO = 0.5
+
+
+def _flag_nonlinear(prob: Problem, opt_params: sysid.ParameterDict, cost: float,
+                    cov: np.ndarray, scale: float, results: dict[str, ParameterResult]
+                    ) -> None:
+    """Flag parameters whose linearised 95% interval is too narrow for the actual cost.
+
+    Moving parameter j to the end of its interval, z sigma_j, with every other decision
+    variable along the covariance's regression on it (the linearised profile: cov[:, j] /
+    sigma_j), raises a quadratic cost by exactly z^2 * ``scale``. Where the cost rises by
+    less than ``NONLINEAR_RATIO`` of that, the data allow the parameter further out than
+    the interval says.  Measured on floor-only wheel fits (kv, mass, tau; 0.5 mm noise, 10
+    seeds): the kv interval held the truth 6 times in 10, and its width swung between
+    0.8 % and 5.7 % of the value from seed to seed as tau, poorly determined, landed.
+    """
+    x = opt_params.as_vector()
+    z = sysid_t_quantile(max(prob.n_residuals() - len(x), 1))
+    lo, hi = opt_params.get_bounds()
+    cols, which = [], []
+    for j, name in enumerate(prob.names):
+        sd = math.sqrt(cov[j, j]) if cov[j, j] > 0 else math.inf
+        if not results[name].identifiable or not math.isfinite(sd):
+            continue
+        d = z * cov[:, j] / sd
+        for sign in (1.0, -1.0):
+            cols.append(np.clip(x + sign * d, lo, hi))
+            which.append(j)
+    if not cols:
+        return
+    rise = np.asarray(prob.cost(np.column_stack(cols)), float) - cost
+    expected = z * z * scale
+    for j in sorted(set(which)):
+        r = min(rise[i] for i in range(len(which)) if which[i] == j) / expected
+        if r < NONLINEAR_RATIO:
+            _flag([results[prob.names[j]]], f"the cost is far from quadratic over the "
+                  f"interval (at one end it rises {r:.2f} x what the linearisation "
+                  "predicts): the data allow values outside it")
 
 
 def sysid_t_quantile(dof: int, alpha: float = 0.05) -> float:

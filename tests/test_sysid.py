@@ -16,6 +16,9 @@ WHEEL_RUNS = ["step_0.1", "spin_0.3", "spin_0.6"]
 #: All wheel parameters but the tyres' friction off nominal, for fits with the stand.
 SIX = {"wheel.kv": 12.0, "robot.mass": 0.45, "wheel.tau": 0.006, "wheel.damping": 1.3e-5,
        "wheel.armature": 2.5e-6}
+#: Spins (no straight acceleration, so no caster touching the floor: a smooth cost) and
+#: stand runs.
+SPIN_RUNS = ["spin_0.1", "spin_0.3", "spin_0.6"]
 STAND_RUNS = ["stand_0.1", "stand_0.5", "stand_2.5"]
 SIX_NAMES = ["wheel.kv", "wheel.tau", "wheel.damping", "wheel.armature", "wheel.friction",
              "robot.mass"]
@@ -240,7 +243,7 @@ def test_all_six_wheel_parameters_noise_free_with_the_stand():
     """Stand runs (wheels spinning free, encoders) pin gain, lag, damping and armature
     without the robot's mass; floor runs then the mass. The tyres' friction is never
     excited (the motors cannot exceed the grip) and must be flagged, the rest recovered."""
-    rec = record("wheels", SIX, noise=0.0, names=WHEEL_RUNS + STAND_RUNS)
+    rec = record("wheels", SIX, noise=0.0, names=SPIN_RUNS + STAND_RUNS)
     result = ident.fit([rec], SIX_NAMES, global_samples=0)
     errors = recovery(result, SIX)
     for name in SIX:
@@ -251,7 +254,7 @@ def test_all_six_wheel_parameters_noise_free_with_the_stand():
 
 
 def test_all_six_wheel_parameters_with_noise_and_the_stand():
-    rec = record("wheels", SIX, noise=5e-4, seed=3, names=WHEEL_RUNS + STAND_RUNS)
+    rec = record("wheels", SIX, noise=5e-4, seed=3, names=SPIN_RUNS + STAND_RUNS)
     result = ident.fit([rec], SIX_NAMES, global_samples=0)
     errors = recovery(result, SIX)
     for name in SIX:
@@ -321,6 +324,51 @@ def test_noisy_bounce_fit_on_a_ragged_cost_is_not_reported_as_precise():
     p = result.parameters["ball.robot_damping"]
     assert not p.identifiable and "ragged" in p.reason
     assert not p.ci_low <= 100.0 <= p.ci_high  # what the flag guards against
+
+
+def test_a_floor_fit_on_a_ragged_cost_is_not_reported_as_precise():
+    """``step_0.1`` tips the robot onto its casters on some physics steps, so floor fits can
+    land where the cost is ragged. At this seed kv's interval came out +-0.8 % with the
+    truth 3.8 % away; the raggedness test (intervals at two finite-difference steps) must
+    flag it."""
+    truth = {"wheel.kv": 12.0, "robot.mass": 0.45, "wheel.tau": 0.006}
+    rec = record("wheels", truth, noise=5e-4, names=WHEEL_RUNS, seed=105)
+    result = ident.fit([rec], list(truth), global_samples=8)
+    kv = result.parameters["wheel.kv"]
+    assert not kv.ci_low <= truth["wheel.kv"] <= kv.ci_high  # what the flag guards against
+    assert not kv.identifiable and "ragged" in kv.reason
+
+
+@pytest.mark.parametrize("flat", [False, True])
+def test_an_interval_on_a_cost_flatter_than_quadratic_is_flagged(flat):
+    """The quadratic-model check: at the ends of a parameter's interval along the
+    linearised profile a quadratic cost rises by z^2; a cost that flattens out (here
+    tanh(q) of the quadratic q: the same curvature at the optimum, so the same linearised
+    interval) rises far less, and the data then allow values
+    outside the interval."""
+    from mujoco import sysid
+
+    pd = sysid.ParameterDict()
+    pd.add(sysid.Parameter("a", 1.0, 0.0, 10.0))
+    pd.add(sysid.Parameter("n", 0.0, -10.0, 10.0))
+    cov = np.array([[1e-4, 5e-5], [5e-5, 1e-4]])  # a and a nuisance, correlated
+    hess = np.linalg.inv(cov)
+
+    class Stub:
+        names = ["a"]
+
+        def n_residuals(self):
+            return 1000
+
+        def cost(self, xs):
+            d = xs - np.array([[1.0], [0.0]])
+            q = np.einsum("ik,ij,jk->k", d, hess, d)
+            return np.tanh(q) if flat else q
+
+    results = {"a": ident.ParameterResult("a", 1.0, 0.98, 1.02, 1.0, True, "", "", "wheels")}
+    ident._flag_nonlinear(Stub(), pd, 0.0, cov, 1.0, results)
+    assert results["a"].identifiable is (not flat)
+    assert ("far from quadratic" in results["a"].reason) is flat
 
 
 def test_a_fit_stopped_at_its_iteration_limit_is_not_reported_as_precise():
