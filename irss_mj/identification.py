@@ -621,6 +621,22 @@ class Problem:
             res, _, _ = self.residual_fn(x, self.params.copy())
         return sum((np.asarray(r) ** 2).sum(axis=0) for r in res)
 
+    def _declared(self, i: int, channel: str) -> float | None:
+        """The noise sigma sequence ``i``'s recording declares for ``channel``."""
+        return self.encoder_noise[i] if channel == "wheels" else self.noise[i]
+
+    @property
+    def noise_free(self) -> bool:
+        """Every measured channel of every sequence is declared noise-free."""
+        return all(self._declared(i, c) == 0 for i, chs in enumerate(self.channels)
+                   for c in chs)
+
+    @property
+    def noise_declared(self) -> bool:
+        """Every measured channel's noise is known (else intervals use the residuals)."""
+        return all(self._declared(i, c) is not None for i, chs in enumerate(self.channels)
+                   for c in chs)
+
     def n_residuals(self) -> int:
         return sum((len(s.time) - 1) * sum(CHANNEL_WIDTH[c] for c in ch)
                    for s, ch in zip(self.sequences, self.channels, strict=True))
@@ -747,9 +763,9 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
     results, corr, cov = _intervals(prob, opt_params, res, jac)
     s2 = cost / max(prob.n_residuals() - len(x), 1)  # residual variance, in noise units
     if s2 >= RAGGED_EXACT_FIT:
-        _flag_ragged(prob, opt_params, res, results, bounces)
+        _flag_ragged(prob, opt_params, results, bounces)
     _flag_nonlinear(prob, opt_params, cost, cov, max(s2, 1.0), results)
-    if all(nz == 0 for nz in prob.noise) and s2 > NOISE_FREE_RESIDUAL:
+    if prob.noise_free and s2 > NOISE_FREE_RESIDUAL:
         _flag(results.values(), f"noise-free data not reproduced (residual RMS "
               f"{math.sqrt(s2):.2g} x the noise floor, {POSITION_FLOOR_M * 1e3:g} mm and "
               f"{ENCODER_FLOOR_RAD * 1e3:g} mrad): the fit stalled in a valley of traded-off "
@@ -838,7 +854,7 @@ def _free_roll_start(prob: Problem, x: np.ndarray, max_iters: int
     return full[:k].copy(), full
 
 
-def _flag_ragged(prob: Problem, opt_params: sysid.ParameterDict, res,
+def _flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
                  results: dict[str, ParameterResult], bounces: bool = False) -> None:
     """Flag the physical parameters of a fit to noisy data whose interval is not to be
     trusted because the cost is ragged: the intervals from central-difference Jacobians
@@ -857,7 +873,6 @@ def _flag_ragged(prob: Problem, opt_params: sysid.ParameterDict, res,
     column 54, 419, 91 at steps 1e-2, 1e-3, 1e-4 at one seed's optimum, 86 at every step
     at another's); there the kv interval was 0.8 % wide with the truth 3.8 % away.
     """
-    r = np.concatenate([np.asarray(v).ravel() for v in res])
     x = opt_params.as_vector()
     k = len(prob.names)
     n = len(x)
@@ -875,9 +890,9 @@ def _flag_ragged(prob: Problem, opt_params: sysid.ParameterDict, res,
             rs, _, _ = prob.residual_fn(xs, opt_params.copy())
         rr = np.concatenate([np.asarray(v).reshape(-1, 2 * len(x)) for v in rs])
         jac = (rr[:, 0::2] - rr[:, 1::2]) / (2 * steps)
-        with _quiet():
-            _, half = sysid.calculate_intervals([r], jac)
-        halves.append(np.asarray(half, float)[:k])
+        # interval half-widths up to a common factor (the pseudo-inverse: a near-null
+        # direction elsewhere must not make every interval infinite)
+        halves.append(np.sqrt(np.clip(np.diag(np.linalg.pinv(jac.T @ jac))[:k], 0, None)))
     halves = np.array(halves)
     ratio = halves.max(axis=0) / np.maximum(halves.min(axis=0), 1e-300)
     for j, name in enumerate(prob.names):
@@ -917,7 +932,7 @@ def _intervals(prob: Problem, opt_params: sysid.ParameterDict, res, jac: np.ndar
     k = len(prob.names)
     # With the noise declared by every recording the residual variance should be ~1; with
     # an unknown noise (e.g. the magnetic sensor's) it is the noise's estimate instead.
-    declared = all(v is not None for v in prob.noise)
+    declared = prob.noise_declared
     sd = np.sqrt(np.clip(np.diag(cov)[:k], 1e-300, None))
     corr = cov[:k, :k] / np.outer(sd, sd)
     # A direction the data cannot see (scaled Hessian nearly singular) shows as a near-null
@@ -979,8 +994,10 @@ def _flag_nonlinear(prob: Problem, opt_params: sysid.ParameterDict, cost: float,
             continue
         d = z * cov[:, j] / sd
         for sign in (1.0, -1.0):
-            cols.append(np.clip(x + sign * d, lo, hi))
-            which.append(j)
+            end = x + sign * d
+            if np.all((end >= lo) & (end <= hi)):  # an end past a bound: the bound holds it
+                cols.append(end)
+                which.append(j)
     if not cols:
         return
     rise = np.asarray(prob.cost(np.column_stack(cols)), float) - cost

@@ -34,7 +34,9 @@ logs), ``noise_m`` (position noise sigma the recorder added, 0 for none, null if
 ``name``, ``experiment`` (free text: ``"step"``, ``"chirp"``, ``"coast"``, ``"wall"``,
 ``"robot_shot"`` ...), ``robots`` (``{"ally0": [x, y, heading], "opponent0": [...]}``: where
 every robot stands at the start; the measured robot is ``ally0``), ``ball`` ([x, y], start of
-the ball for ``wheels`` sequences, where it rests) and for ``ball`` sequences ``ball_spin``
+the ball for ``wheels`` sequences, where it rests), optionally ``sample_rate_hz`` (when
+the sequence was sampled at another rate than the recording's) and for ``ball`` sequences
+``ball_spin``
 (``"rolling"``: launched rolling, e.g. off a ramp; ``"sliding"``: launched without spin,
 e.g. kicked).  ``wheels`` sequences must start with the robot at rest and the commands at
 zero for at least one sample.
@@ -182,7 +184,7 @@ def build(kind: str, sequences: Sequence[Mapping[str, Any]], *, sample_rate_hz: 
         arrays["wheel_angle"].append(np.asarray(seq.get("wheel_angle",
                                                         np.full((n, 2), np.nan)), float))
         meta = {k: seq[k] for k in ("name", "experiment", "robots", "ball", "ball_spin",
-                                    "mount") if k in seq}
+                                    "mount", "sample_rate_hz") if k in seq}
         meta["robots"] = {k: [float(x) for x in v] for k, v in meta["robots"].items()}
         if "ball" in meta:
             meta["ball"] = [float(x) for x in meta["ball"]]
@@ -223,17 +225,17 @@ def load(path: str | os.PathLike) -> Recording:
                 raise RecordingError(f"{path}: not a sysid recording (no 'metadata' entry)")
             metadata = json.loads(str(npz["metadata"]))
             _check_header(metadata, path)
-            needed = set(ARRAYS) - ({"wheel_angle"} if metadata["version"] == 1 else set())
+            needed = set(ARRAYS) - {"wheel_angle"}  # optional: no encoders
             missing = needed - keys
             if missing:
                 raise RecordingError(f"{path}: missing entries {sorted(missing)}")
-            arrays = {k: npz[k] for k in needed}
+            arrays = {k: npz[k] for k in set(ARRAYS) & keys}
     except RecordingError:
         raise
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as e:
         reason = str(e).splitlines()[0] if str(e) else type(e).__name__
         raise RecordingError(f"{path}: unreadable or truncated recording ({reason})") from None
-    if "wheel_angle" not in arrays:  # version 1: no encoders
+    if "wheel_angle" not in arrays:  # version 1, or no encoders
         arrays["wheel_angle"] = np.full((len(arrays["time"]), 2), np.nan)
     try:
         rec = Recording(metadata["kind"], metadata,
@@ -252,7 +254,8 @@ def _check_header(metadata: Any, where: Any = "recording") -> None:
         raise RecordingError(f"{where}: metadata is not a JSON object")
     if metadata.get("format") != FORMAT:
         raise RecordingError(f"{where}: format {metadata.get('format')!r} is not {FORMAT!r}")
-    if metadata.get("version") not in READABLE_VERSIONS:
+    version = metadata.get("version")
+    if not (type(version) is int and version in READABLE_VERSIONS):
         raise RecordingError(f"{where}: format version {metadata.get('version')!r} is not "
                              f"supported (this reader reads versions "
                              f"{', '.join(map(str, READABLE_VERSIONS))})")
@@ -299,6 +302,13 @@ def validate(rec: Recording) -> None:
         if not isinstance(meta, dict) or not isinstance(meta.get("robots"), dict) \
                 or MEASURED_ROBOT not in meta["robots"]:
             raise RecordingError(f"sequence {i}: metadata needs 'robots' with {MEASURED_ROBOT!r}")
+        ball = meta.get("ball", (0.0, 0.0))
+        if not (isinstance(ball, list | tuple) and len(ball) == 2
+                and all(isinstance(v, int | float) and not isinstance(v, bool) for v in ball)):
+            raise RecordingError(f"sequence {i}: 'ball' must be [x, y], got {ball!r}")
+        rate = meta.get("sample_rate_hz", md["sample_rate_hz"])
+        if not (isinstance(rate, int | float) and rate > 0):
+            raise RecordingError(f"sequence {i}: sample_rate_hz must be positive, got {rate!r}")
         mount = meta.get("mount", "floor")
         if mount not in MOUNTS or (mount == "stand" and rec.kind != "wheels"):
             raise RecordingError(f"sequence {i}: mount must be one of {MOUNTS} "

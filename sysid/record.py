@@ -97,7 +97,7 @@ def wheel_experiments() -> list[dict]:
     for v in STAND_SPEEDS:
         out.append({**step(v, -v / 2, on_s=0.2, off_s=0.15, rate_hz=STAND_RATE_HZ,
                            pre_roll_s=STAND_PRE_ROLL_S),
-                    "name": f"stand_{v:g}",
+                    "name": f"stand_{v:g}", "sample_rate_hz": STAND_RATE_HZ,
                     "experiment": "stand_step", "mount": "stand"})
     for seq in out:
         seq["robots"] = start
@@ -191,6 +191,8 @@ def record(kind: str, overrides: dict[str, float] | None = None, sensing: str = 
         raise RecordingError(f"sensing must be 'ideal' or 'physical', got {sensing!r}")
     if not (noise >= 0 and math.isfinite(noise)):
         raise RecordingError(f"--noise must be >= 0, got {noise}")
+    if kind == "ball" and (encoders or encoder_noise is not None):
+        raise RecordingError("--encoders and --encoder-noise are for wheels recordings")
     if encoder_noise is None:
         encoder_noise = ENCODER_NOISE_RAD if noise > 0 else 0.0
     if not (encoder_noise >= 0 and math.isfinite(encoder_noise)):
@@ -236,6 +238,8 @@ def record(kind: str, overrides: dict[str, float] | None = None, sensing: str = 
         if kind == "wheels":
             row["ball"] = d["ball"]
             row["mount"] = d["mount"]
+            if "sample_rate_hz" in d:
+                row["sample_rate_hz"] = d["sample_rate_hz"]
             angles, truth = truth[:, -2:], truth[:, :-2]
             if on_stand or encoders:
                 logged = True

@@ -73,13 +73,15 @@ def test_stand_and_encoder_recording_round_trip(tmp_path):
     assert np.diff(stand.time) == pytest.approx(1 / 960)
 
 
-def test_version_1_recording_still_loads(tmp_path):
+@pytest.mark.parametrize("version", [1, 2])
+def test_recording_without_encoders_loads(tmp_path, version):
+    """Version 1 files have no ``wheel_angle``; in version 2 it is optional."""
     rec = record("wheels", {}, noise=0.0, names=["step_0.03"])
     path = recording.save(rec, tmp_path / "v2.npz")
     with np.load(path) as npz:
         arrays = {k: npz[k] for k in npz.files if k != "wheel_angle"}
     md = json.loads(str(arrays["metadata"]))
-    md["version"] = 1
+    md["version"] = version
     del md["encoder_noise_rad"]
     arrays["metadata"] = np.array(json.dumps(md))
     np.savez(tmp_path / "v1.npz", **arrays)
@@ -100,6 +102,18 @@ def test_stand_sequence_without_encoders_is_one_clear_line(tmp_path, capsys):
                  str(tmp_path / "fit")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "wheel_angle" in err and "stand" in err
+
+
+def test_noise_free_poses_with_noisy_encoders_are_not_a_stalled_fit():
+    """Noise is judged per channel: exact poses with 1 mrad encoders fit to the encoders'
+    noise, which is not the stall of a noise-free fit."""
+    rec = record("wheels", SIX, noise=0.0, encoder_noise=1e-3, seed=4,
+                 names=["spin_0.3", "stand_0.5"])
+    assert rec.noise_m == 0 and rec.encoder_noise_rad == 1e-3
+    result = ident.fit([rec], ["wheel.kv", "wheel.armature"], global_samples=0)
+    assert result.fits_to_noise
+    for p in result.parameters.values():
+        assert "noise-free data not reproduced" not in p.reason
 
 
 def test_stand_wheel_obeys_the_motor_law():
@@ -162,12 +176,17 @@ def _write_bad(tmp_path, how):
             md["version"] = 99
         elif how == "malformed":
             arrays["robot_pose"] = arrays["robot_pose"][:, :2]
+        elif how == "bad_ball":
+            md["sequences"][0]["ball"] = None
+        elif how == "bool_version":
+            md["version"] = True
         arrays["metadata"] = np.array(json.dumps(md))
         np.savez(bad, **arrays)
     return bad
 
 
-@pytest.mark.parametrize("how", ["truncated", "malformed", "wrong_version"])
+@pytest.mark.parametrize("how", ["truncated", "malformed", "wrong_version", "bad_ball",
+                                 "bool_version"])
 def test_bad_recording_is_one_clear_line_and_exit_2(tmp_path, capsys, how):
     bad = _write_bad(tmp_path, how)
     with pytest.raises(RecordingError):
