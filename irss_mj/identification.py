@@ -264,6 +264,11 @@ def control_series(model: mujoco.MjModel, seq: RecordedSequence) -> sysid.TimeSe
 CHANNEL_WIDTH = {"pose": 3, "wheels": 2, "ball": 2}
 
 
+def _default_channels(kind: str) -> tuple[str, ...]:
+    """What a recording of ``kind`` measures when nothing else is said."""
+    return ("pose",) if kind == "wheels" else ("ball",)
+
+
 def channels(kind: str, seq: RecordedSequence) -> tuple[str, ...]:
     """What a sequence measures, in column order: ``("ball",)`` for ball sequences; for
     wheel sequences ``"pose"`` (on the floor) and/or ``"wheels"`` (encoders)."""
@@ -284,7 +289,7 @@ def predicted_of(kind: str, model: mujoco.MjModel, qpos: np.ndarray,
     robot's pose for ``wheels``, the ball's x, y for ``ball``)."""
     idx = _Index.of(model)
     cols = []
-    for c in chans or (("pose",) if kind == "wheels" else ("ball",)):
+    for c in chans or _default_channels(kind):
         if c == "pose":
             qa = idx.robots[MEASURED_ROBOT][0]
             cols += [qpos[:, qa], qpos[:, qa + 1], _yaw(qpos[:, qa + 3:qa + 7])]
@@ -340,8 +345,7 @@ def sigmas(kind: str, noise_m: float | None, chans: Sequence[str] | None = None,
     e = max(float(encoder_noise_rad or 0.0), ENCODER_FLOOR_RAD)
     per = {"pose": [s, s, math.sqrt(2.0) * s / COIL_SPACING_M], "wheels": [e, e],
            "ball": [s, s]}
-    return np.array([v for c in chans or (("pose",) if kind == "wheels" else ("ball",))
-                     for v in per[c]])
+    return np.array([v for c in chans or _default_channels(kind) for v in per[c]])
 
 
 def simulate(model: mujoco.MjModel, kind: str, seq: RecordedSequence,
@@ -427,7 +431,6 @@ class Problem:
         self.spec = sysid_spec(nominal)
         self.nominal = {n: registry.get_parameter(n).get(self.spec) for n in self.names}
         self.model0 = self.spec.compile()
-        self.dt = self.model0.opt.timestep
         picked: list[tuple[RecordedSequence, Recording]] = []
         for rec in recordings:
             for seq in rec.sequences():
@@ -495,12 +498,14 @@ class Problem:
                        zip(self.noise, self.channels, self.encoder_noise, strict=True)]
         self._models: dict[tuple, mujoco.MjModel] = {}
         with _quiet():
-            #: The toolbox's groups: one ``ModelSequences`` per mount, floor first.
+            #: The toolbox's groups: one ``ModelSequences`` per mount in use (``mounts``),
+            #: floor first.
+            self.mounts = [mount for mount in MOUNTS if mount in by_mount]
             self.model_sequences = [
                 sysid.ModelSequences(
                     f"irss_mj_{self.kind}" + ("" if mount == "floor" else f"_{mount}"),
                     self.specs[mount], *by_mount[mount], allow_missing_sensors=True)
-                for mount in MOUNTS if mount in by_mount]
+                for mount in self.mounts]
         self.residual_fn = sysid.build_residual_fn(
             models_sequences=self.model_sequences, build_model=self.build_model,
             modify_residual=self._modify_residual, custom_rollout=self._rollout,
@@ -791,18 +796,26 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
 UNEXCITED = 1e-6
 
 
+def _central_jacobian(prob: Problem, pd: sysid.ParameterDict, steps: np.ndarray
+                      ) -> np.ndarray:
+    """Central-difference Jacobian of the normalised residuals at ``pd``'s decision vector,
+    for its first ``len(steps)`` variables with those steps (one batched evaluation)."""
+    x = pd.as_vector()
+    m = len(steps)
+    xs = np.repeat(x[:, None], 2 * m, axis=1)
+    cols = np.arange(m)
+    xs[cols, 2 * cols] += steps
+    xs[cols, 2 * cols + 1] -= steps
+    with _quiet():
+        rs, _, _ = prob.residual_fn(xs, pd.copy())
+    rr = np.concatenate([np.asarray(v).reshape(-1, 2 * m) for v in rs])
+    return (rr[:, 0::2] - rr[:, 1::2]) / (2 * np.asarray(steps))
+
+
 def _unexcited(prob: Problem) -> list[str]:
     """The physical parameters the recordings do not excite at the nominal model."""
-    x = prob.params.as_vector()
-    k = len(prob.names)
-    xs = np.repeat(x[:, None], 2 * k, axis=1)
-    for j in range(k):
-        xs[j, 2 * j] += FD_STEP
-        xs[j, 2 * j + 1] -= FD_STEP
-    with _quiet():
-        rs, _, _ = prob.residual_fn(xs, prob.params.copy())
-    rr = np.concatenate([np.asarray(v).reshape(-1, 2 * k) for v in rs])
-    norms = np.linalg.norm(rr[:, 0::2] - rr[:, 1::2], axis=0) / (2 * FD_STEP)
+    jac = _central_jacobian(prob, prob.params, np.full(len(prob.names), FD_STEP))
+    norms = np.linalg.norm(jac, axis=0)
     top = float(norms.max()) if norms.size else 0.0
     return [n for n, v in zip(prob.names, norms, strict=True) if v <= UNEXCITED * top]
 
@@ -873,23 +886,15 @@ def _flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
     column 54, 419, 91 at steps 1e-2, 1e-3, 1e-4 at one seed's optimum, 86 at every step
     at another's); there the kv interval was 0.8 % wide with the truth 3.8 % away.
     """
-    x = opt_params.as_vector()
     k = len(prob.names)
-    n = len(x)
+    n = len(opt_params.as_vector())
     if bounces:
         step_sets = [np.r_[np.full(k, FD_STEP), np.full(n - k, h)] for h in RAGGED_STEPS]
     else:
         step_sets = [np.full(n, FD_STEP), np.full(n, FD_STEP / 10)]
     halves = []
     for steps in step_sets:
-        xs = np.repeat(x[:, None], 2 * len(x), axis=1)
-        cols = np.arange(len(x))
-        xs[cols, 2 * cols] += steps
-        xs[cols, 2 * cols + 1] -= steps
-        with _quiet():
-            rs, _, _ = prob.residual_fn(xs, opt_params.copy())
-        rr = np.concatenate([np.asarray(v).reshape(-1, 2 * len(x)) for v in rs])
-        jac = (rr[:, 0::2] - rr[:, 1::2]) / (2 * steps)
+        jac = _central_jacobian(prob, opt_params, steps)
         # interval half-widths up to a common factor (the pseudo-inverse: a near-null
         # direction elsewhere must not make every interval infinite)
         halves.append(np.sqrt(np.clip(np.diag(np.linalg.pinv(jac.T @ jac))[:k], 0, None)))

@@ -102,8 +102,9 @@ def write_outputs(result: ident.FitResult, out: Path, report: bool = True,
     with ident._quiet():
         sysid.save_results(out, prob.model_sequences, initial, result.opt_params,
                            result.opt_result, prob.residual_fn)
-    for ms in prob.model_sequences:  # save_results wrote candidates: write the fitted scenes
-        fitted = ident.sysid_spec(values, stand=ms.name.endswith("_stand"))
+    # save_results wrote candidates: write the fitted scenes
+    for mount, ms in zip(prob.mounts, prob.model_sequences, strict=True):
+        fitted = ident.sysid_spec(values, stand=mount == "stand")
         fitted.compile()
         fitted.to_file(str(out / f"{ms.name}.xml"))
     plot_trajectories(result, out / "trajectories.png")

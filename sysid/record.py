@@ -76,12 +76,11 @@ def wheel_experiments() -> list[dict]:
     control, name, experiment, robots, ball and mount."""
     out = []
     start = {"ally0": [-0.55, 0.0, 0.0], "opponent0": PARKED["opponent0"]}
-    step = _step
 
     for v in (0.03, 0.06, 0.1):
-        out.append({**step(v, v), "name": f"step_{v:g}", "experiment": "step"})
+        out.append({**_step(v, v), "name": f"step_{v:g}", "experiment": "step"})
     for v in (0.1, 0.3, 0.6):
-        out.append({**step(-v, v), "name": f"spin_{v:g}", "experiment": "spin"})
+        out.append({**_step(-v, v), "name": f"spin_{v:g}", "experiment": "spin"})
     t = np.arange(int(round(1.5 * RATE_HZ))) / RATE_HZ
     f0, f1, T = 0.5, 8.0, 1.5
     sweep = np.sin(2 * np.pi * (f0 * t + (f1 - f0) * t**2 / (2 * T)))
@@ -92,11 +91,11 @@ def wheel_experiments() -> list[dict]:
     # Hard straight steps pitch the robot onto a caster and back (its centre of mass sits
     # at axle height), which makes the cost ragged in kv and mass: recorded only on request.
     for v in (0.8,):
-        out.append({**step(v, v), "name": f"step_{v:g}", "experiment": "step",
+        out.append({**_step(v, v), "name": f"step_{v:g}", "experiment": "step",
                     "default": False})
     for v in STAND_SPEEDS:
-        out.append({**step(v, -v / 2, on_s=0.2, off_s=0.15, rate_hz=STAND_RATE_HZ,
-                           pre_roll_s=STAND_PRE_ROLL_S),
+        out.append({**_step(v, -v / 2, on_s=0.2, off_s=0.15, rate_hz=STAND_RATE_HZ,
+                            pre_roll_s=STAND_PRE_ROLL_S),
                     "name": f"stand_{v:g}", "sample_rate_hz": STAND_RATE_HZ,
                     "experiment": "stand_step", "mount": "stand"})
     for seq in out:
@@ -246,8 +245,8 @@ def record(kind: str, overrides: dict[str, float] | None = None, sensing: str = 
                 row["wheel_angle"] = angles + (
                     rng.standard_normal(angles.shape) * encoder_noise if encoder_noise > 0
                     else 0.0)
-            if on_stand:
-                pass  # the robot does not move: no pose
+            if on_stand:  # the robot does not move: no pose
+                pass
             elif sensing == "physical":
                 allq = np.vstack([state0[1:1 + model.nq][None], qpos])
                 row["robot_pose"] = _magnetic(model, allq, dt, seq.time, seed * 1000 + i)

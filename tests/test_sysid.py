@@ -258,28 +258,19 @@ def test_magnetically_sensed_wheels_within_10_percent():
         assert abs(err) < 0.10, (name, err)
 
 
-def test_all_six_wheel_parameters_noise_free_with_the_stand():
+@pytest.mark.parametrize(("noise", "seed", "tolerance"), [(0.0, 0, 0.01), (5e-4, 3, 0.05)])
+def test_all_six_wheel_parameters_with_the_stand(noise, seed, tolerance):
     """Stand runs (wheels spinning free, encoders) pin gain, lag, damping and armature
     without the robot's mass; floor runs then the mass. The tyres' friction is never
-    excited (the motors cannot exceed the grip) and must be flagged, the rest recovered."""
-    rec = record("wheels", SIX, noise=0.0, names=SPIN_RUNS + STAND_RUNS)
+    excited (the motors cannot exceed the grip) and must be flagged, the rest recovered:
+    within 1 % noise-free, within 5 % with noise, the intervals holding the truth."""
+    rec = record("wheels", SIX, noise=noise, seed=seed, names=SPIN_RUNS + STAND_RUNS)
     result = ident.fit([rec], SIX_NAMES, global_samples=0)
     errors = recovery(result, SIX)
     for name in SIX:
         p = result.parameters[name]
         assert p.identifiable, (name, p.reason)
-        assert abs(errors[name]) < 0.01, (name, errors[name])
-    assert not result.parameters["wheel.friction"].identifiable
-
-
-def test_all_six_wheel_parameters_with_noise_and_the_stand():
-    rec = record("wheels", SIX, noise=5e-4, seed=3, names=SPIN_RUNS + STAND_RUNS)
-    result = ident.fit([rec], SIX_NAMES, global_samples=0)
-    errors = recovery(result, SIX)
-    for name in SIX:
-        p = result.parameters[name]
-        assert p.identifiable, (name, p.reason)
-        assert abs(errors[name]) < 0.05, (name, errors[name])
+        assert abs(errors[name]) < tolerance, (name, errors[name])
         assert p.ci_low <= SIX[name] <= p.ci_high, (name, p.ci_low, p.ci_high)
     assert not result.parameters["wheel.friction"].identifiable
     assert result.fits_to_noise
