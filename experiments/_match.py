@@ -69,8 +69,7 @@ class ReducedStateTeam(CooperativeTeam):
                                if name in (dropped or {}).get(role, [])]
                         for role in STATE_VARIABLES}
 
-    def _state(self, role, i, s) -> int:  # noqa: D102 (CooperativeTeam's hook)
-        index = super()._state(role, i, s)
+    def state_index(self, role: str, index: int) -> int:  # noqa: D102 (the team's hook)
         drop = self.dropped[role]
         if not drop:
             return index

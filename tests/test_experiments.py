@@ -312,3 +312,26 @@ def test_workers_end_by_themselves_when_the_run_is_killed_outright(tmp_path):
     while time.monotonic() < deadline and any(_alive(w) for w in workers):
         time.sleep(0.2)
     assert not any(_alive(w) for w in workers)
+
+
+def test_reduced_state_team_holds_dropped_variables_at_their_first_level():
+    """The ablation's team learns on states with the dropped variables removed (its
+    ``state_index`` hook), while the full team's states use them."""
+    from experiments._match import ReducedStateTeam
+    from irss_mj import agents, tasks
+    from irss_mj.agents.state import decode
+    from irss_mj.match import play_match
+
+    env = tasks.load("match", random=0, game_seconds=20.0, sensing="ideal")
+    limits = agents.DriveLimits.from_geometry(env.physics.robot_geometry)
+    dropped = {"attacker": ["ball_distance", "ball_direction"], "defender": ["ball_angle"]}
+    levels = {}
+    for name, team in (("full", ReducedStateTeam(limits)),
+                       ("reduced", ReducedStateTeam(limits, dropped=dropped))):
+        play_match(env, team, agents.make_team("opponent_balanced", limits), seed=3)
+        levels[name] = {role: np.array([decode(role, int(s)) for s in t.items()[0]])
+                        for role, t in team.tables.items()}
+    for role, columns in (("attacker", [0, 8]), ("defender", [1])):
+        assert len(levels["reduced"][role]) > 0
+        assert np.all(levels["reduced"][role][:, columns] == 0)
+        assert np.any(levels["full"][role][:, columns] != 0)

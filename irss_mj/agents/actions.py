@@ -67,9 +67,9 @@ class ActionConfig:
 class Situation:
     """One tick of the game seen by a team: what the actions and rule trees need.
 
-    The arrays feed the state discretisation; the same numbers as Python floats
-    (``own_list``, ``ball_xy`` ...) feed the per-tick geometry, which is cheaper in plain
-    floats for a team's three robots.
+    With :func:`action_target` and :func:`action_complete` this is the readable form of
+    the Table 1 geometry, for scripted use and as the reference the teams' compiled tick
+    (:func:`irss_mj.agents._kernel.action_target`) is tested against.
     """
 
     own: np.ndarray  #: (k, 3) poses of the team's robots

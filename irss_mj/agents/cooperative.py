@@ -33,19 +33,14 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from irss_mj.agents.actions import ActionConfig, Situation, action_complete, action_target
-from irss_mj.agents.motion import DriveLimits, StuckRecovery, wheels_toward
+from irss_mj.agents import _kernel
+from irss_mj.agents.actions import ActionConfig
+from irss_mj.agents.motion import DriveLimits, StuckRecovery
 from irss_mj.agents.observation import TeamObservation
 from irss_mj.agents.operator import OperatorStyle, SimulatedOperator
 from irss_mj.agents.qlearning import ACTIONS, LearningConfig, QTable, load_qtables, save_qtables
-from irss_mj.agents.skills import SkillConfig, goal_aim, push_target
-from irss_mj.agents.state import (
-    StateConfig,
-    attacker_levels,
-    defender_levels,
-    encode,
-    segment_clear,
-)
+from irss_mj.agents.skills import SkillConfig, goal_aim
+from irss_mj.agents.state import StateConfig
 from irss_mj.field import FIELD, FieldGeometry
 
 
@@ -130,37 +125,42 @@ class CooperativeTeam:
             if self.games_played >= start:
                 self.operator.set_style(style)
         self.operator.reset(operator_rng)
+        if not 1 <= n_robots <= 3:
+            raise ValueError(f"the cooperative team plays 1 to 3 robots, got {n_robots}")
         self.recovery = StuckRecovery(n_robots)
         self.robots = [_Robot() for _ in range(n_robots)]
+        self._params = self._pack()
+        self._roles = np.full(n_robots, _kernel.ROLE_NONE, dtype=np.int64)
+        self._sense_i = np.zeros((n_robots, _kernel.K_DONE + 3), dtype=np.int64)
+        self._sense_f = np.zeros((n_robots, 4, 3))
+        self._slot = np.zeros(n_robots, dtype=np.int64)
         self.time_s = 0.0
         self._log = {"started": {r: [0] * len(a) for r, a in ACTIONS.items()},
                      "evaluated": 0, "skills": {"shoot": 0, "pass": 0, "clear": 0},
                      "credited": 0}
 
     def act(self, obs: TeamObservation) -> np.ndarray:
-        own, other, ball = obs.own_pose, obs.other_pose, obs.ball_position
+        own, ball = obs.own_pose, obs.ball_position
         self.time_s += self.dt
-        own_list = own.tolist()
+        n = len(self.robots)
         bx, by = float(ball[0]), float(ball[1])
-        human = self.operator.select([math.hypot(p[0] - bx, p[1] - by) for p in own_list])
+        human = self.operator.select([math.hypot(p[0] - bx, p[1] - by) for p in own.tolist()])
         taken = self.robots[human]
         if taken.role is not None:  # the operator took this robot: its action is dropped
             taken.role, taken.action, taken.front = None, -1, False
-        wheels = [(0.0, 0.0)] * len(own_list)
-        wheels[human] = self.operator.act(own, other, ball)
-        auto = [i for i in range(len(own_list)) if i != human]
-        if auto:
-            s = self._situation(own, other, ball, obs.ball_velocity, human)
-            roles = self._roles(own_list, auto)
-            targets, speeds = [], []
-            for i, role in zip(auto, roles, strict=True):
-                target, speed = self._decide(i, role, s)
-                targets.append(target)
-                speeds.append(speed)
-            drive = wheels_toward([own_list[i] for i in auto], targets, speeds, self.limits)
-            for i, w in zip(auto, drive, strict=True):
-                wheels[i] = w
-        return self.recovery.apply(own, obs.own_velocity, wheels)
+            self._roles[human] = _kernel.ROLE_NONE
+        human_wheels = self.operator.act(own, obs.other_pose, ball)
+        if n > 1:
+            _kernel.team_sense(own, obs.other_pose, ball, obs.ball_velocity, human,
+                               self._roles, self._params, self._sense_i, self._sense_f)
+            for i in range(n):
+                if i != human:
+                    self._slot[i] = self._decide(i)
+        out = np.empty((n, 2))
+        _kernel.team_drive(own, obs.own_velocity, self._sense_f, self._slot, human,
+                           np.asarray(human_wheels, dtype=float), self.recovery.state,
+                           self.recovery.params, self._params, out)
+        return out
 
     def observe(self, obs: TeamObservation, reward: float) -> None:
         if not reward:
@@ -181,56 +181,39 @@ class CooperativeTeam:
         self.game_log.append(self._log)
 
     # ---- decisions ---------------------------------------------------------------------
-    def _situation(self, own, other, ball, ball_velocity, human) -> Situation:
-        if len(other):
-            other_list = other.tolist()
-            bx, by = float(ball[0]), float(ball[1])
-            hx, hy = float(own[human, 0]), float(own[human, 1])
-            ob = ot = other_list[0]  # the nearest to the ball, to R_t (first of equals)
-            db = (ob[0] - bx) ** 2 + (ob[1] - by) ** 2
-            dt = (ot[0] - hx) ** 2 + (ot[1] - hy) ** 2
-            for p in other_list[1:]:
-                d = (p[0] - bx) ** 2 + (p[1] - by) ** 2
-                if d < db:
-                    ob, db = p, d
-                d = (p[0] - hx) ** 2 + (p[1] - hy) ** 2
-                if d < dt:
-                    ot, dt = p, d
-            ob, ot = ob[:2], ot[:2]
-        else:  # nobody to mark: the opponents' stand-in is their empty goal
-            ob = ot = (float(self._goal[0]), float(self._goal[1]))
-        return Situation(own, other, ball, ball_velocity, human, tuple(ob), tuple(ot))
+    def _pack(self) -> np.ndarray:
+        """The team's parameters in the layout of ``_kernel.C_*``."""
+        k, rules, st, sk, ac, f = _kernel, self.rules, self.state_config, self.skills, \
+            self.actions, self.field
+        c = np.zeros(k.C_SIZE)
+        c[k.C_HALF_LENGTH], c[k.C_HALF_WIDTH] = f.half_length, f.half_width
+        c[k.C_GOAL_X], c[k.C_GOAL_Y] = self._goal_xy
+        c[k.C_FRONT_M], c[k.C_FRONT_COS] = rules.front_distance_m, self._front_cos
+        c[k.C_ROLE_MARGIN] = rules.role_margin_m
+        c[k.C_OBJECT_CLOSE], c[k.C_OBJECT_FAR] = st.object_distance.close_m, \
+            st.object_distance.far_m
+        c[k.C_GOAL_CLOSE], c[k.C_GOAL_FAR] = st.goal_distance.close_m, st.goal_distance.far_m
+        c[k.C_FRONT_DEG], c[k.C_BEHIND_DEG] = st.front_half_angle_deg, st.behind_half_angle_deg
+        c[k.C_WING], c[k.C_CLEAR_WIDTH] = st.wing_boundary_m, st.clear_width_m
+        c[k.C_SHOOT_SPEED], c[k.C_PASS_SPEED] = sk.shoot_speed, sk.pass_speed
+        c[k.C_CLEAR_SPEED], c[k.C_STANDOFF], c[k.C_THROUGH] = sk.clear_speed, sk.standoff_m, \
+            sk.through_m
+        c[k.C_CLEAR_WING] = sk.clear_wing_y_m
+        c[k.C_LEAD_S], c[k.C_BLOCK_OFFSET] = ac.intercept_lead_s, ac.block_offset_m
+        c[k.C_WAIT_AHEAD], c[k.C_WAIT_LANE] = ac.wait_ahead_m, ac.wait_lane_y_m
+        c[k.C_GUARD_RADIUS], c[k.C_POSSESSION] = ac.guard_radius_m, ac.possession_m
+        c[k.C_RECEIVE], c[k.C_REACH] = ac.receive_radius_m, ac.reach_m
+        c[k.C_PACE_BLOCKING], c[k.C_PACE_WAIT] = ac.pace("blocking"), ac.pace("wait_for_pass")
+        c[k.C_PACE_INTERCEPT], c[k.C_PACE_GUARD] = ac.pace("intercept"), \
+            ac.pace("guard_the_goal")
+        c[k.C_VMAX] = self.limits.max_wheel_speed
+        c[k.C_TURN], c[k.C_SLOW] = 0.5 * self.limits.track_width_m * 12.0, 0.15
+        return c
 
-    def _roles(self, own: list, auto: list[int]) -> list[str]:
-        if len(auto) == 1:
-            return ["attacker"]
-        gx = float(self._goal[0])
-        d = [math.hypot(gx - own[i][0], own[i][1]) for i in auto]
-        current = [self.robots[i].role for i in auto]
-        a = 0 if d[0] < d[1] else 1
-        if current == ["attacker", "defender"] and d[1] + self.rules.role_margin_m > d[0]:
-            a = 0
-        elif current == ["defender", "attacker"] and d[0] + self.rules.role_margin_m > d[1]:
-            a = 1
-        return ["attacker", "defender"] if a == 0 else ["defender", "attacker"]
-
-    def _ball_in_front(self, me: list, ball: tuple[float, float]) -> bool:
-        bx, by = ball[0] - me[0], ball[1] - me[1]
-        d = math.hypot(bx, by)
-        if d >= self.rules.front_distance_m:
-            return False
-        gx, gy = self._goal_xy[0] - me[0], self._goal_xy[1] - me[1]
-        return bx * gx + by * gy >= self._front_cos * d * math.hypot(gx, gy)
-
-    def _state(self, role: str, i: int, s: Situation) -> int:
-        cfg = self.state_config
-        if role == "attacker":
-            levels = attacker_levels(s.own[i], s.own[s.human], s.human_marker, s.ball,
-                                     s.ball_velocity, s.other[:, :2], cfg, self.field)
-        else:
-            levels = defender_levels(s.own[i], s.own[s.human], s.ball_opponent, s.ball,
-                                     s.ball_velocity, cfg, self.field)
-        return encode(role, levels)
+    def state_index(self, role: str, index: int) -> int:
+        """The state the learner sees for Table 2 state ``index`` (a hook: the identity
+        here; e.g. the ablation's team drops variables)."""
+        return index
 
     def _update(self, role, state, action, reward, next_state) -> None:
         if self.learning:
@@ -251,59 +234,41 @@ class CooperativeTeam:
         r.action = -1
         self._log["evaluated"] += 1
 
-    def _rule_skill(self, role: str, i: int, s: Situation) -> str | None:
-        """Figs. 4 and 5 with the ball in front: shoot, pass, clear, or None (learned)."""
-        width = self.state_config.clear_width_m
-        bx, by = s.ball_xy
-        hx, hy, _ = s.own_list[s.human]
-        human_ahead = hx > bx and segment_clear(bx, by, hx, hy, s.other_list, width)
-        if role == "attacker":
-            if segment_clear(bx, by, self._goal_xy[0], self._goal_xy[1], s.other_list, width):
-                return "shoot"
-            return "pass" if human_ahead else None
-        return "pass" if human_ahead else "clear"
-
-    def _decide(self, i: int, role: str, s: Situation) -> tuple[tuple[float, float], float]:
+    def _decide(self, i: int) -> int:
+        """Figs. 4 and 5 for autonomous robot ``i`` on this tick's ``team_sense``; returns
+        the slot of ``_sense_f`` it drives to (the skill's or its action's)."""
         r = self.robots[i]
-        me = s.own_list[i]
+        flags = self._sense_i[i].tolist()
+        role = _ROLE_NAMES[flags[_kernel.K_ROLE]]
+        self._roles[i] = flags[_kernel.K_ROLE]
         if r.role != role:  # a new role: the action in progress is dropped, not evaluated
             r.role, r.action, r.last = role, -1, None
-        front = self._ball_in_front(me, s.ball_xy)
+        front = flags[_kernel.K_FRONT] == 1
+        state = flags[_kernel.K_STATE]  # Table 2, as the learner sees it: state_index
         if front and not r.front and r.action >= 0:  # the ball came in front: evaluate now
-            self._evaluate(r, self._state(role, i, s))
+            self._evaluate(r, self.state_index(role, state))
         r.front = front
-        skill = self._rule_skill(role, i, s) if front else None
-        if skill is not None:
+        code = flags[_kernel.K_SKILL]
+        if code >= 0:
+            skill = _kernel.SKILLS[code]
             if skill != r.skill:
                 self._log["skills"][skill] += 1
             r.skill = skill
-            sk = self.skills
-            bx, by = s.ball_xy
-            if skill == "shoot":
-                aim, speed = self._goal_xy, sk.shoot_speed
-            elif skill == "pass":
-                aim, speed = s.own_list[s.human][:2], sk.pass_speed
-            else:  # clear: toward the wing of the other half on the ball's side
-                aim = (self.field.half_length, sk.clear_wing_y_m if by >= 0 else
-                       -sk.clear_wing_y_m)
-                speed = sk.clear_speed
-            target = push_target(me[0], me[1], bx, by, aim[0], aim[1], sk.standoff_m,
-                                 sk.through_m)
-            return target, speed
+            return _kernel.SLOT_SKILL
         r.skill = None
         if r.action < 0:
-            self._start(r, role, self._state(role, i, s))
-        name = ACTIONS[role][r.action]
-        target, speed = action_target(role, name, i, s, self.actions, self.field)
+            self._start(r, role, self.state_index(role, state))
         elapsed = self.time_s - r.started_s
-        if (action_complete(role, name, i, s, target, elapsed, self.actions)
-                or elapsed >= self.actions.limit(name)):
-            state = self._state(role, i, s)
+        if (elapsed >= self.actions.min_duration_s and flags[_kernel.K_DONE + r.action] == 1
+                or elapsed >= self.actions.limit(ACTIONS[role][r.action])):
+            state = self.state_index(role, state)
             self._evaluate(r, state)
             self._start(r, role, state)
-            name = ACTIONS[role][r.action]
-            target, speed = action_target(role, name, i, s, self.actions, self.field)
-        return target, speed
+        return 1 + r.action
+
+
+_ROLE_NAMES = {_kernel.ROLE_NONE: None, _kernel.ROLE_ATTACKER: "attacker",
+               _kernel.ROLE_DEFENDER: "defender"}
 
 
 def learning_team(limits: DriveLimits | None = None, **kwargs) -> CooperativeTeam:

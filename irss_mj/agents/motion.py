@@ -2,22 +2,19 @@
 go-to-pose, and stuck recovery.
 
 The public functions are vectorised over robots: poses (n, 3) = (x, y, heading), targets
-(n, 2), wheel commands (n, 2) = rim speeds (m/s) of the left and right wheels.
-:func:`wheels_toward` is the same law as :func:`go_to_point` in plain Python floats: for
-the three robots of a team it is about five times cheaper than the numpy version (numpy's
-per-call overhead dominates arrays of three), so the per-tick paths of the teams use it.
+(n, 2), wheel commands (n, 2) = rim speeds (m/s) of the left and right wheels. The teams'
+per-tick paths run the same laws compiled, robot by robot (:mod:`irss_mj.agents._kernel`;
+tests check them equal).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
-_PI = math.pi
-_TWO_PI = 2 * math.pi
-_HALF_PI = 0.5 * math.pi
+from irss_mj.agents import _kernel
+from irss_mj.agents._kernel import drive_toward
 
 
 def wrap_angle(a: np.ndarray | float) -> np.ndarray:
@@ -77,42 +74,18 @@ def go_to_point(pose: np.ndarray, target: np.ndarray, limits: DriveLimits,
     return unicycle_to_wheels(v, turn_gain * error, limits)
 
 
-def wheels_toward(poses: list, targets: list, speeds: list, limits: DriveLimits,
-                  turn_gain: float = 12.0, slow_radius_m: float = 0.15) -> list:
-    """:func:`go_to_point` (with reverse) for a few robots in Python floats.
+def wheels_toward(poses, targets, speeds, limits: DriveLimits, turn_gain: float = 12.0,
+                  slow_radius_m: float = 0.15) -> list:
+    """:func:`go_to_point` (with reverse) robot by robot, through the compiled scalar law
+    the teams use (:func:`irss_mj.agents._kernel.drive_toward`).
 
     ``poses`` [(x, y, heading)], ``targets`` [(x, y)], ``speeds`` [m/s]; returns
     [(left, right)] rim speeds within the wheel limit.
     """
     vmax, half_track = limits.max_wheel_speed, 0.5 * limits.track_width_m * turn_gain
-    out = []
-    # (clamps as conditional expressions: builtin min/max calls cost more than the law)
-    for (x, y, th), (tx, ty), speed in zip(poses, targets, speeds, strict=True):
-        dx, dy = tx - x, ty - y
-        e = (math.atan2(dy, dx) - th + _PI) % _TWO_PI - _PI
-        sign = 1.0
-        if e > _HALF_PI:
-            e, sign = e - _PI, -1.0
-        elif e < -_HALF_PI:
-            e, sign = e + _PI, -1.0
-        near = math.hypot(dx, dy) / slow_radius_m
-        cos_e = math.cos(e)
-        v = sign * speed * (near if near < 1.0 else 1.0) * (cos_e if cos_e > 0.0 else 0.0)
-        left, right = v - half_track * e, v + half_track * e
-        if -vmax <= left <= vmax and -vmax <= right <= vmax:
-            out.append((left, right))
-        else:
-            out.append(_limit(left, right, vmax))
-    return out
-
-
-def _limit(left: float, right: float, vmax: float) -> tuple[float, float]:
-    """Scale both wheels by one factor so neither exceeds ``vmax`` (the path is kept)."""
-    peak = max(abs(left), abs(right))
-    if peak > vmax:
-        k = vmax / peak
-        return left * k, right * k
-    return left, right
+    return [drive_toward(float(x), float(y), float(th), float(tx), float(ty), float(v), vmax,
+                         half_track, slow_radius_m)
+            for (x, y, th), (tx, ty), v in zip(poses, targets, speeds, strict=True)]
 
 
 class StuckRecovery:
@@ -122,48 +95,32 @@ class StuckRecovery:
     A robot is stuck when its wheels are commanded above ``min_command`` m/s while its
     body moves slower than ``min_speed`` m/s and turns slower than ``min_turn`` rad/s for
     ``patience_s``; it then drives straight for ``backoff_s`` toward the field centre.
+    The teams run it inside their compiled ticks (:func:`irss_mj.agents._kernel.recover`)
+    on :attr:`state` and :attr:`params`.
     """
 
     def __init__(self, n_robots: int, control_dt: float = 1 / 60, patience_s: float = 0.5,
                  backoff_s: float = 0.3, min_command: float = 0.3, min_speed: float = 0.03,
                  min_turn: float = 0.3, backoff_speed: float = 1.0) -> None:
-        self.dt = control_dt
-        self.patience_s, self.backoff_s = patience_s, backoff_s
-        self.min_command, self.min_speed, self.min_turn = min_command, min_speed, min_turn
-        self.backoff_speed = backoff_speed
-        self.stuck_time = [0.0] * n_robots
-        self.backoff_left = [0.0] * n_robots
-        self.backoff_dir = [0.0] * n_robots
+        #: in the order of ``_kernel.R_*``
+        self.params = np.array([control_dt, patience_s, backoff_s, min_command, min_speed,
+                                min_turn, backoff_speed], dtype=float)
+        #: per robot (``_kernel.S_*``): time pushing without moving, back-off left, direction
+        self.state = np.zeros((n_robots, 3))
+
+    @property
+    def backing_off(self) -> np.ndarray:
+        """Which robots are backing off now (n,)."""
+        return self.state[:, _kernel.S_LEFT] > 0
 
     def apply(self, pose: np.ndarray, velocity: np.ndarray, command) -> np.ndarray:
-        """The commands to send (n, 2): ``command`` (an array or a list of (left, right))
-        except for robots that are backing off."""
-        # Per robot in Python floats: a team has at most three robots (see module doc).
-        rows = command.tolist() if isinstance(command, np.ndarray) else list(command)
-        flat = []  # (a flat list builds the array twice as fast as rows of tuples)
-        min_command, min_turn = self.min_command, self.min_turn
-        stuck_time, backoff_left = self.stuck_time, self.backoff_left
-        for i, (vx, vy, turn) in enumerate(velocity.tolist()):
-            left, right = rows[i]
-            if backoff_left[i] > 0:
-                stuck_time[i] = 0.0
-            elif ((left > min_command or left < -min_command or right > min_command
-                   or right < -min_command) and -min_turn < turn < min_turn
-                  and math.hypot(vx, vy) < self.min_speed):
-                stuck_time[i] += self.dt
-                if stuck_time[i] >= self.patience_s:
-                    x, y, th = pose[i].tolist()
-                    toward_centre = -(x * math.cos(th) + y * math.sin(th))
-                    self.backoff_dir[i] = 1.0 if toward_centre >= 0 else -1.0
-                    backoff_left[i] = self.backoff_s
-                    stuck_time[i] = 0.0
-            else:
-                stuck_time[i] = 0.0
-            if backoff_left[i] > 0:
-                left = right = self.backoff_dir[i] * self.backoff_speed
-                backoff_left[i] = max(backoff_left[i] - self.dt, 0.0)
-            flat += (left, right)
-        return np.array(flat, dtype=float).reshape(-1, 2)
+        """The commands to send (n, 2): ``command`` (n, 2) except for robots that are
+        backing off."""
+        out = np.array(command, dtype=float).reshape(-1, 2)
+        _kernel.recover(np.ascontiguousarray(pose, dtype=float),
+                        np.ascontiguousarray(velocity, dtype=float), out, self.state,
+                        self.params)
+        return out
 
 
 def go_to_pose(pose: np.ndarray, target: np.ndarray, limits: DriveLimits,

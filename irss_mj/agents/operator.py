@@ -17,17 +17,17 @@ the robot's sensed pose, as for a person. Positions are in the team view.
 
 from __future__ import annotations
 
-import collections
 import dataclasses
-import math
 
 import numpy as np
 
+from irss_mj.agents import _kernel
 from irss_mj.agents.motion import DriveLimits
-from irss_mj.agents.skills import SkillConfig, push_target
-from irss_mj.agents.state import segment_clear
-from irss_mj.agents.teleop import stick_wheels
+from irss_mj.agents.skills import SkillConfig
 from irss_mj.field import FIELD, FieldGeometry
+
+#: pre-drawn random numbers per block (the operator draws one normal per tick)
+BLOCK = 1024
 
 
 @dataclasses.dataclass(frozen=True)
@@ -75,16 +75,22 @@ class SimulatedOperator:
         """Change how the operator plays, from the next tick on."""
         self.style = style
         self._delay = int(round(style.reaction_s / self.dt))
-        self._seen = collections.deque(maxlen=self._delay + 1)
+        self._seen = None  # the delayed view restarts (allocated on the next act)
 
     def reset(self, rng: np.random.Generator) -> None:
         self.rng = rng
+        # Two streams: the hand's aim noise (one normal per tick) and the pass decisions
+        # (one uniform per possession), drawn ahead in blocks for the compiled tick.
+        self._noise_rng, self._choice_rng = rng.spawn(2)
+        self._normals = np.empty(0)
+        self._uniforms = np.empty(0)
         self.robot = -1  #: index of the operated robot in the team (R_t)
         self._challenger, self._challenge_s = -1, 0.0
-        self._seen.clear()
-        self._had_ball = False
-        self._pass_intent = False
-        self._noise = 0.0
+        self._seen = None
+        #: ring head and fill, ball held, pass intent, next normal, next uniform
+        self._istate = np.zeros(6, dtype=np.int64)
+        self._noise = np.zeros(1)
+        self._packed = None
         self.intent = "chase"  #: what it is doing: chase, dribble, shoot or pass
 
     # ---- selection ---------------------------------------------------------------------
@@ -107,54 +113,35 @@ class SimulatedOperator:
         return self.robot
 
     # ---- play --------------------------------------------------------------------------
-    def act(self, own: np.ndarray, other: np.ndarray, ball: np.ndarray) -> tuple[float, float]:
+    def _params(self) -> np.ndarray:
+        st, sk = self.style, self.skills
+        return np.array([st.skill, st.aggression, st.pass_bias, st.has_ball_m, st.clear_width_m,
+                         sk.shoot_speed, sk.pass_speed, sk.dribble_speed, sk.standoff_m,
+                         sk.through_m, self.field.half_length, self.limits.max_wheel_speed,
+                         0.5 * self.limits.track_width_m * 12.0, 0.02], dtype=float)
+
+    def act(self, own: np.ndarray, other: np.ndarray, ball: np.ndarray) -> np.ndarray:
         """Wheel commands (left, right) for the operated robot (call :meth:`select` first).
 
-        Per tick in Python floats (one robot: numpy's call overhead would dominate).
+        One compiled call per tick (:func:`irss_mj.agents._kernel.operator_tick`).
         """
-        own_list = own.tolist()
-        self._seen.append((own_list, other.tolist(), (float(ball[0]), float(ball[1]))))
-        seen_own, seen_other, (bx, by) = self._seen[0]  # what it saw reaction_s ago
-        st, sk, h = self.style, self.skills, self.robot
-        x, y, _ = seen_own[h]
-        gx, gy = self.field.half_length + 0.05, 0.0
-        has_ball = math.hypot(bx - x, by - y) < st.has_ball_m
-        if has_ball and not self._had_ball:  # a new possession: decide once to pass or not
-            self._pass_intent = bool(self.rng.random() < st.pass_bias)
-        self._had_ball = has_ball
-        kick = False
-        through = sk.through_m
-        if not has_ball:
-            self.intent = "chase"
-            aim = (gx, gy)
-            speed = 1.6 + 0.6 * st.aggression
-        else:
-            width = st.clear_width_m * (1.0 - 0.5 * st.aggression)
-            clear = segment_clear(bx, by, gx, gy, seen_other, width)
-            mates = [p for i, p in enumerate(seen_own) if i != h]
-            if mates and (self._pass_intent or not clear):
-                self.intent = "pass"
-                aim = min(mates, key=lambda p: math.hypot(p[0] - x, p[1] - y))[:2]
-                speed = sk.pass_speed
-            elif math.hypot(gx - bx, gy - by) < 0.35 + 0.4 * st.aggression:
-                self.intent = "shoot"
-                aim = (gx, gy)
-                speed = sk.shoot_speed
-            else:
-                self.intent = "dribble"
-                aim = (gx, gy)
-                through = 0.5 * sk.through_m
-                speed = sk.dribble_speed + 0.6 * st.aggression
-        tx, ty = push_target(x, y, bx, by, aim[0], aim[1], sk.standoff_m, through)
-        if self.intent == "shoot":  # press the kick button once lined up (push point past ball)
-            kick = (tx - bx) * (aim[0] - bx) + (ty - by) * (aim[1] - by) > 0
-        # the stick a person gives: toward the target, easing off within 12 cm
-        dx, dy = tx - x, ty - y
-        d = math.hypot(dx, dy)
-        gain = speed * (0.6 + 0.4 * st.skill) * min(d / 0.12, 1.0) / max(d, 1e-9)
-        # slowly varying aim error of an imperfect hand (AR(1), about 0.3 s memory)
-        self._noise = 0.95 * self._noise + 0.31 * float(self.rng.standard_normal())
-        a = (1.0 - st.skill) * 0.5 * self._noise
-        c, s = math.cos(a), math.sin(a)
-        vx, vy = gain * (c * dx - s * dy), gain * (s * dx + c * dy)
-        return stick_wheels(own_list[h], vx, vy, self.limits, kick=kick)
+        if self._packed is None or self._packed[0] is not self.style:
+            self._packed = (self.style, self._params())
+        seen = self._seen
+        if seen is None or seen[0].shape[1:] != own.shape or seen[1].shape[1:] != other.shape:
+            cap = self._delay + 1
+            seen = self._seen = (np.empty((cap, *own.shape)), np.empty((cap, *other.shape)),
+                                 np.empty((cap, 2)))
+            self._istate[_kernel.I_HEAD] = self._istate[_kernel.I_COUNT] = 0
+        ist = self._istate
+        if ist[_kernel.I_NORMAL] >= len(self._normals):
+            self._normals = self._noise_rng.standard_normal(BLOCK)
+            ist[_kernel.I_NORMAL] = 0
+        if ist[_kernel.I_UNIFORM] >= len(self._uniforms):
+            self._uniforms = self._choice_rng.random(BLOCK)
+            ist[_kernel.I_UNIFORM] = 0
+        out = np.empty(2)
+        code = _kernel.operator_tick(own, other, ball, self.robot, *seen, ist, self._noise,
+                                     self._normals, self._uniforms, self._packed[1], out)
+        self.intent = _kernel.INTENTS[code]
+        return out

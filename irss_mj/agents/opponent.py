@@ -16,13 +16,13 @@ Positions in the team view (the team attacks +x).
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
-from irss_mj.agents.motion import DriveLimits, StuckRecovery, wheels_toward
+from irss_mj.agents import _kernel
+from irss_mj.agents.motion import DriveLimits, StuckRecovery
 from irss_mj.agents.observation import TeamObservation
-from irss_mj.agents.skills import goal_aim, push_target
+from irss_mj.agents.skills import goal_aim
 from irss_mj.field import FIELD, FieldGeometry
 
 
@@ -36,6 +36,11 @@ class OpponentStyle:
     support: str = "trail"  #: "trail" (behind the ball), "defend" or "rebound"
     support_speed: float = 1.6
     support_offset_m: float = 0.30
+
+    def __post_init__(self) -> None:
+        if self.support not in _kernel.SUPPORT_CODES:
+            raise ValueError(f"support must be one of {', '.join(_kernel.SUPPORT_CODES)}, "
+                             f"got {self.support!r}")
 
 
 #: The named variants (see the module docstring).
@@ -65,9 +70,14 @@ class OpponentTeam:
         self._aim = goal_aim(geometry)
         self._aim_xy = (float(self._aim[0]), float(self._aim[1]))
         margin = 0.0375 + 0.005  # a robot's half-size plus 5 mm off the walls
-        self._lo = np.array([-geometry.half_length + margin, -geometry.half_width + margin])
-        self._hi = -self._lo
-        self._box = (tuple(self._lo.tolist()), tuple(self._hi.tolist()))
+        lo_x, lo_y = -geometry.half_length + margin, -geometry.half_width + margin
+        limits = self.limits
+        #: in the layout of ``_kernel.O_*``
+        self._params = np.array([
+            geometry.half_length, geometry.half_goal_width, *self._aim_xy,
+            1.0 if style.keeper else 0.0, _kernel.SUPPORT_CODES[style.support],
+            style.support_offset_m, lo_x, lo_y, -lo_x, -lo_y, limits.max_wheel_speed,
+            0.5 * limits.track_width_m * 12.0, 0.15], dtype=float)
 
     def reset(self, n_robots: int, seed: int | None = None) -> None:
         self.n_robots = n_robots
@@ -77,60 +87,14 @@ class OpponentTeam:
         if n_robots > 1:
             speeds.append(st.keeper_speed if st.keeper else st.support_speed)
         speeds += [st.support_speed] * max(n_robots - 2, 0)
-        self._speeds = speeds[:n_robots]
+        self._speeds = np.array(speeds[:n_robots], dtype=float)
 
     def act(self, obs: TeamObservation) -> np.ndarray:
-        # Per tick in Python floats: numpy's call overhead dominates arrays of three.
-        pose = obs.own_pose.tolist()
-        bx, by = float(obs.ball_position[0]), float(obs.ball_position[1])
-        n = len(pose)
-        st, half_length = self.style, self.field.half_length
-        d = [math.hypot(p[0] - bx, p[1] - by) for p in pose]
-        # Job order: chaser first (nearest the ball), then keeper (nearest the own goal).
-        order = sorted(range(n), key=d.__getitem__)
-        if n > 1 and st.keeper:
-            keeper = 0
-            for i in range(1, n):  # the robot deepest in its own half (first of equals)
-                if pose[i][0] < pose[keeper][0]:
-                    keeper = i
-            if keeper == order[0] and pose[keeper][0] > -half_length + 0.25:
-                keeper = order[1]  # out of its area and nearest the ball: it chases
-            rest = [i for i in order if i != keeper]
-            ranking = [rest[0], keeper, *rest[1:]]
-        else:
-            ranking = order
-        lane = -0.3 if by > 0 else 0.3
-        if st.support == "trail":
-            support = (min(max(bx - st.support_offset_m, -0.5), 0.4), lane)
-        elif st.support == "defend":
-            ux, uy = bx + half_length, by
-            k = 0.35 / max(math.hypot(ux, uy), 1e-9)
-            support = (-half_length + k * ux, k * uy)
-        else:  # rebound: ahead of the ball, toward the goal it attacks
-            support = (min(max(bx + st.support_offset_m, -0.2), half_length - 0.2), 0.5 * lane)
-        if st.keeper:
-            gw = self.field.half_goal_width
-            second = (-half_length + 0.06, min(max(by, -gw), gw))
-            third = support
-        else:  # the third robot of a keeper-less team trails instead of doubling up
-            second = support
-            third = (min(max(bx - st.support_offset_m, -0.5), 0.4), -lane)
-        (lo_x, lo_y), (hi_x, hi_y) = self._box
-        targets, speeds = [None] * n, [0.0] * n
-        last = len(self._speeds) - 1
-        for job, i in enumerate(ranking):
-            if job == 0:
-                tx, ty = push_target(pose[i][0], pose[i][1], bx, by, self._aim_xy[0],
-                                     self._aim_xy[1])
-            else:
-                tx, ty = second if job == 1 else third
-            # inside the walls (conditional clamps: cheaper than min/max calls)
-            tx = lo_x if tx < lo_x else (hi_x if tx > hi_x else tx)
-            ty = lo_y if ty < lo_y else (hi_y if ty > hi_y else ty)
-            targets[i] = (tx, ty)
-            speeds[i] = self._speeds[job if job < last else last]
-        command = wheels_toward(pose, targets, speeds, self.limits)
-        return self.recovery.apply(obs.own_pose, obs.own_velocity, command)
+        """One compiled call (:func:`irss_mj.agents._kernel.opponent_tick`)."""
+        out = np.empty((len(obs.own_pose), 2))
+        _kernel.opponent_tick(obs.own_pose, obs.own_velocity, obs.ball_position, self._params,
+                              self._speeds, self.recovery.state, self.recovery.params, out)
+        return out
 
 
 def opponent_factory(style: str):

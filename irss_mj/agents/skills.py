@@ -5,17 +5,21 @@ to where the ball should go and driving through it. Every skill is that one moti
 (:func:`push_targets`) with its own aim point and pace; they are vectorised over robots
 (poses (n, 3), aims (n, 2)) and return drive targets (n, 2) and speeds (n,) for
 :func:`irss_mj.agents.motion.go_to_point` (or, for an operator, a joystick deflection).
-All positions are in the team view (the team attacks +x).
+:func:`push_target` is the same law for one robot, compiled (the teams' per-tick path,
+:mod:`irss_mj.agents._kernel`). All positions are in the team view (the team attacks +x).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
+from irss_mj.agents._kernel import push_target
 from irss_mj.field import FIELD, FieldGeometry
+
+__all__ = ["SkillConfig", "dribble", "goal_aim", "kick_clear", "pass_to", "push_target",
+           "push_targets", "shoot"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,25 +60,6 @@ def push_targets(pose: np.ndarray, ball: np.ndarray, aim: np.ndarray,
     out[:, 0] = ball[0] + k * u[:, 0] - lateral * u[:, 1]
     out[:, 1] = ball[1] + k * u[:, 1] + lateral * u[:, 0]
     return out
-
-
-def push_target(x: float, y: float, bx: float, by: float, ax: float, ay: float,
-                standoff_m: float = 0.075, through_m: float = 0.15) -> tuple[float, float]:
-    """:func:`push_targets` for one robot at (x, y), ball (bx, by), aim (ax, ay), in
-    Python floats (the teams' per-tick path)."""
-    ux, uy = ax - bx, ay - by
-    n = max(math.hypot(ux, uy), 1e-9)
-    ux, uy = ux / n, uy / n
-    rx, ry = x - bx, y - by
-    along = rx * ux + ry * uy
-    across = ry * ux - rx * uy
-    if along < -0.02 and abs(across) < 0.025:
-        return bx + through_m * ux, by + through_m * uy
-    if along > -0.03:  # on the wrong side: round the ball on the side it is
-        lateral = 1.2 * standoff_m * (1.0 if across >= 0 else -1.0)
-        k = -0.5 * standoff_m
-        return bx + k * ux - lateral * uy, by + k * uy + lateral * ux
-    return bx - standoff_m * ux, by - standoff_m * uy
 
 
 def goal_aim(geometry: FieldGeometry = FIELD) -> np.ndarray:

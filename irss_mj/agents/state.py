@@ -169,21 +169,6 @@ def path_clear(start: np.ndarray, end: np.ndarray, obstacles: np.ndarray,
     return bool(np.all(gap[:, 0] ** 2 + gap[:, 1] ** 2 >= width_m * width_m))
 
 
-def segment_clear(sx: float, sy: float, ex: float, ey: float, obstacles: list,
-                  width_m: float) -> bool:
-    """:func:`path_clear` in Python floats; ``obstacles`` a list of (x, y, ...)."""
-    dx, dy = ex - sx, ey - sy
-    length2 = dx * dx + dy * dy
-    w2 = width_m * width_m
-    for o in obstacles:
-        rx, ry = o[0] - sx, o[1] - sy
-        t = min(max((rx * dx + ry * dy) / length2, 0.0), 1.0) if length2 > 0 else 0.0
-        gx, gy = rx - t * dx, ry - t * dy
-        if gx * gx + gy * gy < w2:
-            return False
-    return True
-
-
 def encode(role: Role, levels: tuple[int, ...]) -> int:
     """Mixed-radix index of a tuple of level indices (Table 2 order)."""
     index = 0

@@ -9,18 +9,18 @@ Kick: a dash at full rim speed in the commanded direction while the button is he
 robots have no kicker; they strike the ball with their face).
 
 :func:`teleop_to_wheels` is vectorised over robots: poses (n, 3), commands (n, 2), kick
-(n,); :func:`stick_wheels` is the same mapping for one robot in Python floats (the
-per-tick path of the simulated operator, where numpy's call overhead would dominate).
+(n,); :func:`stick_wheels` is the same mapping for one robot, compiled (the simulated
+operator's per-tick path).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
-from irss_mj.agents.motion import DriveLimits, _limit, unicycle_to_wheels, wrap_angle
+from irss_mj.agents._kernel import stick_to_wheels
+from irss_mj.agents.motion import DriveLimits, unicycle_to_wheels, wrap_angle
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,18 +66,8 @@ def stick_toward(pose: np.ndarray, target: np.ndarray, speed: np.ndarray | float
 def stick_wheels(pose: tuple[float, float, float], vx: float, vy: float, limits: DriveLimits,
                  kick: bool = False, turn_gain: float = 12.0,
                  dead_zone: float = 0.02) -> tuple[float, float]:
-    """:func:`teleop_to_wheels` for one robot: (left, right) rim speeds."""
-    x, y, th = pose
-    vmax = limits.max_wheel_speed
-    speed = vmax if kick else min(math.hypot(vx, vy), vmax)
-    if speed <= dead_zone:
-        return 0.0, 0.0
-    e = (math.atan2(vy, vx) - th + math.pi) % (2 * math.pi) - math.pi
-    sign = 1.0
-    if e > 0.5 * math.pi:
-        e, sign = e - math.pi, -1.0
-    elif e < -0.5 * math.pi:
-        e, sign = e + math.pi, -1.0
-    v = sign * speed * max(math.cos(e), 0.0) ** 2
-    h = 0.5 * limits.track_width_m * turn_gain * e
-    return _limit(v - h, v + h, vmax)
+    """:func:`teleop_to_wheels` for one robot: (left, right) rim speeds (the compiled law
+    of the operator's tick, :func:`irss_mj.agents._kernel.stick_to_wheels`)."""
+    return stick_to_wheels(float(pose[2]), float(vx), float(vy), bool(kick),
+                        limits.max_wheel_speed, 0.5 * limits.track_width_m * turn_gain,
+                        dead_zone)
