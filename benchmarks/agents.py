@@ -1,14 +1,15 @@
 """Per-tick cost of the controllers against raw physics, in one run.
 
     python benchmarks/agents.py [--rounds 7] [--seconds 10] [--ally learning]
-                                [--opponent opponent_balanced] [--json]
+                                [--opponent opponent_balanced | NAME,NAME | all] [--json]
 
 Each round plays ``--seconds`` of a 3 vs 3 game through the environment, timing only the
 two teams' ``act`` and ``observe`` calls (six robots: operator, attacker, defender and
 three opponents; the runner's ``team_view`` is not counted), and records the wheel
 commands. It then replays those commands from the same start on a bare ``MjData`` with
 ``mj_step`` (16 substeps per 60 Hz tick) and times that. The figure is the median over
-rounds of controller time per tick / raw physics time per tick (target <= 0.10).
+rounds of controller time per tick / raw physics time per tick (target <= 0.10), one line
+per opponent (``all``: every opponent variant and the scripted team).
 """
 
 from __future__ import annotations
@@ -69,35 +70,49 @@ def one_round(env, ally, opponent, steps: int, seed: int) -> dict:
             "raw_us": raw / steps * 1e6, "ratio": (t_ally + t_opp) / raw}
 
 
-def main(argv=None) -> dict:
+def measure(env, ally_name: str, opponent_name: str, rounds: int, seconds: float) -> dict:
+    limits = agents.DriveLimits.from_geometry(env.physics.robot_geometry)
+    ally = agents.make_team(ally_name, limits)
+    opponent = agents.make_team(opponent_name, limits)
+    steps = int(round(seconds * 60))
+    results = [one_round(env, ally, opponent, steps, seed=r) for r in range(rounds)]
+    result = {"ally": ally_name, "opponent": opponent_name, "rounds": rounds,
+              "ticks_per_round": steps,
+              **{key: statistics.median(r[key] for r in results)
+                 for key in ("ally_us", "opponent_us", "raw_us", "ratio")}}
+    if hasattr(ally, "memory_bytes"):
+        result["qtable_bytes"] = ally.memory_bytes()
+    return result
+
+
+def main(argv=None) -> list[dict]:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--rounds", type=int, default=7)
     parser.add_argument("--seconds", type=float, default=10.0, help="simulated s per round")
     parser.add_argument("--ally", default="learning")
-    parser.add_argument("--opponent", default="opponent_balanced")
+    parser.add_argument("--opponent", default="opponent_balanced",
+                        help="a team name, names separated by commas, or all")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
+    names = (list(agents.OPPONENT_NAMES) if args.opponent == "all"
+             else args.opponent.split(","))
+    for name in (args.ally, *names):
+        if name not in agents.team_names():
+            parser.error(f"unknown team {name!r}; known: {', '.join(agents.team_names())}")
     env = tasks.load("match", random=0, game_seconds=args.seconds + 1.0)
-    limits = agents.DriveLimits.from_geometry(env.physics.robot_geometry)
-    ally = agents.make_team(args.ally, limits)
-    opponent = agents.make_team(args.opponent, limits)
-    steps = int(round(args.seconds * 60))
-    rounds = [one_round(env, ally, opponent, steps, seed=r) for r in range(args.rounds)]
-    result = {"ally": args.ally, "opponent": args.opponent, "rounds": args.rounds,
-              "ticks_per_round": steps,
-              **{key: statistics.median(r[key] for r in rounds)
-                 for key in ("ally_us", "opponent_us", "raw_us", "ratio")}}
-    if hasattr(ally, "memory_bytes"):
-        result["qtable_bytes"] = ally.memory_bytes()
-    if args.json:
-        print(json.dumps(result))
-    else:
+    results = []
+    for name in names:
+        result = measure(env, args.ally, name, args.rounds, args.seconds)
+        results.append(result)
+        if args.json:
+            print(json.dumps(result))
+            continue
         print(f"controllers per tick: {args.ally} {result['ally_us']:.1f} us, "
-              f"{args.opponent} {result['opponent_us']:.1f} us; raw physics "
+              f"{name} {result['opponent_us']:.1f} us; raw physics "
               f"{result['raw_us']:.1f} us per tick")
         print(f"controllers / raw physics (median of {args.rounds}): {result['ratio']:.3f} "
               "(target <= 0.10)")
-    return result
+    return results
 
 
 if __name__ == "__main__":

@@ -158,7 +158,9 @@ def test_compiled_ticks_equal_plain_python(team):
                StuckRecovery(3).params, out)
             outs.append(out)
         np.testing.assert_allclose(outs[0], outs[1], rtol=0, atol=1e-12)
-        scripted = agents.ScriptedTeam()._params
+        scripted_team = agents.ScriptedTeam()
+        scripted_team.reset(3)
+        scripted = scripted_team._params
         outs = []
         for fn in (k.scripted_tick, k.scripted_tick.py_func):
             out = np.empty((3, 2))
@@ -187,7 +189,7 @@ def test_scripted_jobs_keeper_chaser_supporter():
 
 
 def OPPONENT_PARAMS():
-    return agents.OpponentTeam(agents.DriveLimits())._params
+    return agents.OpponentTeam(agents.DriveLimits())._pack()
 
 
 def test_opponent_jobs_chaser_keeper_and_supporter():

@@ -69,18 +69,10 @@ class OpponentTeam:
         self.field = geometry
         self._aim = goal_aim(geometry)
         self._aim_xy = (float(self._aim[0]), float(self._aim[1]))
-        margin = 0.0375 + 0.005  # a robot's half-size plus 5 mm off the walls
-        lo_x, lo_y = -geometry.half_length + margin, -geometry.half_width + margin
-        limits = self.limits
-        #: in the layout of ``_kernel.O_*``
-        self._params = np.array([
-            geometry.half_length, geometry.half_goal_width, *self._aim_xy,
-            1.0 if style.keeper else 0.0, _kernel.SUPPORT_CODES[style.support],
-            style.support_offset_m, lo_x, lo_y, -lo_x, -lo_y, limits.max_wheel_speed,
-            0.5 * limits.track_width_m * 12.0, 0.15], dtype=float)
 
     def reset(self, n_robots: int, seed: int | None = None) -> None:
         self.n_robots = n_robots
+        self._params = self._pack()
         self.recovery = StuckRecovery(n_robots)
         st = self.style
         speeds = [st.chaser_speed]
@@ -88,6 +80,16 @@ class OpponentTeam:
             speeds.append(st.keeper_speed if st.keeper else st.support_speed)
         speeds += [st.support_speed] * max(n_robots - 2, 0)
         self._speeds = np.array(speeds[:n_robots], dtype=float)
+
+    def _pack(self) -> np.ndarray:
+        """The style, field and wheels in the layout of ``_kernel.O_*``."""
+        st, f, limits = self.style, self.field, self.limits
+        margin = 0.0375 + 0.005  # a robot's half-size plus 5 mm off the walls
+        lo_x, lo_y = -f.half_length + margin, -f.half_width + margin
+        return np.array([
+            f.half_length, f.half_goal_width, *self._aim_xy, 1.0 if st.keeper else 0.0,
+            _kernel.SUPPORT_CODES[st.support], st.support_offset_m, lo_x, lo_y, -lo_x, -lo_y,
+            limits.max_wheel_speed, 0.5 * limits.track_width_m * 12.0, 0.15], dtype=float)
 
     def act(self, obs: TeamObservation) -> np.ndarray:
         """One compiled call (:func:`irss_mj.agents._kernel.opponent_tick`)."""

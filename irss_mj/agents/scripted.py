@@ -28,17 +28,17 @@ class ScriptedTeam:
         self.field = geometry
         self.speed = speed
         self.keeper_speed = keeper_speed  # a slow keeper: MiroSot keepers are beatable
-        margin = 0.0375 + 0.005
-        lo_x, lo_y = -geometry.half_length + margin, -geometry.half_width + margin
-        #: in the layout of ``_kernel.T_*``
-        self._params = np.array([
-            geometry.half_length, geometry.half_goal_width, speed, keeper_speed, lo_x, lo_y,
-            -lo_x, -lo_y, self.limits.max_wheel_speed, 0.5 * self.limits.track_width_m * 12.0,
-            0.15], dtype=float)
 
     def reset(self, n_robots: int, seed: int | None = None) -> None:
         self.n_robots = n_robots
         self.recovery = StuckRecovery(n_robots)
+        margin = 0.0375 + 0.005
+        lo_x, lo_y = -self.field.half_length + margin, -self.field.half_width + margin
+        #: in the layout of ``_kernel.T_*``
+        self._params = np.array([
+            self.field.half_length, self.field.half_goal_width, self.speed, self.keeper_speed,
+            lo_x, lo_y, -lo_x, -lo_y, self.limits.max_wheel_speed,
+            0.5 * self.limits.track_width_m * 12.0, 0.15], dtype=float)
 
     def act(self, obs: TeamObservation) -> np.ndarray:
         out = np.empty((len(obs.own_pose), 2))
