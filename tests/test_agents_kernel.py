@@ -267,3 +267,34 @@ def test_stuck_recovery_backs_off_toward_the_centre():
 def test_team_of_more_than_three_is_a_clear_error():
     with pytest.raises(ValueError, match="1 to 3 robots"):
         CooperativeTeam().reset(4)
+
+
+def test_actions_replaced_mid_game_take_effect_at_once():
+    """irss_mj.play switches a team's ActionConfig on-line: the next tick's targets use it."""
+    team = CooperativeTeam()
+    team.reset(3, seed=0)
+    own = np.array([[-0.2, 0.3, 0.0], [0.1, -0.2, 0.0], [-0.5, 0.0, 0.0]])
+    obs = TeamObservation("ally", own, np.zeros((3, 3)), np.array([[0.3, 0.3, 0.0]]),
+                          np.zeros((1, 3)), np.array([-0.25, 0.3]), np.zeros(2), (0, 0), 60.0)
+    team.act(obs)
+    before = team._sense_f.copy()
+    team.actions = ActionConfig(wait_ahead_m=0.5, guard_radius_m=0.25)
+    team.act(obs)
+    attacker = [i for i, r in enumerate(team.robots) if r.role == "attacker"][0]
+    defender = [i for i, r in enumerate(team.robots) if r.role == "defender"][0]
+    wait = 1 + agents.ACTIONS["attacker"].index("wait_for_pass")
+    guard = 1 + agents.ACTIONS["defender"].index("guard_the_goal")
+    assert team._sense_f[attacker, wait, 0] == pytest.approx(before[attacker, wait, 0] + 0.2)
+    assert team._sense_f[defender, guard, 0] > before[defender, guard, 0]
+
+
+@pytest.mark.parametrize("name", ["learning", "scripted", "opponent_balanced"])
+def test_a_view_with_more_robots_than_the_reset_is_a_clear_error(name):
+    team = agents.make_team(name)
+    team.reset(2, seed=0)
+    own = np.zeros((3, 3))
+    own[:, 0] = [-0.3, 0.0, 0.3]
+    obs = TeamObservation("ally", own, np.zeros((3, 3)), own[:0], own[:0], np.zeros(2),
+                          np.zeros(2), (0, 0), 60.0)
+    with pytest.raises(ValueError, match="reset for 2 robots, the view has 3"):
+        team.act(obs)

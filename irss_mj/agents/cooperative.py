@@ -118,6 +118,8 @@ class CooperativeTeam:
 
     # ---- controller protocol -----------------------------------------------------------
     def reset(self, n_robots: int, seed: int | None = None) -> None:
+        if not 1 <= n_robots <= 3:
+            raise ValueError(f"the cooperative team plays 1 to 3 robots, got {n_robots}")
         self.n_robots = n_robots
         rng = np.random.default_rng(seed)
         self.rng, operator_rng = rng.spawn(2)
@@ -125,11 +127,11 @@ class CooperativeTeam:
             if self.games_played >= start:
                 self.operator.set_style(style)
         self.operator.reset(operator_rng)
-        if not 1 <= n_robots <= 3:
-            raise ValueError(f"the cooperative team plays 1 to 3 robots, got {n_robots}")
         self.recovery = StuckRecovery(n_robots)
         self.robots = [_Robot() for _ in range(n_robots)]
         self._params = self._pack()
+        self._packed_from = (self.rules, self.state_config, self.skills, self.actions,
+                             self.limits)
         self._roles = np.full(n_robots, _kernel.ROLE_NONE, dtype=np.int64)
         self._sense_i = np.zeros((n_robots, _kernel.K_DONE + 3), dtype=np.int64)
         self._sense_f = np.zeros((n_robots, 4, 3))
@@ -143,6 +145,15 @@ class CooperativeTeam:
         own, ball = obs.own_pose, obs.ball_position
         self.time_s += self.dt
         n = len(self.robots)
+        if len(own) != n:
+            raise ValueError(f"the team was reset for {n} robots, the view has {len(own)}")
+        pf = self._packed_from  # (identity tests: a config replaced on-line, irss_mj.play)
+        if (pf is None or pf[0] is not self.rules or pf[1] is not self.state_config
+                or pf[2] is not self.skills or pf[3] is not self.actions
+                or pf[4] is not self.limits):
+            self._params = self._pack()
+            self._packed_from = (self.rules, self.state_config, self.skills, self.actions,
+                                 self.limits)
         bx, by = float(ball[0]), float(ball[1])
         human = self.operator.select([math.hypot(p[0] - bx, p[1] - by) for p in own.tolist()])
         taken = self.robots[human]

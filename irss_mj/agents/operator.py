@@ -141,7 +141,7 @@ class SimulatedOperator:
             self._uniforms = self._choice_rng.random(BLOCK)
             ist[_kernel.I_UNIFORM] = 0
         out = np.empty(2)
-        code = _kernel.operator_tick(own, other, ball, self.robot, *seen, ist, self._noise,
+        code = _kernel.operator_tick(own, other, ball[:2], self.robot, *seen, ist, self._noise,
                                      self._normals, self._uniforms, self._packed[1], out)
         self.intent = _kernel.INTENTS[code]
         return out

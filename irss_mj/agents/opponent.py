@@ -93,6 +93,9 @@ class OpponentTeam:
 
     def act(self, obs: TeamObservation) -> np.ndarray:
         """One compiled call (:func:`irss_mj.agents._kernel.opponent_tick`)."""
+        if len(obs.own_pose) != len(self.recovery.state):
+            raise ValueError(f"the team was reset for {len(self.recovery.state)} robots, "
+                             f"the view has {len(obs.own_pose)}")
         out = np.empty((len(obs.own_pose), 2))
         _kernel.opponent_tick(obs.own_pose, obs.own_velocity, obs.ball_position, self._params,
                               self._speeds, self.recovery.state, self.recovery.params, out)

@@ -41,6 +41,9 @@ class ScriptedTeam:
             0.5 * self.limits.track_width_m * 12.0, 0.15], dtype=float)
 
     def act(self, obs: TeamObservation) -> np.ndarray:
+        if len(obs.own_pose) != len(self.recovery.state):
+            raise ValueError(f"the team was reset for {len(self.recovery.state)} robots, "
+                             f"the view has {len(obs.own_pose)}")
         out = np.empty((len(obs.own_pose), 2))
         _kernel.scripted_tick(obs.own_pose, obs.own_velocity, obs.ball_position, self._params,
                               self.recovery.state, self.recovery.params, out)
