@@ -72,7 +72,7 @@ def plot_panels(rows, seeds, arms, out_dir, n_games, panels=PANELS, title_prefix
             mean, lo, hi = stats.window_band(by_run(rows, col, seeds, arm=arm), w)
             # counts and durations are never negative: the t band is cut at zero
             figures.band(ax, x, mean, np.maximum(lo, 0.0), hi, label=arm,
-                         color=figures.COLORS.get(arm))
+                         color=figures.COLORS.get(arm), start=w - 1)
         if shade is not None:
             shade(ax)
         ax.set_xlabel("game")

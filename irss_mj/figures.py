@@ -41,10 +41,13 @@ def figure(ncols: int = 1, nrows: int = 1, width_in: float = 3.5, height_in: flo
     return fig, (axes[0, 0] if axes.size == 1 else axes)
 
 
-def band(ax, x, mean, low, high, label: str, color: str | None = None, **kwargs) -> None:
-    """A mean line with its shaded band."""
+def band(ax, x, mean, low, high, label: str, color: str | None = None, start: int = 0,
+         **kwargs) -> None:
+    """A mean line with its shaded band, the band from index ``start`` on (a trailing
+    window's band over its first, short samples is t-wide and would set the axis)."""
     line, = ax.plot(x, mean, label=label, color=color, **kwargs)
-    if not np.allclose(low, high):
+    x, low, high = np.asarray(x)[start:], np.asarray(low)[start:], np.asarray(high)[start:]
+    if len(x) and not np.allclose(low, high):
         ax.fill_between(x, low, high, color=line.get_color(), alpha=0.2, linewidth=0)
 
 

@@ -335,3 +335,15 @@ def test_reduced_state_team_holds_dropped_variables_at_their_first_level():
         assert len(levels["reduced"][role]) > 0
         assert np.all(levels["reduced"][role][:, columns] == 0)
         assert np.any(levels["full"][role][:, columns] != 0)
+
+
+def test_band_shades_from_its_start_index():
+    from irss_mj import figures
+
+    fig, ax = figures.figure()
+    x = np.arange(1, 21)
+    figures.band(ax, x, np.ones(20), np.zeros(20), np.full(20, 2.0), label="a", start=9)
+    (poly,) = ax.collections
+    xs = poly.get_paths()[0].vertices[:, 0]
+    assert xs.min() == 10 and xs.max() == 20
+    assert ax.lines[0].get_xdata()[0] == 1  # the mean line still starts at game 1
