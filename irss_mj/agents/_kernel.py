@@ -71,17 +71,26 @@ def push_target(x, y, bx, by, ax, ay, standoff_m=0.075, through_m=0.15):
     return bx - standoff_m * ux, by - standoff_m * uy
 
 
+def heading_error(dx, dy, th):
+    """(error, direction) of driving along (dx, dy) with heading ``th``: the error of the
+    nearer face (|error| <= pi/2), direction -1 when that face is the back."""
+    e = (math.atan2(dy, dx) - th + _PI) % _TWO_PI - _PI
+    if e > _HALF_PI:
+        return e - _PI, -1.0
+    if e < -_HALF_PI:
+        return e + _PI, -1.0
+    return e, 1.0
+
+
+heading_error = _jit(heading_error)
+
+
 def drive_toward(x, y, th, tx, ty, speed, vmax, half_track_gain, slow_radius_m):
     """(left, right) rim speeds driving a robot at (x, y, th) toward (tx, ty), forwards
     or backwards (:func:`irss_mj.agents.motion.go_to_point` for one robot;
     ``half_track_gain`` = track width / 2 x turn gain)."""
     dx, dy = tx - x, ty - y
-    e = (math.atan2(dy, dx) - th + _PI) % _TWO_PI - _PI
-    sign = 1.0
-    if e > _HALF_PI:
-        e, sign = e - _PI, -1.0
-    elif e < -_HALF_PI:
-        e, sign = e + _PI, -1.0
+    e, sign = heading_error(dx, dy, th)
     near = min(math.hypot(dx, dy) / slow_radius_m, 1.0)
     v = sign * speed * near * max(math.cos(e), 0.0)
     return limit_pair(v - half_track_gain * e, v + half_track_gain * e, vmax)
@@ -93,12 +102,7 @@ def stick_to_wheels(th, vx, vy, kick, vmax, half_track_gain, dead_zone):
     speed = vmax if kick else min(math.hypot(vx, vy), vmax)
     if speed <= dead_zone:
         return 0.0, 0.0
-    e = (math.atan2(vy, vx) - th + _PI) % _TWO_PI - _PI
-    sign = 1.0
-    if e > _HALF_PI:
-        e, sign = e - _PI, -1.0
-    elif e < -_HALF_PI:
-        e, sign = e + _PI, -1.0
+    e, sign = heading_error(vx, vy, th)
     v = sign * speed * max(math.cos(e), 0.0) ** 2
     return limit_pair(v - half_track_gain * e, v + half_track_gain * e, vmax)
 
