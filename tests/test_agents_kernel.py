@@ -144,7 +144,7 @@ def test_team_sense_without_opponents_marks_the_attacked_goal(team):
 
 def test_compiled_ticks_equal_plain_python(team):
     roles = np.array([k.ROLE_NONE, k.ROLE_ATTACKER, k.ROLE_DEFENDER])
-    params = OPPONENT_PARAMS()
+    params = opponent_params()
     for own, other, ball, ball_v, human in random_situations(100, seed=2):
         a = sense(team, own, other, ball, ball_v, human, roles)
         b = sense(team, own, other, ball, ball_v, human, roles, fn=k.team_sense.py_func)
@@ -188,7 +188,7 @@ def test_scripted_jobs_keeper_chaser_supporter():
     np.testing.assert_allclose(wheels[2], support[0], atol=1e-12)
 
 
-def OPPONENT_PARAMS():
+def opponent_params():
     return agents.OpponentTeam(agents.DriveLimits())._pack()
 
 

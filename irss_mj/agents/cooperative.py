@@ -96,9 +96,7 @@ class CooperativeTeam:
         self.games_played = 0
         self.dt = 1 / 60
         self._front_cos = math.cos(math.radians(self.rules.front_half_angle_deg))
-        self._goal = goal_aim(geometry)
-        self._goal_xy = (float(self._goal[0]), float(self._goal[1]))
-        self._own_goal = np.array([-geometry.half_length, 0.0])
+        self._goal_xy = tuple(goal_aim(geometry).tolist())
         #: per game: counts of actions started per role, evaluations, rule-tree skills.
         self.game_log: list[dict] = []
         if qtable is not None:
@@ -148,7 +146,7 @@ class CooperativeTeam:
         if len(own) != n:
             raise ValueError(f"the team was reset for {n} robots, the view has {len(own)}")
         pf = self._packed_from  # (identity tests: a config replaced on-line, irss_mj.play)
-        if (pf is None or pf[0] is not self.rules or pf[1] is not self.state_config
+        if (pf[0] is not self.rules or pf[1] is not self.state_config
                 or pf[2] is not self.skills or pf[3] is not self.actions
                 or pf[4] is not self.limits):
             self._params = self._pack()
@@ -217,8 +215,7 @@ class CooperativeTeam:
         c[k.C_PACE_BLOCKING], c[k.C_PACE_WAIT] = ac.pace("blocking"), ac.pace("wait_for_pass")
         c[k.C_PACE_INTERCEPT], c[k.C_PACE_GUARD] = ac.pace("intercept"), \
             ac.pace("guard_the_goal")
-        c[k.C_VMAX] = self.limits.max_wheel_speed
-        c[k.C_TURN], c[k.C_SLOW] = 0.5 * self.limits.track_width_m * 12.0, 0.15
+        c[k.C_VMAX], c[k.C_TURN], c[k.C_SLOW] = self.limits.kernel_params()
         return c
 
     def state_index(self, role: str, index: int) -> int:

@@ -22,6 +22,14 @@ def wrap_angle(a: np.ndarray | float) -> np.ndarray:
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
+#: rad/s of turn per rad of heading error, and the radius inside which a robot slows
+#: toward its target: the go-to-point law's defaults, shared by the compiled ticks.
+TURN_GAIN = 12.0
+SLOW_RADIUS_M = 0.15
+#: a robot's half-size plus 5 mm: how close to a wall a drive target may lie
+WALL_MARGIN_M = 0.0375 + 0.005
+
+
 @dataclasses.dataclass(frozen=True)
 class DriveLimits:
     """What the wheels can do (read from the model: ``RobotGeometry``)."""
@@ -32,6 +40,19 @@ class DriveLimits:
     @classmethod
     def from_geometry(cls, geometry) -> DriveLimits:
         return cls(geometry.track_width_m, geometry.max_wheel_speed)
+
+    def kernel_params(self) -> tuple[float, float, float]:
+        """(wheel limit, half track x :data:`TURN_GAIN`, :data:`SLOW_RADIUS_M`): the
+        driving triple of the compiled ticks' parameter arrays."""
+        return self.max_wheel_speed, 0.5 * self.track_width_m * TURN_GAIN, SLOW_RADIUS_M
+
+
+def target_box(field) -> tuple[float, float, float, float]:
+    """(lo_x, lo_y, hi_x, hi_y): where a robot's centre can be, :data:`WALL_MARGIN_M` off
+    the walls."""
+    lo_x = -field.half_length + WALL_MARGIN_M
+    lo_y = -field.half_width + WALL_MARGIN_M
+    return lo_x, lo_y, -lo_x, -lo_y
 
 
 def unicycle_to_wheels(v: np.ndarray, omega: np.ndarray, limits: DriveLimits) -> np.ndarray:
@@ -50,8 +71,8 @@ def unicycle_to_wheels(v: np.ndarray, omega: np.ndarray, limits: DriveLimits) ->
 
 
 def go_to_point(pose: np.ndarray, target: np.ndarray, limits: DriveLimits,
-                speed: float | np.ndarray = 2.0, turn_gain: float = 12.0,
-                slow_radius_m: float = 0.15, allow_reverse: bool = True) -> np.ndarray:
+                speed: float | np.ndarray = 2.0, turn_gain: float = TURN_GAIN,
+                slow_radius_m: float = SLOW_RADIUS_M, allow_reverse: bool = True) -> np.ndarray:
     """Wheel commands (n, 2) that drive each robot toward its target point.
 
     The robot turns toward the target at ``turn_gain`` rad/s per rad of heading error and
@@ -74,8 +95,8 @@ def go_to_point(pose: np.ndarray, target: np.ndarray, limits: DriveLimits,
     return unicycle_to_wheels(v, turn_gain * error, limits)
 
 
-def wheels_toward(poses, targets, speeds, limits: DriveLimits, turn_gain: float = 12.0,
-                  slow_radius_m: float = 0.15) -> list:
+def wheels_toward(poses, targets, speeds, limits: DriveLimits, turn_gain: float = TURN_GAIN,
+                  slow_radius_m: float = SLOW_RADIUS_M) -> list:
     """:func:`go_to_point` (with reverse) robot by robot, through the compiled scalar law
     the teams use (:func:`irss_mj.agents._kernel.drive_toward`).
 
@@ -125,7 +146,7 @@ class StuckRecovery:
 
 def go_to_pose(pose: np.ndarray, target: np.ndarray, limits: DriveLimits,
                speed: float | np.ndarray = 2.0, approach_m: float = 0.08,
-               arrive_m: float = 0.02, turn_gain: float = 12.0) -> np.ndarray:
+               arrive_m: float = 0.02, turn_gain: float = TURN_GAIN) -> np.ndarray:
     """Wheel commands (n, 2) that bring each robot to a pose ``target`` (n, 3).
 
     Far from the target the robot drives to a point ``approach_m`` behind it along the

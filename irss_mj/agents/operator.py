@@ -24,6 +24,7 @@ import numpy as np
 from irss_mj.agents import _kernel
 from irss_mj.agents.motion import DriveLimits
 from irss_mj.agents.skills import SkillConfig
+from irss_mj.agents.teleop import DEAD_ZONE
 from irss_mj.field import FIELD, FieldGeometry
 
 #: pre-drawn random numbers per block (the operator draws one normal per tick)
@@ -117,8 +118,8 @@ class SimulatedOperator:
         st, sk = self.style, self.skills
         return np.array([st.skill, st.aggression, st.pass_bias, st.has_ball_m, st.clear_width_m,
                          sk.shoot_speed, sk.pass_speed, sk.dribble_speed, sk.standoff_m,
-                         sk.through_m, self.field.half_length, self.limits.max_wheel_speed,
-                         0.5 * self.limits.track_width_m * 12.0, 0.02], dtype=float)
+                         sk.through_m, self.field.half_length,
+                         *self.limits.kernel_params()[:2], DEAD_ZONE], dtype=float)
 
     def act(self, own: np.ndarray, other: np.ndarray, ball: np.ndarray) -> np.ndarray:
         """Wheel commands (left, right) for the operated robot (call :meth:`select` first).

@@ -20,7 +20,7 @@ import dataclasses
 import numpy as np
 
 from irss_mj.agents import _kernel
-from irss_mj.agents.motion import DriveLimits, StuckRecovery
+from irss_mj.agents.motion import DriveLimits, StuckRecovery, target_box
 from irss_mj.agents.observation import TeamObservation
 from irss_mj.agents.skills import goal_aim
 from irss_mj.field import FIELD, FieldGeometry
@@ -83,13 +83,11 @@ class OpponentTeam:
 
     def _pack(self) -> np.ndarray:
         """The style, field and wheels in the layout of ``_kernel.O_*``."""
-        st, f, limits = self.style, self.field, self.limits
-        margin = 0.0375 + 0.005  # a robot's half-size plus 5 mm off the walls
-        lo_x, lo_y = -f.half_length + margin, -f.half_width + margin
+        st, f = self.style, self.field
         return np.array([
             f.half_length, f.half_goal_width, *self._aim_xy, 1.0 if st.keeper else 0.0,
-            _kernel.SUPPORT_CODES[st.support], st.support_offset_m, lo_x, lo_y, -lo_x, -lo_y,
-            limits.max_wheel_speed, 0.5 * limits.track_width_m * 12.0, 0.15], dtype=float)
+            _kernel.SUPPORT_CODES[st.support], st.support_offset_m, *target_box(f),
+            *self.limits.kernel_params()], dtype=float)
 
     def act(self, obs: TeamObservation) -> np.ndarray:
         """One compiled call (:func:`irss_mj.agents._kernel.opponent_tick`)."""

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from irss_mj.agents import _kernel
-from irss_mj.agents.motion import DriveLimits, StuckRecovery
+from irss_mj.agents.motion import DriveLimits, StuckRecovery, target_box
 from irss_mj.agents.observation import TeamObservation
 from irss_mj.field import FIELD, FieldGeometry
 
@@ -32,13 +32,10 @@ class ScriptedTeam:
     def reset(self, n_robots: int, seed: int | None = None) -> None:
         self.n_robots = n_robots
         self.recovery = StuckRecovery(n_robots)
-        margin = 0.0375 + 0.005
-        lo_x, lo_y = -self.field.half_length + margin, -self.field.half_width + margin
         #: in the layout of ``_kernel.T_*``
         self._params = np.array([
             self.field.half_length, self.field.half_goal_width, self.speed, self.keeper_speed,
-            lo_x, lo_y, -lo_x, -lo_y, self.limits.max_wheel_speed,
-            0.5 * self.limits.track_width_m * 12.0, 0.15], dtype=float)
+            *target_box(self.field), *self.limits.kernel_params()], dtype=float)
 
     def act(self, obs: TeamObservation) -> np.ndarray:
         if len(obs.own_pose) != len(self.recovery.state):

@@ -20,7 +20,10 @@ import dataclasses
 import numpy as np
 
 from irss_mj.agents._kernel import stick_to_wheels
-from irss_mj.agents.motion import DriveLimits, unicycle_to_wheels, wrap_angle
+from irss_mj.agents.motion import TURN_GAIN, DriveLimits, unicycle_to_wheels, wrap_angle
+
+#: a stick deflection below this (m/s) stops the robot
+DEAD_ZONE = 0.02
 
 
 @dataclasses.dataclass(frozen=True)
@@ -33,8 +36,8 @@ class JoystickCommand:
 
 
 def teleop_to_wheels(pose: np.ndarray, velocity: np.ndarray, limits: DriveLimits,
-                     kick: np.ndarray | bool = False, turn_gain: float = 12.0,
-                     dead_zone: float = 0.02) -> np.ndarray:
+                     kick: np.ndarray | bool = False, turn_gain: float = TURN_GAIN,
+                     dead_zone: float = DEAD_ZONE) -> np.ndarray:
     """Wheel rim speeds (n, 2) that move each robot along a field-frame velocity (n, 2).
 
     A stick inside ``dead_zone`` m/s stops the robot; the speed is capped by the wheels.
@@ -64,8 +67,8 @@ def stick_toward(pose: np.ndarray, target: np.ndarray, speed: np.ndarray | float
 
 
 def stick_wheels(pose: tuple[float, float, float], vx: float, vy: float, limits: DriveLimits,
-                 kick: bool = False, turn_gain: float = 12.0,
-                 dead_zone: float = 0.02) -> tuple[float, float]:
+                 kick: bool = False, turn_gain: float = TURN_GAIN,
+                 dead_zone: float = DEAD_ZONE) -> tuple[float, float]:
     """:func:`teleop_to_wheels` for one robot: (left, right) rim speeds (the compiled law
     of the operator's tick, :func:`irss_mj.agents._kernel.stick_to_wheels`)."""
     return stick_to_wheels(float(pose[2]), float(vx), float(vy), bool(kick),
