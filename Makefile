@@ -44,8 +44,12 @@ demo: $(STAMP) sysdeps
 	@echo "demo outputs are in $(OUT)/: match.json (score and statistics), qtable.npz (the"
 	@echo "learned Q-tables; run make demo again to keep learning), match.mp4 (a video)"
 
+# The whole suite, then the kernel tests again as plain Python (NUMBA_DISABLE_JIT=1): the
+# compiled functions are the only implementation, so their uncompiled run is the check
+# that the code numba compiles means what it says.
 test: $(STAMP) sysdeps
 	$(PY) -m pytest -q
+	NUMBA_DISABLE_JIT=1 $(PY) -m pytest -q -m 'kernel and not slow'
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
