@@ -42,7 +42,7 @@ class FieldGeometry:
     penalty_area_width_m: float = 0.80
     ball_radius_m: float = 0.02135
     #: Ball-wall coefficient of restitution the ``ball_wall`` contact class is tuned for
-    #: (golf ball on a painted wooden wall: 0.7 to 0.9, DESIGN.md section 2); the
+    #: (golf ball on a painted wooden wall: 0.7 to 0.9, an assumption); the
     #: simulator's is checked within 10% at 0.5 to 2 m/s (tests/test_physics.py).
     wall_restitution: float = 0.8
     #: Free-ball spots: a quarter of the length from each goal line and 0.25 m off the

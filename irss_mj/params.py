@@ -216,7 +216,7 @@ def registry() -> dict[str, Parameter]:
 #: The parameters system identification fits (``python -m sysid params``), by group. The
 #: others (limits, ball size and mass, contact stiffness) are measured directly or fixed:
 #: stiffness shows only in contact duration, so restitution is fitted as damping at fixed
-#: stiffness (DESIGN.md section 8).
+#: stiffness (docs/sysid.md).
 SYSID_PARAMETERS: dict[str, tuple[str, ...]] = {
     "wheels": ("wheel.kv", "wheel.tau", "wheel.damping", "wheel.armature", "wheel.friction",
                "robot.mass"),
