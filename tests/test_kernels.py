@@ -1,8 +1,8 @@
-"""The compiled per-step passes against the numpy and step-by-step forms they replace.
+"""The compiled per-step passes against independent numpy and step-by-step forms.
 
-Each kernel is checked two ways where it can be: the numba build against the same
-function run as plain Python, and the result against an independent numpy computation of
-what it stands for (the quaternion heading, the fault test, the sensor's general path).
+Each kernel's result is checked against a numpy computation, written here, of what it
+stands for (the quaternion heading, the fault test, the sensor's general path); the
+module also runs with ``NUMBA_DISABLE_JIT=1`` (the kernels as plain Python).
 """
 
 import dataclasses
@@ -14,9 +14,12 @@ import pytest
 
 from irss_mj import tasks
 from irss_mj.sensing import FrontEnd, MagneticPoseSensor
-from irss_mj.sensing import _kernel as sk
 from irss_mj.sensing.camera import BallCamera, BallCameraConfig
+from irss_mj.sensing.sensor import hermite_coils
 from irss_mj.tasks import _kernel as tk
+from irss_mj.tasks.observers import observed_motion
+
+pytestmark = pytest.mark.kernel
 
 
 def numpy_pose(qpos, roots):
@@ -105,23 +108,6 @@ def test_snapshot_equals_the_numpy_reads_and_fault_test(env):
     assert statuses == {tk.STATE_OK, tk.STATE_BAD, tk.STATE_SUSPECT}
 
 
-def test_snapshot_compiled_equals_python(env):
-    if tk.njit is None:
-        pytest.skip("numba not installed")
-    p = env.physics
-    lay, d = p.layout, p.data.ptr
-    n = len(lay.root_qpos)
-    outs = []
-    for fn in (tk.snapshot, tk._snapshot):
-        pose, vel, ball = np.empty((n, 3)), np.empty((n, 3)), np.empty(4)
-        status = fn(d.qpos, d.qvel, lay.root_qpos, lay.root_qvel, lay.ball_qpos,
-                    lay.ball_qvel, p._state_limits, pose, vel, ball)
-        outs.append((status, pose, vel, ball))
-    assert outs[0][0] == outs[1][0]
-    for a, b in zip(outs[0][1:], outs[1][1:], strict=True):
-        np.testing.assert_array_equal(a, b)
-
-
 def test_wheel_commands_are_clipped_like_np_clip(env):
     p = env.physics
     vmax = p.robot_geometry.max_wheel_speed
@@ -169,8 +155,6 @@ def test_track_interval_equals_schedule_interpolate_and_step(drop_prob, stuck):
     """The one-pass interval gives the same fixes, filters and counters as the general
     path: slot_schedule, Hermite coil centres, step (the same random draws, in order)."""
     fast, slow = sensor_pair(drop_prob, stuck)
-    if sk.interval_fixes_kernel is None:
-        pytest.skip("numba not installed")
     offsets = fast.frontend.coil_offsets
     rng = np.random.default_rng(1)
     pose = np.c_[rng.uniform(-0.5, 0.5, (3, 2)), rng.uniform(-3, 3, 3)]
@@ -187,7 +171,7 @@ def test_track_interval_equals_schedule_interpolate_and_step(drop_prob, stuck):
         x_fast = fast.track_interval(t0, t1, pose, velocity, p_new, v_new, offsets)
         times, ri, ci = slow.slot_schedule(t0, t1)
         xyz = np.empty((len(times), 3))
-        sk._hermite_coils(times, ri, ci, t0, t1, pose, velocity, p_new, v_new, offsets, xyz)
+        hermite_coils(times, ri, ci, t0, t1, pose, velocity, p_new, v_new, offsets, xyz)
         slow.step(times, ri, ci, xyz, t_now=t1)
         x_slow, _ = slow.states(t1)
         np.testing.assert_allclose(x_fast, x_slow, rtol=0, atol=1e-12)
@@ -200,64 +184,13 @@ def test_track_interval_equals_schedule_interpolate_and_step(drop_prob, stuck):
         assert fast.n_lost > 0
 
 
-@pytest.mark.parametrize("drop_prob", [0.0, 0.1])
-def test_fused_interval_kernel_equals_its_three_kernels(drop_prob, monkeypatch):
-    """track_interval's one call (fixes, filters, estimate) gives bit for bit what the
-    fix, process and estimate kernels give called one after the other."""
-    from irss_mj.sensing import sensor as sensor_module
-
-    if sk.interval_track_kernel is None:
-        pytest.skip("numba not installed")
-    runs = []
-    for fused in (True, False):
-        if not fused:
-            monkeypatch.setattr(sensor_module, "interval_track_kernel", None)
-        s, _ = sensor_pair(drop_prob)
-        offsets = s.frontend.coil_offsets
-        rng = np.random.default_rng(2)
-        pose = np.c_[rng.uniform(-0.5, 0.5, (3, 2)), rng.uniform(-3, 3, 3)]
-        s.reset(pose, 0.0)
-        velocity = np.zeros((3, 3))
-        out = []
-        for k in range(60):
-            v_new = velocity + rng.normal(0, 0.3, (3, 3))
-            p_new = pose + 0.5 / 60 * (velocity + v_new)
-            if k == 30:
-                p_new[0, :2] += 0.2  # gated, dropped, restarted
-            x = s.track_interval(k / 60, (k + 1) / 60, pose, velocity, p_new, v_new, offsets)
-            out.append(np.r_[x.ravel(), s.states((k + 1) / 60)[1].ravel()])
-            pose, velocity = p_new, v_new
-        runs.append((np.array(out), (s.n_slots, s.n_lost, s.n_restarts),
-                     s.tracker.n_rejected.copy(), s.tracker.version))
-    np.testing.assert_array_equal(runs[0][0], runs[1][0])
-    assert runs[0][1] == runs[1][1] and runs[0][1][2] >= 1
-    np.testing.assert_array_equal(runs[0][2], runs[1][2])
-    assert runs[0][3] == runs[1][3]
-
-
-def test_estimate_kernel_equals_the_numpy_predict():
-    fast, slow = sensor_pair(0.0)
-    if sk.estimate_kernel is None:
-        pytest.skip("numba not installed")
-    pose = np.array([[0.1, 0.2, 3.1], [-0.3, 0.0, -3.1], [0.5, -0.4, 0.0]])
-    for s in (fast, slow):
-        s.reset(pose, 0.0, velocities=np.array([[1.0, 2.0], [-0.5, -4.0], [0.0, 0.0]]))
-        s.tracker.slip_scale[1] = 0.0
-    slow.tracker.compiled = False
-    for t in (0.0, 0.004, 0.05, 0.3):  # 0.3 s: past max_coast_s, reported at rest
-        (xa, pa), (xb, pb) = fast.tracker.estimate(t), slow.tracker.estimate(t)
-        np.testing.assert_allclose(xa, xb, atol=1e-12)
-        np.testing.assert_allclose(pa, pb, atol=1e-15)
-    assert (xa[:, 3:] == 0).all()
-
-
-def test_observed_motion_compiled_equals_python():
+def test_observed_motion_reads_the_filter_states():
     rng = np.random.default_rng(2)
     x = rng.normal(size=(6, 5))
     x[4, 0] = np.nan
     tracked = np.array([True, False, True, True, True, True])
     prev_pose, prev_vel = rng.normal(size=(6, 3)), rng.normal(size=(6, 3))
-    pose, vel = sk.observed_motion(x, tracked, prev_pose, prev_vel)
+    pose, vel = observed_motion(x, tracked, prev_pose, prev_vel)
     keep = ~tracked | ~np.isfinite(x[:, 0])
     np.testing.assert_array_equal(pose[keep], prev_pose[keep])
     np.testing.assert_array_equal(vel[keep], prev_vel[keep])
@@ -298,8 +231,9 @@ def test_fix_table_kernel_arguments_are_the_tables():
     assert step == pytest.approx(t.x[1] - t.x[0])
     np.testing.assert_array_equal(region, t.region)
     assert flat.shape == (nx * ny, 6)
-    table = dataclasses.replace(t, compiled=False)  # replace() rebuilds the arguments
-    assert table.kernel_args[5].shape == flat.shape
+    np.testing.assert_array_equal(flat[:, :3], t.cov.reshape(-1, 3))
+    table = dataclasses.replace(t, region=(0.0, 0.1, 0.0, 0.1))  # rebuilds the arguments
+    np.testing.assert_array_equal(table.kernel_args[6], [0.0, 0.1, 0.0, 0.1])
 
 
 def test_opponent_team_view_compiled_equals_numpy():

@@ -163,8 +163,8 @@ def numpy_hermite_coils(times, robot, coil, t0, t1, p0, v0, p1, v1, offsets):
                      pose[:, 1] + sn * d[:, 0] + c * d[:, 1], d[:, 2]], axis=1)
 
 
-def test_hermite_coil_positions_compiled_and_python_equal_numpy():
-    from irss_mj.sensing import _kernel
+def test_hermite_coil_positions_equal_numpy():
+    from irss_mj.sensing.sensor import hermite_coils
 
     env = tasks.load("match", random=0, game_seconds=1.0)
     env.reset()
@@ -175,15 +175,13 @@ def test_hermite_coil_positions_compiled_and_python_equal_numpy():
     v0, v1 = rng.normal(size=(6, 3)), rng.normal(size=(6, 3))
     times, robot, coil = obs.sensor.slot_schedule(0.0, 1 / 60)
     args = (times, robot, coil, 0.0, 1 / 60, p0, v0, p1, v1, obs.coil_offsets)
-    expect = numpy_hermite_coils(*args)
-    for fn in (_kernel.hermite_coils, _kernel._hermite_coils):  # compiled, plain Python
-        got = np.empty((len(times), 3))
-        fn(*args, got)
-        np.testing.assert_allclose(got, expect, atol=1e-12)
+    got = np.empty((len(times), 3))
+    hermite_coils(*args, got)
+    np.testing.assert_allclose(got, numpy_hermite_coils(*args), atol=1e-12)
 
 
 def test_hermite_interpolation_is_exact_for_a_cubic_path():
-    from irss_mj.sensing._kernel import hermite_coils
+    from irss_mj.sensing.sensor import hermite_coils
 
     # A straight drive at constant speed: Hermite is exact, so coil centres are too.
     t = np.array([0.004, 0.008, 0.012])

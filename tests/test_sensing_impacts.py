@@ -4,10 +4,12 @@ import dataclasses
 
 import numpy as np
 import pytest
+from reference_tracking import RobotTracker, unicycle
 
-from irss_mj.sensing import BatchTracker, FrontEnd, MagneticPoseSensor, RobotTracker, TrackerConfig
-from irss_mj.sensing.synthetic import Trajectory, drive
-from irss_mj.sensing.tracking import unicycle_predict
+from irss_mj.sensing import BatchTracker, FrontEnd, MagneticPoseSensor, TrackerConfig
+from irss_mj.sensing.synthetic import Trajectory, coil_positions, drive
+
+pytestmark = pytest.mark.kernel
 
 
 def collision_trajectory(duration_s=1.0, dt=1e-4, hit_at=0.5):
@@ -65,7 +67,6 @@ def test_filterpy_reference_agrees_through_impacts():
     fe = FrontEnd(n_robots=1)
     traj = collision_trajectory()
     times, _, coil = fe.slot_schedule(0.001, 0.9)
-    from irss_mj.sensing.synthetic import coil_positions
     truth = traj.at(times)
     z = coil_positions(truth, fe.coil_offsets, coil)[:, :2]
     z += np.random.default_rng(0).normal(0, 3e-4, z.shape)
@@ -88,17 +89,22 @@ def test_impact_parameters_are_checked():
         dataclasses.replace(TrackerConfig(), impact_speed_std=-1.0)
 
 
-def test_compiled_kernel_equals_the_numpy_rounds():
-    pytest.importorskip("numba")
+def test_batch_with_per_robot_slip_equals_filterpy_through_a_jump_and_outliers():
+    """Three robots with different sideways-noise scales (as the sensor sets them), a
+    collision (everyone jumps 8 mm) and outliers, fixes handed over per control tick: the
+    batch filter's states, covariances, gate decisions and counters equal three filterpy
+    filters fed the same fixes one by one."""
     rng = np.random.default_rng(3)
     fe = FrontEnd(n_robots=3)
     cfg = TrackerConfig()
-    a, b = BatchTracker(3, fe.coil_offsets, cfg), BatchTracker(3, fe.coil_offsets, cfg)
-    b.compiled = False
+    bt = BatchTracker(3, fe.coil_offsets, cfg)
     x0 = np.c_[rng.uniform(-0.5, 0.5, (3, 2)), rng.uniform(-3, 3, 3), np.ones(3), np.zeros(3)]
-    for tr in (a, b):
-        tr.init_robot(np.arange(3), x0 + [0, 0, 0, 0, 4.0], 0.0)  # turning: skid noise on
-        tr.slip_scale[:] = [1.0, 0.0, 2.0]  # per-robot sideways noise, as the sensor sets it
+    start = x0 + [0, 0, 0, 0, 4.0]  # turning: skid noise on
+    bt.init_robot(np.arange(3), start, 0.0)
+    bt.slip_scale[:] = [1.0, 0.0, 2.0]
+    refs = [RobotTracker(start[i], 0.0, fe.coil_offsets, cfg) for i in range(3)]
+    for i, ref in enumerate(refs):
+        ref.slip_scale = bt.slip_scale[i]
     t0 = 0.0
     for tick in range(40):
         times, robot, coil = fe.slot_schedule(t0, t0 + 1 / 60)
@@ -107,42 +113,34 @@ def test_compiled_kernel_equals_the_numpy_rounds():
         truth[:, 1] += times * 1.0 * np.sin(truth[:, 2])
         if tick == 20:  # a collision: everyone jumps 8 mm
             x0[:, :2] += 0.008
-        from irss_mj.sensing.synthetic import coil_positions
         z = coil_positions(truth, fe.coil_offsets, coil)[:, :2] + rng.normal(0, 3e-4,
                                                                              (len(times), 2))
         z[rng.random(len(z)) < 0.05] += 0.05  # a few outliers
         r = np.broadcast_to(np.eye(2) * 9e-8, (len(z), 2, 2))
-        acc_a = a.process(times, robot, coil, z, r)
-        acc_b = b.process(times, robot, coil, z, r)
-        np.testing.assert_array_equal(acc_a, acc_b)
+        acc = bt.process(times, robot, coil, z, r)
+        for k in range(len(times)):
+            assert refs[robot[k]].update(times[k], coil[k], z[k], r[k]) == acc[k]
         t0 += 1 / 60
-    np.testing.assert_allclose(a.x, b.x, atol=1e-9)
-    np.testing.assert_allclose(a.P, b.P, atol=1e-12)
-    for name in ("n_accepted", "n_rejected", "n_impacts", "consecutive_rejects"):
-        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
-    np.testing.assert_allclose(a.reject_rate, b.reject_rate, atol=1e-12)
-    assert a.n_rejected.sum() > 0 and a.n_impacts.sum() > 0  # both paths were exercised
+    for i, ref in enumerate(refs):
+        np.testing.assert_allclose(bt.x[i], ref.x, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(bt.P[i], ref.P, rtol=0, atol=1e-9)
+        assert (bt.n_accepted[i], bt.n_rejected[i], bt.n_impacts[i]) == (
+            ref.n_accepted, ref.n_rejected, ref.n_impacts)
+    assert bt.n_rejected.sum() > 0 and bt.n_impacts.sum() > 0  # both branches were reached
 
 
-def test_compiled_estimate_equals_the_numpy_prediction():
-    pytest.importorskip("numba")
+def test_estimate_equals_the_reference_prediction():
     rng = np.random.default_rng(1)
     bt = BatchTracker(4, FrontEnd().coil_offsets)
     a = rng.normal(size=(4, 5, 5))
     bt.init_robot(np.arange(4), rng.normal(size=(4, 5)), rng.uniform(0, 0.01, 4),
                   a @ a.transpose(0, 2, 1))
     bt.slip_scale[:] = [1.0, 0.0, 0.5, 3.0]
-    x1, p1 = bt.estimate(0.02)
-    bt.compiled = False
-    x2, p2 = bt.estimate(0.02)
-    np.testing.assert_allclose(x1, x2, atol=1e-12)
-    np.testing.assert_allclose(p1, p2, atol=1e-12)
-    # and both equal unicycle_predict (the filterpy reference's model) robot by robot
+    x, p = bt.estimate(0.02)
     for i in range(4):
-        x3, f, q = unicycle_predict(bt.x[i:i + 1], np.array([0.02 - bt.t[i]]), bt.cfg,
-                                    bt.slip_scale[i])
-        np.testing.assert_allclose(x2[i], x3[0], atol=1e-12)
-        np.testing.assert_allclose(p2[i], f[0] @ bt.P[i] @ f[0].T + q[0], atol=1e-12)
+        x_ref, f, q = unicycle(bt.x[i], 0.02 - bt.t[i], bt.cfg, bt.slip_scale[i])
+        np.testing.assert_allclose(x[i], x_ref, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(p[i], f @ bt.P[i] @ f.T + q, rtol=0, atol=1e-12)
 
 
 def test_coasting_estimate_stops_after_max_coast_s():
@@ -155,21 +153,44 @@ def test_coasting_estimate_stops_after_max_coast_s():
     assert x_short[0, 0] == pytest.approx(2.0 * 0.5 * cap) and x_short[0, 3] == 2.0
     x_long, _ = bt.estimate(10.0)
     assert x_long[0, 0] == pytest.approx(2.0 * cap) and x_long[0, 3] == 0.0
-    bt.compiled = False
-    x_np, _ = bt.estimate(10.0)
-    np.testing.assert_allclose(x_np, x_long, atol=1e-12)
     with pytest.raises(ValueError, match="max_coast_s"):
         TrackerConfig(max_coast_s=0.0)
 
 
-def test_compiled_surrogate_draw_equals_numpy():
-    pytest.importorskip("numba")
+def numpy_draw(table, xy, noise):
+    """The surrogate draw as numpy expressions: bilinear interpolation of the nodes'
+    covariance entries and Cholesky factors, truth plus the factor times the normals."""
+    step = table.x[1] - table.x[0]
+    ny = len(table.y)
+    c = table.cov.reshape(-1, 3)
+    a = np.sqrt(c[:, 0])
+    b = c[:, 1] / a
+    nodes = np.c_[c, a, b, np.sqrt(np.maximum(c[:, 2] - b * b, 0.0))]
+    f = np.clip((xy - (table.x[0], table.y[0])) / step, 0.0,
+                (len(table.x) - 1.000001, ny - 1.000001))
+    i = f.astype(int)
+    wx, wy = (f - i)[:, :1], (f - i)[:, 1:]
+    k = i[:, 0] * ny + i[:, 1]
+    lo = nodes[k] + wy * (nodes[k + 1] - nodes[k])
+    hi = nodes[k + ny] + wy * (nodes[k + ny + 1] - nodes[k + ny])
+    e = lo + wx * (hi - lo)
+    fix = xy + e[:, 3:5] * noise[:, :1]
+    fix[:, 1] += e[:, 5] * noise[:, 1]
+    cov = e[:, [0, 1, 1, 2]].reshape(-1, 2, 2)
+    x_lo, x_hi, y_lo, y_hi = table.region
+    ok = (fix[:, 0] > x_lo) & (fix[:, 0] < x_hi) & (fix[:, 1] > y_lo) & (fix[:, 1] < y_hi)
+    return fix, cov, ok
+
+
+def test_surrogate_draw_equals_numpy():
     from irss_mj.sensing.surrogate import fix_table
 
     table = fix_table(FrontEnd())
     xy = np.random.default_rng(0).uniform([-0.85, -0.72], [0.85, 0.72], (500, 2))
-    fast = table.draw(xy, np.random.default_rng(5))
-    slow = dataclasses.replace(table, compiled=False).draw(xy, np.random.default_rng(5))
-    for a, b in zip(fast, slow, strict=True):
+    got = table.draw(xy, np.random.default_rng(5))
+    expect = numpy_draw(table, xy, np.random.default_rng(5).standard_normal((500, 2)))
+    for a, b in zip(got, expect, strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
-    assert 0 < fast[2].sum() < len(xy)  # both sides of the no-fix edge were drawn
+    assert 0 < got[2].sum() < len(xy)  # both sides of the no-fix edge were drawn
+    np.testing.assert_allclose(table.lookup(xy), expect[1].reshape(-1, 4)[:, [0, 1, 3]],
+                               rtol=1e-12, atol=1e-15)

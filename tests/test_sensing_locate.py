@@ -94,7 +94,7 @@ def test_uncalibrated_gains_are_worse(calibration):
 
 
 def test_crlb_follows_the_dense_wire_law():
-    """DESIGN's dense-wire law sigma_x = (2 sigma / k) sqrt(pitch h^3 / pi) (infinite wires,
+    """The dense-wire law sigma_x = (2 sigma / k) sqrt(pitch h^3 / pi) (infinite wires,
     one family, h and gain known) holds within 10 %: the nuisance h and gain cost a little,
     the exact loops (leads, y-wires that also see x through their finite length) give a
     little back."""

@@ -4,12 +4,14 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from reference_tracking import RobotTracker
 from scipy.stats import chi2
 
-from irss_mj.sensing import BatchTracker, FrontEnd, MagneticPoseSensor, RobotTracker, nees
+from irss_mj.sensing import BatchTracker, FrontEnd, MagneticPoseSensor, nees
 from irss_mj.sensing.synthetic import drive, random_trajectory
 from irss_mj.sensing.tracking import TrackerConfig, wrap_angle
 
+pytestmark = pytest.mark.kernel
 FE = FrontEnd()
 # The synthetic drive is an exact unicycle: no sideways slip, so the statistics that judge
 # the filter's tuning against its own model use the filter without the side-slip term (the
@@ -238,8 +240,6 @@ def test_sensor_bad_inputs_raise():
         sensor.step(np.zeros(1), np.array([6]), np.zeros(1, int), np.zeros((1, 3)) + 0.02)
     with pytest.raises(ValueError, match="shape"):
         sensor.reset(np.zeros((2, 3)), 0.0)
-    with pytest.raises(ValueError):
-        RobotTracker(np.zeros(4), 0.0, FE.coil_offsets)
     with pytest.raises(ValueError):
         TrackerConfig(q_accel=0.0)
     trk = BatchTracker(1, FE.coil_offsets)

@@ -106,7 +106,7 @@ def test_loop_return_and_leads_explain_the_rest():
 
 
 def test_vertical_coil_profile_shape():
-    """Odd profile with extremes +-G omega mu0 m / (4 pi h) at u = +-h (DESIGN section 4)."""
+    """Odd profile with extremes +-G omega mu0 m / (4 pi h) at u = +-h."""
     fe = FrontEnd()
     fine = WireGrid(pitch_m=0.001)
     x0 = 0.3

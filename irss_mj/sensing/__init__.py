@@ -1,20 +1,19 @@
 """Magnetic pose sensing: MFG coils, buried wire loops, front end, fixes and tracking.
 
-Pure numpy/scipy/filterpy (no MuJoCo): the tasks feed it true coil positions at each
+numpy, scipy and compiled kernels (no MuJoCo): the tasks feed it true coil positions at each
 slot's time and read back estimated robot poses.  See docs/sensing.md.
 """
 
 from .frontend import Calibration, FrontEnd, wire_signals
 from .reconstruct import LocateResult, crlb, locate, locate_batch, pose_from_coils
 from .sensor import MagneticPoseSensor
-from .tracking import BatchTracker, RobotTracker, TrackerConfig, nees
+from .tracking import BatchTracker, TrackerConfig, nees
 from .wires import MU0, WireGrid, wire_flux
 
 __all__ = [
     "MU0",
     "BatchTracker",
     "MagneticPoseSensor",
-    "RobotTracker",
     "TrackerConfig",
     "nees",
     "Calibration",

@@ -1,7 +1,7 @@
 """Coil drive, wire pre-amplifiers, lock-in demodulation and the ADC, in one place.
 
 The host switches on exactly one MFG coil at a time over the radio (time-division
-multiplexing, DESIGN.md section 4); every wire loop feeds a pre-amplifier and a lock-in
+multiplexing); every wire loop feeds a pre-amplifier and a lock-in
 demodulator whose output is sampled once per slot: ``V_i = G_i omega Lambda_i + o_i + n``.
 """
 
@@ -24,7 +24,7 @@ class FrontEnd:
     Signal level: peak EMF of a vertical coil is ``omega mu0 m / (4 pi h)`` = 2.09 mV for
     m = 0.005 A m^2, f = 20 kHz, h = 30 mm; x 500 gain = 1.05 V at the ADC, 2.4x below its
     +-2.5 V rail.  With 20 mV noise the peak SNR is about 52 and the CRLB of one coil fix at
-    the field centre is about 0.26 mm, the regime of DESIGN's probe (0.243 mm) and of real
+    the field centre is about 0.26 mm, the regime of a 0.243 mm probe bound and of real
     coil-array trackers (sub-mm).
     """
 
@@ -38,9 +38,9 @@ class FrontEnd:
     # Coil centres 20 mm above the surface (inside the 75 mm cube, below the chassis plate);
     # with 10 mm wire depth the coil-wire height is h = 30 mm.
     coil_height_m: float = 0.020
-    # Left and right coil 6.5 cm apart on the body y axis (DESIGN section 2).
+    # Left and right coil 6.5 cm apart on the body y axis.
     coil_spacing_m: float = 0.065
-    # Vertical coil axis: odd profile with a sharp zero crossing under the coil (DESIGN 4).
+    # Vertical coil axis: odd profile with a sharp zero crossing under the coil.
     coil_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
     # Pre-amp + lock-in voltage gain (54 dB): maps the 2.09 mV peak to ~1.05 V.
     gain_V_per_V: float = 500.0

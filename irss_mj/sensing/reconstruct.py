@@ -1,6 +1,6 @@
 """Coil position from one slot's wire voltages, its Cramer-Rao bound, and robot pose.
 
-Estimator (DESIGN.md section 4): a linear least-squares start on the wires around the
+Estimator: a linear least-squares start on the wires around the
 profile's zero crossing, from the infinite-wire law of a vertical coil
 ``V_i ((x_i - x0)^2 + h^2) = k (x_i - x0)``, rewritten linear in (x0, c2, a, c4):
 
@@ -56,7 +56,7 @@ def _window(center: np.ndarray, pos: np.ndarray, k: int) -> np.ndarray:
 
 
 def _ls_start(v: np.ndarray, pos: np.ndarray, mask: np.ndarray, h: float, k: int = 7):
-    """Linear least-squares start for x0 of a vertical coil (N,), DESIGN section 4.
+    """Linear least-squares start for x0 of a vertical coil (N,).
 
     Solved in units of h and of the largest |V| for conditioning; falls back to the midpoint
     of the two extremes when the linear system is degenerate (e.g. a saturated profile).
@@ -252,8 +252,8 @@ def pose_from_coils(p_left: np.ndarray, p_right: np.ndarray) -> np.ndarray:
     """Robot pose (x, y, theta) from its left and right coil positions (..., 2 or 3).
 
     Body frame x forward, y left, left coil at +y: the left-minus-right vector is the body y
-    axis ``b (-sin theta, cos theta)``, so ``theta = atan2(xR - xL, yL - yR)`` (as DESIGN
-    says); the position is the midpoint.
+    axis ``b (-sin theta, cos theta)``, so ``theta = atan2(xR - xL, yL - yR)``; the
+    position is the midpoint.
     """
     pl = np.asarray(p_left, float)
     pr = np.asarray(p_right, float)

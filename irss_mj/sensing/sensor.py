@@ -15,13 +15,13 @@ import math
 
 import numpy as np
 
-from ._kernel import hermite_coils, interval_fixes_kernel, interval_track_kernel
+from .._jit import jit
 from .frontend import Calibration, FrontEnd
 from .reconstruct import LocateResult, locate_batch, pose_from_coils
-from .surrogate import fix_table
-from .tracking import BatchTracker, TrackerConfig, coil_measurement, unicycle_predict
+from .surrogate import draw_fixes, fix_table
+from .tracking import BatchTracker, TrackerConfig, estimate_filters, process_fixes
 
-__all__ = ["FIX_MODELS", "MagneticPoseSensor"]
+__all__ = ["FIX_MODELS", "MagneticPoseSensor", "hermite_coils"]
 
 FIX_MODELS = ("surrogate", "adc")
 
@@ -167,8 +167,7 @@ class MagneticPoseSensor:
         trk = self.tracker
         if not trk.initialized[ri].any():
             return None
-        x, _, _ = unicycle_predict(trk.x[ri], np.maximum(t - trk.t[ri], 0.0), trk.cfg)
-        zp, _ = coil_measurement(x, trk.coil_offsets[ci])
+        zp = trk.predicted_coils(t, ri, ci)
         zp[~trk.initialized[ri]] = np.nan
         return zp
 
@@ -181,16 +180,15 @@ class MagneticPoseSensor:
         at both ends give the coil centres at the slot times (cubic Hermite, see
         :mod:`irss_mj.tasks.observers`; ``coil_offsets`` (2, 3) in the body frame). The
         same fixes, random draws and filter updates as :meth:`slot_schedule`, coil
-        interpolation and :meth:`step`, in one compiled pass where it can (the surrogate
-        fix model with numba installed).
+        interpolation and :meth:`step`; with the surrogate fix model in one compiled pass
+        (:func:`interval_track`).
         """
         fe = self.frontend
         k0 = max(math.ceil(t0 / fe.slot_s - 0.5 - 1e-9), 0)
         n = max(math.ceil(t1 / fe.slot_s - 0.5 - 1e-9), 0) - k0
         if n <= 0:
             return self._estimate(t1)[0]
-        if not (self.fix_model == "surrogate" and self.table.compiled
-                and interval_fixes_kernel is not None):
+        if self.fix_model != "surrogate":
             times, ri, ci = self.slot_schedule(t0, t1)
             xyz = np.empty((n, 3))
             hermite_coils(times, ri, ci, t0, t1, p0, v0, p1, v1, coil_offsets, xyz)
@@ -208,39 +206,25 @@ class MagneticPoseSensor:
             self.rng.random(out=drop)
         trk = self.tracker
         self._cache = None
-        if trk.compiled and interval_track_kernel is not None:
-            # fixes, filters and the estimate at t1 in one call (the same operations as
-            # the branch below)
-            order, acc = trk.order_buffers(n)
-            xo, po = np.empty_like(trk.x), np.empty_like(trk.P)
-            status = interval_track_kernel(
-                k0, fe.slot_s, fe.n_robots, t0, t1, p0, v0, p1, v1, coil_offsets, noise, drop,
-                fe.drop_prob, self._stuck, trk.initialized, *self.table.kernel_args, times, ri,
-                ci, xy, cov, ok, trk.x, trk.P, trk.t, trk.coil_offsets, order, trk._kernel_cfg,
-                trk.slip_scale, trk._impact_diag, acc, trk.n_accepted, trk.n_rejected,
-                trk.n_impacts, trk.consecutive_rejects, trk.reject_rate, trk.cfg.max_coast_s,
-                xo, po)
-            if status < 0:  # lost slots, or a filter (re)starting: the general path
-                self._apply(times, ri, ci, xy, cov, ok, in_order=True)
-                return self._estimate(t1)[0]
-            trk.version += 1
-            self.n_slots += n
-            if status > 0:  # some fixes were gated: a filter may have become lost
-                self._drop_lost_tracks()
-                return self._estimate(t1)[0]
-            self._cache = ((float(t1), trk.version), xo, po)
-            return xo
-        unusable = interval_fixes_kernel(
+        order, acc = trk.order_buffers(n)
+        xo, po = np.empty_like(trk.x), np.empty_like(trk.P)
+        status = interval_track(
             k0, fe.slot_s, fe.n_robots, t0, t1, p0, v0, p1, v1, coil_offsets, noise, drop,
-            fe.drop_prob, self._stuck, trk.initialized, *self.table.kernel_args, times, ri, ci,
-            xy, cov, ok)
-        if unusable:  # lost slots, or a filter (re)starting: the general path
+            fe.drop_prob, self._stuck, trk.initialized, *self.table.kernel_args, times, ri,
+            ci, xy, cov, ok, trk.x, trk.P, trk.t, trk.coil_offsets, order, trk._kernel_cfg,
+            trk.slip_scale, trk._impact_diag, acc, trk.n_accepted, trk.n_rejected,
+            trk.n_impacts, trk.consecutive_rejects, trk.reject_rate, trk.cfg.max_coast_s,
+            xo, po)
+        if status < 0:  # lost slots, or a filter (re)starting: the general path
             self._apply(times, ri, ci, xy, cov, ok, in_order=True)
-        else:
-            self.n_slots += n
-            if trk.process_in_order(times, ri, ci, xy, cov):  # some fixes were gated
-                self._drop_lost_tracks()
-        return self._estimate(t1)[0]
+            return self._estimate(t1)[0]
+        trk.version += 1
+        self.n_slots += n
+        if status > 0:  # some fixes were gated: a filter may have become lost
+            self._drop_lost_tracks()
+            return self._estimate(t1)[0]
+        self._cache = ((float(t1), trk.version), xo, po)
+        return xo
 
     def _fuse(self, t, ri, ci, xyz) -> None:
         start = self._predicted_coils(t, ri, ci) if self.fix_model == "adc" else None
@@ -331,3 +315,86 @@ class MagneticPoseSensor:
         """Full filter states (n_robots, 5) and covariances predicted to time ``t``."""
         x, p = self._estimate(t)
         return x.copy(), p.copy()
+
+
+# ---- one physics interval's slots (compiled kernels) -----------------------------------
+
+@jit
+def hermite_coils(times, robot, coil, t0, t1, p0, v0, p1, v1, offsets, out):
+    """True coil centres ``out`` (N, 3) at slot ``times``: the robot poses inside [t0, t1]
+    interpolated by cubic Hermite from the poses ``p`` (n, 3) and velocities ``v`` (n, 3)
+    at both ends (the heading unwrapped across the step), plus the coil's body offset."""
+    h = t1 - t0
+    for k in range(times.shape[0]):
+        i, c = robot[k], coil[k]
+        s = (times[k] - t0) / h
+        s2, s3 = s * s, s * s * s
+        a0, a1 = 2 * s3 - 3 * s2 + 1, -2 * s3 + 3 * s2
+        b0, b1 = s3 - 2 * s2 + s, s3 - s2
+        dth = (p1[i, 2] - p0[i, 2] + math.pi) % (2 * math.pi) - math.pi
+        x = a0 * p0[i, 0] + a1 * p1[i, 0] + h * (b0 * v0[i, 0] + b1 * v1[i, 0])
+        y = a0 * p0[i, 1] + a1 * p1[i, 1] + h * (b0 * v0[i, 1] + b1 * v1[i, 1])
+        th = (a0 * p0[i, 2] + a1 * (p0[i, 2] + dth) + h * (b0 * v0[i, 2] + b1 * v1[i, 2]))
+        cs, sn = math.cos(th), math.sin(th)
+        dx, dy = offsets[c, 0], offsets[c, 1]
+        out[k, 0] = x + cs * dx - sn * dy
+        out[k, 1] = y + sn * dx + cs * dy
+        out[k, 2] = offsets[c, 2]
+
+
+@jit
+def interval_fixes(k0, slot_s, n_robots, t0, t1, p0, v0, p1, v1, offsets, noise, drop,
+                   drop_prob, stuck, tracked, x0, y0, step, nx, ny, flat, region, times,
+                   robot, coil, fix, cov, ok):
+    """The slots k0, k0+1, ... of one physics interval [t0, t1] in one pass: each slot's
+    time, robot and coil (:meth:`FrontEnd.slot_schedule`), the true coil centre
+    (:func:`hermite_coils`), the surrogate fix (:func:`draw_fixes` with the standard
+    normals ``noise``), the radio drop (``drop`` uniforms against ``drop_prob``) and the
+    coils that never switch on (``stuck`` (n_robots, 2)). Returns how many slots give no
+    fix for a ``tracked`` robot (0: every fix goes straight to a running filter)."""
+    n_coils = 2 * n_robots
+    for m in range(times.shape[0]):
+        k = k0 + m
+        times[m] = (k + 0.5) * slot_s
+        j = k % n_coils
+        robot[m] = j % n_robots
+        coil[m] = j // n_robots
+    xyz = np.empty((times.shape[0], 3))
+    hermite_coils(times, robot, coil, t0, t1, p0, v0, p1, v1, offsets, xyz)
+    draw_fixes(xyz, noise, x0, y0, step, nx, ny, flat, region, fix, cov, ok)
+    unusable = 0
+    for m in range(times.shape[0]):
+        if drop_prob > 0 and drop[m] < drop_prob:
+            ok[m] = False
+        if stuck[robot[m], coil[m]]:
+            ok[m] = False
+        if not (ok[m] and tracked[robot[m]]):
+            unusable += 1
+    return unusable
+
+
+@jit
+def interval_track(k0, slot_s, n_robots, t0, t1, p0, v0, p1, v1, offsets, noise, drop,
+                   drop_prob, stuck, tracked, x0, y0, step, nx, ny, flat, region, times,
+                   robot, coil, fix, cov, ok, x, P, t_robot, trk_offsets, order, cfg, slip,
+                   imp, acc, n_acc, n_rej, n_imp, consec, rate, max_coast, xo, Po):
+    """One physics interval of a sensor in one call: :func:`interval_fixes`, then, when
+    every fix goes to a running filter, :func:`process_fixes` of them in time order and,
+    when none was gated, :func:`estimate_filters` of every filter at ``t1`` into ``xo``,
+    ``Po``.
+
+    Returns -1 when some slot gave no usable fix (nothing processed: the caller takes the
+    general path with the fixes made), the number of gated fixes when any was (processed,
+    not estimated: a filter may have become lost), 0 when all is done."""
+    unusable = interval_fixes(
+        k0, slot_s, n_robots, t0, t1, p0, v0, p1, v1, offsets, noise, drop, drop_prob,
+        stuck, tracked, x0, y0, step, nx, ny, flat, region, times, robot, coil, fix, cov, ok)
+    if unusable:
+        return -1
+    gated = process_fixes(x, P, t_robot, times, robot, coil, trk_offsets, fix, cov, order,
+                          cfg, slip, imp, acc, n_acc, n_rej, n_imp, consec, rate)
+    if gated:
+        return gated
+    estimate_filters(x, P, t_robot, t1, max_coast, cfg[0], cfg[1], cfg[2], slip, cfg[3],
+                     cfg[4], xo, Po)
+    return 0

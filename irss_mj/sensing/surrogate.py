@@ -27,12 +27,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .._jit import jit
 from ..io import write_atomic
-from ._kernel import surrogate_draw_kernel
 from .frontend import FrontEnd
 from .reconstruct import _model, _window, locate_batch
 
-__all__ = ["EFFICIENCY", "FixTable", "cache_dir", "fix_table"]
+__all__ = ["EFFICIENCY", "FixTable", "cache_dir", "draw_fixes", "fix_table"]
 
 #: RMS error of the ADC pipeline's fixes over the windowed bound (measured over 20000
 #: calibrated fixes across the field: 0.999 in x, 1.003 in y; over the full-grid CRLB it is
@@ -61,8 +61,6 @@ class FixTable:
     y: np.ndarray
     cov: np.ndarray
     region: tuple[float, float, float, float]
-    #: Draw with the compiled kernel (same arithmetic) when numba is installed.
-    compiled: bool = True
 
     def __post_init__(self) -> None:
         # flat (node, 6) table: (xx, xy, yy) and the Cholesky factor (a, b, d) of each node
@@ -71,28 +69,18 @@ class FixTable:
         b = c[:, 1] / a
         d = np.sqrt(np.maximum(c[:, 2] - b * b, 0.0))
         object.__setattr__(self, "_flat", np.c_[c, a, b, d])
-        # the compiled kernels' table arguments, converted once
+        # the draw kernel's table arguments, converted once
         object.__setattr__(self, "kernel_args", (
             float(self.x[0]), float(self.y[0]), float(self.x[1] - self.x[0]), len(self.x),
             len(self.y), self._flat, np.asarray(self.region, float)))
 
-    def _interp(self, xy: np.ndarray) -> np.ndarray:
-        step = self.x[1] - self.x[0]
-        ny = len(self.y)
-        f = (xy - (self.x[0], self.y[0])) / step
-        f = np.clip(f, 0.0, (len(self.x) - 1.000001, ny - 1.000001))
-        i = f.astype(np.intp)
-        w = f - i
-        k = i[:, 0] * ny + i[:, 1]
-        t = self._flat
-        wx, wy = w[:, :1], w[:, 1:]
-        lo = t[k] + wy * (t[k + 1] - t[k])
-        hi = t[k + ny] + wy * (t[k + ny + 1] - t[k + ny])
-        return lo + wx * (hi - lo)
-
     def lookup(self, xy: np.ndarray) -> np.ndarray:
         """Bilinearly interpolated (xx, xy, yy) covariance entries (N, 3) at ``xy`` (N, 2)."""
-        return self._interp(np.asarray(xy, float))[:, :3]
+        xy = np.ascontiguousarray(xy, dtype=float)
+        fix, cov = np.empty((len(xy), 2)), np.empty((len(xy), 2, 2))
+        draw_fixes(xy, np.zeros((len(xy), 2)), *self.kernel_args, fix, cov,
+                   np.empty(len(xy), bool))
+        return np.stack([cov[:, 0, 0], cov[:, 0, 1], cov[:, 1, 1]], axis=1)
 
     def draw(self, xy: np.ndarray, rng: np.random.Generator):
         """Fixes (N, 2), covariances (N, 2, 2) and ok (N,) for true coil centres ``xy``.
@@ -100,23 +88,37 @@ class FixTable:
         The noise is drawn with the interpolated Cholesky factors of the nodes (exactly
         Gaussian; its covariance differs from the interpolated one by far below 0.1 %)."""
         n = rng.standard_normal((len(xy), 2))
-        if self.compiled and surrogate_draw_kernel is not None:
-            xy = np.ascontiguousarray(xy, dtype=float)
-            fix, cov = np.empty((len(xy), 2)), np.empty((len(xy), 2, 2))
-            ok = np.empty(len(xy), bool)
-            surrogate_draw_kernel(xy, n, *self.kernel_args, fix, cov, ok)
-            return fix, cov, ok
-        c = self._interp(xy)
-        fix = xy + c[:, 3:5] * n[:, :1]
-        fix[:, 1] += c[:, 5] * n[:, 1]
-        cov = c[:, _COV_IDX].reshape(-1, 2, 2)
-        x_lo, x_hi, y_lo, y_hi = self.region
-        fx, fy = fix[:, 0], fix[:, 1]
-        ok = (fx > x_lo) & (fx < x_hi) & (fy > y_lo) & (fy < y_hi)
+        xy = np.ascontiguousarray(xy, dtype=float)
+        fix, cov = np.empty((len(xy), 2)), np.empty((len(xy), 2, 2))
+        ok = np.empty(len(xy), bool)
+        draw_fixes(xy, n, *self.kernel_args, fix, cov, ok)
         return fix, cov, ok
 
 
-_COV_IDX = [0, 1, 1, 2]
+@jit
+def draw_fixes(xy, noise, x0, y0, step, nx, ny, flat, region, fix, cov, ok):
+    """Fixes ``fix`` (N, 2) of true coil centres ``xy`` (N, 2): the table's six entries
+    (xx, xy, yy, a, b, d) interpolated bilinearly (nodes ``x0 + step i``, ``y0 + step j``),
+    the covariance ``cov`` (N, 2, 2), and the standard normals ``noise`` (N, 2) through the
+    Cholesky factor [[a, 0], [b, d]]; ``ok``: the fix lies inside ``region``."""
+    row = np.empty(6)
+    for n in range(xy.shape[0]):
+        fx = min(max((xy[n, 0] - x0) / step, 0.0), nx - 1.000001)
+        fy = min(max((xy[n, 1] - y0) / step, 0.0), ny - 1.000001)
+        ix, iy = int(fx), int(fy)
+        wx, wy = fx - ix, fy - iy
+        k = ix * ny + iy
+        for m in range(6):
+            lo = flat[k, m] + wy * (flat[k + 1, m] - flat[k, m])
+            hi = flat[k + ny, m] + wy * (flat[k + ny + 1, m] - flat[k + ny, m])
+            row[m] = lo + wx * (hi - lo)
+        fix[n, 0] = xy[n, 0] + row[3] * noise[n, 0]
+        fix[n, 1] = xy[n, 1] + row[4] * noise[n, 0] + row[5] * noise[n, 1]
+        cov[n, 0, 0] = row[0]
+        cov[n, 0, 1] = row[1]
+        cov[n, 1, 0] = row[1]
+        cov[n, 1, 1] = row[2]
+        ok[n] = (region[0] < fix[n, 0] < region[1]) and (region[2] < fix[n, 1] < region[3])
 
 
 def _usable(fe: FrontEnd) -> tuple[np.ndarray, np.ndarray]:

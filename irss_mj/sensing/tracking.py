@@ -5,36 +5,42 @@ unicycle with the heading at the middle of the interval,
 ``p += v dt (cos, sin)(theta + omega dt / 2)``, ``theta += omega dt``, and white-noise
 forward and angular accelerations, a cornering slip (a robot turning at speed slides
 outward) and sideways diffusion for pushes (plus a small positional diffusion for knocks).
-Measurement: one coil fix ``z = p + R(theta) d_coil`` at the slot's own time
-(DESIGN.md section 4: the two coils of a robot are measured at different instants).
+Measurement: one coil fix ``z = p + R(theta) d_coil`` at the slot's own time (the two coils
+of a robot are switched on in different slots, so they are measured at different instants).
 
-Two implementations of the same equations: :class:`RobotTracker` wraps filterpy's
-``ExtendedKalmanFilter`` for one robot (the reference), :class:`BatchTracker` is pure numpy
-over all robots (what the tasks use).  Both use the Joseph-form covariance update, keep P
-symmetric, wrap theta into (-pi, pi] and gate fixes by the chi-square test of the innovation.
+One implementation: the compiled scalar kernels :func:`predict_filter` and
+:func:`update_filter` (one robot, one fix), looped over fixes by :func:`process_fixes` and
+over robots by :func:`estimate_filters`; :class:`BatchTracker` holds the states of all robots
+and calls them. The covariance update is ``P - K S K^T`` (the Joseph form's value for the
+optimal gain), symmetrised; theta is wrapped into [-pi, pi); fixes are gated by the
+chi-square test of the innovation. tests/reference_tracking.py checks the kernels against
+filterpy's ``ExtendedKalmanFilter`` within 1e-9.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
-from filterpy.kalman import ExtendedKalmanFilter
-from scipy.stats import chi2
 
-from ._kernel import estimate_kernel, process_kernel
+from .._jit import jit
 
 __all__ = [
     "TrackerConfig",
-    "RobotTracker",
     "BatchTracker",
-    "unicycle_predict",
-    "coil_measurement",
+    "predict_filter",
+    "update_filter",
+    "process_fixes",
+    "estimate_filters",
+    "predicted_coils",
     "nees",
     "wrap_angle",
 ]
 
 DIM_X, DIM_Z = 5, 2
+#: :func:`update_filter`'s outcomes.
+REJECTED, ACCEPTED, ACCEPTED_AS_IMPACT = 0, 1, 2
 
 
 def wrap_angle(a: np.ndarray) -> np.ndarray:
@@ -119,7 +125,8 @@ class TrackerConfig:
 
     @property
     def gate_chi2(self) -> float:
-        return float(chi2.ppf(self.gate_prob, DIM_Z))
+        """The gate's chi-square quantile for 2 dof, in closed form: -2 ln(1 - p)."""
+        return -2.0 * math.log(1.0 - self.gate_prob)
 
     def impact_covariance(self) -> np.ndarray:
         """Q_impact (5, 5): the spread a collision adds (see the class docstring)."""
@@ -136,67 +143,248 @@ class TrackerConfig:
              self.init_v_std**2, self.init_omega_std**2]
         )
 
+    def kernel_params(self) -> np.ndarray:
+        """The scalars :func:`process_fixes` reads, in its order: (q_accel, q_alpha, q_pos,
+        q_lateral, q_skid, gate chi^2, r_floor^2, reject inflation, impacts on)."""
+        return np.array([self.q_accel, self.q_alpha, self.q_pos, self.q_lateral, self.q_skid,
+                         self.gate_chi2, self.r_floor_m**2, self.reject_inflation,
+                         float(self.impacts_enabled)])
 
-def unicycle_predict(x: np.ndarray, dt: np.ndarray, cfg: TrackerConfig, slip_scale=1.0):
-    """Predicted states, Jacobians F and process noise Q for states ``x`` (n, 5) over ``dt`` (n,).
 
-    Midpoint-heading unicycle; Q from white forward acceleration along the midpoint heading
-    (``q_accel [[dt^3/3, dt^2/2], [dt^2/2, dt]]`` on (along-track position, v)), white angular
-    acceleration on (theta, omega) the same way, ``q_pos dt`` on x and y, and sideways
-    diffusion ``slip_scale (q_lateral + q_skid (v omega)^2) dt`` across the midpoint heading
-    (``slip_scale``: scalar or (n,); 0 for a robot held to the plain unicycle).
-    """
-    x = np.asarray(x, float)
-    dt = np.asarray(dt, float)
-    th, v, om = x[:, 2], x[:, 3], x[:, 4]
+# ---- the filter's laws (compiled kernels; one robot, one interval or fix) --------------
+
+@jit
+def predict_filter(xi, Pi, dt, q_accel, q_alpha, q_pos, q_lat, q_skid, xo, Po, F, FP):
+    """One robot's unicycle predict over ``dt``: state ``xi`` (5,) and covariance ``Pi``
+    (5, 5) into ``xo`` and ``Po`` (either may be its input); ``F``, ``FP`` are scratch
+    (5, 5).
+
+    ``F`` is the Jacobian of the midpoint-heading unicycle; ``Q``: white forward
+    acceleration along the midpoint heading (``q_accel [[dt^3/3, dt^2/2], [dt^2/2, dt]]``
+    on (along-track position, v)), white angular acceleration on (theta, omega) the same
+    way, ``q_pos dt`` on x and y, and the sideways diffusion ``(q_lat + q_skid (v omega)^2)
+    dt`` across the midpoint heading (``q_lat``, ``q_skid`` already scaled per robot)."""
+    th, v, om = xi[2], xi[3], xi[4]
     phi = th + 0.5 * om * dt
-    c, s = np.cos(phi), np.sin(phi)
-    xn = x.copy()
-    xn[:, 0] += v * c * dt
-    xn[:, 1] += v * s * dt
-    xn[:, 2] = wrap_angle(th + om * dt)
-    n = len(x)
-    f = np.broadcast_to(np.eye(DIM_X), (n, DIM_X, DIM_X)).copy()
-    f[:, 0, 2] = -v * s * dt
-    f[:, 0, 3] = c * dt
-    f[:, 0, 4] = -0.5 * v * s * dt * dt
-    f[:, 1, 2] = v * c * dt
-    f[:, 1, 3] = s * dt
-    f[:, 1, 4] = 0.5 * v * c * dt * dt
-    f[:, 2, 4] = dt
-    dt2, dt3 = dt * dt, dt * dt * dt
-    qa, qw = cfg.q_accel, cfg.q_alpha
-    q = np.zeros((n, DIM_X, DIM_X))
-    u = np.stack([c, s], axis=1)
-    q[:, :2, :2] = (qa * dt3 / 3)[:, None, None] * u[:, :, None] * u[:, None, :]
-    q[:, 0, 0] += cfg.q_pos * dt
-    q[:, 1, 1] += cfg.q_pos * dt
-    nrm = np.stack([-s, c], axis=1)  # sideways slip: diffusion across the midpoint heading
-    q_side = slip_scale * (cfg.q_lateral + cfg.q_skid * (v * om) ** 2) * dt
-    q[:, :2, :2] += q_side[:, None, None] * nrm[:, :, None] * nrm[:, None, :]
-    q[:, :2, 3] = (qa * dt2 / 2)[:, None] * u
-    q[:, 3, :2] = q[:, :2, 3]
-    q[:, 3, 3] = qa * dt
-    q[:, 2, 2] = qw * dt3 / 3
-    q[:, 2, 4] = q[:, 4, 2] = qw * dt2 / 2
-    q[:, 4, 4] = qw * dt
-    return xn, f, q
+    c, s = math.cos(phi), math.sin(phi)
+    for a in range(5):
+        for b in range(5):
+            F[a, b] = 1.0 if a == b else 0.0
+    F[0, 2] = -v * s * dt
+    F[0, 3] = c * dt
+    F[0, 4] = -0.5 * v * s * dt * dt
+    F[1, 2] = v * c * dt
+    F[1, 3] = s * dt
+    F[1, 4] = 0.5 * v * c * dt * dt
+    F[2, 4] = dt
+    q_side = (q_lat + q_skid * (v * om) ** 2) * dt  # sideways slip (pushes, skids)
+    x0, x1 = xi[0], xi[1]
+    xo[0] = x0 + v * c * dt
+    xo[1] = x1 + v * s * dt
+    xo[2] = (th + om * dt + math.pi) % (2 * math.pi) - math.pi
+    xo[3] = v
+    xo[4] = om
+    for a in range(5):
+        for b in range(5):
+            acc_ab = 0.0
+            for m in range(5):
+                acc_ab += F[a, m] * Pi[m, b]
+            FP[a, b] = acc_ab
+    for a in range(5):  # Pi is no longer read: Po may be Pi
+        for b in range(5):
+            acc_ab = 0.0
+            for m in range(5):
+                acc_ab += FP[a, m] * F[b, m]
+            Po[a, b] = acc_ab
+    d2, d3 = dt * dt, dt * dt * dt
+    Po[0, 0] += q_accel * d3 / 3 * c * c + q_pos * dt + q_side * s * s
+    Po[0, 1] += q_accel * d3 / 3 * c * s - q_side * c * s
+    Po[1, 0] += q_accel * d3 / 3 * s * c - q_side * c * s
+    Po[1, 1] += q_accel * d3 / 3 * s * s + q_pos * dt + q_side * c * c
+    Po[0, 3] += q_accel * d2 / 2 * c
+    Po[1, 3] += q_accel * d2 / 2 * s
+    Po[3, 0] += q_accel * d2 / 2 * c
+    Po[3, 1] += q_accel * d2 / 2 * s
+    Po[3, 3] += q_accel * dt
+    Po[2, 2] += q_alpha * d3 / 3
+    Po[2, 4] += q_alpha * d2 / 2
+    Po[4, 2] += q_alpha * d2 / 2
+    Po[4, 4] += q_alpha * dt
 
 
-def coil_measurement(x: np.ndarray, d: np.ndarray):
-    """Predicted coil position ``p + R(theta) d`` (n, 2) and its Jacobian H (n, 2, 5).
+@jit
+def update_filter(xi, Pi, dx, dy, z0, z1, r, gate, r_floor2, inflation, impacts, imp, pht, Pt):
+    """Fuse one coil fix ``(z0, z1)`` with covariance ``r`` (2, 2) of the coil at body
+    offset ``(dx, dy)`` into state ``xi`` (5,) and covariance ``Pi`` (5, 5) in place.
 
-    ``d`` (n, 2) is the coil's body-frame (x forward, y left) offset from the body origin.
-    """
-    th = x[:, 2]
-    c, s = np.cos(th), np.sin(th)
-    dx, dy = d[:, 0], d[:, 1]
-    z = np.stack([x[:, 0] + c * dx - s * dy, x[:, 1] + s * dx + c * dy], axis=1)
-    h = np.zeros((len(x), DIM_Z, DIM_X))
-    h[:, 0, 0] = h[:, 1, 1] = 1.0
-    h[:, 0, 2] = -s * dx - c * dy
-    h[:, 1, 2] = c * dx - s * dy
-    return z, h
+    Measurement ``h = p + R(theta) d``, ``H = [I2 | dh/dtheta | 0 0]``; ``r_floor2`` is
+    added to R's diagonal. A fix whose innovation fails the chi-square ``gate`` is tried
+    again against ``P + diag(imp)`` (the impact hypothesis, when ``impacts``); a fix that
+    fails both leaves the state and multiplies P by ``inflation``. ``pht`` (5, 2), ``Pt``
+    (5, 5) are scratch. Returns REJECTED, ACCEPTED or ACCEPTED_AS_IMPACT."""
+    th = xi[2]
+    c, s = math.cos(th), math.sin(th)
+    rx, ry = c * dx - s * dy, s * dx + c * dy
+    h0, h1 = -ry, rx
+    y0 = z0 - xi[0] - rx
+    y1 = z1 - xi[1] - ry
+    good = False
+    hit = False
+    i00 = i01 = i10 = i11 = sy0 = sy1 = 0.0
+    for attempt in range(2):
+        if attempt == 1:
+            if not impacts:
+                break
+            for a in range(5):
+                Pi[a, a] += imp[a]
+        for a in range(5):
+            pht[a, 0] = Pi[a, 0] + Pi[a, 2] * h0
+            pht[a, 1] = Pi[a, 1] + Pi[a, 2] * h1
+        s00 = pht[0, 0] + h0 * pht[2, 0] + r[0, 0] + r_floor2
+        s01 = pht[0, 1] + h0 * pht[2, 1] + r[0, 1]
+        s10 = pht[1, 0] + h1 * pht[2, 0] + r[1, 0]
+        s11 = pht[1, 1] + h1 * pht[2, 1] + r[1, 1] + r_floor2
+        det = s00 * s11 - s01 * s10
+        i00, i01, i10, i11 = s11 / det, -s01 / det, -s10 / det, s00 / det
+        sy0 = i00 * y0 + i01 * y1
+        sy1 = i10 * y0 + i11 * y1
+        d2 = y0 * sy0 + y1 * sy1
+        if d2 <= gate:
+            good = True
+            hit = attempt == 1
+            break
+        if attempt == 0:  # keep the predicted P for a rejection
+            for a in range(5):
+                for b in range(5):
+                    Pt[a, b] = Pi[a, b]
+    if not good:
+        for a in range(5):
+            for b in range(5):
+                Pi[a, b] = 0.5 * (Pt[a, b] + Pt[b, a]) * inflation
+        return REJECTED
+    for a in range(5):
+        xi[a] += pht[a, 0] * sy0 + pht[a, 1] * sy1
+    xi[2] = (xi[2] + math.pi) % (2 * math.pi) - math.pi
+    for a in range(5):
+        k0 = pht[a, 0] * i00 + pht[a, 1] * i10
+        k1 = pht[a, 0] * i01 + pht[a, 1] * i11
+        for b in range(5):
+            Pt[a, b] = Pi[a, b] - (k0 * pht[b, 0] + k1 * pht[b, 1])
+    for a in range(5):
+        for b in range(5):
+            Pi[a, b] = 0.5 * (Pt[a, b] + Pt[b, a])
+    return ACCEPTED_AS_IMPACT if hit else ACCEPTED
+
+
+@jit
+def _count(i, outcome, n_acc, n_rej, n_imp, consec, rate):
+    """The per-robot counters after one fix's ``outcome``."""
+    if outcome == REJECTED:
+        n_rej[i] += 1
+        consec[i] += 1
+        rate[i] -= 0.1 * (rate[i] - 1.0)
+    else:
+        n_acc[i] += 1
+        consec[i] = 0
+        if outcome == ACCEPTED_AS_IMPACT:
+            n_imp[i] += 1
+        rate[i] -= 0.1 * rate[i]
+
+
+@jit
+def process_fixes(x, P, t_robot, times, robots, coils, offsets, z, r, order, cfg, slip, imp,
+                  acc, n_acc, n_rej, n_imp, consec, rate):
+    """The fixes ``z`` (of coil ``coils[k]`` at body ``offsets``, covariance ``r``) in the
+    given ``order``, each predicted to (at least) its robot's time and fused;
+    ``cfg``: :meth:`TrackerConfig.kernel_params`, ``slip`` (n,) scales the slip noise per
+    robot. Updates the filters and counters in place; returns how many fixes were gated."""
+    q_accel, q_alpha, q_pos, q_lateral, q_skid = cfg[0], cfg[1], cfg[2], cfg[3], cfg[4]
+    gate, r_floor2, inflation, impacts = cfg[5], cfg[6], cfg[7], cfg[8] > 0
+    F = np.empty((5, 5))
+    FP = np.empty((5, 5))
+    Pt = np.empty((5, 5))
+    pht = np.empty((5, 2))
+    gated = 0
+    for o in range(order.shape[0]):
+        k = order[o]
+        i = robots[k]
+        tk = max(times[k], t_robot[i])
+        dt = tk - t_robot[i]
+        t_robot[i] = tk
+        predict_filter(x[i], P[i], dt, q_accel, q_alpha, q_pos, slip[i] * q_lateral,
+                       slip[i] * q_skid, x[i], P[i], F, FP)
+        outcome = update_filter(x[i], P[i], offsets[coils[k], 0], offsets[coils[k], 1],
+                                z[k, 0], z[k, 1], r[k], gate, r_floor2, inflation, impacts,
+                                imp, pht, Pt)
+        _count(i, outcome, n_acc, n_rej, n_imp, consec, rate)
+        acc[k] = outcome != REJECTED
+        if outcome == REJECTED:
+            gated += 1
+    return gated
+
+
+@jit
+def predict_filters(x, P, t_robot, robots, times, cfg, slip):
+    """Robots ``robots`` predicted to ``times`` in place (each no earlier than its time)."""
+    F = np.empty((5, 5))
+    FP = np.empty((5, 5))
+    for k in range(robots.shape[0]):
+        i = robots[k]
+        dt = max(times[k] - t_robot[i], 0.0)
+        predict_filter(x[i], P[i], dt, cfg[0], cfg[1], cfg[2], slip[i] * cfg[3],
+                       slip[i] * cfg[4], x[i], P[i], F, FP)
+        t_robot[i] = max(t_robot[i], times[k])
+
+
+@jit
+def update_filters(x, P, robots, coils, offsets, z, r, cfg, imp, acc, n_acc, n_rej, n_imp,
+                   consec, rate):
+    """Fixes ``z`` of robots ``robots`` (distinct, already predicted to the fix times)."""
+    Pt = np.empty((5, 5))
+    pht = np.empty((5, 2))
+    for k in range(robots.shape[0]):
+        i = robots[k]
+        outcome = update_filter(x[i], P[i], offsets[coils[k], 0], offsets[coils[k], 1],
+                                z[k, 0], z[k, 1], r[k], cfg[5], cfg[6], cfg[7], cfg[8] > 0,
+                                imp, pht, Pt)
+        _count(i, outcome, n_acc, n_rej, n_imp, consec, rate)
+        acc[k] = outcome != REJECTED
+
+
+@jit
+def estimate_filters(x, P, t_robot, t, max_coast, q_accel, q_alpha, q_pos, slip, q_lateral,
+                     q_skid, xo, Po):
+    """Every robot predicted to ``t`` into ``xo``, ``Po`` (at most ``max_coast`` past its
+    last fix; a robot coasting longer is reported at rest); ``slip`` (n,) scales the
+    sideways-slip noise ``q_lateral``, ``q_skid`` per robot."""
+    F = np.empty((5, 5))
+    FP = np.empty((5, 5))
+    for i in range(x.shape[0]):
+        gap = t - t_robot[i]
+        dt = min(max(gap, 0.0), max_coast)
+        predict_filter(x[i], P[i], dt, q_accel, q_alpha, q_pos, slip[i] * q_lateral,
+                       slip[i] * q_skid, xo[i], Po[i], F, FP)
+        if gap > max_coast:
+            xo[i, 3] = 0.0
+            xo[i, 4] = 0.0
+
+
+@jit
+def predicted_coils(x, t_robot, times, robots, coils, offsets, cfg, out):
+    """The filters' predicted coil centres ``p + R(theta) d`` (N, 2) at slot ``times``
+    (the ADC fit's start)."""
+    xi = np.empty(5)
+    Pi = np.zeros((5, 5))
+    F = np.empty((5, 5))
+    FP = np.empty((5, 5))
+    for k in range(times.shape[0]):
+        i = robots[k]
+        predict_filter(x[i], Pi, max(times[k] - t_robot[i], 0.0), cfg[0], cfg[1], cfg[2],
+                       0.0, 0.0, xi, Pi, F, FP)
+        c, s = math.cos(xi[2]), math.sin(xi[2])
+        dx, dy = offsets[coils[k], 0], offsets[coils[k], 1]
+        out[k, 0] = xi[0] + c * dx - s * dy
+        out[k, 1] = xi[1] + s * dx + c * dy
 
 
 def nees(x_est: np.ndarray, p: np.ndarray, x_true: np.ndarray, idx=(0, 1, 2)) -> np.ndarray:
@@ -214,155 +402,9 @@ def nees(x_est: np.ndarray, p: np.ndarray, x_true: np.ndarray, idx=(0, 1, 2)) ->
     return np.einsum("...i,...i->...", e, np.linalg.solve(pp, e[..., None])[..., 0])
 
 
-def _symmetrise(p: np.ndarray) -> np.ndarray:
-    return 0.5 * (p + np.swapaxes(p, -1, -2))
-
-
-class _UnicycleEKF(ExtendedKalmanFilter):
-    """filterpy EKF whose ``predict_x`` is the nonlinear unicycle (filterpy's is linear)."""
-
-    def __init__(self, cfg: TrackerConfig):
-        super().__init__(dim_x=DIM_X, dim_z=DIM_Z)
-        self.cfg = cfg
-        self.dt = 0.0
-
-    def predict_x(self, u=0):
-        xn, _, _ = unicycle_predict(self.x.reshape(1, DIM_X), np.array([self.dt]), self.cfg)
-        self.x = xn.reshape(DIM_X, 1)
-
-
-class RobotTracker:
-    """EKF of one robot on filterpy (reference implementation; see :class:`BatchTracker`).
-
-    ``coil_offsets`` (n_coils, 2 or 3): body-frame coil offsets (x forward, y left).
-    """
-
-    def __init__(
-        self,
-        x0: np.ndarray,
-        t0: float,
-        coil_offsets: np.ndarray,
-        config: TrackerConfig | None = None,
-        p0: np.ndarray | None = None,
-    ):
-        self.cfg = config or TrackerConfig()
-        self.coil_offsets = np.asarray(coil_offsets, float)[:, :2]
-        self.ekf = _UnicycleEKF(self.cfg)
-        x0 = np.asarray(x0, float)
-        if x0.shape != (DIM_X,):
-            raise ValueError(f"x0 must have shape (5,), got {x0.shape}")
-        self.ekf.x = x0.reshape(DIM_X, 1).copy()
-        self.ekf.P = (self.cfg.initial_covariance() if p0 is None else np.array(p0, float))
-        self.t = float(t0)
-        self.n_rejected = 0
-        self.n_accepted = 0
-        self.n_impacts = 0
-        self.slip_scale = 1.0  # factor on the sideways-slip noise (see BatchTracker)
-
-    @property
-    def x(self) -> np.ndarray:
-        return self.ekf.x[:, 0].copy()
-
-    @property
-    def P(self) -> np.ndarray:  # noqa: N802 (Kalman notation)
-        return self.ekf.P.copy()
-
-    def predict(self, t: float) -> None:
-        """Propagate the state to time ``t`` (s); ``t`` must not lie in the past."""
-        dt = float(t) - self.t
-        if dt < -1e-12:
-            raise ValueError(f"cannot predict backwards ({dt:.3g} s)")
-        if dt > 0:
-            _, f, q = unicycle_predict(self.ekf.x.reshape(1, DIM_X), np.array([dt]), self.cfg,
-                                       self.slip_scale)
-            self.ekf.F, self.ekf.Q, self.ekf.dt = f[0], q[0], dt
-            self.ekf.predict()
-            self.ekf.P = _symmetrise(self.ekf.P)
-        self.t = max(self.t, float(t))
-
-    def update(self, t: float, coil: int, z: np.ndarray, r: np.ndarray) -> bool:
-        """Fuse one coil fix ``z`` (2,) with covariance ``r`` (2, 2) taken at time ``t``.
-
-        Returns False (and counts it) when the innovation fails the chi-square gate.
-        """
-        self.predict(t)
-        d = self.coil_offsets[coil][None]
-        r = _floor_r(np.asarray(r, float)[None], self.cfg.r_floor_m)[0]
-        zp, h = coil_measurement(self.ekf.x.reshape(1, DIM_X), d)
-        hmat = h[0]
-        y = np.asarray(z, float) - zp[0]
-        s = hmat @ self.ekf.P @ hmat.T + r
-        if y @ np.linalg.solve(s, y) > self.cfg.gate_chi2:
-            impact = self.ekf.P + self.cfg.impact_covariance()
-            s = hmat @ impact @ hmat.T + r
-            if not self.cfg.impacts_enabled or y @ np.linalg.solve(s, y) > self.cfg.gate_chi2:
-                self.n_rejected += 1
-                self.ekf.P = self.ekf.P * self.cfg.reject_inflation
-                return False
-            self.ekf.P = impact  # the impact hypothesis explains the fix: fuse it with it
-            self.n_impacts += 1
-
-        def hx(x):
-            return coil_measurement(x.reshape(1, DIM_X), d)[0].reshape(DIM_Z, 1)
-
-        # filterpy's update skips reshape_z: pass z as a (dim_z, 1) column
-        self.ekf.update(np.asarray(z, float).reshape(DIM_Z, 1), lambda x: hmat, hx, R=r)
-        self.ekf.x[2, 0] = wrap_angle(self.ekf.x[2, 0])
-        self.ekf.P = _symmetrise(self.ekf.P)
-        self.n_accepted += 1
-        return True
-
-
-def _floor_r(r: np.ndarray, floor: float) -> np.ndarray:
-    """Add ``floor^2`` to R's diagonal so it is never singular or zero."""
-    return r + floor**2 * np.eye(DIM_Z)
-
-
-_EYE_FLAT = np.eye(DIM_X).ravel()
-_HALF_PI = np.array([0.0, 0.5 * np.pi])
-_POWERS = np.array([1.0, 2.0, 3.0])
-_SIGN = np.array([-1.0, 1.0])
-_ADJ = np.array([[1.0, -1.0], [-1.0, 1.0]])
-
-
-def _predict_basis(cfg: TrackerConfig) -> np.ndarray:
-    """(15, 50) map from the predict features to (F - I, Q) flattened (see ``_round``).
-
-    Features (``_predict_all``): [v dt c, v dt s, dt c, dt s, v dt^2 c, v dt^2 s, dt, dt^2,
-    dt^3, dt^3 cc, dt^3 cs, dt^3 sc, dt^3 ss, dt^2 c, dt^2 s] with (c, s) of the midpoint
-    heading; the entries are those of :func:`unicycle_predict` without the sideways term,
-    which ``_predict_all`` adds per robot.
-    """
-    b = np.zeros((15, 2, DIM_X, DIM_X))
-    fm, qm = b[:, 0], b[:, 1]
-    fm[1, 0, 2] = -1.0  # -v dt s
-    fm[2, 0, 3] = 1.0  # c dt
-    fm[5, 0, 4] = -0.5  # -v dt^2 s / 2
-    fm[0, 1, 2] = 1.0  # v dt c
-    fm[3, 1, 3] = 1.0  # s dt
-    fm[4, 1, 4] = 0.5  # v dt^2 c / 2
-    fm[6, 2, 4] = 1.0  # dt
-    qa, qw = cfg.q_accel, cfg.q_alpha
-    qm[6, 0, 0] = qm[6, 1, 1] = cfg.q_pos
-    qm[6, 3, 3] = qa
-    qm[6, 4, 4] = qw
-    qm[7, 2, 4] = qm[7, 4, 2] = qw / 2
-    qm[8, 2, 2] = qw / 3
-    qm[9, 0, 0] = qa / 3
-    qm[10, 0, 1] = qa / 3
-    qm[11, 1, 0] = qa / 3
-    qm[12, 1, 1] = qa / 3
-    qm[13, 0, 3] = qm[13, 3, 0] = qa / 2
-    qm[14, 1, 3] = qm[14, 3, 1] = qa / 2
-    return b.reshape(15, 50)
-
-
 class BatchTracker:
-    """The same EKF for ``n`` robots at once, pure numpy (the tasks' tracker).
-
-    Fixes of different robots are independent, so a batch of fixes is applied in rounds:
-    round k holds the k-th fix (in time order) of every robot that has one, and each round is
-    one vectorised predict + update.
+    """The pose filters of ``n`` robots: their states, covariances, times and counters,
+    advanced by the compiled kernels (a robot's fixes in time order; robots independent).
     """
 
     def __init__(
@@ -372,15 +414,13 @@ class BatchTracker:
             raise ValueError(f"n must be >= 1, got {n}")
         self.n = n
         self.cfg = config or TrackerConfig()
-        self.coil_offsets = np.asarray(coil_offsets, float)[:, :2]
+        self.coil_offsets = np.ascontiguousarray(np.asarray(coil_offsets, float)[:, :2])
         self.x = np.zeros((n, DIM_X))
         self.P = np.broadcast_to(self.cfg.initial_covariance(), (n, DIM_X, DIM_X)).copy()
         self.t = np.zeros(n)
         self.initialized = np.zeros(n, bool)
         self.n_rejected = np.zeros(n, int)
         self.n_accepted = np.zeros(n, int)
-        #: Use the compiled kernel (same equations) when numba is installed.
-        self.compiled = True
         self.n_impacts = np.zeros(n, int)
         #: Per-robot factor on the sideways-slip noise (q_lateral, q_skid); the sensor sets 0
         #: for a robot with one working coil, whose heading is then seen only through the
@@ -388,14 +428,9 @@ class BatchTracker:
         self.slip_scale = np.ones(n)
         self.consecutive_rejects = np.zeros(n, int)
         self.reject_rate = np.zeros(n)  # exponential average over the last ~10 fixes
-        self._gate = self.cfg.gate_chi2
-        self._impact_diag = np.diag(self.cfg.impact_covariance()).copy()
         self._orders: dict[int, tuple] = {}  # (arange(n), accept flags) by n: order_buffers
-        c = self.cfg  # the process kernel's scalars, in its order
-        self._kernel_cfg = np.array([c.q_accel, c.q_alpha, c.q_pos, c.q_lateral, c.q_skid,
-                                     self._gate, c.r_floor_m**2, c.reject_inflation,
-                                     float(c.impacts_enabled)])
-        self._basis = _predict_basis(self.cfg)
+        self._kernel_cfg = self.cfg.kernel_params()
+        self._impact_diag = np.diag(self.cfg.impact_covariance()).copy()
         self.version = 0  # bumped by every change of the filters (for callers' caches)
 
     def init_robot(self, i, x0: np.ndarray, t0, p0: np.ndarray | None = None) -> None:
@@ -409,58 +444,28 @@ class BatchTracker:
         self.consecutive_rejects[i] = 0
         self.reject_rate[i] = 0.0
 
+    def _counters(self) -> tuple:
+        return (self.n_accepted, self.n_rejected, self.n_impacts, self.consecutive_rejects,
+                self.reject_rate)
+
     def predict(self, i: np.ndarray, t: np.ndarray) -> None:
         """Propagate robots ``i`` (distinct) to times ``t``."""
-        self.version += 1
-        dt = np.asarray(t, float) - self.t[i]
-        if np.any(dt < -1e-12):
+        i = np.atleast_1d(np.asarray(i, np.intp))
+        t = np.broadcast_to(np.asarray(t, float), i.shape).copy()
+        if np.any(t - self.t[i] < -1e-12):
             raise ValueError("cannot predict backwards")
-        dt = np.maximum(dt, 0.0)
-        xn, f, q = unicycle_predict(self.x[i], dt, self.cfg, self.slip_scale[i])
-        p = f @ self.P[i] @ np.swapaxes(f, 1, 2) + q
-        self.x[i] = xn
-        self.P[i] = _symmetrise(p)
-        self.t[i] = np.maximum(self.t[i], t)
+        self.version += 1
+        predict_filters(self.x, self.P, self.t, i, t, self._kernel_cfg, self.slip_scale)
 
     def update(self, i: np.ndarray, coil: np.ndarray, z: np.ndarray, r: np.ndarray) -> np.ndarray:
         """Fuse fixes ``z`` (k, 2), covariances ``r`` (k, 2, 2) of coils ``coil`` of robots ``i``
         (distinct, already predicted to the fix times).  Returns the accepted mask (k,)."""
+        i = np.atleast_1d(np.asarray(i, np.intp))
         self.version += 1
-        x, p = self.x[i], self.P[i]
-        r = _floor_r(np.asarray(r, float), self.cfg.r_floor_m)
-        zp, h = coil_measurement(x, self.coil_offsets[coil])
-        y = np.asarray(z, float) - zp
-        ht = np.swapaxes(h, 1, 2)
-        pht = p @ ht
-        s = h @ pht + r
-        si = np.linalg.inv(s)
-        d2 = np.einsum("ki,kij,kj->k", y, si, y)
-        acc = d2 <= self._gate
-        if self.cfg.impacts_enabled and not acc.all():  # the impact hypothesis
-            p_imp = p + self.cfg.impact_covariance()
-            pht_i = p_imp @ ht
-            si_i = np.linalg.inv(h @ pht_i + r)
-            hit = ~acc & (np.einsum("ki,kij,kj->k", y, si_i, y) <= self._gate)
-            p = np.where(hit[:, None, None], p_imp, p)
-            pht = np.where(hit[:, None, None], pht_i, pht)
-            si = np.where(hit[:, None, None], si_i, si)
-            self.n_impacts[i[hit]] += 1
-            acc = acc | hit
-        k = pht @ si
-        i_kh = np.eye(DIM_X) - k @ h
-        xn = x + np.einsum("kij,kj->ki", k, y)
-        xn[:, 2] = wrap_angle(xn[:, 2])
-        pn = _symmetrise(i_kh @ p @ np.swapaxes(i_kh, 1, 2) + k @ r @ np.swapaxes(k, 1, 2))
-        self.reject_rate[i] = 0.9 * self.reject_rate[i] + 0.1 * ~acc
-        ia = i[acc]
-        self.x[ia] = xn[acc]
-        self.P[ia] = pn[acc]
-        self.n_accepted[ia] += 1
-        self.consecutive_rejects[ia] = 0
-        ir = i[~acc]
-        self.P[ir] = p[~acc] * self.cfg.reject_inflation
-        self.n_rejected[ir] += 1
-        self.consecutive_rejects[ir] += 1
+        acc = np.empty(len(i), bool)
+        update_filters(self.x, self.P, i, np.asarray(coil, np.intp), self.coil_offsets,
+                       np.ascontiguousarray(z, float), np.ascontiguousarray(r, float),
+                       self._kernel_cfg, self._impact_diag, acc, *self._counters())
         return acc
 
     def process(
@@ -468,17 +473,11 @@ class BatchTracker:
     ) -> np.ndarray:
         """Apply a batch of fixes (any order) at their own times; returns accepted mask.
 
-        Round-parallel: round k holds the k-th fix (in time order) of every robot that has
-        one; each round is one predict + update of all ``n`` robots at once on (n, 5, 5)
-        arrays (robots without a fix in the round predict over dt = 0, which leaves them
-        unchanged, and are masked out of the update), with the 2 x 2 innovation inverted in
-        closed form.  The same equations as :meth:`predict` + :meth:`update` and filterpy's
-        sequential EKF (tested within 1e-9); the covariance update is ``P - K S K^T`` (equal
-        to the Joseph form for the optimal gain), symmetrised.
-        """
+        Each robot's fixes are applied in time order (robots are independent), each one a
+        predict to its time and a gated update."""
         t = np.asarray(t, float)
-        i = np.asarray(i, int)
-        coil = np.asarray(coil, int)
+        i = np.asarray(i, np.intp)
+        coil = np.asarray(coil, np.intp)
         nf = len(t)
         acc = np.zeros(nf, bool)
         if nf == 0:
@@ -486,30 +485,11 @@ class BatchTracker:
         if np.min(t - self.t[i]) < -1e-12:
             raise ValueError("cannot predict backwards")
         self.version += 1
-        z = np.asarray(z, float)
-        r = np.asarray(r, float)
         order = np.lexsort((t, i))  # grouped by robot, in time order
-        if self.compiled and process_kernel is not None:
-            return self._process_compiled(t, i, coil, z, r, order, acc)
-        i_sorted = i[order]
-        counts = np.bincount(i, minlength=self.n)
-        rank = np.arange(nf) - (np.cumsum(counts) - counts)[i_sorted]
-        n_rounds = int(counts.max())
-        # scatter the fixes into (round, robot) tables; absent entries are inactive
-        slot = np.full((n_rounds, self.n), -1)
-        slot[rank, i_sorted] = order
-        active = slot >= 0
-        safe = np.where(active, slot, 0)
-        tt = np.where(active, t[safe], self.t)  # inactive robots: dt = 0 in their round
-        z_all = z[safe]
-        r_all = r[safe] + self.cfg.r_floor_m**2 * np.eye(DIM_Z)
-        d_all = self.coil_offsets[coil[safe]]
-        good = np.empty((n_rounds, self.n), bool)
-        for k in range(n_rounds):
-            tk = np.maximum(tt[k], self.t)
-            good[k] = self._round(tk - self.t, active[k], d_all[k], z_all[k], r_all[k])
-            self.t = tk
-        acc[slot[active]] = good[active]
+        process_fixes(self.x, self.P, self.t, t, i, coil, self.coil_offsets,
+                      np.ascontiguousarray(z, float), np.ascontiguousarray(r, float), order,
+                      self._kernel_cfg, self.slip_scale, self._impact_diag, acc,
+                      *self._counters())
         return acc
 
     def process_in_order(self, t: np.ndarray, i: np.ndarray, coil: np.ndarray, z: np.ndarray,
@@ -518,16 +498,11 @@ class BatchTracker:
         than their filters' times (a sensor's slots), with the arrays already of the right
         types: the same updates without the sorting and checks. Returns how many fixes the
         gate rejected."""
-        nf = len(t)
-        if not (self.compiled and process_kernel is not None):
-            return nf - int(self.process(t, i, coil, z, r).sum())
         self.version += 1
-        order, acc = self.order_buffers(nf)
-        return process_kernel(
-            self.x, self.P, self.t, t, i, coil, self.coil_offsets, z, r, order,
-            self._kernel_cfg, self.slip_scale, self._impact_diag, acc,
-            self.n_accepted, self.n_rejected, self.n_impacts, self.consecutive_rejects,
-            self.reject_rate)
+        order, acc = self.order_buffers(len(t))
+        return process_fixes(self.x, self.P, self.t, t, i, coil, self.coil_offsets, z, r,
+                             order, self._kernel_cfg, self.slip_scale, self._impact_diag, acc,
+                             *self._counters())
 
     def order_buffers(self, nf: int) -> tuple[np.ndarray, np.ndarray]:
         """The process kernel's in-order index ``arange(nf)`` and a scratch array of ``nf``
@@ -538,95 +513,6 @@ class BatchTracker:
             b = self._orders[nf] = (np.arange(nf), np.empty(nf, bool))
         return b
 
-    def _predict_all(self, dt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """States and covariances of all n robots predicted over ``dt`` (n,) (no commit).
-
-        :func:`unicycle_predict`'s equations with F = I + G @ B_F and Q = G @ B_Q from one
-        feature matrix G (few array operations: this runs several times per control tick).
-        """
-        x = self.x
-        th, v, om = x[:, 2], x[:, 3], x[:, 4]
-        omdt = om * dt
-        phi = th + 0.5 * omdt
-        u = np.cos(phi[:, None] - _HALF_PI)  # (cos, sin) of the midpoint heading
-        dtp = dt[:, None] ** _POWERS  # dt, dt^2, dt^3
-        vdt = (v * dt)[:, None]
-        vu = vdt * u
-        uu = (u[:, :, None] * u[:, None, :]).reshape(-1, 4) * dtp[:, 2:3]
-        feat = np.concatenate(
-            [vu, dtp[:, :1] * u, vu * dtp[:, :1], dtp, uu, dtp[:, 1:2] * u], axis=1
-        )
-        fq = feat @ self._basis
-        f = (fq[:, :25] + _EYE_FLAT).reshape(-1, DIM_X, DIM_X)
-        xp = x.copy()
-        xp[:, :2] += vu
-        xp[:, 2] = (th + omdt + np.pi) % (2 * np.pi) - np.pi
-        pp = f @ self.P @ f.transpose(0, 2, 1) + fq[:, 25:].reshape(-1, DIM_X, DIM_X)
-        cfg = self.cfg
-        q_side = self.slip_scale * (cfg.q_lateral + cfg.q_skid * (v * om) ** 2) * dt
-        nrm = u[:, ::-1] * _SIGN  # (-s, c): across the midpoint heading
-        pp[:, :2, :2] += q_side[:, None, None] * nrm[:, :, None] * nrm[:, None, :]
-        return xp, pp
-
-    def _round(self, dt, active, d, z, r) -> np.ndarray:
-        """One predict (over ``dt`` (n,)) + gated update of all n robots; ``active`` (n,)
-        marks robots that have a fix ``z`` (n, 2) of the coil at body offset ``d`` (n, 2)
-        with floored covariance ``r`` (n, 2, 2).  Returns the gate's accept mask (n,)."""
-        cfg = self.cfg
-        xp, pp = self._predict_all(dt)
-        # ---- update: h(x) = p + R(theta) d, H = [I2 | dh/dtheta | 0 0]
-        u = np.cos(xp[:, 2:3] - _HALF_PI)  # (cos, sin) theta
-        rot = u * d[:, :1] + u[:, ::-1] * _SIGN * d[:, 1:]  # R(theta) d = (rx, ry)
-        hcol = rot[:, ::-1] * _SIGN  # dh/dtheta = (-ry, rx)
-        y = z - xp[:, :2] - rot
-        xn, pn, d2 = self._fuse(xp, pp, hcol, y, r)
-        # ---- gate (then the impact hypothesis for what failed it), commit
-        good = d2 <= self._gate
-        if cfg.impacts_enabled and (active & ~good).any():
-            pi = pp + cfg.impact_covariance()
-            xi, pni, d2i = self._fuse(xp, pi, hcol, y, r)
-            hit = active & ~good & (d2i <= self._gate)
-            if hit.any():
-                xn = np.where(hit[:, None], xi, xn)
-                pn = np.where(hit[:, None, None], pni, pn)
-                self.n_impacts += hit
-                good = good | hit
-        apply = active & good
-        rej = active > good
-        self.x = np.where(apply[:, None], xn, xp)
-        if rej.any():
-            pp = 0.5 * (pp + pp.transpose(0, 2, 1))
-            pp = np.where(rej[:, None, None], pp * cfg.reject_inflation, pp)
-            self.n_rejected += rej
-        self.P = np.where(apply[:, None, None], pn, pp)
-        self.reject_rate -= active * 0.1 * (self.reject_rate - rej)
-        self.n_accepted += apply
-        self.consecutive_rejects = (self.consecutive_rejects + rej) * ~apply
-        return good
-
-    def _process_compiled(self, t, i, coil, z, r, order, acc) -> np.ndarray:
-        """The same sequence of predicts and gated updates as the rounds, compiled."""
-        imp = self._impact_diag
-        process_kernel(self.x, self.P, self.t, t, i, coil, self.coil_offsets, z,
-                       np.ascontiguousarray(r), order, self._kernel_cfg, self.slip_scale, imp,
-                       acc, self.n_accepted, self.n_rejected, self.n_impacts,
-                       self.consecutive_rejects, self.reject_rate)
-        return acc
-
-    @staticmethod
-    def _fuse(xp, pp, hcol, y, r):
-        """EKF update of all robots with innovation ``y``: (state, covariance, NIS)."""
-        pht = pp[:, :, :2] + pp[:, :, 2:3] * hcol[:, None, :]  # P H^T (n, 5, 2)
-        sm = pht[:, :2, :] + hcol[:, :, None] * pht[:, 2:3, :] + r
-        det = sm[:, 0, 0] * sm[:, 1, 1] - sm[:, 0, 1] * sm[:, 1, 0]
-        si = sm[:, ::-1, ::-1] * (_ADJ / det[:, None, None])  # closed-form 2 x 2 inverse
-        siy = (si @ y[:, :, None])[:, :, 0]
-        d2 = (y * siy).sum(axis=1)
-        xn = xp + (pht @ siy[:, :, None])[:, :, 0]
-        xn[:, 2] = (xn[:, 2] + np.pi) % (2 * np.pi) - np.pi
-        pn = pp - (pht @ si) @ pht.transpose(0, 2, 1)  # P - K S K^T, K = P H^T S^-1
-        return xn, 0.5 * (pn + pn.transpose(0, 2, 1)), d2
-
     def estimate(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """States (n, 5) and covariances predicted to time ``t`` without changing the filter.
 
@@ -634,15 +520,15 @@ class BatchTracker:
         reported at rest (v = omega = 0).
         """
         cfg = self.cfg
-        if self.compiled and estimate_kernel is not None:
-            x, p = np.empty_like(self.x), np.empty_like(self.P)
-            estimate_kernel(self.x, self.P, self.t, float(t), cfg.max_coast_s, cfg.q_accel,
-                            cfg.q_alpha, cfg.q_pos, self.slip_scale, cfg.q_lateral, cfg.q_skid,
-                            x, p)
-            return x, p
-        dt = np.clip(float(t) - self.t, 0.0, cfg.max_coast_s)
-        x, p = self._predict_all(dt)
-        stale = float(t) - self.t > cfg.max_coast_s
-        if stale.any():
-            x[stale, 3:] = 0.0
+        x, p = np.empty_like(self.x), np.empty_like(self.P)
+        estimate_filters(self.x, self.P, self.t, float(t), cfg.max_coast_s, cfg.q_accel,
+                         cfg.q_alpha, cfg.q_pos, self.slip_scale, cfg.q_lateral, cfg.q_skid,
+                         x, p)
         return x, p
+
+    def predicted_coils(self, t: np.ndarray, i: np.ndarray, coil: np.ndarray) -> np.ndarray:
+        """The filters' predicted coil centres (N, 2) at times ``t`` (state only)."""
+        out = np.empty((len(t), 2))
+        predicted_coils(self.x, self.t, np.asarray(t, float), np.asarray(i, np.intp),
+                        np.asarray(coil, np.intp), self.coil_offsets, self._kernel_cfg, out)
+        return out

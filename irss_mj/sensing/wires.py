@@ -1,6 +1,6 @@
 """Buried wire grid and the exact flux a magnetic dipole links with each wire loop.
 
-Physics (DESIGN.md section 4): a coil of moment ``m`` (A m^2, vector) at ``p`` has the
+Physics: a coil of moment ``m`` (A m^2, vector) at ``p`` has the
 vector potential ``A(r) = mu0/(4 pi) m x (r - p) / |r - p|^3``.  The flux linked by a closed
 loop is ``Lambda = loop-integral A . dl``; for one straight segment this integral is exact:
 
@@ -189,7 +189,7 @@ def _segment_terms(p: np.ndarray, a: np.ndarray, b: np.ndarray):
 def segment_flux(p: np.ndarray, m: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Flux (Wb) that a dipole of moment ``m`` at ``p`` links through segment a->b.
 
-    Exact line integral of the dipole's vector potential along the segment (DESIGN eq. for
+    Exact line integral of the dipole's vector potential along the segment (the closed form
     ``Lambda_seg``).  All arguments broadcast over leading axes; the last axis is xyz.
     """
     t, u, _, _, r_perp, d2, _, _, q = _segment_terms(p, a, b)

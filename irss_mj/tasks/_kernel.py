@@ -1,19 +1,15 @@
 """Compiled (numba) per-control-step reads of the soccer state: the robots' poses and
 velocities, the ball, and the one cheap test of the whole state that
 :meth:`Soccer.check_faults` runs every step. Each is one call instead of a dozen numpy
-operations on arrays of six robots (numpy's per-call cost dominated them). Where numba is
-missing the same functions run as plain Python, and tests check them against the numpy
-forms.
+operations on arrays of six robots (numpy's per-call cost dominated them). Compiled by
+:func:`irss_mj._jit.jit`; tests check them against numpy forms written in the tests.
 """
 
 from __future__ import annotations
 
 import math
 
-try:
-    from numba import njit
-except ImportError:  # pragma: no cover - numba is a dependency; this keeps imports working
-    njit = None
+from irss_mj._jit import jit
 
 #: Codes returned by :func:`snapshot`.
 #: STATE_BAD: a qpos or qvel entry non-finite or beyond ``limits[7]`` (MuJoCo's mjMAXVAL,
@@ -21,7 +17,8 @@ except ImportError:  # pragma: no cover - numba is a dependency; this keeps impo
 STATE_OK, STATE_BAD, STATE_SUSPECT = 0, 1, 2
 
 
-def _snapshot(qpos, qvel, roots, vroots, ball_q, ball_v, limits, pose, velocity, ball):
+@jit
+def snapshot(qpos, qvel, roots, vroots, ball_q, ball_v, limits, pose, velocity, ball):
     """Fill ``pose`` (n, 3), ``velocity`` (n, 3: vx, vy, body turn rate) and ``ball``
     (4: x, y, vx, vy) from ``qpos``/``qvel`` (free joints at ``roots``/``vroots``,
     the ball's at ``ball_q``/``ball_v``) and test the whole state. The heading is libm's
@@ -69,7 +66,8 @@ def _snapshot(qpos, qvel, roots, vroots, ball_q, ball_v, limits, pose, velocity,
     return status
 
 
-def _set_wheels(ctrl, index, commands, vmax):
+@jit
+def set_wheels(ctrl, index, commands, vmax):
     """``ctrl[index[i, j]] = commands[i, j]`` clipped to [-vmax, vmax] (NaN stays NaN, as
     with ``np.clip``)."""
     for i in range(index.shape[0]):
@@ -82,22 +80,18 @@ def _set_wheels(ctrl, index, commands, vmax):
             ctrl[index[i, j]] = c
 
 
-def _save_warnings(warnings, before):
+@jit
+def save_warnings(warnings, before):
     """``before[:] = warnings`` (MuJoCo's warning counters before a step)."""
     for k in range(warnings.shape[0]):
         before[k] = warnings[k]
 
 
-def _new_warnings(warnings, before, new):
+@jit
+def new_warnings(warnings, before, new):
     """Mark in ``new`` the warnings whose counters grew; True when any did."""
     grew = False
     for k in range(warnings.shape[0]):
         new[k] = warnings[k] > before[k]
         grew = grew or new[k]
     return grew
-
-
-snapshot = njit(cache=True, nogil=True)(_snapshot) if njit is not None else _snapshot
-set_wheels = njit(cache=True, nogil=True)(_set_wheels) if njit is not None else _set_wheels
-save_warnings = njit(cache=True, nogil=True)(_save_warnings) if njit is not None else _save_warnings
-new_warnings = njit(cache=True, nogil=True)(_new_warnings) if njit is not None else _new_warnings

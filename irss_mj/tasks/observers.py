@@ -15,14 +15,41 @@ Physical sensing, as on the real system:
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
+from irss_mj._jit import jit
 from irss_mj.sensing import FrontEnd, MagneticPoseSensor, TrackerConfig
-from irss_mj.sensing._kernel import observed_motion
 from irss_mj.sensing.camera import BallCamera, BallCameraConfig
 
 SENSING_MODES = ("physical", "ideal")
+
+
+@jit
+def _observed_motion(x, tracked, pose, velocity, pose_out, velocity_out):
+    """Poses (n, 3) and field-frame velocities (vx, vy, turn rate) from filter states
+    ``x`` (n, 5); a robot not ``tracked`` (or with a non-finite state) keeps ``pose``,
+    ``velocity``."""
+    for i in range(x.shape[0]):
+        if tracked[i] and math.isfinite(x[i, 0]):
+            th, v = x[i, 2], x[i, 3]
+            pose_out[i, 0], pose_out[i, 1], pose_out[i, 2] = x[i, 0], x[i, 1], th
+            velocity_out[i, 0] = v * math.cos(th)
+            velocity_out[i, 1] = v * math.sin(th)
+            velocity_out[i, 2] = x[i, 4]
+        else:
+            for a in range(3):
+                pose_out[i, a] = pose[i, a]
+                velocity_out[i, a] = velocity[i, a]
+
+
+def observed_motion(x: np.ndarray, tracked: np.ndarray, pose: np.ndarray,
+                    velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_observed_motion` into new arrays: ``(pose, velocity)``, each (n, 3)."""
+    pose_out, velocity_out = np.empty((x.shape[0], 3)), np.empty((x.shape[0], 3))
+    _observed_motion(x, tracked, pose, velocity, pose_out, velocity_out)
+    return pose_out, velocity_out
 
 
 @dataclasses.dataclass(frozen=True)
