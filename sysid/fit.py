@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from irss_mj import identification as ident
-from irss_mj import recording
+from irss_mj import params as registry
+from irss_mj.identification import recording
 from irss_mj.io import write_json
 
 
@@ -43,7 +44,7 @@ def run(args) -> int:
                          f"not {args.kind}")
     names = [s for s in args.only.split(",") if s] if args.only else None
     if names:
-        group = set(ident.registry.SYSID_PARAMETERS[args.kind])
+        group = set(registry.SYSID_PARAMETERS[args.kind])
         bad = [n for n in names if n not in group]
         if bad:
             raise ValueError(f"{bad[0]!r} is not a {args.kind} parameter; "
@@ -99,7 +100,7 @@ def write_outputs(result: ident.FitResult, out: Path, report: bool = True,
     spec.compile()
     spec.to_file(str(out / "fitted_scene.xml"))
     initial = prob.params.copy()
-    with ident._quiet():
+    with ident.quiet():
         sysid.save_results(out, prob.model_sequences, initial, result.opt_params,
                            result.opt_result, prob.residual_fn)
     # save_results wrote candidates: write the fitted scenes
@@ -110,7 +111,7 @@ def write_outputs(result: ident.FitResult, out: Path, report: bool = True,
     plot_trajectories(result, out / "trajectories.png")
     if report:
         try:
-            with ident._quiet():
+            with ident.quiet():
                 sysid.default_report(prob.model_sequences, initial, result.opt_params,
                                      prob.residual_fn, result.opt_result,
                                      title=f"irss-mj sysid: {result.kind}", save_path=out,

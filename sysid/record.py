@@ -1,6 +1,6 @@
 """``python -m sysid record {wheels,ball} --out FILE``: run the targeted experiments on a
 simulated robot whose parameters are the model's, overridden from ``--params FILE.json``,
-and write a recording (format: :mod:`irss_mj.recording`).
+and write a recording (format: :mod:`irss_mj.identification.recording`).
 
 Experiments (60 Hz commands and samples; each starts still for ``PRE_ROLL_S``):
 
@@ -33,8 +33,8 @@ from pathlib import Path
 import numpy as np
 
 from irss_mj import identification as ident
-from irss_mj import recording
-from irss_mj.recording import RecordingError
+from irss_mj.identification import recording
+from irss_mj.identification.recording import RecordingError
 
 RATE_HZ = 60.0
 PRE_ROLL_S = 0.15
@@ -149,11 +149,11 @@ def _magnetic(model, qpos: np.ndarray, dt: float, times: np.ndarray, seed: int) 
     fe = sensing.FrontEnd(n_robots=2)
     sensor = sensing.MagneticPoseSensor(fe, seed=seed)
     tq = np.arange(len(qpos)) * dt
-    idx = ident._Index.of(model)
+    idx = ident.SceneIndex.of(model)
     truth = []
     for name in ("ally0", "opponent0"):
         qa = idx.robots[name][0]
-        th = np.unwrap(ident._yaw(qpos[:, qa + 3:qa + 7]))
+        th = np.unwrap(ident.yaw(qpos[:, qa + 3:qa + 7]))
         truth.append(np.column_stack([qpos[:, qa], qpos[:, qa + 1], th]))
 
     def at(r: int, t: np.ndarray) -> np.ndarray:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 
 from irss_mj import identification as ident
-from irss_mj import recording
+from irss_mj.identification import recording
 from sysid.fit import load_params
 
 

@@ -103,7 +103,7 @@ def test_corrupt_qtable_files_fail_with_one_line(tmp_path, data):
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=FILE_BYTES)
 def test_corrupt_recordings_fail_with_one_line(tmp_path, data):
-    from irss_mj import recording
+    from irss_mj.identification import recording
 
     path = tmp_path / "r.npz"
     path.write_bytes(data)

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from irss_mj import identification as ident
-from irss_mj import recording
-from irss_mj.recording import RecordingError
+from irss_mj.identification import recording
+from irss_mj.identification.diagnostics import flag_nonlinear
+from irss_mj.identification.recording import RecordingError
 from sysid.__main__ import main
 from sysid.record import record
 
@@ -376,7 +377,7 @@ def test_an_interval_on_a_cost_flatter_than_quadratic_is_flagged(flat):
             return np.tanh(q) if flat else q
 
     results = {"a": ident.ParameterResult("a", 1.0, 0.98, 1.02, 1.0, True, "", "", "wheels")}
-    ident._flag_nonlinear(Stub(), pd, 0.0, cov, 1.0, results)
+    flag_nonlinear(Stub(), pd, 0.0, cov, 1.0, results)
     assert results["a"].identifiable is (not flat)
     assert ("far from quadratic" in results["a"].reason) is flat
 

@@ -1,0 +1,252 @@
+"""Identifiability diagnostics of a fit: 95 % intervals and the flags that say when a
+parameter's value or interval is not to be trusted.
+
+A parameter is ``identifiable: false`` when the recordings do not excite it, when its
+interval is wide or it lies in a null direction, when it correlates almost perfectly with
+another one, or when the interval itself cannot be trusted: the fit does not explain the
+data, the cost is ragged (a contact starting in one physics step or the next), or the cost
+is far from quadratic over the interval.  Each flag adds its reason.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+from mujoco import sysid
+from scipy.special import stdtrit
+
+from irss_mj import params as registry
+from irss_mj.identification.problem import FD_STEP, Problem, quiet
+
+#: A parameter is identifiable when its 95% half-interval is below this fraction of its
+#: value and it is not (almost) a linear combination of the others.
+MAX_RELATIVE_INTERVAL = 0.10
+MAX_CORRELATION = 0.995
+#: Above this residual variance (in units of the declared noise) the fit is reported as
+#: not explaining the data: intervals are then unreliable.
+RESIDUAL_VARIANCE_WARN = 4.0
+#: Noise-free recordings (declared noise 0) are reproduced exactly by a converged fit
+#: (residual variance ~1e-17 of the floor); above this it stalled short of the optimum.
+NOISE_FREE_RESIDUAL = 1e-6
+#: Eigenvalues of J^T J below this fraction of the largest are null directions.
+NULL_EIGENVALUE = 1e-12
+#: The raggedness test of ball fits with bounces (:func:`flag_ragged`): launch steps (mm,
+#: cm/s), the largest ratio of intervals that still counts as smooth, and the residual
+#: variance (in noise units) below which the fit is exact and the test is skipped.
+RAGGED_STEPS = (0.1, 1.0)
+RAGGED_RATIO = 2.0
+RAGGED_EXACT_FIT = 1e-6
+#: A physical parameter whose residual sensitivity (central differences at the nominal
+#: model) is below this fraction of the largest one is not excited by the recordings.
+UNEXCITED = 1e-6
+#: The quadratic-model check of the intervals (:func:`flag_nonlinear`): a parameter is
+#: flagged when, at either end of its 95% interval along the linearised profile, the cost
+#: rises by less than this fraction of what the quadratic model predicts.
+NONLINEAR_RATIO = 0.5
+
+
+@dataclasses.dataclass
+class ParameterResult:
+    """One fitted physical parameter: value, 95 % interval and whether to trust it."""
+
+    name: str
+    value: float
+    ci_low: float
+    ci_high: float
+    nominal: float
+    identifiable: bool
+    reason: str
+    unit: str
+    group: str
+
+    def as_dict(self) -> dict:
+        return {"value": self.value, "ci_low": self.ci_low, "ci_high": self.ci_high,
+                "nominal": self.nominal, "identifiable": self.identifiable,
+                "reason": self.reason, "unit": self.unit, "group": self.group}
+
+
+
+
+def central_jacobian(prob: Problem, pd: sysid.ParameterDict, steps: np.ndarray
+                     ) -> np.ndarray:
+    """Central-difference Jacobian of the normalised residuals at ``pd``'s decision vector,
+    for its first ``len(steps)`` variables with those steps (one batched evaluation)."""
+    x = pd.as_vector()
+    m = len(steps)
+    xs = np.repeat(x[:, None], 2 * m, axis=1)
+    cols = np.arange(m)
+    xs[cols, 2 * cols] += steps
+    xs[cols, 2 * cols + 1] -= steps
+    with quiet():
+        rs, _, _ = prob.residual_fn(xs, pd.copy())
+    rr = np.concatenate([np.asarray(v).reshape(-1, 2 * m) for v in rs])
+    return (rr[:, 0::2] - rr[:, 1::2]) / (2 * np.asarray(steps))
+
+
+def unexcited(prob: Problem) -> list[str]:
+    """The physical parameters the recordings do not excite at the nominal model."""
+    jac = central_jacobian(prob, prob.params, np.full(len(prob.names), FD_STEP))
+    norms = np.linalg.norm(jac, axis=0)
+    top = float(norms.max()) if norms.size else 0.0
+    return [n for n, v in zip(prob.names, norms, strict=True) if v <= UNEXCITED * top]
+
+
+def flag(results: Iterable[ParameterResult], why: str) -> None:
+    """Mark these parameter results not identifiable, adding ``why`` to their reasons."""
+    for p in results:
+        p.identifiable = False
+        p.reason = f"{p.reason}; {why}" if p.reason else why
+
+
+def flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
+                results: dict[str, ParameterResult], bounces: bool = False) -> None:
+    """Flag the physical parameters of a fit to noisy data whose interval is not to be
+    trusted because the cost is ragged: the intervals from central-difference Jacobians
+    with two finite-difference steps differ by more than ``RAGGED_RATIO``. On a smooth cost
+    they agree (the coast-downs and the stand: within 10 %).
+
+    Ball fits with bounces (``bounces``) vary the launch steps, ``RAGGED_STEPS`` (mm,
+    cm/s): the cost is a saw-tooth in the launch (see
+    :func:`irss_mj.identification.fitting.free_roll_start`). With
+    noise-free data the fit lands on the tooth that reproduces the data exactly (cost ~0)
+    and the value holds; with noise a neighbouring tooth fits as well, a physics step's
+    travel away, and the restitution moves with it (0.5 mm noise, two shots at a robot:
+    +14 % with an interval of +-6 %).
+
+    Other fits vary every step, ``FD_STEP`` and a tenth of it. Floor wheel fits can land
+    where a caster's touch comes and goes between physics steps (measured: kv's Jacobian
+    column 54, 419, 91 at steps 1e-2, 1e-3, 1e-4 at one seed's optimum, 86 at every step
+    at another's); there the kv interval was 0.8 % wide with the truth 3.8 % away.
+    """
+    k = len(prob.names)
+    n = len(opt_params.as_vector())
+    if bounces:
+        step_sets = [np.r_[np.full(k, FD_STEP), np.full(n - k, h)] for h in RAGGED_STEPS]
+    else:
+        step_sets = [np.full(n, FD_STEP), np.full(n, FD_STEP / 10)]
+    halves = []
+    for steps in step_sets:
+        jac = central_jacobian(prob, opt_params, steps)
+        # interval half-widths up to a common factor (the pseudo-inverse: a near-null
+        # direction elsewhere must not make every interval infinite)
+        halves.append(np.sqrt(np.clip(np.diag(np.linalg.pinv(jac.T @ jac))[:k], 0, None)))
+    halves = np.array(halves)
+    ratio = halves.max(axis=0) / np.maximum(halves.min(axis=0), 1e-300)
+    for j, name in enumerate(prob.names):
+        if ratio[j] > RAGGED_RATIO:
+            why = ("a bounce starts in whichever physics step the ball first touches"
+                   if bounces else "a contact comes and goes between physics steps")
+            flag([results[name]], f"the cost is ragged (intervals change {ratio[j]:.1f}x "
+                  f"with the finite-difference step: {why}); with noisy data value and "
+                  "interval unreliable")
+
+
+def intervals(prob: Problem, opt_params: sysid.ParameterDict, res: Sequence[np.ndarray],
+              jac: np.ndarray
+              ) -> tuple[dict[str, ParameterResult], np.ndarray, np.ndarray]:
+    """95% intervals (toolbox), with the residual variance floored at 1: residuals are in
+    units of the declared noise (or the 0.1 mm floor), so a noise-free fit is judged by what
+    such a sensor could resolve rather than by its round-off."""
+    r = np.concatenate([np.asarray(v).ravel() for v in res])
+    n, p = r.size, jac.shape[1]
+    s2 = float(r @ r) / max(n - p, 1)
+    cov, half = sysid.calculate_intervals([r], jac)
+    half = np.asarray(half, float)
+    cov = np.asarray(cov, float)
+    # calculate_intervals gives every parameter an infinite interval as soon as one
+    # direction is null (its eigenvector test leaks at round-off); keep infinity only for
+    # parameters that carry weight in a null direction and use the pseudo-inverse for the
+    # others.
+    lam, vec = np.linalg.eigh(jac.T @ jac)
+    null = lam <= NULL_EIGENVALUE * max(lam.max(), 1e-300)
+    null_weight = (vec[:, null] ** 2).sum(axis=1)
+    if null.any():
+        inv = (vec[:, ~null] / lam[~null]) @ vec[:, ~null].T
+        cov = s2 * inv
+        tq = t_quantile(n - p)
+        half = np.where(null_weight > 1e-2, np.inf, np.sqrt(np.clip(np.diag(cov), 0, None)) * tq)
+    scale = math.sqrt(max(s2, 1.0) / s2) if s2 > 0 else 1.0
+    half = half * scale
+    cov = cov * scale**2
+    k = len(prob.names)
+    # With the noise declared by every recording the residual variance should be ~1; with
+    # an unknown noise (e.g. the magnetic sensor's) it is the noise's estimate instead.
+    declared = prob.noise_declared
+    sd = np.sqrt(np.clip(np.diag(cov)[:k], 1e-300, None))
+    corr = cov[:k, :k] / np.outer(sd, sd)
+    # A direction the data cannot see (scaled Hessian nearly singular) shows as a near-null
+    # eigenvector; its parameters get an infinite interval from calculate_intervals.
+    out = {}
+    for j, name in enumerate(prob.names):
+        p_reg = registry.get_parameter(name)
+        scale_val = float(opt_params[name].value[0])
+        nom = prob.nominal[name]
+        value = scale_val * nom
+        h = float(half[j]) * nom
+        rel = h / abs(value) if value else math.inf
+        others = np.abs(np.delete(corr[j], j)) if k > 1 else np.zeros(1)
+        max_corr = float(np.nanmax(others)) if others.size else 0.0
+        reasons = []
+        if not math.isfinite(rel):
+            reasons.append("near-null direction (no sensitivity)")
+        elif rel > MAX_RELATIVE_INTERVAL:
+            reasons.append(f"95% interval +-{100 * rel:.0f}% of the value")
+        if max_corr > MAX_CORRELATION:
+            partner = prob.names[[i for i in range(k) if i != j][int(np.nanargmax(others))]]
+            reasons.append(f"correlation {max_corr:.4f} with {partner}")
+        if declared and s2 > RESIDUAL_VARIANCE_WARN:  # a poor fit pins nothing down
+            reasons.append(f"the fit does not explain the data (residual variance {s2:.3g} x "
+                           "the noise): value and interval unreliable")
+        out[name] = ParameterResult(
+            name, value, value - h if math.isfinite(h) else -math.inf,
+            value + h if math.isfinite(h) else math.inf, nom, not reasons,
+            "; ".join(reasons), p_reg.unit, p_reg.group)
+    return out, corr, cov
+
+
+def flag_nonlinear(prob: Problem, opt_params: sysid.ParameterDict, cost: float,
+                   cov: np.ndarray, scale: float, results: dict[str, ParameterResult]
+                   ) -> None:
+    """Flag parameters whose linearised 95% interval is too narrow for the actual cost.
+
+    Moving parameter j to the end of its interval, z sigma_j, with every other decision
+    variable along the covariance's regression on it (the linearised profile: cov[:, j] /
+    sigma_j), raises a quadratic cost by exactly z^2 * ``scale``. Where the cost rises by
+    less than ``NONLINEAR_RATIO`` of that, the data allow the parameter further out than
+    the interval says.  Measured on floor-only wheel fits (kv, mass, tau; 0.5 mm noise, 10
+    seeds): the kv interval held the truth 6 times in 10, and its width swung between
+    0.8 % and 5.7 % of the value from seed to seed as tau, poorly determined, landed.
+    """
+    x = opt_params.as_vector()
+    z = t_quantile(max(prob.n_residuals() - len(x), 1))
+    lo, hi = opt_params.get_bounds()
+    cols, which = [], []
+    for j, name in enumerate(prob.names):
+        sd = math.sqrt(cov[j, j]) if cov[j, j] > 0 else math.inf
+        if not results[name].identifiable or not math.isfinite(sd):
+            continue
+        d = z * cov[:, j] / sd
+        for sign in (1.0, -1.0):
+            end = x + sign * d
+            if np.all((end >= lo) & (end <= hi)):  # an end past a bound: the bound holds it
+                cols.append(end)
+                which.append(j)
+    if not cols:
+        return
+    rise = np.asarray(prob.cost(np.column_stack(cols)), float) - cost
+    expected = z * z * scale
+    for j in sorted(set(which)):
+        r = min(rise[i] for i in range(len(which)) if which[i] == j) / expected
+        if r < NONLINEAR_RATIO:
+            flag([results[prob.names[j]]], f"the cost is far from quadratic over the "
+                  f"interval (at one end it rises {r:.2f} x what the linearisation "
+                  "predicts): the data allow values outside it")
+
+
+def t_quantile(dof: int, alpha: float = 0.05) -> float:
+    """Two-sided Student-t quantile, as calculate_intervals uses."""
+    return float(stdtrit(max(dof, 1), 1 - alpha / 2))
+
