@@ -3,8 +3,9 @@
     python benchmarks/adapters.py [--rounds 5] [--steps 600]
 
 All three play the same game: one learner robot (ally 0) with random actions, every other
-robot by the built-in scripted team, ideal sensing. The dm_env loop computes the built-in
-controllers itself, so the ratios measure only what the adapters add. Interleaved rounds,
+robot by the built-in scripted team, ideal sensing. The dm_env loop is the bare
+:class:`irss_mj.match.Game` with robot 0's command replaced, so the ratios measure only
+what the adapters add. Interleaved rounds,
 medians.
 """
 
@@ -17,23 +18,20 @@ import time
 import numpy as np
 
 from irss_mj import envs, tasks
-from irss_mj.agents import make_team, team_view
+from irss_mj.agents import make_team
+from irss_mj.match import Game
 
 
 def dm_env_rate(steps: int, seed: int) -> float:
     env = tasks.load("match", random=seed, game_seconds=1e6, sensing="ideal")
-    ally, opp = make_team("scripted"), make_team("scripted")
-    ally.reset(3, seed)
-    opp.reset(3, seed + 1)
+    game = Game(env, make_team("scripted"), make_team("scripted"), seed)
     rng = np.random.default_rng(seed)
-    ts = env.reset()
+    game.reset()
     start = time.perf_counter()
-    full = np.empty((6, 2))
     for _ in range(steps):
-        full[:3] = ally.act(team_view(ts.observation, "ally", 3))
-        full[3:] = opp.act(team_view(ts.observation, "opponent", 3))
+        full = game.act()
         full[0] = rng.uniform(-1, 1, 2) * 2.5
-        ts = env.step(full)
+        game.step(full)
     return steps / (time.perf_counter() - start)
 
 

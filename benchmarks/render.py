@@ -34,15 +34,15 @@ import numpy as np
 from irss_mj import render, tasks
 from irss_mj.agents import make_team
 from irss_mj.agents.motion import DriveLimits
+from irss_mj.match import Game
 
 
 def game_states(frames: int, seed: int = 0) -> list[np.ndarray]:
     """Physics states of a scripted game, two control steps (one 30 fps frame) apart."""
     env = tasks.load("match", random=seed, game_seconds=frames / 30.0 + 1.0)
     limits = DriveLimits.from_geometry(env.physics.robot_geometry)
-    policy = render.MatchPolicy(env, make_team("scripted", limits), make_team("scripted", limits),
-                                seed)
-    ts = env.reset()
+    game = Game(env, make_team("scripted", limits), make_team("scripted", limits), seed)
+    game.reset()
     size = mujoco.mj_stateSize(env.physics.model.ptr, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     states = []
     for _ in range(frames):
@@ -51,7 +51,7 @@ def game_states(frames: int, seed: int = 0) -> list[np.ndarray]:
                            mujoco.mjtState.mjSTATE_FULLPHYSICS)
         states.append(state)
         for _ in range(2):
-            ts = env.step(policy(ts))
+            game.step()
     return env, states
 
 

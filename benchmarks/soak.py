@@ -24,8 +24,9 @@ import numpy as np
 from tqdm import tqdm
 
 from irss_mj import tasks
-from irss_mj.agents import make_team, team_view
+from irss_mj.agents import make_team
 from irss_mj.io import write_atomic
+from irss_mj.match import Game
 from irss_mj.sensing import FrontEnd
 from irss_mj.tasks.observers import SensingConfig
 from irss_mj.tasks.soccer import INCIDENT_KINDS
@@ -35,27 +36,25 @@ FIELDS = ["game", "seed", "ally_goals", "opponent_goals", "faults_injected",
           "crashed", "wall_s"]
 
 
-def play_game(game: int, seconds: float, fault_rate: float, seed: int, sensing) -> dict:
-    rng = np.random.default_rng([seed, game])
+def play_game(game_index: int, seconds: float, fault_rate: float, seed: int,
+              sensing) -> dict:
+    rng = np.random.default_rng([seed, game_index])
     env = tasks.load("match", random=int(rng.integers(2**31)), game_seconds=seconds,
                      sensing=sensing)
-    ally, opp = make_team("learning"), make_team("opponent_balanced")
-    ally.reset(3, game)
-    opp.reset(3, game + 1)
+    game = Game(env, make_team("learning"), make_team("opponent_balanced"), seed=game_index)
     start = time.perf_counter()
-    row = {"game": game, "seed": seed, "faults_injected": 0, "crashed": 0}
+    row = {"game": game_index, "seed": seed, "faults_injected": 0, "crashed": 0}
+    p_fault = fault_rate * env.control_timestep()
+
+    def inject(game: Game) -> None:
+        if rng.random() < p_fault:
+            env.physics.inject_fault(str(rng.choice(INCIDENT_KINDS)),
+                                     robot=int(rng.integers(env.physics.n_robots)))
+            row["faults_injected"] += 1
+
     try:
-        ts = env.reset()
-        p_fault = fault_rate * env.control_timestep()
-        while not ts.last():
-            if rng.random() < p_fault:
-                env.physics.inject_fault(str(rng.choice(INCIDENT_KINDS)),
-                                         robot=int(rng.integers(env.physics.n_robots)))
-                row["faults_injected"] += 1
-            action = np.vstack([ally.act(team_view(ts.observation, "ally", 3)),
-                                opp.act(team_view(ts.observation, "opponent", 3))])
-            ts = env.step(action)
-            ally.observe(team_view(ts.observation, "ally", 3), ts.reward or 0.0)
+        game.reset()
+        game.play(before_step=inject)
         stats = env.task.stats
         row.update(ally_goals=stats.goals["ally"], opponent_goals=stats.goals["opponent"])
         row.update({f"incident_{k}": v for k, v in stats.incidents.items()})
@@ -64,7 +63,7 @@ def play_game(game: int, seconds: float, fault_rate: float, seed: int, sensing) 
                    filter_restarts=counters.get("restarts", 0))
     except Exception as e:  # noqa: BLE001 - a crash is what the soak counts
         row["crashed"] = 1
-        print(f"game {game} crashed: {type(e).__name__}: {e}", file=sys.stderr)
+        print(f"game {game_index} crashed: {type(e).__name__}: {e}", file=sys.stderr)
     row["wall_s"] = round(time.perf_counter() - start, 3)
     return row
 

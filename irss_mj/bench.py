@@ -10,12 +10,13 @@ alike and the ratios hold even when absolute rates drift:
   ball camera), a learning team (simulated operator + Q-learning attacker and defender)
   against the pre-programmed opponent.
 
-Inside the full match the sensor's whole interval and the six controllers are timed and
-reported per simulated second. The sensor makes an interval's fixes (slot schedule, coil
-positions, surrogate fixes), updates its filters and estimates them in one compiled call;
-its time is split into sensing (fixes) and tracking (filters) in the proportions of a
-replay of recorded intervals through the sensor's path of separate calls, where the
-filters' part is timed on its own (:func:`tracking_share`).
+Inside the full match (:class:`irss_mj.match.Game`, the loop every front end drives) the
+sensor's whole interval and the six controllers (both teams' ``act`` and ``observe``,
+their views excluded) are timed and reported per simulated second. The sensor makes an
+interval's fixes (slot schedule, coil positions, surrogate fixes), updates its filters and
+estimates them in one compiled call; its time is split into sensing (fixes) and tracking
+(filters) in the proportions of a replay of recorded intervals through the sensor's path
+of separate calls, where the filters' part is timed on its own (:func:`tracking_share`).
 """
 
 from __future__ import annotations
@@ -43,11 +44,15 @@ def _timed(obj, name: str, bucket: list[float]):
         finally:
             bucket[0] += time.perf_counter() - start
 
+    own = name in vars(obj)  # an instance attribute already, not the class's method
     setattr(obj, name, wrapper)
     try:
         yield
     finally:
-        setattr(obj, name, original)
+        if own:
+            setattr(obj, name, original)
+        else:
+            delattr(obj, name)
 
 
 def held_commands(steps: int, n_robots: int, seed: int, vmax: float = 2.5) -> np.ndarray:
@@ -79,47 +84,29 @@ def env_rate(env, actions: np.ndarray, n_sub: int) -> float:
 
 
 class FullMatch:
-    """The full match as a resumable loop: ``run(steps)`` plays on and accumulates the
-    wall seconds of the whole and of its parts (the sensor's intervals, the controllers)."""
+    """The full match (:class:`irss_mj.match.Game`) as a resumable loop: ``run(steps)``
+    plays on and accumulates the wall seconds of the whole and of its parts (the sensor's
+    intervals, the two teams' ``act`` and ``observe``)."""
 
     def __init__(self, env, ally, opponent, seed: int) -> None:
-        self.env, self.ally, self.opponent = env, ally, opponent
-        task = env.task
-        self.n_ally = task.scene.n_ally
-        ally.reset(self.n_ally, seed)
-        opponent.reset(task.scene.n_opponent, seed + 1)
-        self.ts = env.reset()
-        self.action = np.zeros((task.n_robots, 2))
+        from irss_mj.match import Game
+
+        self.game = Game(env, ally, opponent, seed)
+        self.game.reset()
         self.wall = 0.0
         self.steps = 0
         self.fixes, self.controllers = [0.0], [0.0]  # sensor interval, both teams
 
     def run(self, steps: int) -> None:
-        from irss_mj.agents import team_view
-
-        env, ally, opponent, n_ally = self.env, self.ally, self.opponent, self.n_ally
-        sensor = env.task.observer.sensor
+        game = self.game
+        sensor = game.task.observer.sensor
         # the sensor's whole interval (slots, coil fixes, filters, estimate) into ``fixes``
-        with _timed(sensor, "track_interval", self.fixes):
+        with _timed(sensor, "track_interval", self.fixes), \
+                _timed(game, "act", self.controllers), _timed(game, "observe", self.controllers):
             start = time.perf_counter()
-            ts, action = self.ts, self.action
-            ally_view = team_view(ts.observation, "ally", n_ally)
-            for _ in range(steps):
-                c0 = time.perf_counter()
-                action[:n_ally] = ally.act(ally_view)
-                action[n_ally:] = opponent.act(team_view(ts.observation, "opponent", n_ally))
-                c1 = time.perf_counter()
-                ts = env.step(action)
-                c2 = time.perf_counter()
-                ally_view = team_view(ts.observation, "ally", n_ally)  # observed, then acted on
-                ally.observe(ally_view, ts.reward or 0.0)
-                self.controllers[0] += (c1 - c0) + (time.perf_counter() - c2)
-                if ts.last():
-                    ts = env.reset()
-                    ally_view = team_view(ts.observation, "ally", n_ally)
-            self.ts = ts
+            game.play(steps)
             self.wall += time.perf_counter() - start
-            self.steps += steps
+        self.steps += steps
 
 
 def record_intervals(env, ally, opponent, seed: int, steps: int) -> list[tuple]:

@@ -31,8 +31,9 @@ from typing import Any
 import numpy as np
 
 from irss_mj import tasks
-from irss_mj.agents import DriveLimits, make_team, team_view
+from irss_mj.agents import DriveLimits, make_team
 from irss_mj.agents.observation import TeamObservation
+from irss_mj.match import Game
 
 try:  # optional extras
     import gymnasium
@@ -103,7 +104,8 @@ def _bounds_cached(n_own: int, n_other: int):
 
 
 class _Match:
-    """The dm_control environment plus the built-in team controllers, shared by both views."""
+    """The dm_control environment and the built-in team controllers in one
+    :class:`irss_mj.match.Game`, shared by both views."""
 
     def __init__(self, task: str, ally: str, opponent: str, team_kwargs: dict | None,
                  task_kwargs: dict) -> None:
@@ -115,48 +117,35 @@ class _Match:
         limits = DriveLimits.from_geometry(self.env.physics.robot_geometry)
         self.vmax = limits.max_wheel_speed
         kw = team_kwargs or {}
-        self.teams = {"ally": make_team(ally, limits, **kw.get("ally", {})),
-                      "opponent": make_team(opponent, limits, **kw.get("opponent", {}))}
-        self.timestep = None
-        self._views = None
+        self.game = Game(self.env, make_team(ally, limits, **kw.get("ally", {})),
+                         make_team(opponent, limits, **kw.get("opponent", {})))
         self._renderer = None
+
+    @property
+    def timestep(self):
+        return self.game.timestep
 
     def reset(self, seed: int | None) -> None:
         if seed is not None:
             self.task._random = np.random.RandomState(seed)
             self.task.observer = None  # re-seed the sensors too
-        self.teams["ally"].reset(self.n_ally, seed)
-        self.teams["opponent"].reset(self.n_opponent, None if seed is None else seed + 1)
-        self.timestep = self.env.reset()
-        self._views = None
+        self.game.seed = seed
+        self.game.reset()
 
     def views(self) -> dict[str, TeamObservation]:
-        """Both teams' views of the current timestep (computed once per step)."""
-        if self._views is None:
-            obs = self.timestep.observation
-            self._views = {team: team_view(obs, team, self.n_ally)
-                           for team in ("ally", "opponent")}
-        return self._views
+        """Both teams' views of the current timestep."""
+        return self.game.views
 
     def step(self, actions: dict[tuple[str, int], np.ndarray]) -> None:
-        """Step with the learners' actions; the built-in controllers play the rest."""
-        views = self.views()
-        full = np.empty((self.n_ally + self.n_opponent, 2))
-        offset = {"ally": 0, "opponent": self.n_ally}
+        """Step with the learners' actions; the built-in controllers play the rest (a team
+        whose robots are all learners is not asked)."""
         n = {"ally": self.n_ally, "opponent": self.n_opponent}
-        for team in ("ally", "opponent"):
-            mine = [k for (t, k) in actions if t == team]
-            if len(mine) < n[team]:
-                full[offset[team]:offset[team] + n[team]] = self.teams[team].act(views[team])
-            for k in mine:  # learners act in [-1, 1]: fractions of the top wheel speed
-                full[offset[team] + k] = np.clip(actions[(team, k)], -1.0, 1.0) * self.vmax
-        self.timestep = self.env.step(full)
-        self._views = None
-        reward = float(self.timestep.reward or 0.0)
-        for team, sign in (("ally", 1.0), ("opponent", -1.0)):
-            observe = getattr(self.teams[team], "observe", None)
-            if observe is not None:
-                observe(self.views()[team], sign * reward)
+        learned = {team: sum(t == team for t, _ in actions) for team in n}
+        full = self.game.act(tuple(team for team in n if learned[team] < n[team]))
+        offset = {"ally": 0, "opponent": self.n_ally}
+        for (team, k), a in actions.items():  # learners act in [-1, 1]: of the top speed
+            full[offset[team] + k] = np.clip(a, -1.0, 1.0) * self.vmax
+        self.game.step(full)
 
     def render(self, width: int = 640, height: int = 480) -> np.ndarray:
         from irss_mj.render import FrameRenderer, VideoSettings

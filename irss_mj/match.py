@@ -1,4 +1,4 @@
-"""The game loop: teams of controllers against a task.
+"""The game loop: teams of controllers against a task, written once for every front end.
 
 A controller drives the robots of one team. It is any object with
 
@@ -10,19 +10,30 @@ A controller drives the robots of one team. It is any object with
 An optional ``observe(observation, reward)`` is called after every step with the team's
 reward (+1 for a goal scored, -1 for one conceded), and an optional ``end_game(stats)``
 at the end of the game; learning controllers use these.
+
+:class:`Game` is that loop. ``irss-mj match``, the sweeps and experiments
+(:func:`play_match`), the video (:mod:`irss_mj.render`: a frame before each step), the
+viewer (:mod:`irss_mj.play`), the Gymnasium and PettingZoo views (:mod:`irss_mj.envs`:
+learners' actions replace some robots' commands) and the benchmark
+(:mod:`irss_mj.bench`: it times ``act`` and ``observe``) all drive it.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import time
-from typing import Protocol
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
-from dm_control.rl import control
-from tqdm import tqdm
 
 from irss_mj.agents.observation import TeamObservation, team_view
+
+if TYPE_CHECKING:
+    from dm_control.rl import control
+    from dm_env import TimeStep
+
+TEAMS = ("ally", "opponent")
 
 
 class Controller(Protocol):
@@ -49,41 +60,118 @@ class MatchResult:
         return d
 
 
+class Game:
+    """Two team controllers playing a task's environment: reset, act, step, observe, end.
+
+    ``reset()`` starts a game: the ally controller is reset with ``seed``, the opponent
+    with ``seed + 1``, then the environment. ``step()`` asks both teams for their wheel
+    commands (:meth:`act`), steps the environment and hands each team its view of the new
+    observation and its reward (:meth:`observe`); ``step(action)`` steps with a given
+    ``(n_robots, 2)`` command instead (the Gymnasium view puts learners' actions in).
+    :meth:`play` steps to the end of the game, calling ``before_step(game)`` before each
+    step; :meth:`finish` ends it (``end_game``) and returns its statistics.
+
+    What a team observes after a step is what it acts on in the next (:attr:`views`).
+    """
+
+    def __init__(self, env: control.Environment, ally: Controller, opponent: Controller,
+                 seed: int | None = None) -> None:
+        self.env, self.task = env, env.task
+        self.ally, self.opponent = ally, opponent
+        self.seed = seed
+        self.n_ally, self.n_opponent = self.task.scene.n_ally, self.task.scene.n_opponent
+        self.action = np.zeros((self.n_ally + self.n_opponent, 2))
+        self.timestep: TimeStep | None = None
+        #: Each team's view of the current observation (:func:`team_view`).
+        self.views: dict[str, TeamObservation] = {}
+        self.steps = 0
+        self._observers = [(observe, team, sign) for controller, team, sign in
+                           ((ally, "ally", 1.0), (opponent, "opponent", -1.0))
+                           if (observe := getattr(controller, "observe", None)) is not None]
+
+    @property
+    def over(self) -> bool:
+        """The game has ended (time limit or, in a trial, termination)."""
+        return self.timestep.last()
+
+    def reset(self) -> TimeStep:
+        """Start a game: both controllers (seeded), then the environment."""
+        seed = self.seed
+        self.ally.reset(self.n_ally, seed)
+        self.opponent.reset(self.n_opponent, None if seed is None else seed + 1)
+        self.timestep = ts = self.env.reset()
+        self.views = {team: team_view(ts.observation, team, self.n_ally) for team in TEAMS}
+        self.steps = 0
+        return ts
+
+    def act(self, teams: tuple[str, ...] = TEAMS) -> np.ndarray:
+        """The wheel commands (n_robots, 2) of ``teams`` from their current views, in a
+        buffer the next call reuses (the rows of a team not asked keep their values)."""
+        action, n = self.action, self.n_ally
+        if "ally" in teams:
+            action[:n] = self.ally.act(self.views["ally"])
+        if "opponent" in teams:
+            action[n:] = self.opponent.act(self.views["opponent"])
+        return action
+
+    def observe(self) -> None:
+        """Each team's view of the last step's observation and its reward (opponent: -reward)."""
+        reward = self.timestep.reward or 0.0
+        for observe, team, sign in self._observers:
+            observe(self.views[team], sign * reward)
+
+    def step(self, action: np.ndarray | None = None) -> TimeStep:
+        """One control step: ``action`` (default: :meth:`act`), then :meth:`observe`."""
+        self.timestep = ts = self.env.step(self.act() if action is None else action)
+        self.steps += 1
+        self.views = {team: team_view(ts.observation, team, self.n_ally) for team in TEAMS}
+        self.observe()
+        return ts
+
+    def play(self, steps: int | None = None,
+             before_step: Callable[[Game], None] | None = None,
+             progress: bool = False) -> None:
+        """Step until the game is over, or ``steps`` steps (it plays on from there on the
+        next call); ``before_step(self)`` runs before each step (the video takes its
+        frames there)."""
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            total = int(round(self.task.game_seconds / self.env.control_timestep()))
+            bar = tqdm(total=total if steps is None else steps, desc="match", unit="step",
+                       leave=False)
+        k = 0
+        while not self.timestep.last() and (steps is None or k < steps):
+            if before_step is not None:
+                before_step(self)
+            self.step()
+            k += 1
+            if bar is not None:
+                bar.update(1)
+        if bar is not None:
+            bar.close()
+
+    def finish(self) -> dict:
+        """The game's statistics (``task.stats.as_dict()``), after ``end_game(stats)`` of
+        each controller that has one."""
+        stats = self.task.stats.as_dict()
+        for controller in (self.ally, self.opponent):
+            end_game = getattr(controller, "end_game", None)
+            if end_game is not None:
+                end_game(stats)
+        return stats
+
+
 def play_match(env: control.Environment, ally: Controller, opponent: Controller,
                seed: int | None = None, progress: bool = False) -> MatchResult:
     """Play one game of ``env`` to its time limit and return the score and statistics."""
-    task = env.task
-    n_ally = task.scene.n_ally
-    n_opp = task.scene.n_opponent
-    ally.reset(n_ally, seed)
-    opponent.reset(n_opp, None if seed is None else seed + 1)
+    game = Game(env, ally, opponent, seed)
     start = time.perf_counter()
-    ts = env.reset()
-    steps = 0
-    total = int(round(task.game_seconds / env.control_timestep()))
-    bar = tqdm(total=total, desc="match", unit="step", disable=not progress, leave=False)
-    action = np.zeros((n_ally + n_opp, 2))
-    observers = [(observe, team, sign) for controller, team, sign in
-                 ((ally, "ally", 1.0), (opponent, "opponent", -1.0))
-                 if (observe := getattr(controller, "observe", None)) is not None]
-    views = {team: team_view(ts.observation, team, n_ally) for team in ("ally", "opponent")}
-    while not ts.last():
-        action[:n_ally] = ally.act(views["ally"])
-        action[n_ally:] = opponent.act(views["opponent"])
-        ts = env.step(action)
-        steps += 1
-        bar.update(1)
-        # one view per team of each observation: what a team observes after this step is
-        # what it acts on in the next
-        views = {team: team_view(ts.observation, team, n_ally) for team in ("ally", "opponent")}
-        for observe, team, sign in observers:
-            observe(views[team], sign * (ts.reward or 0.0))
-    bar.close()
+    game.reset()
+    game.play(progress=progress)
     wall = time.perf_counter() - start
-    stats = task.stats.as_dict()
-    for controller in (ally, opponent):
-        end_game = getattr(controller, "end_game", None)
-        if end_game is not None:
-            end_game(stats)
+    stats = game.finish()
     return MatchResult(score=dict(stats["goals"]), stats=stats,
-                       sim_seconds=float(env.physics.data.time), wall_seconds=wall, steps=steps)
+                       sim_seconds=float(env.physics.data.time), wall_seconds=wall,
+                       steps=game.steps)

@@ -297,6 +297,7 @@ def play(seconds: float | None = None, ally: str = "learning", opponent: str = "
 
     from irss_mj import render, tasks
     from irss_mj.agents import make_team
+    from irss_mj.match import Game
 
     if not has_display():
         raise RuntimeError("no display (DISPLAY is not set): play needs a window; "
@@ -310,7 +311,7 @@ def play(seconds: float | None = None, ally: str = "learning", opponent: str = "
     joystick = KeyboardJoystick(n_robots=n_ally, speed=speed)
     operator = HumanOperator(joystick, limits)
     team = human_team(make_team(ally, limits), operator)
-    policy = render.MatchPolicy(env, team, make_team(opponent, limits), seed)
+    game = Game(env, team, make_team(opponent, limits), seed)
     gamepad = Gamepad.open()
     keys = []
 
@@ -320,7 +321,7 @@ def play(seconds: float | None = None, ally: str = "learning", opponent: str = "
             keys.append(what)
 
     strategy = -1
-    ts = env.reset()
+    game.reset()
     games, goals = 0, {"ally": 0, "opponent": 0}
     model, data = physics.model.ptr, physics.data.ptr
     dt = env.control_timestep()
@@ -343,13 +344,13 @@ def play(seconds: float | None = None, ally: str = "learning", opponent: str = "
                 strategy = joystick.strategy
                 apply_strategy(getattr(team, "team", team), STRATEGIES[strategy])
             operator.override = gamepad.poll(joystick, speed) if gamepad else None
-            if ts.last():
-                policy.finish(ts)
+            if game.over:
+                game.finish()
                 games += 1
                 for side in goals:
                     goals[side] += env.task.stats.goals[side]
-                ts = env.reset()
-            ts = env.step(policy(ts))
+                game.reset()
+            game.step()
             tick += 1
             with viewer.lock():
                 viewer.opt.flags[:] = options  # undo the viewer's letter toggles (A, D, ...)

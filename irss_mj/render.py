@@ -1,4 +1,4 @@
-"""Offscreen video of a match (or of any task episode) on a headless machine.
+"""Offscreen video of a match (any task of :data:`irss_mj.tasks.TASKS`) on a headless machine.
 
 One :class:`FrameRenderer` owns an offscreen OpenGL context (EGL, or OSMesa where EGL does
 not work: :func:`gl_backend`), a ``MjvScene`` and a ``MjrContext``, and renders a frame the
@@ -16,7 +16,8 @@ way a bare ``mujoco.Renderer`` does (``mjv_updateScene``, ``mjr_render``,
 Frames are read bottom row first, as OpenGL stores them, and streamed unflipped into
 ffmpeg (imageio-ffmpeg's ``write_frames``), which flips them (``-vf vflip``) while
 encoding H.264 in its own process. Memory stays constant whatever the length: one frame
-buffer, no list of frames.
+buffer, no list of frames. The game is played by :class:`irss_mj.match.Game`, the loop
+every front end drives; :class:`FrameGrabber`, its ``before_step`` hook, takes the frames.
 
 >>> from irss_mj import render, tasks
 >>> from irss_mj.agents import make_team
@@ -32,12 +33,11 @@ import os
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import mujoco
 import numpy as np
-from tqdm import tqdm
 
 #: Offscreen backends, in the order they are tried.
 BACKENDS = ("egl", "osmesa")
@@ -449,125 +449,78 @@ def frame_count(seconds: float, fps: float, control_dt: float) -> int:
     return len(np.unique(np.floor(t * fps + 1e-6)))
 
 
-def render_episode(env, policy: Callable, out: str | Path, settings: VideoSettings | None = None,
-                   *, operator: Callable[[], int | None] | None = None,
-                   sensed_pose: Callable | None = None, progress: bool = False) -> RenderResult:
-    """Run one episode of any task with ``policy(timestep) -> action`` and write its video.
+class FrameGrabber:
+    """The video's ``before_step`` hook of a :class:`irss_mj.match.Game`: writes a frame
+    when its time comes.
 
-    A policy with a ``finish(timestep)`` method gets the episode's last timestep.
-
-    Frame k shows the state at the first control step at or after k / fps; the episode's
-    final state (when the clock has run out) is not shown, so an episode of T seconds gives
-    T * fps frames. ``operator()`` returns the index of the human-operated robot (marked
-    with a halo) or None; ``sensed_pose(timestep)`` returns (n, 3) poses to mark, or None.
-    The overlay shows the score (from ``env.task.stats`` when the task keeps one) and the
-    clock.
+    Frame k shows the state at the first control step at or after k / fps; the game's
+    final state (when the clock has run out) is not shown, so a game of T seconds gives
+    T * fps frames (:func:`frame_count`). A frame carries the score and clock, a halo
+    around the ally team's human-operated robot (:func:`_operator_index`) and, with
+    ``show_sensed``, the poses the controllers see (``observation["robot_pose"]``).
     """
-    settings = settings or VideoSettings()
-    physics, task = env.physics, env.task
-    model, data = physics.model.ptr, physics.data.ptr
-    n_ally = getattr(getattr(task, "scene", None), "n_ally", 0)
-    length_s = getattr(task, "game_seconds", None)
-    names = getattr(task, "names", None)
-    total = None if length_s is None else frame_count(length_s, settings.fps,
-                                                       env.control_timestep())
-    start = time.perf_counter()
-    renderer = FrameRenderer(model, settings)
-    try:
-        with VideoWriter(out, settings) as video:
-            bar = tqdm(total=total, desc="render", unit="frame", disable=not progress,
-                       leave=False)
-            ts = env.reset()
-            next_frame = 0
-            while True:
-                if not ts.last() and data.time * settings.fps >= next_frame - 1e-6:
-                    stats = getattr(task, "stats", None)
-                    score = (stats.goals["ally"], stats.goals["opponent"]) if stats else None
-                    who = operator() if operator is not None else None
-                    label = None
-                    if who is not None:
-                        label = names[who] if names is not None else str(who)
-                    pose = sensed_pose(ts) if sensed_pose is not None else None
-                    frame = renderer.render(
-                        data, match_overlay(score, data.time, length_s, label),
-                        operator_xy=None if who is None else physics.robot_pose()[who, :2],
-                        sensed_pose=pose, n_ally=n_ally)
-                    video.write(frame)
-                    bar.update(1)
-                    next_frame = int(np.floor(data.time * settings.fps + 1e-6)) + 1
-                if ts.last():
-                    break
-                ts = env.step(policy(ts))
-            finish = getattr(policy, "finish", None)
-            if finish is not None:
-                finish(ts)
-            bar.close()
-            frames = video.frames
-    finally:
-        renderer.close()
-    stats = getattr(task, "stats", None)
-    return RenderResult(Path(out), frames, settings.width, settings.height, settings.fps,
-                        float(data.time), time.perf_counter() - start, renderer.backend,
-                        dict(stats.goals) if stats else None)
 
+    def __init__(self, renderer: FrameRenderer, video: VideoWriter, show_sensed: bool = False,
+                 bar=None) -> None:
+        self.renderer, self.video, self.show_sensed, self.bar = renderer, video, show_sensed, bar
+        self.next_frame = 0
 
-class MatchPolicy:
-    """Two team controllers as one ``policy(timestep)``, with the match runner's protocol
-    (``reset``, ``act``, then ``observe`` and ``end_game`` where a controller has them)."""
-
-    def __init__(self, env, ally, opponent, seed: int | None = None) -> None:
-        self.env, self.ally, self.opponent, self.seed = env, ally, opponent, seed
-        self.n_ally = env.task.scene.n_ally
-        self.n_opponent = env.task.scene.n_opponent
-
-    def __call__(self, ts) -> np.ndarray:
-        from irss_mj.agents.observation import team_view
-
-        n = self.n_ally
-        if ts.first():
-            self.ally.reset(n, self.seed)
-            self.opponent.reset(self.n_opponent, None if self.seed is None else self.seed + 1)
-        else:
-            self._observe(ts)
-        action = np.empty((n + self.n_opponent, 2))
-        action[:n] = self.ally.act(team_view(ts.observation, "ally", n))
-        action[n:] = self.opponent.act(team_view(ts.observation, "opponent", n))
-        return action
-
-    def _observe(self, ts) -> None:
-        from irss_mj.agents.observation import team_view
-
-        for controller, team, sign in ((self.ally, "ally", 1.0), (self.opponent, "opponent", -1.0)):
-            observe = getattr(controller, "observe", None)
-            if observe is not None:
-                observe(team_view(ts.observation, team, self.n_ally), sign * (ts.reward or 0.0))
-
-    def finish(self, ts) -> None:
-        """The last step's observation and the end of the game."""
-        self._observe(ts)
-        stats = self.env.task.stats.as_dict()
-        for controller in (self.ally, self.opponent):
-            end_game = getattr(controller, "end_game", None)
-            if end_game is not None:
-                end_game(stats)
+    def __call__(self, game) -> None:
+        data, fps = game.env.physics.data.ptr, self.renderer.settings.fps
+        if data.time * fps < self.next_frame - 1e-6:
+            return
+        task = game.task
+        goals = task.stats.goals
+        who = _operator_index(game.ally)
+        label = None if who is None else task.names[who]
+        frame = self.renderer.render(
+            data, match_overlay((goals["ally"], goals["opponent"]), data.time,
+                                task.game_seconds, label),
+            operator_xy=None if who is None else game.env.physics.robot_pose()[who, :2],
+            sensed_pose=game.timestep.observation["robot_pose"] if self.show_sensed else None,
+            n_ally=game.n_ally)
+        self.video.write(frame)
+        if self.bar is not None:
+            self.bar.update(1)
+        self.next_frame = int(np.floor(data.time * fps + 1e-6)) + 1
 
 
 def render_match(env, ally, opponent, out: str | Path, settings: VideoSettings | None = None,
                  *, seed: int | None = None, show_sensed: bool = False,
                  progress: bool = False) -> RenderResult:
-    """Play one game of ``env`` between two team controllers and write its video.
+    """Play one game of ``env`` between two team controllers (:class:`irss_mj.match.Game`)
+    and write its video; every task of :data:`irss_mj.tasks.TASKS` renders this way.
 
     The ally team's human-operated robot (if it has one) is marked; with ``show_sensed``
     the poses the controllers see (``observation["robot_pose"]``) are marked over the true
     robots.
     """
-    sensed = (lambda ts: ts.observation["robot_pose"]) if show_sensed else None
-    return render_episode(env, MatchPolicy(env, ally, opponent, seed), out, settings,
-                          operator=lambda: _operator_index(ally), sensed_pose=sensed,
-                          progress=progress)
+    from tqdm import tqdm
+
+    from irss_mj.match import Game
+
+    settings = settings or VideoSettings()
+    game = Game(env, ally, opponent, seed)
+    start = time.perf_counter()
+    renderer = FrameRenderer(env.physics.model.ptr, settings)
+    try:
+        with VideoWriter(out, settings) as video:
+            bar = tqdm(total=frame_count(env.task.game_seconds, settings.fps,
+                                         env.control_timestep()),
+                       desc="render", unit="frame", disable=not progress, leave=False)
+            game.reset()
+            game.play(before_step=FrameGrabber(renderer, video, show_sensed, bar))
+            stats = game.finish()
+            bar.close()
+            frames = video.frames
+    finally:
+        renderer.close()
+    return RenderResult(Path(out), frames, settings.width, settings.height, settings.fps,
+                        float(env.physics.data.time), time.perf_counter() - start,
+                        renderer.backend, dict(stats["goals"]))
 
 
-__all__ = ["BACKENDS", "CAMERAS", "FrameRenderer", "GLBackendError", "MatchPolicy", "Overlay",
+__all__ = ["BACKENDS", "CAMERAS", "FrameGrabber", "FrameRenderer", "GLBackendError", "Overlay",
            "RenderResult", "VideoSettings", "VideoWriter", "add_operator_marker",
            "add_pose_markers", "clock_text", "frame_count", "gl_backend", "make_camera",
-           "match_overlay", "render_episode", "render_match"]
+           "match_overlay", "render_match"]

@@ -41,6 +41,10 @@
         <geom type="box" contype="1" conaffinity="1" condim="3" friction="0.3 0.005 0.0001"
               rgba="0.92 0.92 0.92 1"/>
       </default>
+      <default class="corner_visual">
+        <geom type="mesh" mesh="corner_triangle" contype="0" conaffinity="0" group="0"
+              rgba="0.92 0.92 0.92 1"/>
+      </default>
       <default class="marking">
         <geom type="box" contype="0" conaffinity="0" group="2" rgba="0.95 0.95 0.95 1"/>
       </default>
@@ -81,6 +85,9 @@
              height="64" mark="random" random="0.08" markrgb="0.22 0.15 0.09"/>
     <material name="wood" texture="wood" texrepeat="8 8" reflectance="0.05"/>
     <material name="orange" rgba="1.0 0.45 0.05 1" specular="0.3" shininess="0.5"/>
+    <!-- What shows of a corner: the triangle with 7 cm legs inside the field, 5 cm high
+         (the collision square below reaches 7 cm beyond the corner, out through the walls). -->
+    <mesh name="corner_triangle" vertex="0 0 0  -0.07 0 0  0 -0.07 0  0 0 0.05  -0.07 0 0.05  0 -0.07 0.05"/>
   </asset>
 
   <worldbody>
@@ -113,11 +120,17 @@
     <geom name="goal_west_left" class="wall" pos="-0.8375 0.2125 0.025" size="0.0875 0.0125 0.025"/>
     <geom name="goal_west_right" class="wall" pos="-0.8375 -0.2125 0.025" size="0.0875 0.0125 0.025"/>
     <!-- Corner triangles with 7 cm legs: a square of half-size 0.07 / sqrt(2) = 0.0494975,
-         centred on the corner and turned 45 degrees, cuts exactly that triangle off. -->
-    <geom name="corner_ne" class="wall" pos="0.75 0.65 0.025" size="0.0494975 0.0494975 0.025" euler="0 0 0.785398"/>
-    <geom name="corner_nw" class="wall" pos="-0.75 0.65 0.025" size="0.0494975 0.0494975 0.025" euler="0 0 0.785398"/>
-    <geom name="corner_se" class="wall" pos="0.75 -0.65 0.025" size="0.0494975 0.0494975 0.025" euler="0 0 0.785398"/>
-    <geom name="corner_sw" class="wall" pos="-0.75 -0.65 0.025" size="0.0494975 0.0494975 0.025" euler="0 0 0.785398"/>
+         centred on the corner and turned 45 degrees, cuts exactly that triangle off. The
+         squares collide but are not drawn (group 3); the corner_*_visual triangles are
+         drawn and do not collide. -->
+    <geom name="corner_ne" class="wall" group="3" pos="0.75 0.65 0.025" size="0.0494975 0.0494975 0.025" euler="0 0 0.785398"/>
+    <geom name="corner_nw" class="wall" group="3" pos="-0.75 0.65 0.025" size="0.0494975 0.0494975 0.025" euler="0 0 0.785398"/>
+    <geom name="corner_se" class="wall" group="3" pos="0.75 -0.65 0.025" size="0.0494975 0.0494975 0.025" euler="0 0 0.785398"/>
+    <geom name="corner_sw" class="wall" group="3" pos="-0.75 -0.65 0.025" size="0.0494975 0.0494975 0.025" euler="0 0 0.785398"/>
+    <geom name="corner_ne_visual" class="corner_visual" pos="0.75 0.65 0"/>
+    <geom name="corner_nw_visual" class="corner_visual" pos="-0.75 0.65 0" euler="0 0 1.5707963"/>
+    <geom name="corner_sw_visual" class="corner_visual" pos="-0.75 -0.65 0" euler="0 0 3.1415927"/>
+    <geom name="corner_se_visual" class="corner_visual" pos="0.75 -0.65 0" euler="0 0 -1.5707963"/>
 
     <!-- Markings (visual only, 1 cm wide): halfway line, goal lines, goal areas
          (15 cm x 50 cm) and penalty areas (35 cm x 80 cm). -->

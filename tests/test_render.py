@@ -153,6 +153,31 @@ def test_overlay_draws_score_and_clock_in_the_top_corners(still):
     assert "ally1" in text[2][1]
 
 
+def test_corners_draw_nothing_beyond_the_walls(still):
+    """The corner pieces collide as 45-degree squares centred on the corners; only their
+    triangles inside the field are drawn (before, white diamonds poked out of every corner
+    of the top view)."""
+    env, renderer = still
+    white = (renderer.image(env.physics.data.ptr) > 200).all(axis=2)
+    px_per_m = 120 / (1.8 * np.tan(np.radians(22.5)))  # the floor in the 320x240 top view
+
+    def pixels(x0, x1, y0, y1):  # the image of a floor rectangle (m), +y up the image
+        return white[int(120 - y1 * px_per_m):int(np.ceil(120 - y0 * px_per_m)),
+                     int(160 + x0 * px_per_m):int(np.ceil(160 + x1 * px_per_m))]
+
+    for sx in (1, -1):
+        for sy in (1, -1):
+            def box(x0, x1, y0, y1, sx=sx, sy=sy):
+                xs, ys = sorted((sx * x0, sx * x1)), sorted((sy * y0, sy * y1))
+                return pixels(*xs, *ys)
+
+            # past the end wall (outer face x = 0.775, its top seen out to 0.797) and past
+            # the side wall (y = 0.675, top seen to 0.694): floor only
+            assert box(0.81, 0.86, 0.55, 0.70).sum() == 0
+            assert box(0.65, 0.80, 0.705, 0.74).sum() == 0
+            assert box(0.775, 0.795, 0.30, 0.50).all()  # the end wall's top is there
+
+
 def test_cameras_differ(still):
     env, _ = still
     data = env.physics.data.ptr

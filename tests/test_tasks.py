@@ -12,8 +12,29 @@ from irss_mj.field import FIELD
 
 def test_registry_and_unknown_task():
     assert "match" in tasks.TASKS
-    with pytest.raises(ValueError, match="unknown task 'nope'"):
+    with pytest.raises(ValueError, match="unknown task 'nope'; known tasks: match, "):
         tasks.load("nope")
+
+
+def test_registry_names_each_task_of_its_module_suite_and_imports_nothing():
+    import importlib
+    import subprocess
+    import sys
+
+    suites = {}
+    for module in ("soccer", "cases"):
+        suite = importlib.import_module(f"irss_mj.tasks.{module}").SUITE
+        suites.update(dict.fromkeys(suite, module))
+    assert suites == tasks._MODULES  # every factory reachable, none listed twice
+    assert set(tasks.TASKS) == {"match", "match_2v2", "case1", "case2"}
+    # the package alone loads no task module (and so no MuJoCo)
+    code = ("import sys, irss_mj.tasks as t; print(t.TASKS); "
+            "print([m for m in ('irss_mj.tasks.soccer', 'irss_mj.tasks.cases', 'mujoco') "
+            "if m in sys.modules])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.splitlines()
+    assert out[1] == "[]"
+    assert tasks.load("case2", random=0).task.placement.ball == (0.41, 0.07)
 
 
 @pytest.mark.parametrize("n_ally,n_opponent", [(3, 3), (2, 2), (1, 3)])

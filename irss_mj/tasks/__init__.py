@@ -5,43 +5,38 @@
 >>> timestep = env.reset()
 >>> timestep.observation["robot_pose"].shape
 (6, 3)
+
+Each task module keeps its factories in a ``SUITE`` (``dm_control.utils.containers.
+TaggedTasks``, as a suite domain does): :mod:`irss_mj.tasks.soccer` the games (tag
+``game``: ``match``, ``match_2v2``), :mod:`irss_mj.tasks.cases` the regulated trials of the
+paper's section 4.1 (tag ``trial``: ``case1``, ``case2``). Importing this package imports
+neither; :func:`load` imports the one module a task needs.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import importlib
+from typing import TYPE_CHECKING
 
-from dm_control.rl import control
+if TYPE_CHECKING:
+    from dm_control.rl import control
 
-from irss_mj.tasks import soccer
-from irss_mj.tasks.soccer import CONTROL_TIMESTEP_S, Physics, RobotGeometry, Soccer
-
-#: Task name -> factory returning a ``dm_control.rl.control.Environment``.
-_FACTORIES: dict[str, Callable[..., control.Environment]] = {
-    "match": soccer.match,
-    "match_2v2": soccer.match_2v2,
-}
+#: Task name -> the module of this package whose ``SUITE`` holds its factory
+#: (tests/test_tasks.py checks it against the modules' ``SUITE``s).
+_MODULES: dict[str, str] = {"match": "soccer", "match_2v2": "soccer",
+                            "case1": "cases", "case2": "cases"}
 
 #: The names ``load`` accepts.
-TASKS: tuple[str, ...] = tuple(_FACTORIES)
+TASKS: tuple[str, ...] = tuple(_MODULES)
 
 
 def load(name: str, **kwargs) -> control.Environment:
     """The environment of task ``name`` (see :data:`TASKS`); kwargs go to its factory."""
     try:
-        factory = _FACTORIES[name]
+        module = _MODULES[name]
     except KeyError:
         raise ValueError(f"unknown task {name!r}; known tasks: {', '.join(TASKS)}") from None
-    return factory(**kwargs)
+    return importlib.import_module(f"{__name__}.{module}").SUITE[name](**kwargs)
 
 
-def register(name: str, factory: Callable[..., control.Environment]) -> None:
-    """Add a task (used by the experiments' regulated situations)."""
-    global TASKS
-    _FACTORIES[name] = factory
-    TASKS = tuple(_FACTORIES)
-
-
-__all__ = ["CONTROL_TIMESTEP_S", "Physics", "RobotGeometry", "Soccer", "TASKS", "load",
-           "register"]
-from irss_mj.tasks import cases  # noqa: E402, F401  (registers case1, case2)
+__all__ = ["TASKS", "load"]

@@ -38,9 +38,12 @@ import dataclasses
 
 import numpy as np
 from dm_control.rl import control
+from dm_control.utils import containers
 
-from irss_mj import tasks
 from irss_mj.tasks.soccer import Physics, Soccer, make_environment
+
+#: The factories of this module's tasks (:func:`irss_mj.tasks.load`).
+SUITE = containers.TaggedTasks()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -117,6 +120,7 @@ def _situation(placement: Placement, trial_seconds: float = 8.0, random=None,
     return make_environment(task, overrides, environment_kwargs)
 
 
+@SUITE.add("trial")
 def case1(trial_seconds: float = 8.0, random=None, overrides: dict | None = None,
           environment_kwargs: dict | None = None, **task_kwargs) -> control.Environment:
     """Case 1 (Fig. 6): the operator cannot shoot past the opponent near the goal."""
@@ -124,12 +128,9 @@ def case1(trial_seconds: float = 8.0, random=None, overrides: dict | None = None
                       **task_kwargs)
 
 
+@SUITE.add("trial")
 def case2(trial_seconds: float = 8.0, random=None, overrides: dict | None = None,
           environment_kwargs: dict | None = None, **task_kwargs) -> control.Environment:
     """Case 2 (Fig. 7): a narrower angle; the operator can shoot by itself."""
     return _situation(CASE2, trial_seconds, random, overrides, environment_kwargs,
                       **task_kwargs)
-
-
-tasks.register("case1", case1)
-tasks.register("case2", case2)

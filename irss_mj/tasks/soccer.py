@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 from dm_control.rl import control
-from dm_control.suite import base
+from dm_control.utils import containers
 from dm_env import specs
 
 from irss_mj.field import FIELD, TEAMS, FieldGeometry, Team, kickoff_positions, other_team
@@ -335,7 +335,7 @@ class GameStats:
         return d
 
 
-class Soccer(base.Task):
+class Soccer(control.Task):
     """n vs m MiroSot soccer: kickoff, goals, free balls, statistics, team reward.
 
     Args:
@@ -360,7 +360,9 @@ class Soccer(base.Task):
             raise ValueError(f"game_seconds must be positive, got {game_seconds!r}")
         if not free_ball_seconds > 0:
             raise ValueError(f"free_ball_seconds must be positive, got {free_ball_seconds!r}")
-        super().__init__(random=random)
+        if not isinstance(random, np.random.RandomState):  # as dm_control.suite.base.Task
+            random = np.random.RandomState(random)
+        self._random = random
         self.scene = SceneConfig(n_ally=n_ally, n_opponent=n_opponent)
         self.game_seconds = float(game_seconds)
         self.free_ball_seconds = float(free_ball_seconds)
@@ -372,6 +374,11 @@ class Soccer(base.Task):
         self.observer: Observer | None = None
         self.stats = GameStats()
         self._reward = 0.0
+
+    @property
+    def random(self) -> np.random.RandomState:
+        """The task's random state (kickoff jitter, the sensors' seed)."""
+        return self._random
 
     @property
     def n_robots(self) -> int:
@@ -592,6 +599,11 @@ def make_environment(task: Soccer, overrides: dict | None = None,
                                n_sub_steps=int(round(n_sub_steps)), **kwargs)
 
 
+#: The factories of this module's tasks (:func:`irss_mj.tasks.load`).
+SUITE = containers.TaggedTasks()
+
+
+@SUITE.add("game")
 def match(game_seconds: float = 120.0, random=None, overrides: dict | None = None,
           n_ally: int = 3, n_opponent: int = 3, environment_kwargs: dict | None = None,
           **task_kwargs) -> control.Environment:
@@ -601,6 +613,7 @@ def match(game_seconds: float = 120.0, random=None, overrides: dict | None = Non
     return make_environment(task, overrides, environment_kwargs)
 
 
+@SUITE.add("game")
 def match_2v2(game_seconds: float = 120.0, random=None, overrides: dict | None = None,
               environment_kwargs: dict | None = None, **task_kwargs) -> control.Environment:
     """A 2 vs 2 match on the same field (the situations of the paper's section 4.1)."""
