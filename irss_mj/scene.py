@@ -17,7 +17,9 @@ import numpy as np
 from irss_mj.field import TEAMS, Team, kickoff_positions
 from irss_mj.params import apply_overrides
 
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+#: The MJCF files: models/ at the top of the repository, reached from the package through
+#: the link irss_mj/models (a wheel carries the files themselves, as package data).
+MODELS_DIR = Path(__file__).resolve().parent / "models"
 FIELD_XML = MODELS_DIR / "field.xml"
 ROBOT_XML = MODELS_DIR / "robot.xml"
 

@@ -2,7 +2,12 @@
 
 import json
 
-from irss_mj import cli
+import numpy as np
+import pytest
+
+from irss_mj import bench, cli, tasks
+from irss_mj.agents import make_team
+from irss_mj.match import Game
 
 
 def test_bench_json_is_consistent(capsys):
@@ -10,12 +15,39 @@ def test_bench_json_is_consistent(capsys):
     out = json.loads(capsys.readouterr().out)
     for key in ("raw_steps_per_s", "env_steps_per_s", "full_steps_per_s"):
         assert out[key] > 0
-    assert out["env_over_raw"] == out["env_steps_per_s"] / out["raw_steps_per_s"]
+    # 0.2 s is 12 control steps of 1/60 s, each 16 physics steps of the model's 1/960 s
+    assert out["sim_seconds_per_round"] == pytest.approx(12 / 60)
+    assert out["timestep_s"] == pytest.approx(1 / 960)
+    assert out["render_fps_640x480"] is None  # --no-render
     parts = out["sensing_ms_per_sim_s"] + out["tracking_ms_per_sim_s"]
     # the parts of the full match fit inside it: its cost per simulated second
     full_ms = 1e3 / (out["full_steps_per_s"] * out["timestep_s"])
     assert 0 < parts + out["controllers_ms_per_sim_s"] < full_ms
     assert out["peak_memory_mb"] > 10
+
+
+def test_the_timed_full_match_is_the_game_itself():
+    """The bench's timing (wrapped act, observe and sensor calls) plays exactly the game
+    that Game plays untimed, in resumed chunks, and leaves nothing wrapped behind."""
+    def game_state(chunks):
+        env = tasks.load("match", random=5, game_seconds=1e6)
+        loop = bench.FullMatch(env, make_team("learning"), make_team("opponent_balanced"), 5)
+        for steps in chunks:
+            loop.run(steps)
+        assert loop.steps == sum(chunks) == loop.game.steps
+        assert 0 < loop.controllers[0] < loop.wall and 0 < loop.fixes[0] < loop.wall
+        assert not {"act", "observe"} & set(vars(loop.game))
+        assert "track_interval" not in vars(env.task.observer.sensor)
+        return env.physics.data.qpos.copy(), env.task.stats.as_dict()
+
+    env = tasks.load("match", random=5, game_seconds=1e6)
+    game = Game(env, make_team("learning"), make_team("opponent_balanced"), 5)
+    game.reset()
+    for _ in range(45):
+        game.step()
+    for qpos, stats in (game_state([45]), game_state([30, 15])):
+        np.testing.assert_array_equal(qpos, env.physics.data.qpos)
+        assert stats == env.task.stats.as_dict()
 
 
 def test_bench_rejects_zero_rounds(capsys):
@@ -26,8 +58,6 @@ def test_bench_rejects_zero_rounds(capsys):
 def test_agents_benchmark_reports_each_opponent(capsys):
     import importlib.util
     from pathlib import Path
-
-    import pytest
 
     path = Path(__file__).parents[1] / "benchmarks" / "agents.py"
     spec = importlib.util.spec_from_file_location("bench_agents", path)
