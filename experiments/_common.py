@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from irss_mj.io import write_json
-from irss_mj.runs import CheckpointMismatch, Interrupted, package_versions, write_csv
+from irss_mj.runs import CheckpointError, Interrupted, package_versions, write_csv
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -65,7 +65,7 @@ def run_experiment(module, args) -> int:
     except Interrupted as e:
         print(f"interrupted: {e}", file=sys.stderr)
         return 3
-    except CheckpointMismatch as e:
+    except CheckpointError as e:  # damaged, foreign, old or another run's: one line
         print(f"error: {e}", file=sys.stderr)
         return 2
     out: Path = args.out

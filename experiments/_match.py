@@ -10,6 +10,8 @@ Config keys: ``sensing``, ``game_seconds``, ``ally`` (team name), ``opponent`` (
 from __future__ import annotations
 
 import math
+import tempfile
+from pathlib import Path
 
 import numpy as np
 
@@ -22,6 +24,7 @@ from irss_mj.agents import (
     make_team,
 )
 from irss_mj.agents.motion import DriveLimits
+from irss_mj.agents.qlearning import QTableFormatError
 from irss_mj.agents.state import decode, encode
 from irss_mj.match import play_match
 from irss_mj.runs import environment, prepare_env
@@ -119,6 +122,71 @@ def setup(config: dict, seed: int) -> dict:
     else:
         opponent = make_team(config["opponent"], limits)
     return {"ally": ally, "opponent": opponent}
+
+
+#: The state's parts that learn, and so persist from game to game (the opponents do not).
+LEARNERS = ("ally",)
+
+
+def team_state(team: CooperativeTeam) -> tuple[dict, dict[str, np.ndarray]]:
+    """What a cooperative team carries from game to game: its Q-tables, as the bytes of
+    its own Q-table file (:meth:`CooperativeTeam.save`, the npz of
+    :func:`irss_mj.agents.qlearning.save_qtables`), the games it has played (the operator's
+    style schedule counts them) and its per-game log of counts."""
+    with tempfile.TemporaryDirectory(prefix="irss-mj-qtable-") as tmp:
+        path = Path(tmp) / "qtables.npz"
+        team.save(path)
+        qtables = np.frombuffer(path.read_bytes(), dtype=np.uint8)
+    return {"games_played": team.games_played, "game_log": team.game_log}, {"qtables": qtables}
+
+
+def restore_team(team: CooperativeTeam, data: dict, arrays: dict[str, np.ndarray]) -> None:
+    """Put what :func:`team_state` returned back into ``team`` (one fresh from ``setup``):
+    the Q-tables through :meth:`CooperativeTeam.load`, which checks them against the team
+    (format version, state layout, thresholds, backup) and reads them with
+    ``allow_pickle=False``."""
+    games, log = data["games_played"], data["game_log"]
+    if type(games) is not int or games < 0 or not isinstance(log, list):
+        raise ValueError("games_played must be a count and game_log a list")
+    blob = arrays["qtables"]
+    if blob.dtype != np.uint8 or blob.ndim != 1:
+        raise ValueError("the Q-tables must be the bytes of a Q-table file")
+    with tempfile.TemporaryDirectory(prefix="irss-mj-qtable-") as tmp:
+        path = Path(tmp) / "qtables.npz"
+        path.write_bytes(blob.tobytes())
+        try:
+            team.load(path)
+        except QTableFormatError as e:  # its message names the temporary file
+            raise ValueError(str(e).replace(str(path), "its Q-tables")) from None
+    team.games_played, team.game_log = games, log
+
+
+def teams_state(state: dict, names: tuple[str, ...]) -> tuple[dict, dict[str, np.ndarray]]:
+    """:func:`team_state` of the teams ``state[name]``; arrays named ``NAME.ARRAY``."""
+    data, arrays = {}, {}
+    for name in names:
+        data[name], team_arrays = team_state(state[name])
+        arrays.update({f"{name}.{k}": v for k, v in team_arrays.items()})
+    return data, arrays
+
+
+def restore_teams(state: dict, names: tuple[str, ...], data: dict,
+                  arrays: dict[str, np.ndarray]) -> None:
+    """Undo :func:`teams_state` into a state fresh from ``setup``."""
+    for name in names:
+        prefix = f"{name}."
+        restore_team(state[name], data[name],
+                     {k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)})
+
+
+def state_arrays(state: dict) -> tuple[dict, dict[str, np.ndarray]]:
+    """What a checkpoint keeps of a game state (:class:`irss_mj.runs.RunSpec`)."""
+    return teams_state(state, LEARNERS)
+
+
+def restore(state: dict, data: dict, arrays: dict[str, np.ndarray]) -> None:
+    """Put a checkpoint's :func:`state_arrays` back into a state fresh from :func:`setup`."""
+    restore_teams(state, LEARNERS, data, arrays)
 
 
 def play(state: dict, config: dict, index: int, seed: int) -> dict:

@@ -31,9 +31,9 @@ def run(args, s: dict):
     for eta in ETA_MIN:
         c = {**base, "learning": {"eta_min": eta}}
         for seed in s["seed_list"]:
-            specs.append(RunSpec(f"eta{eta}_seed{seed}", "experiments.case2:setup",
-                                 "experiments.case2:play", c, seed, s["games"],
-                                 {"arm": f"eta_min={eta}", "seed": seed}))
+            specs.append(RunSpec.in_module("experiments.case2", f"eta{eta}_seed{seed}", c,
+                                           seed, s["games"],
+                                           {"arm": f"eta_min={eta}", "seed": seed}))
     results = run_all(specs, args.out, resume=args.resume, workers=args.workers,
                       progress=not args.no_progress, stop_after=args.stop_after)
     rows = [r for rr, _, _ in results.values() for r in rr]

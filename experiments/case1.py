@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from experiments._match import restore_teams, teams_state
 from irss_mj import figures, stats
 from irss_mj.agents import ACTIONS, LearningConfig, OperatorStyle, StateConfig, make_team
 from irss_mj.agents.motion import DriveLimits
@@ -62,6 +63,17 @@ def setup(config: dict, seed: int) -> dict:
             "state": initial_state(env, team.state_config)}
 
 
+def state_arrays(state: dict) -> tuple[dict, dict[str, np.ndarray]]:
+    """What a checkpoint keeps of a trial state: the learning team's (its Q-tables, trials
+    played, log); the opponent and the initial state are rebuilt by :func:`setup`."""
+    return teams_state(state, ("team",))
+
+
+def restore(state: dict, data: dict, arrays: dict[str, np.ndarray]) -> None:
+    """Put a checkpoint's :func:`state_arrays` back into a state fresh from :func:`setup`."""
+    restore_teams(state, ("team",), data, arrays)
+
+
 def play(state: dict, config: dict, index: int, seed: int) -> dict:
     env = _env(config)
     prepare_env(env, seed)
@@ -81,8 +93,8 @@ def play(state: dict, config: dict, index: int, seed: int) -> dict:
 
 
 def specs(config: dict, s: dict, mod: str = "experiments.case1") -> list[RunSpec]:
-    return [RunSpec(f"seed{seed}", f"{mod}:setup", f"{mod}:play", config, seed, s["games"],
-                    {"seed": seed}) for seed in s["seed_list"]]
+    return [RunSpec.in_module(mod, f"seed{seed}", config, seed, s["games"], {"seed": seed})
+            for seed in s["seed_list"]]
 
 
 def q_curves(rows: list[dict], seeds: list[int]) -> dict[str, tuple]:

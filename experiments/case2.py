@@ -33,6 +33,7 @@ def config_for(games: int) -> dict:
 
 # The trial itself is Case 1's, on the case2 task.
 setup, play = case1.setup, case1.play
+state_arrays, restore = case1.state_arrays, case1.restore
 
 
 def trials_to_settle(preferred: list[str], start: int, target: str) -> int | None:

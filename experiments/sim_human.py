@@ -52,8 +52,8 @@ def make_specs(config: dict, s: dict, arms=ARMS, extra: dict | None = None) -> l
     for arm in arms:
         c = {**config, "ally": arm, **((extra or {}).get(arm, {}))}
         for seed in s["seed_list"]:
-            out.append(RunSpec(f"{arm}_seed{seed}", f"{MODULE}:setup", f"{MODULE}:play", c,
-                               seed, s["games"], {"arm": arm, "seed": seed}))
+            out.append(RunSpec.in_module(MODULE, f"{arm}_seed{seed}", c, seed, s["games"],
+                                         {"arm": arm, "seed": seed}))
     return out
 
 

@@ -61,9 +61,9 @@ def run(args, s: dict):
     for v in variants:
         c = {**config, **extra[v]}
         for seed in s["seed_list"]:
-            specs.append(sim_human.RunSpec(f"{v}_seed{seed}", f"{sim_human.MODULE}:setup",
-                                           f"{sim_human.MODULE}:play", c, seed, s["games"],
-                                           {"arm": v, "seed": seed}))
+            specs.append(sim_human.RunSpec.in_module(sim_human.MODULE, f"{v}_seed{seed}", c,
+                                                     seed, s["games"],
+                                                     {"arm": v, "seed": seed}))
     results = sim_human.run_all(specs, args.out, resume=args.resume, workers=args.workers,
                                 progress=not args.no_progress, stop_after=args.stop_after)
     rows = [r for rr, _, _ in results.values() for r in rr]

@@ -9,14 +9,22 @@ numbers and short strings). The runner
 * seeds every game from ``(spec.seed, index)`` only (:func:`game_seed`), and resets the
   task's random state and observer before it (:func:`prepare_env`), so game ``index``
   does not depend on how the process got there;
-* after every game writes ``DIR/runs/KEY.ckpt`` atomically: the rows so far and the
-  pickled state (the learning state included), so ``resume=True`` after a kill replays
+* after every game writes ``DIR/runs/KEY.ckpt`` atomically: the rows so far, the games'
+  timings and the learned part of the state, so ``resume=True`` after a kill replays
   nothing and gives, byte for byte, the rows of an uninterrupted run;
 * runs the specs in a process pool (``workers``), showing one progress bar over all games.
 
-``setup`` and ``play`` must be module-level functions (they cross process boundaries by
-name); the environments a process needs are built once per process and cached
-(:func:`environment`).
+A checkpoint is data, never code (:func:`write_checkpoint`, :func:`read_checkpoint`): a
+JSON header (rows, configuration fingerprint, the state's JSON part) and raw numeric
+arrays, sealed by a SHA-256 digest. The spec's ``state_arrays(state) -> (json, arrays)``
+says what of the state persists (the teams' Q-tables, games played, ...); on resume
+``setup`` builds the state afresh and ``restore(state, json, arrays)`` puts that back.
+Reading one imports and calls nothing the file names; a damaged, foreign or old (pickle)
+checkpoint is a :class:`CheckpointError` naming the file and what is wrong.
+
+``setup``, ``play``, ``state_arrays`` and ``restore`` must be module-level functions (they
+cross process boundaries by name); the environments a process needs are built once per
+process and cached (:func:`environment`).
 """
 
 from __future__ import annotations
@@ -32,8 +40,8 @@ import json
 import math
 import multiprocessing as mp
 import os
-import pickle
 import platform
+import re
 import signal
 import sys
 import threading
@@ -48,10 +56,22 @@ from tqdm import tqdm
 
 from irss_mj.io import write_atomic
 
-CHECKPOINT_VERSION = 1
+#: Version 1 was a pickle (refused: a pickle can run code when loaded); 2 is this format.
+CHECKPOINT_VERSION = 2
+CHECKPOINT_MAGIC = b"IRSS-MJ RUN CHECKPOINT\n"
+#: Larger files are refused unread (a checkpoint of a 200-game run is a few hundred kB).
+CHECKPOINT_MAX_BYTES = 1 << 30
+#: The numeric dtypes an array may have (little-endian); nothing else is read.
+ARRAY_DTYPES = frozenset({"|b1", "|i1", "|u1", "<i2", "<u2", "<i4", "<u4", "<i8", "<u8",
+                          "<f4", "<f8"})
 
 
-class CheckpointMismatch(ValueError):
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be resumed from: damaged, foreign, old or of another
+    run. The message is one line that starts with the file's path."""
+
+
+class CheckpointMismatch(CheckpointError):
     """A checkpoint written by a run with another configuration."""
 
 
@@ -68,11 +88,16 @@ class RunSpec:
     """One sequence of games.
 
     key: unique name of the run inside its experiment (the checkpoint's file name).
-    setup: ``"module:function"``; ``setup(config, seed) -> state`` (picklable).
+    setup: ``"module:function"``; ``setup(config, seed) -> state``, the state before game 0.
     play: ``"module:function"``; ``play(state, config, index, seed) -> row`` (dict).
     config: the run's configuration (JSON-able); it is part of the checkpoint's identity.
     n_games: how many games.
     labels: columns prepended to every row (``{"arm": "learning", "seed": 0}``).
+    state_arrays: ``"module:function"``; ``state_arrays(state) -> (json_dict, arrays)``,
+      the part of the state that carries from game to game (JSON-able values and a
+      ``{name: numeric ndarray}``); what a checkpoint keeps of the state.
+    restore: ``"module:function"``; ``restore(state, json_dict, arrays)`` puts what
+      ``state_arrays`` returned back into a state fresh from ``setup`` (in place).
     """
 
     key: str
@@ -82,10 +107,23 @@ class RunSpec:
     seed: int
     n_games: int
     labels: dict = dataclasses.field(default_factory=dict)
+    state_arrays: str = dataclasses.field(kw_only=True)
+    restore: str = dataclasses.field(kw_only=True)
+
+    @classmethod
+    def in_module(cls, module: str, key: str, config: dict, seed: int, n_games: int,
+                  labels: dict | None = None) -> RunSpec:
+        """A spec whose four functions are ``module``'s ``setup``, ``play``,
+        ``state_arrays`` and ``restore``."""
+        return cls(key, f"{module}:setup", f"{module}:play", config, seed, n_games,
+                   labels or {}, state_arrays=f"{module}:state_arrays",
+                   restore=f"{module}:restore")
 
     def fingerprint(self) -> str:
         blob = json.dumps({"setup": self.setup, "play": self.play, "config": self.config,
-                           "seed": self.seed, "labels": self.labels}, sort_keys=True)
+                           "seed": self.seed, "labels": self.labels,
+                           "state_arrays": self.state_arrays, "restore": self.restore},
+                          sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
@@ -121,29 +159,212 @@ def prepare_env(env, seed: int) -> None:
     env.task.observer = None
 
 
-# ---- one run ------------------------------------------------------------------------------
+# ---- checkpoints -------------------------------------------------------------------------
 def checkpoint_path(out_dir: str | os.PathLike, key: str) -> Path:
     return Path(out_dir) / "runs" / f"{key}.ckpt"
 
 
-def _load_checkpoint(path: Path, spec: RunSpec
-                     ) -> tuple[list[dict], Any, list[float], list[float]]:
-    with open(path, "rb") as f:
-        ck = pickle.load(f)
-    if ck.get("version") != CHECKPOINT_VERSION or ck.get("fingerprint") != spec.fingerprint():
+@dataclasses.dataclass
+class Checkpoint:
+    """What a checkpoint holds: the rows of the games played, each game's wall and
+    physics seconds, and the state's persistent part as ``state_arrays`` returned it."""
+
+    key: str
+    fingerprint: str
+    rows: list[dict]
+    wall_s: list[float]
+    physics_s: list[float]
+    state_json: dict
+    state_arrays: dict[str, np.ndarray]
+
+
+_FORMAT_LINE = b"format %d length %016d header %016d\n"
+_LENGTHS = re.compile(rb"format (\d+) length (\d{16}) header (\d{16})\n")
+_DIGEST_BYTES = 65  # SHA-256 in hex and a newline, at the end of the file
+
+
+def encode_checkpoint(ck: Checkpoint) -> bytes:
+    """The bytes of a checkpoint file (format :data:`CHECKPOINT_VERSION`).
+
+    Layout: the line :data:`CHECKPOINT_MAGIC`; ``format 2 length L header H`` (L the file's
+    length, H the header's, 16 digits each); the header, JSON (key, fingerprint, rows,
+    the state's JSON part and a table of the arrays: name, dtype, shape, offset, bytes);
+    a newline; the arrays' raw little-endian bytes one after another; the SHA-256 of all
+    that in hex and a newline. ``head -c 2000 FILE`` shows the header.
+    """
+    arrays = {"wall_s": np.asarray(ck.wall_s, dtype="<f8"),
+              "physics_s": np.asarray(ck.physics_s, dtype="<f8")}
+    for name, a in ck.state_arrays.items():
+        arrays[f"state.{name}"] = np.asarray(a)
+    table, chunks, offset = [], [], 0
+    for name, a in arrays.items():
+        dtype = a.dtype.newbyteorder("<") if a.dtype.byteorder == ">" else a.dtype
+        if dtype.str not in ARRAY_DTYPES:
+            raise TypeError(f"checkpoint array {name!r} has dtype {a.dtype}; numbers only")
+        data = np.ascontiguousarray(a, dtype=dtype).tobytes()
+        table.append({"name": name, "dtype": dtype.str, "shape": list(a.shape),
+                      "offset": offset, "bytes": len(data)})
+        chunks.append(data)
+        offset += len(data)
+    header = json.dumps({"key": ck.key, "fingerprint": ck.fingerprint, "games": len(ck.rows),
+                         "rows": ck.rows, "state": ck.state_json, "arrays": table},
+                        default=_json_scalar).encode()
+    fixed = len(CHECKPOINT_MAGIC) + len(_FORMAT_LINE % (CHECKPOINT_VERSION, 0, 0))
+    length = fixed + len(header) + 1 + offset + _DIGEST_BYTES
+    body = b"".join([CHECKPOINT_MAGIC, _FORMAT_LINE % (CHECKPOINT_VERSION, length, len(header)),
+                     header, b"\n", *chunks])
+    return body + hashlib.sha256(body).hexdigest().encode() + b"\n"
+
+
+def _json_scalar(v: Any):
+    """numpy scalars in rows and state as the Python numbers they are."""
+    if isinstance(v, np.bool_):
+        return bool(v)
+    if isinstance(v, np.integer | np.floating):
+        return v.item()
+    raise TypeError(f"{type(v).__name__} is not a checkpoint value (JSON data or numbers)")
+
+
+def decode_checkpoint(data: bytes, name: str = "checkpoint") -> Checkpoint:
+    """Parse checkpoint bytes, or raise :class:`CheckpointError` ``"{name}: what is wrong"``.
+
+    Nothing the file names is imported or called: the header is JSON, the arrays are
+    numbers of the dtypes in :data:`ARRAY_DTYPES`, and the digest is checked before either
+    is parsed, so a truncated or altered file is refused whole.
+    """
+    def bad(what: str) -> CheckpointError:
+        return CheckpointError(f"{name}: {what}")
+
+    if not data:
+        raise bad("empty file (0 bytes), not a run checkpoint")
+    if data[:1] == b"\x80" and data[1:2] in (b"\x02", b"\x03", b"\x04", b"\x05"):
+        raise bad("an old pickle checkpoint (format 1), which this build does not load (a "
+                  "pickle can run code): delete it and run again to replay that run's games, "
+                  "or use another --out")
+    if not data.startswith(CHECKPOINT_MAGIC):
+        raise bad("not a run checkpoint (it does not start with "
+                  f"{CHECKPOINT_MAGIC.decode().strip()!r})")
+    rest = data[len(CHECKPOINT_MAGIC):]
+    version = re.match(rb"format (\d{1,9}) ", rest)
+    if version is None:
+        raise bad("damaged: no format line after the first line")
+    if int(version[1]) != CHECKPOINT_VERSION:
+        raise bad(f"format version {int(version[1])}; this build reads version "
+                  f"{CHECKPOINT_VERSION} (written by another version of irss-mj)")
+    lengths = _LENGTHS.match(rest)
+    if lengths is None:
+        raise bad("damaged: its format line is malformed")
+    length, header_len = int(lengths[2]), int(lengths[3])
+    if len(data) < length:
+        raise bad(f"truncated: {len(data)} of its {length} bytes")
+    if len(data) > length:
+        raise bad(f"damaged: {len(data)} bytes where its format line says {length}")
+    body, digest = data[:-_DIGEST_BYTES], data[-_DIGEST_BYTES:]
+    if digest != hashlib.sha256(body).hexdigest().encode() + b"\n":
+        raise bad("damaged: its SHA-256 digest does not match its contents")
+    start = len(CHECKPOINT_MAGIC) + lengths.end()
+    try:
+        header = json.loads(body[start:start + header_len])
+    except (UnicodeDecodeError, ValueError, RecursionError):
+        raise bad("damaged: its header is not JSON") from None
+    try:
+        return _checkpoint_from(header, memoryview(body)[start + header_len + 1:])
+    except (KeyError, TypeError, ValueError, IndexError) as e:
+        raise bad(f"not a valid run checkpoint ({type(e).__name__}: {e})") from None
+
+
+def _checkpoint_from(header: Any, blob: memoryview) -> Checkpoint:
+    """The checkpoint a digest-checked header and array region describe (KeyError,
+    TypeError or ValueError on anything out of shape)."""
+    if not isinstance(header, dict):
+        raise TypeError("the header is not a mapping")
+    arrays, end = {}, 0
+    for entry in header["arrays"]:
+        name, dtype, shape = str(entry["name"]), entry["dtype"], entry["shape"]
+        offset, size = entry["offset"], entry["bytes"]
+        if dtype not in ARRAY_DTYPES:
+            raise ValueError(f"array {name!r} has dtype {dtype!r}")
+        if not (isinstance(shape, list) and all(type(n) is int and n >= 0 for n in shape)):
+            raise ValueError(f"array {name!r} has shape {shape!r}")
+        if offset != end or size != math.prod(shape) * np.dtype(dtype).itemsize:
+            raise ValueError(f"array {name!r} does not fit its table entry")
+        end = offset + size
+        if end > len(blob):
+            raise ValueError(f"array {name!r} runs past the end of the data")
+        arrays[name] = np.frombuffer(blob, dtype=dtype, count=math.prod(shape),
+                                     offset=offset).reshape(shape).copy()
+    if end != len(blob):
+        raise ValueError("bytes after the last array")
+    rows, games = header["rows"], header["games"]
+    if not (isinstance(rows, list) and all(isinstance(r, dict) for r in rows)):
+        raise TypeError("its rows are not a list of mappings")
+    if not all(isinstance(v, int | float | str | None) for r in rows for v in r.values()):
+        raise TypeError("a row holds a value that is not a number or a string")
+    wall, physics = arrays.pop("wall_s"), arrays.pop("physics_s")
+    if not (wall.ndim == physics.ndim == 1 and games == len(rows) == len(wall)
+            == len(physics)):
+        raise ValueError(f"{len(rows)} rows and {len(wall)} timings for {games} games")
+    state = header["state"]
+    if not isinstance(state, dict):
+        raise TypeError("the state's JSON part is not a mapping")
+    if not all(k.startswith("state.") for k in arrays):
+        raise ValueError("arrays other than the timings and the state's")
+    return Checkpoint(str(header["key"]), str(header["fingerprint"]), rows,
+                      wall.tolist(), physics.tolist(), state,
+                      {k[len("state."):]: a for k, a in arrays.items()})
+
+
+def write_checkpoint(path: str | os.PathLike, ck: Checkpoint) -> Path:
+    """Write ``ck`` to ``path`` atomically (a reader or a kill never sees half a file)."""
+    return write_atomic(path, encode_checkpoint(ck))
+
+
+def read_checkpoint(path: str | os.PathLike, spec: RunSpec | None = None) -> Checkpoint:
+    """The checkpoint at ``path``; with ``spec``, also check that it is that run's (its
+    configuration fingerprint, no more games than ``spec.n_games``).
+
+    Raises :class:`CheckpointError` (one line naming the file) when it cannot be read or
+    is not a whole checkpoint of this format, :class:`CheckpointMismatch` when it is
+    another run's. Nothing the file names is imported or called (see
+    :func:`decode_checkpoint`).
+    """
+    path = Path(path)
+    try:
+        if path.is_dir():
+            raise CheckpointError(f"{path}: a directory, not a run checkpoint")
+        size = path.stat().st_size
+        if size > CHECKPOINT_MAX_BYTES:
+            raise CheckpointError(f"{path}: {size} bytes, too large to be a run checkpoint")
+        data = path.read_bytes()
+    except OSError as e:
+        raise CheckpointError(f"{path}: cannot be read ({e.strerror})") from None
+    ck = decode_checkpoint(data, str(path))
+    if spec is not None:
+        check_checkpoint(ck, spec, path)
+    return ck
+
+
+def check_checkpoint(ck: Checkpoint, spec: RunSpec, path: str | os.PathLike) -> None:
+    """Raise :class:`CheckpointMismatch` unless ``ck`` is a checkpoint of ``spec``'s run."""
+    if ck.fingerprint != spec.fingerprint() or ck.key != spec.key:
         raise CheckpointMismatch(f"{path}: written by a run with another configuration; "
                                  "use another --out or drop --resume")
-    if len(ck["rows"]) > spec.n_games:
-        raise CheckpointMismatch(f"{path}: holds {len(ck['rows'])} games, more than the "
+    if len(ck.rows) > spec.n_games:
+        raise CheckpointMismatch(f"{path}: holds {len(ck.rows)} games, more than the "
                                  f"{spec.n_games} asked for")
-    return ck["rows"], ck["state"], list(ck.get("wall_s", [])), _physics_times(ck)
 
 
-def _physics_times(ck: dict) -> list[float]:
-    """A checkpoint's per-game physics seconds, one per timed game (NaN for the games timed
-    before physics time was recorded)."""
-    kept = list(ck.get("physics_s", []))
-    return [math.nan] * (len(ck.get("wall_s", [])) - len(kept)) + kept
+def check_checkpoints(specs: Sequence[RunSpec], out_dir: str | os.PathLike,
+                      resume: bool) -> None:
+    """Before any game: every checkpoint a resumed run would read is whole and its run's,
+    and nothing but a file stands where a checkpoint will be written."""
+    for spec in specs:
+        path = checkpoint_path(out_dir, spec.key)
+        if resume and (path.exists() or path.is_symlink()):
+            read_checkpoint(path, spec)
+        elif path.exists() and not path.is_file():
+            raise CheckpointError(f"{path}: not a regular file, so no checkpoint can be "
+                                  "written there")
 
 
 def timing(out_dir: str | os.PathLike, keys: Sequence[str]) -> dict:
@@ -156,13 +377,29 @@ def timing(out_dir: str | os.PathLike, keys: Sequence[str]) -> dict:
         path = checkpoint_path(out_dir, key)
         if not path.exists():
             continue
-        with open(path, "rb") as f:
-            ck = pickle.load(f)
-        for w, p in zip(ck.get("wall_s", []), _physics_times(ck), strict=True):
+        ck = read_checkpoint(path)
+        for w, p in zip(ck.wall_s, ck.physics_s, strict=True):
             if math.isfinite(p):
                 wall, phys, games = wall + w, phys + p, games + 1
     return {"games_with_physics_time": games, "wall_seconds": wall,
             "physics_seconds": phys, "wall_over_physics": wall / phys if phys else None}
+
+
+# ---- one run ------------------------------------------------------------------------------
+def _restored(spec: RunSpec, path: Path) -> tuple[Checkpoint, Any]:
+    """The checkpoint at ``path`` and the state it continues: ``setup`` afresh, then the
+    checkpoint's persistent part put back by ``spec.restore``."""
+    ck = read_checkpoint(path, spec)
+    state = _resolve(spec.setup)(spec.config, spec.seed)
+    try:
+        _resolve(spec.restore)(state, ck.state_json, ck.state_arrays)
+    except CheckpointError:
+        raise
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError, MemoryError) as e:
+        first = (str(e).splitlines() or [""])[0]
+        raise CheckpointError(f"{path}: its state does not fit this run "
+                              f"({type(e).__name__}: {first})") from None
+    return ck, state
 
 
 def run_one(spec: RunSpec, out_dir: str | os.PathLike, resume: bool = False,
@@ -172,13 +409,14 @@ def run_one(spec: RunSpec, out_dir: str | os.PathLike, resume: bool = False,
     the final state and the wall time of all its games, earlier calls included (seconds;
     kept in the checkpoint beside the rows, never in them)."""
     path = checkpoint_path(out_dir, spec.key)
-    setup, play = _resolve(spec.setup), _resolve(spec.play)
-    if resume and path.exists():
-        rows, state, walls, physics = _load_checkpoint(path, spec)
+    play, state_arrays = _resolve(spec.play), _resolve(spec.state_arrays)
+    if resume and (path.exists() or path.is_symlink()):
+        ck, state = _restored(spec, path)
+        rows, walls, physics = ck.rows, ck.wall_s, ck.physics_s
         if report:
             report(len(rows))
     else:
-        rows, state, walls, physics = [], setup(spec.config, spec.seed), [], []
+        rows, state, walls, physics = [], _resolve(spec.setup)(spec.config, spec.seed), [], []
     from irss_mj.tasks.soccer import physics_seconds
 
     played = 0
@@ -191,11 +429,9 @@ def run_one(spec: RunSpec, out_dir: str | os.PathLike, resume: bool = False,
         walls.append(time.perf_counter() - start)
         physics.append(physics_seconds() - clock)
         rows.append({**spec.labels, "game": index, **row})
-        blob = pickle.dumps({"version": CHECKPOINT_VERSION, "fingerprint": spec.fingerprint(),
-                             "rows": rows, "state": state, "wall_s": walls,
-                             "physics_s": physics},
-                            protocol=pickle.HIGHEST_PROTOCOL)
-        write_atomic(path, blob)
+        state_json, arrays = state_arrays(state)
+        write_checkpoint(path, Checkpoint(spec.key, spec.fingerprint(), rows, walls, physics,
+                                          state_json, arrays))
         played += 1
         if report:
             report(1)
@@ -307,6 +543,7 @@ def run_all(specs: Sequence[RunSpec], out_dir: str | os.PathLike, resume: bool =
     keys = [s.key for s in specs]
     if len(set(keys)) != len(keys):
         raise ValueError("run keys must be unique")
+    check_checkpoints(specs, out_dir, resume)  # a bad one stops the run before any game
     total = sum(s.n_games for s in specs)
     workers = max(1, min(workers or os.cpu_count() or 1, len(specs)))
     bar = tqdm(total=total, desc=Path(out_dir).name or "runs", unit="game",
@@ -326,7 +563,7 @@ def run_all(specs: Sequence[RunSpec], out_dir: str | os.PathLike, resume: bool =
 
 # ---- outputs ------------------------------------------------------------------------------
 def _cell(v: Any) -> str:
-    if isinstance(v, bool):
+    if isinstance(v, bool | np.bool_):
         return str(int(v))
     if isinstance(v, float | np.floating):
         return repr(float(v))

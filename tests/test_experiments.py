@@ -76,17 +76,33 @@ def test_case1_quick_schema_and_resume_equality(tmp_path):
     assert a == b
 
 
+def spec(key, play, config, seed, n_games, labels=None):
+    """A runner spec of this module's toy state (a random generator and a running sum)."""
+    return runs.RunSpec(key, "test_experiments:_setup", f"test_experiments:{play}", config,
+                        seed, n_games, labels or {}, state_arrays="test_experiments:_arrays",
+                        restore="test_experiments:_restore")
+
+
 def test_resume_refuses_a_checkpoint_of_another_configuration(tmp_path):
-    spec = runs.RunSpec("k", "test_experiments:_setup", "test_experiments:_play",
-                        {"a": 1}, 0, 3)
-    runs.run_one(spec, tmp_path)
-    other = runs.RunSpec("k", spec.setup, spec.play, {"a": 2}, 0, 3)
-    with pytest.raises(runs.CheckpointMismatch):
+    first = spec("k", "_play", {"a": 1}, 0, 3)
+    runs.run_one(first, tmp_path)
+    other = spec("k", "_play", {"a": 2}, 0, 3)
+    with pytest.raises(runs.CheckpointMismatch, match="another configuration"):
         runs.run_one(other, tmp_path, resume=True)
 
 
 def _setup(config, seed):
     return {"rng": np.random.default_rng(seed), "total": 0.0}
+
+
+def _arrays(state):
+    """The generator's state as its plain dict, the sum as a JSON number."""
+    return {"rng": state["rng"].bit_generator.state, "total": state["total"]}, {}
+
+
+def _restore(state, data, arrays):
+    state["rng"].bit_generator.state = data["rng"]
+    state["total"] = data["total"]
 
 
 def _play(state, config, index, seed):
@@ -95,12 +111,11 @@ def _play(state, config, index, seed):
 
 
 def test_runner_resume_is_exact_and_seeds_depend_on_index_only(tmp_path):
-    spec = runs.RunSpec("k", "test_experiments:_setup", "test_experiments:_play",
-                        {}, 7, 6, {"seed": 7})
-    rows, _, _ = runs.run_one(spec, tmp_path / "a")
+    spec_ = spec("k", "_play", {}, 7, 6, {"seed": 7})
+    rows, _, _ = runs.run_one(spec_, tmp_path / "a")
     with pytest.raises(runs.Interrupted):
-        runs.run_one(spec, tmp_path / "b", stop_after=4)
-    rows_b, _, _ = runs.run_one(spec, tmp_path / "b", resume=True)
+        runs.run_one(spec_, tmp_path / "b", stop_after=4)
+    rows_b, _, _ = runs.run_one(spec_, tmp_path / "b", resume=True)
     assert rows == rows_b
     assert runs.game_seed(7, 3) == runs.game_seed(7, 3) != runs.game_seed(7, 4)
     assert runs.game_seed(7, 3) != runs.game_seed(8, 3)
@@ -188,16 +203,15 @@ def _play_physics(state, config, index, seed):
 
 
 def test_runner_times_the_physics_inside_each_game_and_keeps_it_across_resume(tmp_path):
-    spec = runs.RunSpec("p", "test_experiments:_setup", "test_experiments:_play_physics",
-                        {"ticks": 20}, 0, 3)
+    physics = spec("p", "_play_physics", {"ticks": 20}, 0, 3)
     with pytest.raises(runs.Interrupted):
-        runs.run_one(spec, tmp_path, stop_after=2)
-    runs.run_one(spec, tmp_path, resume=True)
+        runs.run_one(physics, tmp_path, stop_after=2)
+    runs.run_one(physics, tmp_path, resume=True)
     t = runs.timing(tmp_path, ["p", "missing"])
     assert t["games_with_physics_time"] == 3
     assert 0 < t["physics_seconds"] < t["wall_seconds"]
     assert t["wall_over_physics"] == pytest.approx(t["wall_seconds"] / t["physics_seconds"])
-    idle = runs.RunSpec("q", "test_experiments:_setup", "test_experiments:_play", {}, 0, 2)
+    idle = spec("q", "_play", {}, 0, 2)
     runs.run_one(idle, tmp_path)  # games without physics
     assert runs.timing(tmp_path, ["q"])["wall_over_physics"] is None
 
@@ -240,8 +254,8 @@ def test_sigterm_stops_the_worker_processes_and_keeps_the_checkpoints(tmp_path):
         import sys
         from irss_mj import runs
         from irss_mj.runs import Terminated
-        specs = [runs.RunSpec(k, "test_experiments:_setup", "test_experiments:_play_slowly",
-                              {config!r}, 0, 100000) for k in ("a", "b")]
+        from test_experiments import spec
+        specs = [spec(k, "_play_slowly", {config!r}, 0, 100000) for k in ("a", "b")]
         try:
             runs.run_all(specs, {str(tmp_path)!r}, workers=2, progress=False)
         except Terminated as e:
@@ -277,11 +291,9 @@ def test_sigterm_stops_the_worker_processes_and_keeps_the_checkpoints(tmp_path):
         time.sleep(0.1)
     assert not any(_alive(w) for w in workers)
     for k in ("a", "b"):  # what was played is there, whole
-        rows, _, walls, _ = runs._load_checkpoint(runs.checkpoint_path(tmp_path, k),
-                                                 runs.RunSpec(k, "test_experiments:_setup",
-                                                              "test_experiments:_play_slowly",
-                                                              config, 0, 100000))
-        assert len(rows) == len(walls) >= 1
+        ck = runs.read_checkpoint(runs.checkpoint_path(tmp_path, k),
+                                  spec(k, "_play_slowly", config, 0, 100000))
+        assert len(ck.rows) == len(ck.wall_s) >= 1
 
 
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads /proc")
@@ -289,8 +301,8 @@ def test_workers_end_by_themselves_when_the_run_is_killed_outright(tmp_path):
     """SIGKILL gives the parent no chance to stop its workers: they notice and exit."""
     script = textwrap.dedent(f"""
         from irss_mj import runs
-        specs = [runs.RunSpec(k, "test_experiments:_setup", "test_experiments:_play_slowly",
-                              {{"marker": {str(tmp_path / "never")!r}}}, 0, 100000)
+        from test_experiments import spec
+        specs = [spec(k, "_play_slowly", {{"marker": {str(tmp_path / "never")!r}}}, 0, 100000)
                  for k in ("a", "b")]
         runs.run_all(specs, {str(tmp_path)!r}, workers=2, progress=False)
     """)

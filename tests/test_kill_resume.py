@@ -30,11 +30,10 @@ def run(out: Path, *extra: str, kill_after: float | None = None) -> int | None:
 
 
 def checkpoints_are_whole(out: Path) -> None:
-    import pickle
+    from irss_mj.runs import read_checkpoint
 
     for path in (out / "runs").glob("*.ckpt"):
-        with path.open("rb") as f:
-            pickle.load(f)  # a torn write would fail to unpickle
+        read_checkpoint(path)  # a torn write would fail its length and digest checks
 
 
 def comparable(summary: dict) -> dict:
