@@ -304,12 +304,14 @@ def _checkpoint_from(header: Any, blob: memoryview) -> Checkpoint:
     if not (wall.ndim == physics.ndim == 1 and games == len(rows) == len(wall)
             == len(physics)):
         raise ValueError(f"{len(rows)} rows and {len(wall)} timings for {games} games")
-    state = header["state"]
+    state, key, fingerprint = header["state"], header["key"], header["fingerprint"]
     if not isinstance(state, dict):
         raise TypeError("the state's JSON part is not a mapping")
+    if not (isinstance(key, str) and isinstance(fingerprint, str)):
+        raise TypeError("its key and fingerprint are not strings")
     if not all(k.startswith("state.") for k in arrays):
         raise ValueError("arrays other than the timings and the state's")
-    return Checkpoint(str(header["key"]), str(header["fingerprint"]), rows,
+    return Checkpoint(key, fingerprint, rows,
                       wall.tolist(), physics.tolist(), state,
                       {k[len("state."):]: a for k, a in arrays.items()})
 
