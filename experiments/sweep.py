@@ -5,7 +5,9 @@
 
 The config format is documented in :mod:`irss_mj.sweep` (YAML or JSON). Results gather into
 ``OUT/results.csv``; a failed run is listed in ``OUT/failures.json`` without losing the
-others; running the same command again resumes (finished runs are skipped).
+others; running the same command again resumes (finished runs are skipped). Exit status 1
+when a run failed, 2 when a run refused its input (a damaged or foreign checkpoint in its
+folder: the run's one-line error is printed) or the config is malformed.
 """
 
 from __future__ import annotations
@@ -49,6 +51,8 @@ def main(argv: list[str] | None = None) -> int:
     for f in result.failures:
         print(f"  failed {f['id']} {f['point']} seed {f['seed']}: {f['error']}",
               file=sys.stderr)
+    if any(f.get("bad_input") for f in result.failures):
+        return 2  # a run refused its input (a damaged checkpoint, ...): fix it and rerun
     return 1 if result.failures else 0
 
 

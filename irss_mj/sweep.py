@@ -52,6 +52,11 @@ class SweepConfigError(ValueError):
     """A malformed sweep config (one line names the problem)."""
 
 
+class RunInputError(RuntimeError):
+    """A run refused its input (exit status 2: a damaged or foreign checkpoint, a bad
+    option); its one-line message is the run's."""
+
+
 @dataclasses.dataclass(frozen=True)
 class SweepConfig:
     experiment: str
@@ -182,7 +187,8 @@ def run_experiment_cli(name: str, point: dict, settings: dict, seed: int, games:
         raise
     if proc.returncode != 0:
         last = (err.strip().splitlines() or ["(no message)"])[-1]
-        raise RuntimeError(f"experiment {name} exited {proc.returncode}: {last}")
+        error = RunInputError if proc.returncode == 2 else RuntimeError
+        raise error(f"experiment {name} exited {proc.returncode}: {last}")
     return read_csv(out_dir / "results.csv")
 
 
@@ -202,6 +208,7 @@ def execute(run: dict, config_json: str, out: str) -> dict:
         result = {"id": run["id"], "rows": rows}
     except Exception as e:  # noqa: BLE001 - one failed run must not sink the sweep
         result = {"id": run["id"], "error": f"{type(e).__name__}: {e}",
+                  "bad_input": isinstance(e, RunInputError),
                   "traceback": traceback.format_exc(limit=5)}
     result["wall_seconds"] = time.perf_counter() - start
     return result
@@ -300,7 +307,7 @@ def run_sweep(config: SweepConfig, out: str | os.PathLike, backend: str = "local
         record = {**run, **result}
         if "error" in result:
             failures_path = out / "failures.json"
-            failures = json.loads(failures_path.read_text()) if failures_path.exists() else []
+            failures = _read_failures(failures_path)
             failures = [f for f in failures if f["id"] != run["id"]] + [record]
             write_json(failures_path, failures)
         else:
@@ -320,13 +327,13 @@ def gather(config: SweepConfig, out: Path, skipped: int = 0,
         path = out / "runs" / f"{run['id']}.json"
         if not path.exists():
             continue
-        record = json.loads(path.read_text())
+        record = _read_record(path)
         done_ids.add(run["id"])
         walls[run["id"]] = record.get("wall_seconds", 0.0)
         for row in record["rows"]:
             rows.append({"run": run["id"], **run["point"], "seed": run["seed"], **row})
     failures_path = out / "failures.json"
-    failures = json.loads(failures_path.read_text()) if failures_path.exists() else []
+    failures = _read_failures(failures_path)
     failures = [f for f in failures if f["id"] not in done_ids]
     if failures_path.exists():  # runs that have since succeeded leave the list
         write_json(failures_path, failures)
@@ -335,3 +342,29 @@ def gather(config: SweepConfig, out: Path, skipped: int = 0,
     else:
         write_atomic(out / "results.csv", "")
     return SweepResult(rows, failures, len(done_ids), skipped, wall_seconds, walls)
+
+
+def _read_record(path: Path) -> dict:
+    """A finished run's record (JSON data only), or :class:`SweepConfigError` naming it."""
+    try:
+        record = json.loads(path.read_text())
+        if not (isinstance(record, dict) and isinstance(record.get("rows"), list)
+                and all(isinstance(r, dict) for r in record["rows"])):
+            raise ValueError("no list of rows")
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        raise SweepConfigError(f"{path}: not a sweep run record ({e}); delete it to run "
+                               "that run again") from None
+    return record
+
+
+def _read_failures(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    try:
+        failures = json.loads(path.read_text())
+        if not (isinstance(failures, list)
+                and all(isinstance(f, dict) and "id" in f for f in failures)):
+            raise ValueError("not a list of failed runs")
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        raise SweepConfigError(f"{path}: not a sweep failure list ({e}); delete it") from None
+    return failures

@@ -1,5 +1,6 @@
 """Sweeps: grid expansion, gathering, failure isolation, resume, both backends."""
 
+import dataclasses
 import json
 import os
 import signal
@@ -11,6 +12,8 @@ from pathlib import Path
 import pytest
 
 from irss_mj.sweep import SweepConfig, SweepConfigError, gather, run_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
 
 BASE = {"experiment": "match", "grid": {"ally": ["scripted", "no_such_team"]}, "seeds": 2,
         "games": 2, "settings": {"game_seconds": 1.0, "sensing": "ideal",
@@ -70,15 +73,73 @@ def test_same_seed_same_rows(tmp_path):
     assert strip == [{k: v for k, v in r.items() if k != "wall_seconds"} for r in b]
 
 
-def test_ray_backend_on_a_local_ray(tmp_path):
-    pytest.importorskip("ray")
-    cfg = SweepConfig.from_mapping({**BASE, "grid": {"ally": ["scripted"]}, "seeds": 2,
-                                    "games": 1})
+@pytest.fixture(scope="session")
+def local_ray():
+    """One local Ray instance for the session (its start-up takes seconds): 2 CPUs, no
+    dashboard. The sweep uses it rather than starting its own."""
+    ray = pytest.importorskip("ray")  # in the dev extra: `make test` installs it
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
+             runtime_env={"env_vars": {"PYTHONPATH": os.pathsep.join(
+                 [str(ROOT), os.environ.get("PYTHONPATH", "")])}})
+    yield ray
+    ray.shutdown()
+
+
+def _strip(rows):
+    return [{k: v for k, v in r.items() if k != "wall_seconds"} for r in rows]
+
+
+def test_ray_backend_on_a_local_ray(tmp_path, local_ray):
+    cfg = SweepConfig.from_mapping({**BASE, "grid": {"ally": ["scripted", "learning"]},
+                                    "seeds": 2, "games": 2})
     local = run_sweep(cfg, tmp_path / "local", workers=1, progress=False)
     ray = run_sweep(cfg, tmp_path / "ray", backend="ray", progress=False)
-    assert ray.done == 2 and not ray.failures
-    strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_seconds"} for r in rows]  # noqa: E731
-    assert strip(ray.rows) == strip(local.rows)
+    assert local_ray.is_initialized()  # the sweep used the session's instance, left it up
+    assert ray.done == 4 and not ray.failures and len(ray.rows) == 8
+    assert _strip(ray.rows) == _strip(local.rows)
+    assert (tmp_path / "ray" / "results.csv").read_bytes() != b""
+
+
+def _damaged_case1_sweep(out: Path) -> tuple[SweepConfig, Path]:
+    """A one-run case1 sweep whose run folder holds a truncated checkpoint."""
+    from irss_mj import runs
+
+    cfg = SweepConfig.from_mapping({"experiment": "case1", "grid": {}, "seeds": [0],
+                                    "games": 1, "settings": {"quick": True}})
+    (run,) = cfg.runs()
+    path = runs.checkpoint_path(out / "runs" / run["id"], "seed0")
+    path.parent.mkdir(parents=True)
+    blob = runs.encode_checkpoint(runs.Checkpoint("seed0", "f", [], [], [], {}, {}))
+    path.write_bytes(blob[:100])
+    return cfg, path
+
+
+def test_a_damaged_checkpoint_fails_its_run_with_its_line_and_exit_2(tmp_path):
+    cfg, path = _damaged_case1_sweep(tmp_path / "out")
+    config = tmp_path / "sweep.json"
+    config.write_text(json.dumps(dataclasses.asdict(cfg)))
+    p = subprocess.run([sys.executable, "-m", "experiments", "sweep", str(config), "--out",
+                        str(tmp_path / "out"), "--workers", "1", "--no-progress"], cwd=ROOT,
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 2, p.stderr
+    assert f"exited 2: error: {path}: truncated: 100 of its" in p.stderr
+    assert path.read_bytes()[:22] == b"IRSS-MJ RUN CHECKPOINT"  # left as it was
+
+
+def test_a_damaged_checkpoint_on_ray_is_the_same_failure(tmp_path, local_ray):
+    cfg, path = _damaged_case1_sweep(tmp_path)
+    result = run_sweep(cfg, tmp_path, backend="ray", progress=False)
+    (failure,) = result.failures
+    assert failure["bad_input"] and f"{path}: truncated: 100 of its" in failure["error"]
+
+
+def test_a_damaged_run_record_is_one_line(tmp_path):
+    cfg = SweepConfig.from_mapping({**BASE, "grid": {"ally": ["scripted"]}, "seeds": 1})
+    (run,) = cfg.runs()
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "runs" / f"{run['id']}.json").write_text('{"rows": [1, 2]')
+    with pytest.raises(SweepConfigError, match=f"{run['id']}.json: not a sweep run record"):
+        gather(cfg, tmp_path)
 
 
 def test_unknown_backend(tmp_path):
