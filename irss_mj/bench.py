@@ -3,7 +3,8 @@
 Three loops play the same 3 vs 3 model, round after round, so machine noise hits them
 alike and the ratios hold even when absolute rates drift:
 
-* ``raw``: bare ``mj_step`` (16 substeps per control tick) with held random controls;
+* ``raw``: bare ``mj_step`` (the model's substeps per control tick) with held random
+  controls;
 * ``env``: the dm_control environment (rules, statistics, observations), ideal sensing,
   the same controls;
 * ``full``: the full high-fidelity match: physical sensing (magnetic pose system, tracking,
@@ -15,8 +16,8 @@ sensor's whole interval and the six controllers (both teams' ``act`` and ``obser
 their views excluded) are timed and reported per simulated second. The sensor makes an
 interval's fixes (slot schedule, coil positions, surrogate fixes), updates its filters and
 estimates them in one compiled call; its time is split into sensing (fixes) and tracking
-(filters) in the proportions of a replay of recorded intervals through the sensor's path
-of separate calls, where the filters' part is timed on its own (:func:`tracking_share`).
+(filters) in the proportions of a replay of recorded intervals, whole and through the
+filters alone (:func:`tracking_share`).
 """
 
 from __future__ import annotations
@@ -110,16 +111,23 @@ class FullMatch:
 
 
 def record_intervals(env, ally, opponent, seed: int, steps: int) -> list[tuple]:
-    """The arguments of ``steps`` calls of the sensor's ``track_interval`` in a full match
-    (copies), for :func:`tracking_share`."""
+    """``steps`` calls of the sensor's ``track_interval`` in a full match: each call's
+    arguments and the fixes it made (times, robots, coils, positions, covariances, usable),
+    copies, for :func:`tracking_share`."""
     sensor = env.task.observer.sensor
     calls: list[tuple] = []
     original = sensor.track_interval
 
     def recording(*args):
-        calls.append(tuple(np.array(a, copy=True) if isinstance(a, np.ndarray) else a
-                           for a in args))
-        return original(*args)
+        args = tuple(np.array(a, copy=True) if isinstance(a, np.ndarray) else a
+                     for a in args)
+        out = original(*args)
+        n = len(sensor.slot_schedule(args[0], args[1])[0])
+        buffers = sensor._buffers.get(n)  # the interval's fixes (noise, drop, times, xy, ...)
+        fixes = None if buffers is None else tuple(
+            np.array(buffers[k], copy=True) for k in (2, 5, 6, 3, 4, 7))
+        calls.append((args, fixes))
+        return out
 
     sensor.track_interval = recording
     try:
@@ -130,31 +138,28 @@ def record_intervals(env, ally, opponent, seed: int, steps: int) -> list[tuple]:
 
 
 def tracking_share(sensor, calls: list[tuple], repeats: int = 3) -> float:
-    """The filters' share of the sensor's interval time: ``calls`` replayed through its
-    path of separate calls (fixes kernel, then the filters' ``process_in_order`` and
-    ``estimate``, each timed), the median of ``repeats`` replays, each from the filters
-    reset to the first interval's true poses (the sensor's state is not the game's
-    afterwards)."""
-    from irss_mj.sensing import sensor as sensor_module
-
+    """The filters' share of the sensor's interval time: the recorded intervals replayed
+    whole (fixes, filters and estimate in the sensor's one compiled call) and their fixes
+    replayed through the filters alone (``process_in_order`` and ``estimate``), each from
+    the filters reset to the first interval's true poses; the median of ``repeats``."""
     trk = sensor.tracker
+    t0, _, p0 = calls[0][0][:3]
     shares = []
-    fused = sensor_module.interval_track_kernel
-    sensor_module.interval_track_kernel = None
-    try:
-        for _ in range(repeats):
-            whole, filters = [0.0], [0.0]
-            with _timed(sensor, "track_interval", whole), \
-                    _timed(trk, "process", filters), \
-                    _timed(trk, "process_in_order", filters), \
-                    _timed(trk, "estimate", filters):
-                t0, _, p0 = calls[0][:3]
-                sensor.reset(p0, t0)
-                for args in calls:
-                    sensor.track_interval(*args)
-            shares.append(filters[0] / whole[0] if whole[0] > 0 else 0.0)
-    finally:
-        sensor_module.interval_track_kernel = fused
+    for _ in range(repeats):
+        sensor.reset(p0, t0)
+        start = time.perf_counter()
+        for args, _ in calls:
+            sensor.track_interval(*args)
+        whole = time.perf_counter() - start
+        sensor.reset(p0, t0)
+        start = time.perf_counter()
+        for args, fixes in calls:
+            if fixes is not None:
+                times, ri, ci, xy, cov, ok = fixes
+                trk.process_in_order(times[ok], ri[ok], ci[ok], xy[ok], cov[ok])
+            trk.estimate(args[1])
+        filters = time.perf_counter() - start
+        shares.append(min(filters / whole, 1.0) if whole > 0 else 0.0)
     return statistics.median(shares)
 
 
