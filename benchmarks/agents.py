@@ -2,6 +2,7 @@
 
     python benchmarks/agents.py [--rounds 7] [--seconds 10] [--ally learning]
                                 [--opponent opponent_balanced | NAME,NAME | all] [--json]
+                                [--against COMMIT]
 
 Each round plays ``--seconds`` of a 3 vs 3 game through the environment, timing only the
 two teams' ``act`` and ``observe`` calls (six robots: operator, attacker, defender and
@@ -10,14 +11,24 @@ commands. It then replays those commands from the same start on a bare ``MjData`
 ``mj_step`` (16 substeps per 60 Hz tick) and times that. The figure is the median over
 rounds of controller time per tick / raw physics time per tick (target <= 0.10), one line
 per opponent (``all``: every opponent variant and the scripted team).
+
+``--against COMMIT`` compares the working tree with a commit: the commit's tree is
+exported (``git archive``) and each round runs this benchmark once in a fresh process for
+each tree, alternating, so both share the machine's load; it prints the median per-tick
+cost of each team in each tree and their ratio.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -85,6 +96,40 @@ def measure(env, ally_name: str, opponent_name: str, rounds: int, seconds: float
     return result
 
 
+def _export(repo: Path, commit: str, into: Path) -> Path:
+    archive = subprocess.run(["git", "-C", str(repo), "archive", commit], check=True,
+                             capture_output=True).stdout
+    into.mkdir()
+    subprocess.run(["tar", "-x", "-C", str(into)], input=archive, check=True)
+    return into
+
+
+def compare(commit: str, rounds: int, seconds: float, ally: str, opponent: str,
+            here_commit: str | None = None) -> dict:
+    """Median per-tick costs of this tree (or ``here_commit``'s) and ``commit``'s, one
+    process per tree and round, alternating."""
+    here = Path(__file__).resolve().parent.parent
+    with tempfile.TemporaryDirectory() as tmp:
+        trees = {"base": _export(here, commit, Path(tmp) / "base"),
+                 "here": here if here_commit is None
+                 else _export(here, here_commit, Path(tmp) / "here")}
+        runs: dict[str, list[dict]] = {name: [] for name in trees}
+        for _ in range(rounds):
+            for name, tree in trees.items():
+                env = dict(os.environ, PYTHONPATH=str(tree))
+                out = subprocess.run(
+                    [sys.executable, str(tree / "benchmarks" / "agents.py"), "--rounds", "1",
+                     "--seconds", str(seconds), "--ally", ally, "--opponent", opponent,
+                     "--json"], env=env, check=True, capture_output=True, text=True).stdout
+                runs[name].append(json.loads(out.strip().splitlines()[-1]))
+    result = {"commit": commit, "rounds": rounds, "seconds": seconds}
+    for key in ("ally_us", "opponent_us", "raw_us"):
+        base = statistics.median(r[key] for r in runs["base"])
+        now = statistics.median(r[key] for r in runs["here"])
+        result[key] = {"base": base, "here": now, "ratio": now / base}
+    return result
+
+
 def main(argv=None) -> list[dict]:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--rounds", type=int, default=7)
@@ -93,12 +138,29 @@ def main(argv=None) -> list[dict]:
     parser.add_argument("--opponent", default="opponent_balanced",
                         help="a team name, names separated by commas, or all")
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--against", metavar="COMMIT",
+                        help="compare with this commit's tree, interleaved")
+    parser.add_argument("--here", metavar="COMMIT",
+                        help="with --against: measure this commit's tree, not the working one")
     args = parser.parse_args(argv)
     names = (list(agents.OPPONENT_NAMES) if args.opponent == "all"
              else args.opponent.split(","))
     for name in (args.ally, *names):
         if name not in agents.team_names():
             parser.error(f"unknown team {name!r}; known: {', '.join(agents.team_names())}")
+    if args.against:
+        result = compare(args.against, args.rounds, args.seconds, args.ally, names[0],
+                         args.here)
+        if args.json:
+            print(json.dumps(result))
+        else:
+            for key, label in (("ally_us", args.ally), ("opponent_us", names[0]),
+                               ("raw_us", "raw physics")):
+                r = result[key]
+                print(f"{label}: {r['base']:.1f} us per tick at {args.against}, "
+                      f"{r['here']:.1f} us here (ratio {r['ratio']:.3f}, median of "
+                      f"{args.rounds} interleaved rounds)")
+        return [result]
     env = tasks.load("match", random=0, game_seconds=args.seconds + 1.0)
     results = []
     for name in names:

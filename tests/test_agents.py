@@ -4,10 +4,11 @@ import math
 
 import numpy as np
 import pytest
+import reference_agents as ref
 
 from irss_mj import agents
 from irss_mj.agents import qlearning, state
-from irss_mj.agents.actions import ActionConfig, Situation, action_complete, action_target
+from irss_mj.agents.actions import ActionConfig
 from irss_mj.agents.cooperative import CooperativeTeam
 from irss_mj.agents.observation import TeamObservation
 from irss_mj.agents.qlearning import LearningConfig, QTable, QTableFormatError
@@ -81,8 +82,10 @@ def test_defender_state_of_a_hand_placed_situation():
 
 def test_thresholds_are_configurable_and_checked():
     near = StateConfig(object_distance=state.DistanceBands(0.05, 0.08))
-    assert near.object_distance.level(0.1) == 0  # far under the tighter bands
-    assert StateConfig().object_distance.level(0.1) == 2  # close by default
+    bands = near.object_distance
+    assert state.distance_level(0.1, bands.close_m, bands.far_m) == 0  # far when tighter
+    bands = StateConfig().object_distance
+    assert state.distance_level(0.1, bands.close_m, bands.far_m) == 2  # close by default
     with pytest.raises(ValueError):
         state.DistanceBands(0.5, 0.2)
     with pytest.raises(ValueError):
@@ -293,11 +296,9 @@ def test_each_action_reaches_its_completion_in_a_scripted_situation(role, action
     for k in range(steps):
         pose, ball = p.robot_pose(), p.ball_position()
         other = pose[2:]
-        s = Situation(pose[:2], other, ball, p.ball_velocity(), 0,
-                      other[np.argmin(np.linalg.norm(other[:, :2] - ball, axis=1)), :2],
-                      other[np.argmin(np.linalg.norm(other[:, :2] - pose[0, :2], axis=1)), :2])
-        target, speed = action_target(role, action, 1, s, cfg)
-        if action_complete(role, action, 1, s, target, k / 60, cfg):
+        s = ref.Situation.of(pose[:2], other, ball, p.ball_velocity(), 0)
+        target, speed = ref.action_target(role, action, 1, s, cfg)
+        if ref.action_complete(action, 1, s, target, k / 60, cfg):
             done_at = k
             break
         if action == "wait_for_pass" and k == 60 and not rolled:

@@ -1,26 +1,41 @@
-"""The teams' compiled ticks (irss_mj.agents._kernel) against the Python forms they stand for.
+"""The teams' compiled laws and ticks against the independent readable forms in
+tests/reference_agents.py (Table 2 levels, Table 1 targets and completion, Figs. 4 and 5,
+the push, drive and stick laws, the team view's turn), on random and hand-placed
+situations, counting that every branch is reached.
 
-Each kernel is checked two ways: the numba build against the same function run as plain
-Python (``py_func``), and its results against the public reference functions (Table 2
-levels, Table 1 targets and completion, the vectorised motion laws) on random situations.
+Marked ``kernel``: the CI runs this module also with ``NUMBA_DISABLE_JIT=1`` (the same
+functions as plain Python), so the sample counts stay small.
 """
 
 import math
+from collections import Counter
 
 import numpy as np
 import pytest
+import reference_agents as ref
 
 from irss_mj import agents
-from irss_mj.agents import _kernel as k
 from irss_mj.agents import state
-from irss_mj.agents.actions import ActionConfig, Situation, action_complete, action_target
-from irss_mj.agents.cooperative import CooperativeTeam
-from irss_mj.agents.motion import StuckRecovery
-from irss_mj.agents.observation import TeamObservation
-from irss_mj.agents.operator import OperatorStyle, SimulatedOperator
-from irss_mj.agents.skills import goal_aim
+from irss_mj.agents.actions import ActionConfig
+from irss_mj.agents.cooperative import (
+    K_DONE,
+    K_FRONT,
+    K_ROLE,
+    K_SKILL,
+    K_STATE,
+    ROLE_ATTACKER,
+    ROLE_DEFENDER,
+    ROLE_NONE,
+    CooperativeTeam,
+    team_sense,
+)
+from irss_mj.agents.motion import StuckRecovery, drive_toward, go_to_point
+from irss_mj.agents.observation import TeamObservation, team_view
+from irss_mj.agents.operator import INTENTS, OperatorStyle, SimulatedOperator
+from irss_mj.agents.skills import SKILLS, push_target, push_targets
+from irss_mj.agents.teleop import stick_to_wheels, teleop_to_wheels
 
-numba = pytest.importorskip("numba")
+pytestmark = pytest.mark.kernel
 
 
 def random_situations(n, seed=0):
@@ -38,10 +53,10 @@ def random_situations(n, seed=0):
         yield own, other, ball, rng.normal(0, 0.5, 2), int(rng.integers(3))
 
 
-def sense(team, own, other, ball, ball_v, human, roles, fn=k.team_sense):
-    out_i = np.zeros((3, k.K_DONE + 3), dtype=np.int64)
+def sense(team, own, other, ball, ball_v, human, roles):
+    out_i = np.zeros((3, K_DONE + 3), dtype=np.int64)
     out_f = np.zeros((3, 4, 3))
-    fn(own, other, ball, ball_v, human, roles, team._params, out_i, out_f)
+    team_sense(own, other, ball, ball_v, human, roles, team.params(), out_i, out_f)
     return out_i, out_f
 
 
@@ -52,121 +67,184 @@ def team():
     return t
 
 
+SIZES = {role: [len(levels) for _, levels in state.STATE_VARIABLES[role]]
+         for role in state.ROLES}
+
+
 def test_team_sense_equals_the_reference_states_targets_and_completion(team):
     cfg, actions = team.state_config, ActionConfig()
-    roles = np.full(3, k.ROLE_NONE, dtype=np.int64)
+    roles = np.full(3, ROLE_NONE, dtype=np.int64)
     seen = {"attacker": set(), "defender": set()}
-    for own, other, ball, ball_v, human in random_situations(400):
+    for own, other, ball, ball_v, human in random_situations(300):
         out_i, out_f = sense(team, own, other, ball, ball_v, human, roles)
-        ob = other[np.argmin(np.hypot(*(other[:, :2] - ball).T)), :2]
-        ot = other[np.argmin(np.hypot(*(other[:, :2] - own[human, :2]).T)), :2]
-        s = Situation(own, other, ball, ball_v, human, tuple(ob), tuple(ot))
+        s = ref.Situation.of(own, other, ball, ball_v, human)
         auto = [i for i in range(3) if i != human]
-        assert out_i[human, k.K_ROLE] == k.ROLE_NONE
-        assert sorted(out_i[auto, k.K_ROLE]) == [k.ROLE_ATTACKER, k.ROLE_DEFENDER]
+        assert out_i[human, K_ROLE] == ROLE_NONE
+        assert sorted(out_i[auto, K_ROLE]) == [ROLE_ATTACKER, ROLE_DEFENDER]
         for i in auto:
-            role = "attacker" if out_i[i, k.K_ROLE] == k.ROLE_ATTACKER else "defender"
+            role = "attacker" if out_i[i, K_ROLE] == ROLE_ATTACKER else "defender"
             if role == "attacker":
-                levels = state.attacker_levels(own[i], own[human], ot, ball, ball_v,
-                                               other[:, :2], cfg)
+                levels = ref.attacker_levels(own[i], own[human], s.human_marker, ball, ball_v,
+                                             other[:, :2], cfg)
             else:
-                levels = state.defender_levels(own[i], own[human], ob, ball, ball_v, cfg)
-            assert out_i[i, k.K_STATE] == state.encode(role, levels)
+                levels = ref.defender_levels(own[i], own[human], s.ball_opponent, ball,
+                                             ball_v, cfg)
+            assert out_i[i, K_STATE] == ref.encode(levels, SIZES[role])
             seen[role].add(levels)
             for j, name in enumerate(agents.ACTIONS[role]):
-                target, pace = action_target(role, name, i, s, actions)
+                target, pace = ref.action_target(role, name, i, s, actions)
                 np.testing.assert_allclose(out_f[i, 1 + j], [*target, pace], atol=1e-12)
-                done = action_complete(role, name, i, s, target, actions.min_duration_s,
-                                       actions)
-                assert out_i[i, k.K_DONE + j] == int(done)
-    # the random situations reach many distinct levels of every variable
+                done = ref.action_complete(name, i, s, target, actions.min_duration_s,
+                                           actions)
+                assert out_i[i, K_DONE + j] == int(done)
+    # the random situations reach every level of every variable
     for role, levels in seen.items():
         columns = zip(*levels, strict=True)
-        for column, (_, labels) in zip(columns, state.STATE_VARIABLES[role],
-                                       strict=True):
-            assert set(column) == set(range(len(labels))), role
+        for column, size in zip(columns, SIZES[role], strict=True):
+            assert set(column) == set(range(size)), role
 
 
-def rule_skill(role, me, own, other, ball, human, team):
-    """Figs. 4 and 5 with numpy's path test: the skill code, or None for a learned action."""
-    goal = goal_aim()
-    to_ball, to_goal = ball - me[:2], goal - me[:2]
-    d = np.hypot(*to_ball)
-    if not (d < team.rules.front_distance_m and to_ball @ to_goal >= math.cos(
-            math.radians(team.rules.front_half_angle_deg)) * d * np.hypot(*to_goal)):
-        return "not in front"
-    width = team.state_config.clear_width_m
-    hx = own[human, :2]
-    human_ahead = hx[0] > ball[0] and state.path_clear(ball, hx, other[:, :2], width)
-    if role == "attacker":
-        if state.path_clear(ball, goal, other[:, :2], width):
-            return 0
-        return 1 if human_ahead else -1
-    return 1 if human_ahead else 2
+def test_state_levels_of_the_public_helpers_equal_the_reference():
+    cfg = agents.StateConfig()
+    for own, other, ball, ball_v, human in random_situations(60, seed=3):
+        s = ref.Situation.of(own, other, ball, ball_v, human)
+        assert state.attacker_levels(own[0], own[1], s.human_marker, ball, ball_v,
+                                     other[:, :2], cfg) == ref.attacker_levels(
+            own[0], own[1], s.human_marker, ball, ball_v, other[:, :2], cfg)
+        assert state.defender_levels(own[0], own[1], s.ball_opponent, ball, ball_v,
+                                     cfg) == ref.defender_levels(
+            own[0], own[1], s.ball_opponent, ball, ball_v, cfg)
+        assert state.path_clear(ball, own[0, :2], other[:, :2], 0.08) == ref.path_clear(
+            ball, own[0, :2], other[:, :2], 0.08)
+
+
+def on_the_ball(own, i, ball, rng):
+    """Put robot ``i`` 8 cm behind the ball, facing it, roughly toward the attacked goal."""
+    a = rng.uniform(-0.6, 0.6)
+    own[i, :2] = ball - 0.08 * np.array([math.cos(a), math.sin(a)])
+    own[i, 2] = a
 
 
 def test_team_sense_rule_trees_equal_figures_4_and_5(team):
-    roles = np.full(3, k.ROLE_NONE, dtype=np.int64)
-    counts = {}
-    for own, other, ball, ball_v, human in random_situations(3000, seed=1):
-        if np.random.default_rng(len(counts)).random() < 0.5:  # put a robot on the ball
-            i = (human + 1) % 3
-            own[i, :2] = ball - 0.08 * np.array([np.cos(own[i, 2]), np.sin(own[i, 2])])
-            own[i, 2] = np.arctan2(*(ball - own[i, :2])[::-1])
+    """Every branch of both trees is reached and agrees with the readable trees."""
+    roles = np.full(3, ROLE_NONE, dtype=np.int64)
+    rng = np.random.default_rng(7)
+    counts = Counter()
+    for own, other, ball, ball_v, human in random_situations(500, seed=1):
+        if rng.random() < 0.8:
+            on_the_ball(own, (human + 1 + int(rng.integers(2))) % 3, ball, rng)
+        if rng.random() < 0.4:  # the operated robot ahead of the ball
+            own[human, :2] = ball + rng.uniform([0.1, -0.3], [0.5, 0.3])
         out_i, _ = sense(team, own, other, ball, ball_v, human, roles)
         for i in range(3):
             if i == human:
                 continue
-            role = "attacker" if out_i[i, k.K_ROLE] == k.ROLE_ATTACKER else "defender"
-            expected = rule_skill(role, own[i], own, other, ball, human, team)
+            role = "attacker" if out_i[i, K_ROLE] == ROLE_ATTACKER else "defender"
+            expected = ref.rule_tree(role, own[i], own[human, :2], other, ball, team.rules,
+                                     team.state_config.clear_width_m)
             front = expected != "not in front"
-            assert out_i[i, k.K_FRONT] == int(front)
-            if front:
-                assert out_i[i, k.K_SKILL] == expected
-                counts[role, expected] = counts.get((role, expected), 0) + 1
-            else:
-                assert out_i[i, k.K_SKILL] == -1
-    # every branch of both trees was taken
-    assert set(counts) == {("attacker", 0), ("attacker", 1), ("attacker", -1),
-                           ("defender", 1), ("defender", 2)}
+            assert out_i[i, K_FRONT] == int(front)
+            code = out_i[i, K_SKILL]
+            assert (SKILLS[code] if code >= 0 else None if front else "not in front") == expected
+            counts[role, expected] += 1
+    assert set(counts) == {("attacker", "shoot"), ("attacker", "pass"), ("attacker", None),
+                           ("attacker", "not in front"), ("defender", "pass"),
+                           ("defender", "clear"), ("defender", "not in front")}, counts
 
 
 def test_team_sense_without_opponents_marks_the_attacked_goal(team):
     own = np.array([[-0.2, 0.0, 0.0], [0.3, 0.2, 0.0], [-0.5, 0.0, 0.0]])
-    roles = np.full(3, k.ROLE_NONE, dtype=np.int64)
+    roles = np.full(3, ROLE_NONE, dtype=np.int64)
     out_i, out_f = sense(team, own, np.zeros((0, 3)), np.array([0.0, 0.0]), np.zeros(2), 0,
                          roles)
-    assert out_i[1, k.K_ROLE] == k.ROLE_ATTACKER
-    gx = goal_aim()[0]
+    assert out_i[1, K_ROLE] == ROLE_ATTACKER
+    gx = ref.GOAL[0]
     # attacker blocking stands in front of the stand-in O_t (the goal) toward R_t
     assert out_f[1, 1, 0] < gx and out_f[1, 1, 0] > gx - 0.13
 
 
-def test_compiled_ticks_equal_plain_python(team):
-    roles = np.array([k.ROLE_NONE, k.ROLE_ATTACKER, k.ROLE_DEFENDER])
-    params = opponent_params()
-    for own, other, ball, ball_v, human in random_situations(100, seed=2):
-        a = sense(team, own, other, ball, ball_v, human, roles)
-        b = sense(team, own, other, ball, ball_v, human, roles, fn=k.team_sense.py_func)
-        assert np.array_equal(a[0], b[0])
-        np.testing.assert_allclose(a[1], b[1], rtol=0, atol=1e-12)
-        vel = np.zeros((3, 3))
-        outs = []
-        for fn in (k.opponent_tick, k.opponent_tick.py_func):
-            out = np.empty((3, 2))
-            fn(other, vel, ball, params, np.array([2.2, 0.8, 1.6]), np.zeros((3, 3)),
-               StuckRecovery(3).params, out)
-            outs.append(out)
-        np.testing.assert_allclose(outs[0], outs[1], rtol=0, atol=1e-12)
-        scripted_team = agents.ScriptedTeam()
-        scripted_team.reset(3)
-        scripted = scripted_team._params
-        outs = []
-        for fn in (k.scripted_tick, k.scripted_tick.py_func):
-            out = np.empty((3, 2))
-            fn(other, vel, ball, scripted, np.zeros((3, 3)), StuckRecovery(3).params, out)
-            outs.append(out)
-        np.testing.assert_allclose(outs[0], outs[1], rtol=0, atol=1e-12)
+# ---- scalar laws against the readable forms, every branch --------------------------------
+def test_push_target_equals_the_reference_on_every_branch():
+    rng = np.random.default_rng(11)
+    counts = Counter()
+    cases = []
+    for _ in range(150):  # random placements: mostly "behind" and "around"
+        cases.append((rng.uniform(-0.6, 0.6, 2), rng.uniform(-0.6, 0.6, 2),
+                      rng.uniform(-0.8, 0.8, 2)))
+    for _ in range(30):  # hand-placed: aligned behind the ball, within 2.5 cm of the line
+        ball, aim = rng.uniform(-0.5, 0.5, 2), rng.uniform(-0.8, 0.8, 2)
+        u = (aim - ball) / np.linalg.norm(aim - ball)
+        n = np.array([-u[1], u[0]])
+        cases.append((ball - rng.uniform(0.025, 0.2) * u + rng.uniform(-0.02, 0.02) * n,
+                      ball, aim))
+    for robot, ball, aim in cases:
+        for standoff, through in ((0.075, 0.15), (0.06, 0.075)):
+            expected, branch = ref.push_target(robot, ball, aim, standoff, through)
+            got = push_target(*robot, *ball, *aim, standoff, through)
+            np.testing.assert_allclose(got, expected, atol=1e-12)
+            counts[branch] += 1
+    assert min(counts[b] for b in ("through", "behind", "around")) >= 20, counts
+    pose = np.column_stack([[c[0] for c in cases], np.zeros(len(cases))])
+    ball, aim = cases[0][1], cases[0][2]  # the vectorised helper loops over the law
+    np.testing.assert_allclose(push_targets(pose, ball, aim),
+                               [ref.push_target(p, ball, aim)[0] for p in pose], atol=1e-12)
+
+
+def test_drive_toward_equals_the_reference_forwards_backwards_and_slowing():
+    rng = np.random.default_rng(12)
+    lim = agents.DriveLimits()
+    counts = Counter()
+    for _ in range(200):
+        pose = np.r_[rng.uniform(-0.6, 0.6, 2), rng.uniform(-np.pi, np.pi)]
+        target = pose[:2] + rng.normal(0, rng.choice([0.05, 0.5]), 2)
+        speed = rng.uniform(0.2, 2.5)
+        expected, branch = ref.go_to_point(pose, target, speed)
+        np.testing.assert_allclose(go_to_point(pose, target, lim, speed)[0], expected,
+                                   atol=1e-12)
+        counts[branch, bool(np.hypot(*(target - pose[:2])) < 0.15)] += 1
+    assert len(counts) == 4 and min(counts.values()) >= 10, counts
+    # one robot: the scalar law itself (the scripted and opponent ticks call it)
+    left, right = drive_toward(0.0, 0.0, 0.0, 0.5, 0.0, 2.0, 2.5, 0.33, 0.15)
+    assert left == right == 2.0
+
+
+def test_stick_to_wheels_equals_the_reference_with_dead_zone_and_kick():
+    rng = np.random.default_rng(13)
+    lim = agents.DriveLimits()
+    counts = Counter()
+    for _ in range(200):
+        pose = np.r_[rng.uniform(-0.6, 0.6, 2), rng.uniform(-np.pi, np.pi)]
+        stick = rng.normal(0, rng.choice([0.005, 0.01, 1.5]), 2)  # some inside 2 cm/s
+        kick = bool(rng.random() < 0.2)
+        expected, branch = ref.teleop(pose, stick, kick)
+        np.testing.assert_allclose(
+            stick_to_wheels(pose[2], *stick, kick, 2.5, 0.5 * 0.055 * 12.0, 0.02), expected,
+            atol=1e-12)
+        np.testing.assert_allclose(teleop_to_wheels(pose, stick, lim, kick=kick)[0], expected,
+                                   atol=1e-12)
+        counts[branch] += 1
+    assert min(counts[b] for b in ("dead zone", "kick", "drive")) >= 10, counts
+
+
+def test_team_view_turn_equals_the_reference():
+    rng = np.random.default_rng(5)
+    pose = np.c_[rng.uniform(-0.8, 0.8, (6, 2)), rng.uniform(-np.pi, np.pi, 6)]
+    pose[0, 2], pose[1, 2], pose[2, 2] = 0.0, np.pi, -np.pi  # the wrap's edges
+    obs = {"robot_pose": pose, "robot_velocity": rng.normal(size=(6, 3)),
+           "ball_position": rng.normal(size=2), "ball_velocity": rng.normal(size=2),
+           "score": np.array([2.0, 1.0]), "time_left": np.array([30.0])}
+    view = team_view(obs, "opponent", 3)
+    p, v, b, bv = ref.turn(pose, obs["robot_velocity"], obs["ball_position"],
+                           obs["ball_velocity"])
+    np.testing.assert_array_equal(view.own_pose, p[3:])
+    np.testing.assert_array_equal(view.other_pose, p[:3])
+    np.testing.assert_array_equal(view.own_velocity, v[3:])
+    np.testing.assert_array_equal(view.ball_position, b)
+    np.testing.assert_array_equal(view.ball_velocity, bv)
+    assert view.score == (1, 2) and view.time_left == 30.0
+    assert (np.abs(view.own_pose[:, 2]) <= np.pi).all()
+    list_obs = {k: np.asarray(v).tolist() for k, v in obs.items()}  # plain lists work too
+    np.testing.assert_array_equal(team_view(list_obs, "opponent", 3).own_pose, view.own_pose)
 
 
 def test_scripted_jobs_keeper_chaser_supporter():
@@ -179,17 +257,15 @@ def test_scripted_jobs_keeper_chaser_supporter():
     wheels = team.act(obs)
     lim = agents.DriveLimits()
     # the keeper (robot 1, nearest its goal) goes to the goal line at the ball's y
-    keeper = agents.go_to_point(own[1:2], np.array([[-0.69, 0.1]]), lim, speed=0.8)
-    np.testing.assert_allclose(wheels[1], keeper[0], atol=1e-12)
+    keeper, _ = ref.go_to_point(own[1], [-0.69, 0.1], 0.8, lim.track_width_m,
+                                lim.max_wheel_speed)
+    np.testing.assert_allclose(wheels[1], keeper, atol=1e-12)
     # the chaser (robot 0, behind the ball) heads for the ball's far side, forward
     assert wheels[0].mean() > 1.0
     # the supporter (robot 2) drives to 0.3 m behind the ball, in the lane
-    support = agents.go_to_point(own[2:3], np.array([[0.0, -0.33]]), lim, speed=2.2)
-    np.testing.assert_allclose(wheels[2], support[0], atol=1e-12)
-
-
-def opponent_params():
-    return agents.OpponentTeam(agents.DriveLimits())._pack()
+    support, _ = ref.go_to_point(own[2], [0.0, -0.33], 2.2, lim.track_width_m,
+                                 lim.max_wheel_speed)
+    np.testing.assert_allclose(wheels[2], support, atol=1e-12)
 
 
 def test_opponent_jobs_chaser_keeper_and_supporter():
@@ -225,10 +301,18 @@ def test_operator_acts_on_what_it_saw_reaction_s_ago():
         other = np.column_stack([rng.uniform(-0.5, 0.5, (3, 2)), np.zeros(3)])
         ball = own[0, :2] + rng.normal(0, 0.08, 2)  # often held, sometimes not
         frames.append((own, other, ball))
-    late_out = [late.act(*f) for f in frames]
-    now_out = [now.act(*frames[0]) for _ in range(delay)] + [now.act(*f) for f in frames]
+    late_out, late_intent = [], []
+    for f in frames:
+        late_out.append(late.act(*f))
+        late_intent.append(late.intent)
+    now_out, now_intent = [], []
+    for f in [frames[0]] * delay + frames:
+        now_out.append(now.act(*f))
+        now_intent.append(now.intent)
     np.testing.assert_allclose(late_out, now_out[:len(late_out)], atol=1e-12)
-    assert {late.intent, now.intent} <= set(k.INTENTS)
+    assert late_intent == now_intent[:len(late_intent)]
+    assert "chase" in late_intent and len(set(late_intent)) >= 2  # held and not held
+    assert set(late_intent) <= set(INTENTS)
 
 
 def test_operator_noise_is_seeded_and_skill_scaled():
@@ -238,7 +322,7 @@ def test_operator_noise_is_seeded_and_skill_scaled():
         op.robot = 0
         own = np.array([[0.0, 0.0, 0.0], [0.3, 0.3, 0.0]])
         return np.array([op.act(own, np.zeros((0, 3)), np.array([0.4, 0.0]))
-                         for _ in range(1500)])  # > one pre-drawn block
+                         for _ in range(1100)])  # > one pre-drawn block
     a, b, c = sticks(0.5, 1), sticks(0.5, 1), sticks(0.5, 2)
     assert np.array_equal(a, b) and not np.array_equal(a, c)
     perfect = sticks(1.0, 1)

@@ -55,29 +55,6 @@ def test_teleoperation_respects_wheel_limits_and_kick():
     assert np.all(teleop_to_wheels(pose, np.zeros((2, 2)), limits) == 0)
 
 
-def test_scalar_paths_equal_the_vectorised_laws():
-    from irss_mj.agents.motion import wheels_toward
-    from irss_mj.agents.skills import push_target, push_targets
-    from irss_mj.agents.teleop import stick_wheels
-
-    rng = np.random.default_rng(4)
-    limits = agents.DriveLimits()
-    pose = np.column_stack([rng.uniform(-0.7, 0.7, (40, 2)), rng.uniform(-np.pi, np.pi, 40)])
-    target = rng.uniform(-0.7, 0.7, (40, 2))
-    speed = rng.uniform(0.2, 2.5, 40)
-    fast = np.array(wheels_toward(pose.tolist(), target.tolist(), speed.tolist(), limits))
-    assert np.allclose(fast, agents.go_to_point(pose, target, limits, speed=speed))
-    stick = rng.uniform(-3, 3, (40, 2))
-    kick = rng.random(40) < 0.3
-    fast = np.array([stick_wheels(tuple(p), *v, limits, kick=k)
-                     for p, v, k in zip(pose, stick, kick, strict=True)])
-    assert np.allclose(fast, teleop_to_wheels(pose, stick, limits, kick=kick))
-    ball = np.array([0.1, -0.05])
-    fast = np.array([push_target(p[0], p[1], *ball, *a) for p, a in zip(pose, target,
-                                                                         strict=True)])
-    assert np.allclose(fast, push_targets(pose, ball, target))
-
-
 def test_operator_takes_the_robot_nearest_the_ball_with_hysteresis():
     op = SimulatedOperator(OperatorStyle(switch_margin_m=0.05, switch_hold_s=0.1))
     op.reset(np.random.default_rng(0))

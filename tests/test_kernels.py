@@ -302,32 +302,6 @@ def test_fix_table_kernel_arguments_are_the_tables():
     assert table.kernel_args[5].shape == flat.shape
 
 
-def test_opponent_team_view_compiled_equals_numpy():
-    from irss_mj.agents import observation as ob
-
-    if ob._turn_kernel is None:
-        pytest.skip("numba not installed")
-    rng = np.random.default_rng(5)
-    pose = np.c_[rng.uniform(-0.8, 0.8, (6, 2)), rng.uniform(-np.pi, np.pi, 6)]
-    pose[0, 2], pose[1, 2], pose[2, 2] = 0.0, np.pi, -np.pi  # the wrap's edges
-    obs = {"robot_pose": pose, "robot_velocity": rng.normal(size=(6, 3)),
-           "ball_position": rng.normal(size=2), "ball_velocity": rng.normal(size=2),
-           "score": np.array([2.0, 1.0]), "time_left": np.array([30.0])}
-    fast = ob.team_view(obs, "opponent", 3)
-    kernel, ob._turn_kernel = ob._turn_kernel, None
-    try:
-        slow = ob.team_view(obs, "opponent", 3)
-    finally:
-        ob._turn_kernel = kernel
-    for a, b in zip(fast[1:7], slow[1:7], strict=True):
-        np.testing.assert_array_equal(a, b)
-    assert fast.score == slow.score == (1, 2) and fast.time_left == 30.0
-    assert (np.abs(fast.own_pose[:, 2]) <= np.pi).all()
-    list_obs = {k: np.asarray(v).tolist() for k, v in obs.items()}  # plain lists work too
-    np.testing.assert_array_equal(ob.team_view(list_obs, "opponent", 3).own_pose,
-                                  fast.own_pose)
-
-
 def test_plain_mj_step_plays_the_legacy_steps_game_and_the_clock_counts_it():
     """The environment steps with plain ``mj_step`` (derived quantities one substep
     behind); dm_control's legacy step (a trailing ``mj_step1``) gives the same game bit for

@@ -19,7 +19,8 @@ paper gives no geometry; ours (see :class:`ActionConfig`):
 
 Completion only counts after ``min_duration_s``, so a robot that is already there (or
 already has the ball) does not evaluate again at once. Every action ends at its time limit.
-All positions are in the team view (the team attacks +x).
+All positions are in the team view (the team attacks +x). :func:`action_target` and
+:func:`action_reached` are the compiled laws the team's tick calls.
 """
 
 from __future__ import annotations
@@ -29,9 +30,16 @@ import math
 
 import numpy as np
 
+from irss_mj._jit import jit
 from irss_mj.agents.qlearning import ACTIONS
 from irss_mj.agents.skills import push_target
-from irss_mj.field import FIELD, FieldGeometry
+
+#: Table 1 actions by code, and each role's actions (in :data:`ACTIONS`' order) as codes.
+BLOCKING, WAIT_FOR_PASS, INTERCEPT, GUARD_THE_GOAL = range(4)
+ACTION_CODES = {"blocking": BLOCKING, "wait_for_pass": WAIT_FOR_PASS,
+                "intercept": INTERCEPT, "guard_the_goal": GUARD_THE_GOAL}
+ROLE_ACTIONS = np.array([[ACTION_CODES[a] for a in ACTIONS["attacker"]],
+                         [ACTION_CODES[a] for a in ACTIONS["defender"]]])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -63,86 +71,45 @@ class ActionConfig:
         return self._paces[action]
 
 
-@dataclasses.dataclass
-class Situation:
-    """One tick of the game seen by a team: what the actions and rule trees need.
-
-    With :func:`action_target` and :func:`action_complete` this is the readable form of
-    the Table 1 geometry, for scripted use and as the reference the teams' compiled tick
-    (:func:`irss_mj.agents._kernel.action_target`) is tested against.
-    """
-
-    own: np.ndarray  #: (k, 3) poses of the team's robots
-    other: np.ndarray  #: (j, 3) poses of the other team's robots
-    ball: np.ndarray  #: (2,)
-    ball_velocity: np.ndarray  #: (2,)
-    human: int  #: index of R_t in ``own``
-    ball_opponent: tuple[float, float]  #: O_b's position (the attacked goal if no opponent)
-    human_marker: tuple[float, float]  #: O_t's position (likewise)
-
-    def __post_init__(self) -> None:
-        self.own_list = self.own.tolist()
-        self.other_list = self.other.tolist()
-        self.ball_xy = (float(self.ball[0]), float(self.ball[1]))
-        self.ball_velocity_xy = (float(self.ball_velocity[0]), float(self.ball_velocity[1]))
-        self.ball_opponent_xy = (float(self.ball_opponent[0]), float(self.ball_opponent[1]))
-        self.human_marker_xy = (float(self.human_marker[0]), float(self.human_marker[1]))
-
-
-def action_target(role: str, action: str, robot: int, s: Situation,
-                  config: ActionConfig, geometry: FieldGeometry = FIELD
-                  ) -> tuple[tuple[float, float], float]:
-    """Drive target (x, y) and pace (m/s) of ``robot`` doing ``action`` in ``role``."""
-    x, y, _ = s.own_list[robot]
-    bx, by = s.ball_xy
-    half_length = geometry.half_length
-    if action == "intercept":
-        lead = min(math.hypot(bx - x, by - y) / 2.0, config.intercept_lead_s)
-        vx, vy = s.ball_velocity_xy
-        px = min(max(bx + vx * lead, -half_length), half_length)
-        py = min(max(by + vy * lead, -geometry.half_width), geometry.half_width)
-        return push_target(x, y, px, py, half_length + 0.05, 0.0), config.pace(action)
-    if action == "blocking":
-        if role == "attacker":  # O_t on its way to R_t
-            (ox, oy), (gx, gy) = s.human_marker_xy, s.own_list[s.human][:2]
+@jit
+def action_target(action, attacker, x, y, bx, by, bvx, bvy, hx, hy, mx, my, ox, oy, c):
+    """(x, y, pace) of a robot at (x, y) doing Table 1 ``action`` (a code) as attacker or
+    defender; the ball at (bx, by) moving at (bvx, bvy), R_t at (hx, hy), O_t at (mx, my),
+    O_b at (ox, oy) (see the module docstring). ``c``: a record with ``c.actions``
+    (:class:`ActionConfig`) and ``c.field``."""
+    ac, hl = c.actions, c.field.half_length
+    if action == INTERCEPT:
+        lead = min(math.hypot(bx - x, by - y) / 2.0, ac.intercept_lead_s)
+        px = min(max(bx + bvx * lead, -hl), hl)
+        py = min(max(by + bvy * lead, -c.field.half_width), c.field.half_width)
+        tx, ty = push_target(x, y, px, py, hl + 0.05, 0.0)
+        return tx, ty, ac.speed.intercept
+    if action == BLOCKING:
+        if attacker:  # O_t on its way to R_t
+            sx, sy, gx, gy = mx, my, hx, hy
         else:  # O_b on its way to the own goal
-            (ox, oy), (gx, gy) = s.ball_opponent_xy, (-half_length, 0.0)
-        ux, uy = gx - ox, gy - oy
+            sx, sy, gx, gy = ox, oy, -hl, 0.0
+        ux, uy = gx - sx, gy - sy
         n = math.hypot(ux, uy)
-        step = min(config.block_offset_m, 0.5 * n) / max(n, 1e-9)
-        return (ox + step * ux, oy + step * uy), config.pace(action)
-    if action == "wait_for_pass":
-        hx, hy, _ = s.own_list[s.human]
-        tx = min(max(hx + config.wait_ahead_m, -0.3), half_length - 0.2)
-        side = hy if abs(hy) > 0.05 else s.human_marker_xy[1]
-        ty = -config.wait_lane_y_m if side > 0 else config.wait_lane_y_m
-        return (tx, ty), config.pace(action)
-    if action == "guard_the_goal":
-        ux, uy = bx + half_length, by
-        n = max(math.hypot(ux, uy), 1e-9)
-        tx = max(-half_length + config.guard_radius_m * ux / n, -half_length + 0.06)
-        return (tx, config.guard_radius_m * uy / n), config.pace(action)
-    raise ValueError(f"unknown action {action!r}")
+        step = min(ac.block_offset_m, 0.5 * n) / max(n, 1e-9)
+        return sx + step * ux, sy + step * uy, ac.speed.blocking
+    if action == WAIT_FOR_PASS:
+        tx = min(max(hx + ac.wait_ahead_m, -0.3), hl - 0.2)
+        side = hy if abs(hy) > 0.05 else my
+        ty = -ac.wait_lane_y_m if side > 0 else ac.wait_lane_y_m
+        return tx, ty, ac.speed.wait_for_pass
+    ux, uy = bx + hl, by  # guard the goal
+    n = max(math.hypot(ux, uy), 1e-9)
+    tx = max(-hl + ac.guard_radius_m * ux / n, -hl + 0.06)
+    return tx, ac.guard_radius_m * uy / n, ac.speed.guard_the_goal
 
 
-def action_complete(role: str, action: str, robot: int, s: Situation,
-                    target: tuple[float, float], elapsed_s: float,
-                    config: ActionConfig) -> bool:
-    """The completion condition of ``action`` (see the module docstring)."""
-    if elapsed_s < config.min_duration_s:
-        return False
-    x, y, _ = s.own_list[robot]
-    bx, by = s.ball_xy
-    if action == "intercept":
-        return math.hypot(bx - x, by - y) < config.possession_m
-    if action == "wait_for_pass":
-        return math.hypot(bx - x, by - y) < config.receive_radius_m
-    return math.hypot(target[0] - x, target[1] - y) < config.reach_m
-
-
-def check_actions(role: str) -> tuple[str, ...]:
-    """The actions of ``role`` (Table 1)."""
-    try:
-        return ACTIONS[role]
-    except KeyError:
-        raise ValueError(f"unknown role {role!r}") from None
+@jit
+def action_reached(action, x, y, bx, by, tx, ty, c):
+    """The geometry of ``action``'s completion condition for a robot at (x, y) with target
+    (tx, ty) (the ``min_duration_s`` part is the caller's)."""
+    if action == INTERCEPT:
+        return math.hypot(bx - x, by - y) < c.actions.possession_m
+    if action == WAIT_FOR_PASS:
+        return math.hypot(bx - x, by - y) < c.actions.receive_radius_m
+    return math.hypot(tx - x, ty - y) < c.actions.reach_m

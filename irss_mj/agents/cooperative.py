@@ -33,15 +33,145 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from irss_mj.agents import _kernel
-from irss_mj.agents.actions import ActionConfig
-from irss_mj.agents.motion import DriveLimits, StuckRecovery
+from irss_mj._jit import jit
+from irss_mj.agents.actions import ROLE_ACTIONS, ActionConfig, action_reached, action_target
+from irss_mj.agents.motion import DriveLimits, StuckRecovery, drive_toward, recover
 from irss_mj.agents.observation import TeamObservation
 from irss_mj.agents.operator import OperatorStyle, SimulatedOperator
 from irss_mj.agents.qlearning import ACTIONS, LearningConfig, QTable, load_qtables, save_qtables
-from irss_mj.agents.skills import SkillConfig, goal_aim
-from irss_mj.agents.state import StateConfig
+from irss_mj.agents.records import field_fields, record
+from irss_mj.agents.skills import (
+    CLEAR,
+    PASS,
+    SHOOT,
+    SKILLS,
+    SkillConfig,
+    goal_aim,
+    push_target,
+    skill_aim,
+)
+from irss_mj.agents.state import StateConfig, attacker_state, defender_state, segment_clear
 from irss_mj.field import FIELD, FieldGeometry
+
+ROLE_NONE, ROLE_ATTACKER, ROLE_DEFENDER = -1, 0, 1
+#: :func:`team_sense` integer outputs per robot: role, ball in front, skill (a code of
+#: :data:`~irss_mj.agents.skills.SKILLS`, -1: a learned action), Table 2 state, then
+#: whether each of the role's three actions meets its completion condition's geometry.
+K_ROLE, K_FRONT, K_SKILL, K_STATE, K_DONE = 0, 1, 2, 3, 4
+#: :func:`team_sense` float outputs per robot: (x, y, pace) of the skill, then of each action.
+SLOT_SKILL = 0
+
+
+@jit
+def team_sense(own, other, ball, ball_velocity, human, roles, params, out_i, out_f):
+    """One tick of the paper's team but its learning: situation, roles, rule trees, Table 2
+    state and every Table 1 action's target.
+
+    ``roles`` (n,): each robot's role last tick (``ROLE_*``). Fills, per robot, ``out_i``
+    (n, 7) at ``K_*`` and ``out_f`` (n, 4, 3): the skill's and the three actions' drive
+    targets and paces. The operated robot ``human`` gets ``ROLE_NONE``. ``params``: the
+    team's record (:meth:`CooperativeTeam.params`).
+    """
+    c = params[0]
+    n = own.shape[0]
+    bx, by = ball[0], ball[1]
+    bvx, bvy = ball_velocity[0], ball_velocity[1]
+    hx, hy, hth = own[human, 0], own[human, 1], own[human, 2]
+    gx, gy = c.goal.x, c.goal.y
+    # O_b, O_t: the opponents nearest the ball and R_t (first of equals); with nobody to
+    # mark, the stand-in is the attacked goal
+    ox, oy, mx, my = gx, gy, gx, gy
+    db = dt = 0.0
+    for k in range(other.shape[0]):
+        px, py = other[k, 0], other[k, 1]
+        d = (px - bx) ** 2 + (py - by) ** 2
+        if k == 0 or d < db:
+            ox, oy, db = px, py, d
+        d = (px - hx) ** 2 + (py - hy) ** 2
+        if k == 0 or d < dt:
+            mx, my, dt = px, py, d
+    # roles: the autonomous robot closer to the attacked goal attacks (with hysteresis)
+    a0 = a1 = -1
+    for i in range(n):
+        out_i[i, K_ROLE] = ROLE_NONE
+        if i != human:
+            if a0 < 0:
+                a0 = i
+            else:
+                a1 = i
+    if a1 < 0:
+        if a0 >= 0:
+            out_i[a0, K_ROLE] = ROLE_ATTACKER
+    else:
+        d0 = math.hypot(gx - own[a0, 0], own[a0, 1])
+        d1 = math.hypot(gx - own[a1, 0], own[a1, 1])
+        first = d0 < d1
+        margin = c.rules.role_margin_m
+        if roles[a0] == ROLE_ATTACKER and roles[a1] == ROLE_DEFENDER:
+            first = first or d1 + margin > d0
+        elif roles[a0] == ROLE_DEFENDER and roles[a1] == ROLE_ATTACKER:
+            first = first and not d0 + margin > d1
+        out_i[a0, K_ROLE] = ROLE_ATTACKER if first else ROLE_DEFENDER
+        out_i[a1, K_ROLE] = ROLE_DEFENDER if first else ROLE_ATTACKER
+    width = c.state.clear_width_m
+    for i in range(n):
+        role = out_i[i, K_ROLE]
+        if role == ROLE_NONE:
+            continue
+        x, y, th = own[i, 0], own[i, 1], own[i, 2]
+        attacker = role == ROLE_ATTACKER
+        # the ball in front: close, and within the front angle of the way to the goal
+        rx, ry = bx - x, by - y
+        d = math.hypot(rx, ry)
+        front = d < c.rules.front_distance_m and (
+            rx * (gx - x) + ry * (gy - y) >= c.front_cos * d * math.hypot(gx - x, gy - y))
+        out_i[i, K_FRONT] = 1 if front else 0
+        skill = -1
+        if front:  # Figs. 4 and 5
+            human_ahead = hx > bx and segment_clear(bx, by, hx, hy, other, width)
+            if attacker:
+                if segment_clear(bx, by, gx, gy, other, width):
+                    skill = SHOOT
+                elif human_ahead:
+                    skill = PASS
+            else:
+                skill = PASS if human_ahead else CLEAR
+        out_i[i, K_SKILL] = skill
+        if skill >= 0:
+            ax, ay, speed = skill_aim(skill, by, hx, hy, c)
+            tx, ty = push_target(x, y, bx, by, ax, ay, c.skills.standoff_m, c.skills.through_m)
+            out_f[i, SLOT_SKILL, 0], out_f[i, SLOT_SKILL, 1] = tx, ty
+            out_f[i, SLOT_SKILL, 2] = speed
+        if attacker:
+            out_i[i, K_STATE] = attacker_state(x, y, th, hx, hy, hth, mx, my, bx, by, bvx,
+                                               other, c)
+        else:
+            out_i[i, K_STATE] = defender_state(x, y, th, hx, hy, ox, oy, bx, by, bvx, c)
+        for k in range(3):
+            action = ROLE_ACTIONS[0 if attacker else 1, k]
+            tx, ty, pace = action_target(action, attacker, x, y, bx, by, bvx, bvy, hx, hy,
+                                         mx, my, ox, oy, c)
+            out_f[i, 1 + k, 0], out_f[i, 1 + k, 1], out_f[i, 1 + k, 2] = tx, ty, pace
+            out_i[i, K_DONE + k] = 1 if action_reached(action, x, y, bx, by, tx, ty, c) else 0
+
+
+@jit
+def team_drive(own, velocity, targets, slot, human, human_wheels, recovery_state, params,
+               out):
+    """Wheel commands ``out`` (n, 2): each autonomous robot toward ``targets[i, slot[i]]``,
+    the operated one ``human_wheels``, then stuck recovery for all."""
+    c = params[0]
+    d = c.drive
+    for i in range(own.shape[0]):
+        if i == human:
+            out[i, 0], out[i, 1] = human_wheels[0], human_wheels[1]
+        else:
+            k = slot[i]
+            out[i, 0], out[i, 1] = drive_toward(own[i, 0], own[i, 1], own[i, 2],
+                                                targets[i, k, 0], targets[i, k, 1],
+                                                targets[i, k, 2], d.max_wheel_speed,
+                                                d.half_track_gain, d.slow_radius_m)
+    recover(own, velocity, out, recovery_state, c.recovery)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -95,7 +225,6 @@ class CooperativeTeam:
             role: QTable(role, self.learning_config) for role in ACTIONS}
         self.games_played = 0
         self.dt = 1 / 60
-        self._front_cos = math.cos(math.radians(self.rules.front_half_angle_deg))
         self._goal_xy = tuple(goal_aim(geometry).tolist())
         #: per game: counts of actions started per role, evaluations, rule-tree skills.
         self.game_log: list[dict] = []
@@ -127,11 +256,11 @@ class CooperativeTeam:
         self.operator.reset(operator_rng)
         self.recovery = StuckRecovery(n_robots)
         self.robots = [_Robot() for _ in range(n_robots)]
-        self._params = self._pack()
+        self._params = self.params()
         self._packed_from = (self.rules, self.state_config, self.skills, self.actions,
                              self.limits)
-        self._roles = np.full(n_robots, _kernel.ROLE_NONE, dtype=np.int64)
-        self._sense_i = np.zeros((n_robots, _kernel.K_DONE + 3), dtype=np.int64)
+        self._roles = np.full(n_robots, ROLE_NONE, dtype=np.int64)
+        self._sense_i = np.zeros((n_robots, K_DONE + 3), dtype=np.int64)
         self._sense_f = np.zeros((n_robots, 4, 3))
         self._slot = np.zeros(n_robots, dtype=np.int64)
         self.time_s = 0.0
@@ -149,7 +278,7 @@ class CooperativeTeam:
         if (pf[0] is not self.rules or pf[1] is not self.state_config
                 or pf[2] is not self.skills or pf[3] is not self.actions
                 or pf[4] is not self.limits):
-            self._params = self._pack()
+            self._params = self.params()
             self._packed_from = (self.rules, self.state_config, self.skills, self.actions,
                                  self.limits)
         bx, by = float(ball[0]), float(ball[1])
@@ -157,18 +286,18 @@ class CooperativeTeam:
         taken = self.robots[human]
         if taken.role is not None:  # the operator took this robot: its action is dropped
             taken.role, taken.action, taken.front = None, -1, False
-            self._roles[human] = _kernel.ROLE_NONE
+            self._roles[human] = ROLE_NONE
         human_wheels = self.operator.act(own, obs.other_pose, ball)
         if n > 1:
-            _kernel.team_sense(own, obs.other_pose, ball, obs.ball_velocity, human,
-                               self._roles, self._params, self._sense_i, self._sense_f)
+            team_sense(own, obs.other_pose, ball, obs.ball_velocity, human, self._roles,
+                       self._params, self._sense_i, self._sense_f)
             for i in range(n):
                 if i != human:
                     self._slot[i] = self._decide(i)
         out = np.empty((n, 2))
-        _kernel.team_drive(own, obs.own_velocity, self._sense_f, self._slot, human,
-                           np.asarray(human_wheels, dtype=float), self.recovery.state,
-                           self.recovery.params, self._params, out)
+        team_drive(own, obs.own_velocity, self._sense_f, self._slot, human,
+                   np.asarray(human_wheels, dtype=float), self.recovery.state, self._params,
+                   out)
         return out
 
     def observe(self, obs: TeamObservation, reward: float) -> None:
@@ -190,33 +319,15 @@ class CooperativeTeam:
         self.game_log.append(self._log)
 
     # ---- decisions ---------------------------------------------------------------------
-    def _pack(self) -> np.ndarray:
-        """The team's parameters in the layout of ``_kernel.C_*``."""
-        k, rules, st, sk, ac, f = _kernel, self.rules, self.state_config, self.skills, \
-            self.actions, self.field
-        c = np.zeros(k.C_SIZE)
-        c[k.C_HALF_LENGTH], c[k.C_HALF_WIDTH] = f.half_length, f.half_width
-        c[k.C_GOAL_X], c[k.C_GOAL_Y] = self._goal_xy
-        c[k.C_FRONT_M], c[k.C_FRONT_COS] = rules.front_distance_m, self._front_cos
-        c[k.C_ROLE_MARGIN] = rules.role_margin_m
-        c[k.C_OBJECT_CLOSE], c[k.C_OBJECT_FAR] = st.object_distance.close_m, \
-            st.object_distance.far_m
-        c[k.C_GOAL_CLOSE], c[k.C_GOAL_FAR] = st.goal_distance.close_m, st.goal_distance.far_m
-        c[k.C_FRONT_DEG], c[k.C_BEHIND_DEG] = st.front_half_angle_deg, st.behind_half_angle_deg
-        c[k.C_WING], c[k.C_CLEAR_WIDTH] = st.wing_boundary_m, st.clear_width_m
-        c[k.C_SHOOT_SPEED], c[k.C_PASS_SPEED] = sk.shoot_speed, sk.pass_speed
-        c[k.C_CLEAR_SPEED], c[k.C_STANDOFF], c[k.C_THROUGH] = sk.clear_speed, sk.standoff_m, \
-            sk.through_m
-        c[k.C_CLEAR_WING] = sk.clear_wing_y_m
-        c[k.C_LEAD_S], c[k.C_BLOCK_OFFSET] = ac.intercept_lead_s, ac.block_offset_m
-        c[k.C_WAIT_AHEAD], c[k.C_WAIT_LANE] = ac.wait_ahead_m, ac.wait_lane_y_m
-        c[k.C_GUARD_RADIUS], c[k.C_POSSESSION] = ac.guard_radius_m, ac.possession_m
-        c[k.C_RECEIVE], c[k.C_REACH] = ac.receive_radius_m, ac.reach_m
-        c[k.C_PACE_BLOCKING], c[k.C_PACE_WAIT] = ac.pace("blocking"), ac.pace("wait_for_pass")
-        c[k.C_PACE_INTERCEPT], c[k.C_PACE_GUARD] = ac.pace("intercept"), \
-            ac.pace("guard_the_goal")
-        c[k.C_VMAX], c[k.C_TURN], c[k.C_SLOW] = self.limits.kernel_params()
-        return c
+    def params(self) -> np.ndarray:
+        """The team's record for :func:`team_sense` and :func:`team_drive`: its configs by
+        name, the field, the shot's aim and the drive."""
+        gx, gy = self._goal_xy
+        front_cos = math.cos(math.radians(self.rules.front_half_angle_deg))
+        return record(field=field_fields(self.field), goal={"x": gx, "y": gy},
+                      rules=self.rules, front_cos=front_cos, state=self.state_config,
+                      skills=self.skills, actions=self.actions, drive=self.limits.drive(),
+                      recovery=self.recovery.config)
 
     def state_index(self, role: str, index: int) -> int:
         """The state the learner sees for Table 2 state ``index`` (a hook: the identity
@@ -247,27 +358,27 @@ class CooperativeTeam:
         the slot of ``_sense_f`` it drives to (the skill's or its action's)."""
         r = self.robots[i]
         flags = self._sense_i[i].tolist()
-        role = _ROLE_NAMES[flags[_kernel.K_ROLE]]
-        self._roles[i] = flags[_kernel.K_ROLE]
+        role = _ROLE_NAMES[flags[K_ROLE]]
+        self._roles[i] = flags[K_ROLE]
         if r.role != role:  # a new role: the action in progress is dropped, not evaluated
             r.role, r.action, r.last = role, -1, None
-        front = flags[_kernel.K_FRONT] == 1
-        state = flags[_kernel.K_STATE]  # Table 2, as the learner sees it: state_index
+        front = flags[K_FRONT] == 1
+        state = flags[K_STATE]  # Table 2, as the learner sees it: state_index
         if front and not r.front and r.action >= 0:  # the ball came in front: evaluate now
             self._evaluate(r, self.state_index(role, state))
         r.front = front
-        code = flags[_kernel.K_SKILL]
+        code = flags[K_SKILL]
         if code >= 0:
-            skill = _kernel.SKILLS[code]
+            skill = SKILLS[code]
             if skill != r.skill:
                 self._log["skills"][skill] += 1
             r.skill = skill
-            return _kernel.SLOT_SKILL
+            return SLOT_SKILL
         r.skill = None
         if r.action < 0:
             self._start(r, role, self.state_index(role, state))
         elapsed = self.time_s - r.started_s
-        if (elapsed >= self.actions.min_duration_s and flags[_kernel.K_DONE + r.action] == 1
+        if (elapsed >= self.actions.min_duration_s and flags[K_DONE + r.action] == 1
                 or elapsed >= self.actions.limit(ACTIONS[role][r.action])):
             state = self.state_index(role, state)
             self._evaluate(r, state)
@@ -275,8 +386,8 @@ class CooperativeTeam:
         return 1 + r.action
 
 
-_ROLE_NAMES = {_kernel.ROLE_NONE: None, _kernel.ROLE_ATTACKER: "attacker",
-               _kernel.ROLE_DEFENDER: "defender"}
+_ROLE_NAMES = {ROLE_NONE: None, ROLE_ATTACKER: "attacker",
+               ROLE_DEFENDER: "defender"}
 
 
 def learning_team(limits: DriveLimits | None = None, **kwargs) -> CooperativeTeam:

@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from irss_mj._jit import jit
 from irss_mj.field import Team
 
 
@@ -34,13 +35,10 @@ class TeamObservation(NamedTuple):
     time_left: float  #: seconds left in the game
 
 
-_TURN = np.array([-1.0, -1.0, 1.0])  # a 180-degree turn of (x, y, angle) about the centre
-
-
-def _turn(pose, vel, ball, ball_v, pose_out, vel_out, ball_out, ball_v_out):
-    """The 180-degree turn of :func:`team_view` into the ``_out`` arrays: x, y and the
-    velocities negated, the heading + pi wrapped to (-pi, pi] (the same operations as the
-    numpy form, so the same numbers)."""
+@jit
+def turn_view(pose, vel, ball, ball_v, pose_out, vel_out, ball_out, ball_v_out):
+    """The 180-degree turn about the centre spot of :func:`team_view` into the ``_out``
+    arrays: x, y and the velocities negated, the heading + pi wrapped to (-pi, pi]."""
     for i in range(pose.shape[0]):
         h = pose[i, 2]
         pose_out[i, 0], pose_out[i, 1] = pose[i, 0] * -1.0, pose[i, 1] * -1.0
@@ -48,14 +46,6 @@ def _turn(pose, vel, ball, ball_v, pose_out, vel_out, ball_out, ball_v_out):
         vel_out[i, 0], vel_out[i, 1], vel_out[i, 2] = vel[i, 0] * -1.0, vel[i, 1] * -1.0, vel[i, 2]
     for k in range(2):
         ball_out[k], ball_v_out[k] = -ball[k], -ball_v[k]
-
-
-try:
-    from numba import njit
-
-    _turn_kernel = njit(cache=True, nogil=True)(_turn)
-except ImportError:  # pragma: no cover - numba is a dependency
-    _turn_kernel = None
 
 
 def team_view(observation: Mapping[str, np.ndarray], team: Team, n_ally: int) -> TeamObservation:
@@ -76,15 +66,8 @@ def team_view(observation: Mapping[str, np.ndarray], team: Team, n_ally: int) ->
     if team == "ally":
         return TeamObservation(team, pose[:n_ally], vel[:n_ally], pose[n_ally:], vel[n_ally:],
                                ball, ball_v, score, time_left)
-    if _turn_kernel is not None and pose.ndim == 2 and ball.shape == ball_v.shape == (2,):
-        turned = np.empty_like(pose), np.empty_like(vel), np.empty(2), np.empty(2)
-        _turn_kernel(pose, vel, ball, ball_v, *turned)
-        pose, vel, ball, ball_v = turned
-    else:
-        pose = pose * _TURN  # x, y negated; the heading gets + pi, wrapped, just below
-        h = pose[:, 2]
-        h += np.where(h > 0.0, -np.pi, np.pi)  # heading + pi in (-pi, pi]
-        vel = vel * _TURN
-        ball, ball_v = -ball, -ball_v
+    turned = np.empty_like(pose), np.empty_like(vel), np.empty(2), np.empty(2)
+    turn_view(pose, vel, ball, ball_v, *turned)
+    pose, vel, ball, ball_v = turned
     return TeamObservation(team, pose[n_ally:], vel[n_ally:], pose[:n_ally], vel[:n_ally],
                            ball, ball_v, (score[1], score[0]), time_left)

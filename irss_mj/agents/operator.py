@@ -11,24 +11,31 @@ delay (it acts on what it saw ``reaction_s`` ago), aggression (shoots from farth
 through narrower gaps, dribbles faster) and a bias to pass even when it could go alone
 (the Case 2 operator passes first, then plays alone: :meth:`SimulatedOperator.set_style`
 or a team's ``style_schedule``). Its output is a joystick command in field coordinates,
-turned into wheel commands by :func:`irss_mj.agents.teleop.teleop_to_wheels` through
-the robot's sensed pose, as for a person. Positions are in the team view.
+turned into wheel commands by :func:`irss_mj.agents.teleop.stick_to_wheels` through the
+robot's sensed pose, as for a person. One compiled call per tick (:func:`operator_tick`).
+Positions are in the team view.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
-from irss_mj.agents import _kernel
+from irss_mj._jit import jit
 from irss_mj.agents.motion import DriveLimits
-from irss_mj.agents.skills import SkillConfig
-from irss_mj.agents.teleop import DEAD_ZONE
+from irss_mj.agents.records import field_fields, record
+from irss_mj.agents.skills import SkillConfig, push_target
+from irss_mj.agents.state import segment_clear
+from irss_mj.agents.teleop import DEAD_ZONE, stick_to_wheels
 from irss_mj.field import FIELD, FieldGeometry
 
 #: pre-drawn random numbers per block (the operator draws one normal per tick)
 BLOCK = 1024
+#: the operator's intents, by code
+INTENTS = ("chase", "pass", "shoot", "dribble")
+CHASE, PASS, SHOOT, DRIBBLE = range(4)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,6 +64,79 @@ class OperatorStyle:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
         if self.reaction_s < 0 or self.switch_hold_s < 0:
             raise ValueError("reaction_s and switch_hold_s must be >= 0")
+
+
+@jit
+def operator_tick(own, other, ball, robot, seen_own, seen_other, seen_ball, state, normals,
+                  uniforms, params, out):
+    """Wheel commands ``out`` (2,) of the operated robot ``robot``; returns the intent's
+    code in :data:`INTENTS`.
+
+    ``seen_*`` hold the last ``len(seen_ball)`` ticks (a ring buffer); the operator acts on
+    the oldest, ``reaction_s`` ago. ``state[0]``: the ring's head and fill, whether it held
+    the ball last tick, the pass intent of this possession, the stick's AR(1) aim error and
+    the next pre-drawn ``normals`` and ``uniforms`` (the caller refills them).
+    ``params[0]``: the style, skills, field and drive (:meth:`SimulatedOperator.params`).
+    """
+    c, s = params[0], state[0]
+    st = c.style
+    cap = seen_ball.shape[0]
+    head = s.head
+    seen_own[head] = own
+    seen_other[head] = other
+    seen_ball[head] = ball
+    count = min(s.count + 1, cap)
+    s.count = count
+    oldest = (head - count + 1) % cap
+    s.head = (head + 1) % cap
+    mine, theirs = seen_own[oldest], seen_other[oldest]
+    bx, by = seen_ball[oldest, 0], seen_ball[oldest, 1]
+    x, y = mine[robot, 0], mine[robot, 1]
+    gx, gy = c.field.half_length + 0.05, 0.0
+    aggression = st.aggression
+    has_ball = math.hypot(bx - x, by - y) < st.has_ball_m
+    if has_ball and s.had_ball == 0:  # a new possession: decide once to pass
+        s.pass_intent = 1 if uniforms[s.next_uniform] < st.pass_bias else 0
+        s.next_uniform += 1
+    s.had_ball = 1 if has_ball else 0
+    through = c.skills.through_m
+    ax, ay = gx, gy
+    if not has_ball:
+        intent, speed = CHASE, 1.6 + 0.6 * aggression
+    else:
+        width = st.clear_width_m * (1.0 - 0.5 * aggression)
+        clear = segment_clear(bx, by, gx, gy, theirs, width)
+        mate, best = -1, 0.0  # the nearest teammate (first of equals)
+        for i in range(mine.shape[0]):
+            if i != robot:
+                d = math.hypot(mine[i, 0] - x, mine[i, 1] - y)
+                if mate < 0 or d < best:
+                    mate, best = i, d
+        if mate >= 0 and (s.pass_intent == 1 or not clear):
+            intent, speed = PASS, c.skills.pass_speed
+            ax, ay = mine[mate, 0], mine[mate, 1]
+        elif math.hypot(gx - bx, gy - by) < 0.35 + 0.4 * aggression:
+            intent, speed = SHOOT, c.skills.shoot_speed
+        else:
+            intent, speed = DRIBBLE, c.skills.dribble_speed + 0.6 * aggression
+            through = 0.5 * c.skills.through_m
+    tx, ty = push_target(x, y, bx, by, ax, ay, c.skills.standoff_m, through)
+    # press the kick button once lined up for a shot (push point past the ball)
+    kick = intent == SHOOT and (tx - bx) * (ax - bx) + (ty - by) * (ay - by) > 0
+    # the stick a person gives: toward the target, easing off within 12 cm, with the
+    # slowly varying aim error of an imperfect hand (AR(1), about 0.3 s memory)
+    dx, dy = tx - x, ty - y
+    d = math.hypot(dx, dy)
+    skill = st.skill
+    gain = speed * (0.6 + 0.4 * skill) * min(d / 0.12, 1.0) / max(d, 1e-9)
+    s.aim_noise = 0.95 * s.aim_noise + 0.31 * normals[s.next_normal]
+    s.next_normal += 1
+    a = (1.0 - skill) * 0.5 * s.aim_noise
+    co, si = math.cos(a), math.sin(a)
+    out[0], out[1] = stick_to_wheels(own[robot, 2], gain * (co * dx - si * dy),
+                                     gain * (si * dx + co * dy), kick, c.drive.max_wheel_speed,
+                                     c.drive.half_track_gain, c.dead_zone)
+    return intent
 
 
 class SimulatedOperator:
@@ -88,9 +168,8 @@ class SimulatedOperator:
         self.robot = -1  #: index of the operated robot in the team (R_t)
         self._challenger, self._challenge_s = -1, 0.0
         self._seen = None
-        #: ring head and fill, ball held, pass intent, next normal, next uniform
-        self._istate = np.zeros(6, dtype=np.int64)
-        self._noise = np.zeros(1)
+        self._state = record(head=0, count=0, had_ball=0, pass_intent=0, aim_noise=0.0,
+                             next_normal=0, next_uniform=0)
         self._packed = None
         self.intent = "chase"  #: what it is doing: chase, dribble, shoot or pass
 
@@ -114,35 +193,30 @@ class SimulatedOperator:
         return self.robot
 
     # ---- play --------------------------------------------------------------------------
-    def _params(self) -> np.ndarray:
-        st, sk = self.style, self.skills
-        return np.array([st.skill, st.aggression, st.pass_bias, st.has_ball_m, st.clear_width_m,
-                         sk.shoot_speed, sk.pass_speed, sk.dribble_speed, sk.standoff_m,
-                         sk.through_m, self.field.half_length,
-                         *self.limits.kernel_params()[:2], DEAD_ZONE], dtype=float)
+    def params(self) -> np.ndarray:
+        """The record of :func:`operator_tick`: style, skills, field and drive by name."""
+        return record(style=self.style, skills=self.skills, field=field_fields(self.field),
+                      drive=self.limits.drive(), dead_zone=DEAD_ZONE)
 
     def act(self, own: np.ndarray, other: np.ndarray, ball: np.ndarray) -> np.ndarray:
-        """Wheel commands (left, right) for the operated robot (call :meth:`select` first).
-
-        One compiled call per tick (:func:`irss_mj.agents._kernel.operator_tick`).
-        """
+        """Wheel commands (left, right) for the operated robot (call :meth:`select` first)."""
         if self._packed is None or self._packed[0] is not self.style:
-            self._packed = (self.style, self._params())
+            self._packed = (self.style, self.params())
         seen = self._seen
         if seen is None or seen[0].shape[1:] != own.shape or seen[1].shape[1:] != other.shape:
             cap = self._delay + 1
             seen = self._seen = (np.empty((cap, *own.shape)), np.empty((cap, *other.shape)),
                                  np.empty((cap, 2)))
-            self._istate[_kernel.I_HEAD] = self._istate[_kernel.I_COUNT] = 0
-        ist = self._istate
-        if ist[_kernel.I_NORMAL] >= len(self._normals):
+            self._state["head"] = self._state["count"] = 0
+        state = self._state
+        if state["next_normal"][0] >= len(self._normals):
             self._normals = self._noise_rng.standard_normal(BLOCK)
-            ist[_kernel.I_NORMAL] = 0
-        if ist[_kernel.I_UNIFORM] >= len(self._uniforms):
+            state["next_normal"] = 0
+        if state["next_uniform"][0] >= len(self._uniforms):
             self._uniforms = self._choice_rng.random(BLOCK)
-            ist[_kernel.I_UNIFORM] = 0
+            state["next_uniform"] = 0
         out = np.empty(2)
-        code = _kernel.operator_tick(own, other, ball[:2], self.robot, *seen, ist, self._noise,
-                                     self._normals, self._uniforms, self._packed[1], out)
-        self.intent = _kernel.INTENTS[code]
+        code = operator_tick(own, other, ball[:2], self.robot, *seen, state, self._normals,
+                             self._uniforms, self._packed[1], out)
+        self.intent = INTENTS[code]
         return out

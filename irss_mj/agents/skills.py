@@ -1,25 +1,29 @@
-"""Ball skills shared by every controller: shoot, pass, dribble, kick clear.
+"""Ball skills shared by every controller: pushing the ball toward an aim point.
 
 MiroSot robots have no kicker: a robot moves the ball by getting behind it on the line
-to where the ball should go and driving through it. Every skill is that one motion
-(:func:`push_targets`) with its own aim point and pace; they are vectorised over robots
-(poses (n, 3), aims (n, 2)) and return drive targets (n, 2) and speeds (n,) for
-:func:`irss_mj.agents.motion.go_to_point` (or, for an operator, a joystick deflection).
-:func:`push_target` is the same law for one robot, compiled (the teams' per-tick path,
-:mod:`irss_mj.agents._kernel`). All positions are in the team view (the team attacks +x).
+to where the ball should go and driving through it. Every skill (shoot, pass, dribble,
+clear) is that one motion, :func:`push_target`, with its own aim point and pace
+(:func:`skill_aim` for the rule trees' skills); the target goes to
+:func:`irss_mj.agents.motion.drive_toward` (or, for an operator, a joystick deflection).
+:func:`push_targets` loops over robots. All positions are in the team view (the team
+attacks +x).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
-from irss_mj.agents._kernel import push_target
+from irss_mj._jit import jit
 from irss_mj.field import FIELD, FieldGeometry
 
-__all__ = ["SkillConfig", "dribble", "goal_aim", "kick_clear", "pass_to", "push_target",
-           "push_targets", "shoot"]
+__all__ = ["SKILLS", "SkillConfig", "goal_aim", "push_target", "push_targets", "skill_aim"]
+
+#: the rule trees' skills by code (Figs. 4 and 5; -1 in a tick's output: none)
+SKILLS = ("shoot", "pass", "clear")
+SHOOT, PASS, CLEAR = range(3)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -35,65 +39,56 @@ class SkillConfig:
     clear_wing_y_m: float = 0.45  #: a clearance goes toward this |y| in the other half
 
 
-def push_targets(pose: np.ndarray, ball: np.ndarray, aim: np.ndarray,
-                 standoff_m: float = 0.075, through_m: float = 0.15) -> np.ndarray:
-    """Where each robot should drive to push the ball toward its aim point (n, 2).
+@jit
+def push_target(x, y, bx, by, ax, ay, standoff_m=0.075, through_m=0.15):
+    """Where a robot at (x, y) drives to push the ball (bx, by) toward (ax, ay).
 
-    Behind the ball on the aim-ball line: go there first; once behind and aligned, drive
-    through the ball. A robot on the wrong side circles round the ball instead of pushing
+    Behind the ball on the aim-ball line: go there first; once behind and aligned (more
+    than 2 cm behind, within 2.5 cm of the line) drive ``through_m`` past the ball. A
+    robot on the wrong side circles round the ball on the side it is instead of pushing
     it the wrong way.
     """
-    aim = np.broadcast_to(aim, (len(pose), 2))
-    u = aim - ball
-    u = u / np.maximum(np.hypot(u[:, 0], u[:, 1]), 1e-9)[:, None]
-    rel = pose[:, :2] - ball
-    along = rel[:, 0] * u[:, 0] + rel[:, 1] * u[:, 1]  # < 0 behind the ball
-    across = rel[:, 1] * u[:, 0] - rel[:, 0] * u[:, 1]  # along n = (-u_y, u_x)
-    aligned = (along < -0.02) & (np.abs(across) < 0.025)
-    side = np.where(across >= 0, 1.0, -1.0)
-    # behind, through and around points; n = (-u_y, u_x)
-    k = np.where(aligned, through_m, -standoff_m)
-    around = (along > -0.03) & ~aligned
-    k = np.where(around, -0.5 * standoff_m, k)
-    lateral = np.where(around, side * 1.2 * standoff_m, 0.0)
+    ux, uy = ax - bx, ay - by
+    n = max(math.hypot(ux, uy), 1e-9)
+    ux, uy = ux / n, uy / n
+    rx, ry = x - bx, y - by
+    along = rx * ux + ry * uy
+    across = ry * ux - rx * uy
+    if along < -0.02 and abs(across) < 0.025:
+        return bx + through_m * ux, by + through_m * uy
+    if along > -0.03:  # on the wrong side: round the ball on the side it is
+        lateral = 1.2 * standoff_m * (1.0 if across >= 0 else -1.0)
+        k = -0.5 * standoff_m
+        return bx + k * ux - lateral * uy, by + k * uy + lateral * ux
+    return bx - standoff_m * ux, by - standoff_m * uy
+
+
+def push_targets(pose: np.ndarray, ball: np.ndarray, aim: np.ndarray,
+                 standoff_m: float = 0.075, through_m: float = 0.15) -> np.ndarray:
+    """:func:`push_target` for each robot (poses (n, 3), aims (2,) or (n, 2)): (n, 2)."""
+    pose = np.atleast_2d(np.asarray(pose, dtype=float))
+    aim = np.broadcast_to(np.asarray(aim, dtype=float), (len(pose), 2))
+    bx, by = float(ball[0]), float(ball[1])
     out = np.empty((len(pose), 2))
-    out[:, 0] = ball[0] + k * u[:, 0] - lateral * u[:, 1]
-    out[:, 1] = ball[1] + k * u[:, 1] + lateral * u[:, 0]
+    for i, (p, (ax, ay)) in enumerate(zip(pose.tolist(), aim.tolist(), strict=True)):
+        out[i] = push_target(p[0], p[1], bx, by, ax, ay, standoff_m, through_m)
     return out
+
+
+@jit
+def skill_aim(skill, by, hx, hy, c):
+    """(aim x, aim y, pace) of a rule-tree skill: shoot at the attacked goal, pass to the
+    operated robot R_t at (hx, hy), clear toward the wing of the other half on the ball's
+    side (away from the middle, where the opponents come from). ``c``: a tick's record
+    (``c.goal``, ``c.field``, ``c.skills``)."""
+    if skill == SHOOT:
+        return c.goal.x, c.goal.y, c.skills.shoot_speed
+    if skill == PASS:
+        return hx, hy, c.skills.pass_speed
+    wing = c.skills.clear_wing_y_m
+    return c.field.half_length, wing if by >= 0 else -wing, c.skills.clear_speed
 
 
 def goal_aim(geometry: FieldGeometry = FIELD) -> np.ndarray:
     """The aim point of a shot: the centre of the attacked goal, a little inside it."""
     return np.array([geometry.half_length + 0.05, 0.0])
-
-
-def shoot(pose: np.ndarray, ball: np.ndarray, config: SkillConfig = SkillConfig(),
-          geometry: FieldGeometry = FIELD) -> tuple[np.ndarray, np.ndarray]:
-    """Strike the ball at the attacked goal."""
-    targets = push_targets(pose, ball, goal_aim(geometry), config.standoff_m, config.through_m)
-    return targets, np.full(len(pose), config.shoot_speed)
-
-
-def pass_to(pose: np.ndarray, ball: np.ndarray, receiver: np.ndarray,
-            config: SkillConfig = SkillConfig()) -> tuple[np.ndarray, np.ndarray]:
-    """Push the ball toward ``receiver`` (n, 2) at passing pace."""
-    targets = push_targets(pose, ball, receiver, config.standoff_m, config.through_m)
-    return targets, np.full(len(pose), config.pass_speed)
-
-
-def dribble(pose: np.ndarray, ball: np.ndarray, config: SkillConfig = SkillConfig(),
-            geometry: FieldGeometry = FIELD) -> tuple[np.ndarray, np.ndarray]:
-    """Carry the ball toward the attacked goal at a pace that keeps it at the robot."""
-    targets = push_targets(pose, ball, goal_aim(geometry), config.standoff_m,
-                           0.5 * config.through_m)
-    return targets, np.full(len(pose), config.dribble_speed)
-
-
-def kick_clear(pose: np.ndarray, ball: np.ndarray, config: SkillConfig = SkillConfig(),
-               geometry: FieldGeometry = FIELD) -> tuple[np.ndarray, np.ndarray]:
-    """Strike the ball away from the own goal, toward the wing of the other half on the
-    ball's side (away from the middle, where the opponents come from)."""
-    side = 1.0 if ball[1] >= 0 else -1.0
-    aim = np.array([geometry.half_length, side * config.clear_wing_y_m])
-    targets = push_targets(pose, ball, aim, config.standoff_m, config.through_m)
-    return targets, np.full(len(pose), config.clear_speed)

@@ -19,6 +19,11 @@ The paper gives the levels but not the thresholds (section 3.2: "selected empiri
 the defaults of :class:`StateConfig` are ours and documented there. A state is one integer
 (mixed radix over the variables in Table 2's order, the ball's direction last);
 :func:`state_space_size` gives 20,736 attacker and 209,952 defender states.
+
+The levels are compiled scalar laws (:func:`distance_level`, :func:`angle_level`,
+:func:`lateral_level`, :func:`segment_clear`) composed by :func:`attacker_state` and
+:func:`defender_state`, which the team's tick calls; :func:`attacker_levels`,
+:func:`defender_levels` and :func:`path_clear` call them for arrays.
 """
 
 from __future__ import annotations
@@ -29,7 +34,12 @@ from typing import Literal
 
 import numpy as np
 
+from irss_mj._jit import jit
+from irss_mj.agents.records import field_fields, record
 from irss_mj.field import FIELD, FieldGeometry
+
+_PI = math.pi
+_TWO_PI = 2.0 * math.pi
 
 Role = Literal["attacker", "defender"]
 ROLES: tuple[Role, Role] = ("attacker", "defender")
@@ -90,10 +100,6 @@ class DistanceBands:
         if not 0 < self.close_m < self.far_m:
             raise ValueError(f"need 0 < close_m < far_m, got {self.close_m}, {self.far_m}")
 
-    def level(self, d: float) -> int:
-        """0 = F, 1 = M, 2 = C."""
-        return 2 if d < self.close_m else (1 if d < self.far_m else 0)
-
 
 @dataclasses.dataclass(frozen=True)
 class StateConfig:
@@ -134,39 +140,101 @@ class StateConfig:
         return cls(**d)
 
 
-def angle_level(bearing: float, config: StateConfig) -> int:
-    """0 = Fr, 1 = Le, 2 = Ri, 3 = Be for a bearing (rad, wrapped, + to the left)."""
-    deg = math.degrees(bearing)
-    if abs(deg) <= config.front_half_angle_deg:
+@jit
+def distance_level(d, close_m, far_m):
+    """Table 2 distance level of ``d`` (m): 0 = F, 1 = M, 2 = C."""
+    return 2 if d < close_m else (1 if d < far_m else 0)
+
+
+@jit
+def angle_level(x, y, th, px, py, front_deg, behind_deg):
+    """Table 2 angle level of (px, py) seen from a robot at (x, y, th): 0 = Fr, 1 = Le,
+    2 = Ri, 3 = Be (the bearing, + to the left, split at ``front_deg`` and
+    ``180 - behind_deg``)."""
+    b = (math.atan2(py - y, px - x) - th + _PI) % _TWO_PI - _PI
+    deg = math.degrees(b)
+    if abs(deg) <= front_deg:
         return 0
-    if abs(deg) >= 180.0 - config.behind_half_angle_deg:
+    if abs(deg) >= 180.0 - behind_deg:
         return 3
     return 1 if deg > 0 else 2
 
 
-def lateral_level(y: float, config: StateConfig) -> int:
-    """0 = LW (y > boundary, left facing the attacked goal), 1 = Mid, 2 = RW."""
-    b = config.wing_boundary_m
-    return 0 if y > b else (2 if y < -b else 1)
+@jit
+def lateral_level(y, boundary_m):
+    """Table 2 lateral level: 0 = LW (y > boundary, left facing the attacked goal),
+    1 = Mid, 2 = RW."""
+    return 0 if y > boundary_m else (2 if y < -boundary_m else 1)
 
 
-def bearing(pose: np.ndarray, xy: np.ndarray) -> float:
-    """Bearing (rad, [-pi, pi)) of point ``xy`` from a robot at ``pose`` (x, y, heading)."""
-    a = math.atan2(xy[1] - pose[1], xy[0] - pose[0]) - pose[2]
-    return (a + math.pi) % (2 * math.pi) - math.pi
+@jit
+def segment_clear(sx, sy, ex, ey, obstacles, width_m):
+    """True when no obstacle centre (rows of ``obstacles``, x and y first) is within
+    ``width_m`` of the segment (sx, sy)-(ex, ey): Table 2's goal clearance and the rule
+    trees' open lanes."""
+    dx, dy = ex - sx, ey - sy
+    length2 = dx * dx + dy * dy
+    w2 = width_m * width_m
+    for k in range(obstacles.shape[0]):
+        rx, ry = obstacles[k, 0] - sx, obstacles[k, 1] - sy
+        t = min(max((rx * dx + ry * dy) / length2, 0.0), 1.0) if length2 > 0 else 0.0
+        gx, gy = rx - t * dx, ry - t * dy
+        if gx * gx + gy * gy < w2:
+            return False
+    return True
+
+
+@jit
+def attacker_state(x, y, th, hx, hy, hth, mx, my, bx, by, bvx, other, c):
+    """Table 2 attacker state index of a robot at (x, y, th); R_t at (hx, hy, hth), O_t
+    at (mx, my), opponents ``other`` (rows x, y, ...), the ball at (bx, by) moving at
+    ``bvx``; ``c``: a record with ``c.state`` (:class:`StateConfig`) and ``c.field``."""
+    st = c.state
+    close, far = st.object_distance.close_m, st.object_distance.far_m
+    front, behind = st.front_half_angle_deg, st.behind_half_angle_deg
+    hl = c.field.half_length
+    s = distance_level(math.hypot(bx - x, by - y), close, far)
+    s = s * 4 + angle_level(x, y, th, bx, by, front, behind)
+    s = s * 3 + distance_level(math.hypot(hl - x, -y), st.goal_distance.close_m,
+                               st.goal_distance.far_m)
+    s = s * 3 + distance_level(math.hypot(hx - x, hy - y), close, far)
+    s = s * 4 + angle_level(x, y, th, hx, hy, front, behind)
+    s = s * 2 + (0 if segment_clear(x, y, hl, 0.0, other, st.clear_width_m) else 1)
+    s = s * 3 + distance_level(math.hypot(mx - hx, my - hy), close, far)
+    s = s * 4 + angle_level(hx, hy, hth, mx, my, front, behind)
+    return s * 2 + (0 if bvx >= 0 else 1)
+
+
+@jit
+def defender_state(x, y, th, hx, hy, ox, oy, bx, by, bvx, c):
+    """Table 2 defender state index of a robot at (x, y, th); R_t at (hx, hy), O_b at
+    (ox, oy), the ball at (bx, by) moving at ``bvx``; ``c`` as for
+    :func:`attacker_state`."""
+    st = c.state
+    close, far = st.object_distance.close_m, st.object_distance.far_m
+    gclose, gfar = st.goal_distance.close_m, st.goal_distance.far_m
+    front, behind, wing = st.front_half_angle_deg, st.behind_half_angle_deg, st.wing_boundary_m
+    gx = -c.field.half_length
+    s = distance_level(math.hypot(bx - x, by - y), close, far)
+    s = s * 4 + angle_level(x, y, th, bx, by, front, behind)
+    s = s * 3 + distance_level(math.hypot(x - gx, y), gclose, gfar)
+    s = s * 3 + lateral_level(y, wing)
+    s = s * 3 + distance_level(math.hypot(ox - gx, oy), gclose, gfar)
+    s = s * 3 + lateral_level(oy, wing)
+    s = s * 3 + distance_level(math.hypot(ox - x, oy - y), close, far)
+    s = s * 4 + angle_level(x, y, th, ox, oy, front, behind)
+    s = s * 3 + distance_level(math.hypot(hx - gx, hy), gclose, gfar)
+    s = s * 3 + lateral_level(hy, wing)
+    return s * 2 + (0 if bvx >= 0 else 1)
 
 
 def path_clear(start: np.ndarray, end: np.ndarray, obstacles: np.ndarray,
                width_m: float) -> bool:
-    """True when no obstacle centre (k, 2) is within ``width_m`` of segment start-end."""
-    if len(obstacles) == 0:
-        return True
-    d = np.asarray(end, dtype=float) - start
-    rel = obstacles - start
-    length2 = float(d @ d)
-    t = np.clip(rel @ d / length2, 0.0, 1.0) if length2 > 0 else np.zeros(len(rel))
-    gap = rel - t[:, None] * d
-    return bool(np.all(gap[:, 0] ** 2 + gap[:, 1] ** 2 >= width_m * width_m))
+    """True when no obstacle centre (k, 2) is within ``width_m`` of segment start-end
+    (:func:`segment_clear` on arrays)."""
+    obstacles = np.ascontiguousarray(np.asarray(obstacles, dtype=float).reshape(-1, 2))
+    return bool(segment_clear(float(start[0]), float(start[1]), float(end[0]),
+                              float(end[1]), obstacles, float(width_m)))
 
 
 def encode(role: Role, levels: tuple[int, ...]) -> int:
@@ -196,43 +264,27 @@ def state_labels(role: Role, index: int) -> dict[str, str]:
             zip(STATE_VARIABLES[role], decode(role, index), strict=True)}
 
 
+def _state_record(config: StateConfig, geometry: FieldGeometry):
+    return record(state=config, field=field_fields(geometry))[0]
+
+
 def attacker_levels(robot: np.ndarray, human: np.ndarray, human_marker: np.ndarray,
                     ball: np.ndarray, ball_velocity: np.ndarray, opponents: np.ndarray,
                     config: StateConfig, geometry: FieldGeometry = FIELD) -> tuple[int, ...]:
-    """Table 2 attacker levels. ``robot``, ``human`` are poses (3,); ``human_marker`` (O_t)
-    and the other arguments positions, all in the team view."""
-    near, goals = config.object_distance, config.goal_distance
-    goal = np.array([geometry.half_length, 0.0])
-    return (
-        near.level(math.hypot(ball[0] - robot[0], ball[1] - robot[1])),
-        angle_level(bearing(robot, ball), config),
-        goals.level(math.hypot(goal[0] - robot[0], goal[1] - robot[1])),
-        near.level(math.hypot(human[0] - robot[0], human[1] - robot[1])),
-        angle_level(bearing(robot, human), config),
-        0 if path_clear(robot[:2], goal, opponents, config.clear_width_m) else 1,
-        near.level(math.hypot(human_marker[0] - human[0], human_marker[1] - human[1])),
-        angle_level(bearing(human, human_marker), config),
-        0 if ball_velocity[0] >= 0 else 1,
-    )
+    """Table 2 attacker levels (:func:`attacker_state`, decoded). ``robot``, ``human`` are
+    poses (3,); ``human_marker`` (O_t) and the other arguments positions, all in the team
+    view."""
+    f = [float(v) for v in (*robot[:3], *human[:3], *human_marker[:2], *ball[:2],
+                            ball_velocity[0])]
+    other = np.ascontiguousarray(np.asarray(opponents, dtype=float).reshape(-1, 2))
+    return decode("attacker", int(attacker_state(*f, other, _state_record(config, geometry))))
 
 
 def defender_levels(robot: np.ndarray, human: np.ndarray, ball_opponent: np.ndarray,
                     ball: np.ndarray, ball_velocity: np.ndarray, config: StateConfig,
                     geometry: FieldGeometry = FIELD) -> tuple[int, ...]:
-    """Table 2 defender levels. ``robot`` and ``human`` are poses (3,); ``ball_opponent``
-    (O_b) a position; all in the team view."""
-    near, goals = config.object_distance, config.goal_distance
-    own_goal = (-geometry.half_length, 0.0)
-    return (
-        near.level(math.hypot(ball[0] - robot[0], ball[1] - robot[1])),
-        angle_level(bearing(robot, ball), config),
-        goals.level(math.hypot(robot[0] - own_goal[0], robot[1] - own_goal[1])),
-        lateral_level(robot[1], config),
-        goals.level(math.hypot(ball_opponent[0] - own_goal[0], ball_opponent[1] - own_goal[1])),
-        lateral_level(ball_opponent[1], config),
-        near.level(math.hypot(ball_opponent[0] - robot[0], ball_opponent[1] - robot[1])),
-        angle_level(bearing(robot, ball_opponent), config),
-        goals.level(math.hypot(human[0] - own_goal[0], human[1] - own_goal[1])),
-        lateral_level(human[1], config),
-        0 if ball_velocity[0] >= 0 else 1,
-    )
+    """Table 2 defender levels (:func:`defender_state`, decoded). ``robot`` and ``human``
+    are poses (3,); ``ball_opponent`` (O_b) a position; all in the team view."""
+    f = [float(v) for v in (*robot[:3], *human[:2], *ball_opponent[:2], *ball[:2],
+                            ball_velocity[0])]
+    return decode("defender", int(defender_state(*f, _state_record(config, geometry))))
