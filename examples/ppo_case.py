@@ -15,31 +15,32 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+import gymnasium
 import numpy as np
 
 from irss_mj import envs
 
 
-class BallProgress:
-    """Gymnasium wrapper adding a shaping reward: the ball's progress toward the goal."""
+class BallProgress(gymnasium.Wrapper):
+    """Gymnasium wrapper adding a shaping reward: the ball's progress toward the goal,
+    ``weight`` per metre the ball moves along +x in the learner's frame (it attacks +x)."""
 
-    def __new__(cls, env, weight: float = 1.0):
-        import gymnasium
+    def __init__(self, env: gymnasium.Env, weight: float = 1.0) -> None:
+        super().__init__(env)
+        self.weight = weight
+        self._x = 0.0
 
-        class _Wrapper(gymnasium.Wrapper):
-            def reset(self, **kw):
-                obs, info = self.env.reset(**kw)
-                self._x = float(obs[7])
-                return obs, info
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self._x = float(obs[7])  # ball x (envs module docstring: the observation layout)
+        return obs, info
 
-            def step(self, action):
-                obs, r, term, trunc, info = self.env.step(action)
-                x = float(obs[7])  # ball x in the learner's frame (attacking +x)
-                r += weight * (x - self._x)
-                self._x = x
-                return obs, r, term, trunc, info
-
-        return _Wrapper(env)
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        x = float(obs[7])
+        reward += self.weight * (x - self._x)
+        self._x = x
+        return obs, reward, terminated, truncated, info
 
 
 def train(task: str = "match_2v2", steps: int = 20_000, seed: int = 0,

@@ -8,7 +8,6 @@ import time
 from pathlib import Path
 
 from irss_mj.io import write_json
-from irss_mj.runs import CheckpointMismatch, Interrupted, package_versions, write_csv
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -59,6 +58,8 @@ def settings(module, args) -> dict:
 
 
 def run_experiment(module, args) -> int:
+    from irss_mj.runs import CheckpointMismatch, Interrupted, package_versions, write_csv
+
     start = time.perf_counter()
     try:
         rows, summary, figures = module.run(args, settings(module, args))

@@ -42,6 +42,11 @@ except ImportError:  # pragma: no cover - exercised only without the extra
     gymnasium = None
     spaces = None
 
+#: Gymnasium ids -> task names (:func:`gym_env`), registered when this module is imported
+#: (``gymnasium.make("irss_mj.envs:irss_mj/Match-v0")`` imports it and makes the env).
+GYM_IDS = {"irss_mj/Match-v0": "match", "irss_mj/Match2v2-v0": "match_2v2",
+           "irss_mj/Case1-v0": "case1", "irss_mj/Case2-v0": "case2"}
+
 #: Velocity bounds of the observation space (m/s, rad/s); sensed values are clipped to them.
 MAX_SPEED = 5.0
 MAX_TURN = 100.0
@@ -227,6 +232,13 @@ class SoccerGymEnv(_RenderClose, _GymBase):
 def gym_env(task: str = "match", **kwargs: Any) -> SoccerGymEnv:
     """A ``gymnasium.Env`` for one learning ally robot; see :class:`SoccerGymEnv`."""
     return SoccerGymEnv(task=task, **kwargs)
+
+
+if gymnasium is not None:
+    for _env_id, _task in GYM_IDS.items():
+        if _env_id not in gymnasium.registry:
+            gymnasium.register(_env_id, entry_point="irss_mj.envs:gym_env",
+                               kwargs={"task": _task})
 
 
 

@@ -35,9 +35,15 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
+
+if TYPE_CHECKING:
+    import mujoco
+
+# mujoco (with its OpenGL renderer) is imported where a frame is made, not with this module:
+# irss-mj's argument parsing reads CAMERAS without starting the simulation stack.
 
 #: Offscreen backends, in the order they are tried.
 BACKENDS = ("egl", "osmesa")
@@ -190,6 +196,8 @@ class VideoSettings:
 
 def make_camera(model: mujoco.MjModel, name: str) -> mujoco.MjvCamera:
     """A fixed camera of the model by name, or ``"follow"``: a free camera tracking the ball."""
+    import mujoco
+
     camera = mujoco.MjvCamera()
     if name == "follow":
         camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
@@ -208,6 +216,8 @@ def make_camera(model: mujoco.MjModel, name: str) -> mujoco.MjvCamera:
 
 def font_scale(height: int) -> mujoco.mjtFontScale:
     """MuJoCo font scale that keeps the overlay about the same share of the frame."""
+    import mujoco
+
     if height < 400:
         return mujoco.mjtFontScale.mjFONTSCALE_100
     if height < 700:
@@ -220,6 +230,8 @@ _NO_SIZE = np.zeros(3)
 
 
 def _add_geom(scene: mujoco.MjvScene, geom_type: int, size, pos, mat, rgba) -> None:
+    import mujoco
+
     if scene.ngeom >= scene.maxgeom:
         return  # the scene is full: skip the decoration rather than fail the video
     mujoco.mjv_initGeom(scene.geoms[scene.ngeom], geom_type, np.asarray(size, float),
@@ -231,6 +243,8 @@ def _add_geom(scene: mujoco.MjvScene, geom_type: int, size, pos, mat, rgba) -> N
 def add_operator_marker(scene: mujoco.MjvScene, xy: Sequence[float],
                         radius_m: float = 0.075) -> None:
     """A white halo on the floor around the human-operated robot at ``xy``."""
+    import mujoco
+
     # A flat disc 1.5 mm above the floor (clear of z-fighting) that sticks out about 2 cm
     # around the 7.5 cm cube.
     _add_geom(scene, mujoco.mjtGeom.mjGEOM_CYLINDER, (radius_m, 0.001, 0.0),
@@ -244,6 +258,8 @@ def add_pose_markers(scene: mujoco.MjvScene, poses: np.ndarray, n_ally: int,
     Plates float just above the robots' lids (about 8 cm), tinted per team, so a sensed
     pose that matches the truth covers its robot and an error shows as an offset.
     """
+    import mujoco
+
     poses = np.asarray(poses, dtype=float).reshape(-1, 3)
     c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
     for i, (x, y, _) in enumerate(poses):
@@ -268,6 +284,8 @@ class Overlay:
 def match_overlay(score: tuple[int, int] | None, clock_s: float, length_s: float | None,
                   operator: str | None = None) -> Overlay:
     """Score top left, game clock top right, the operated robot bottom left."""
+    import mujoco
+
     entries = []
     if score is not None:
         entries.append((int(mujoco.mjtGridPos.mjGRID_TOPLEFT),
@@ -294,6 +312,8 @@ class FrameRenderer:
 
     def __init__(self, model: mujoco.MjModel, settings: VideoSettings | None = None,
                  max_geom: int = 2000) -> None:
+        import mujoco
+
         self.settings = settings or VideoSettings()
         self.model = model
         width, height = self.settings.width, self.settings.height
@@ -325,6 +345,8 @@ class FrameRenderer:
         after a plain ``mj_step`` they are those of the start of the last substep); that
         changes nothing of the state or of the steps that follow.
         """
+        import mujoco
+
         if self._context is None:
             raise RuntimeError("render called after close")
         self._gl.make_current()

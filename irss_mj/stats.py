@@ -10,7 +10,14 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from scipy import stats as _st
+
+
+def _scipy_stats():
+    """scipy.stats, imported when a statistic is computed (it takes about a second to
+    import, which every experiment's ``--help`` and worker would otherwise pay)."""
+    from scipy import stats
+
+    return stats
 
 
 def moving_average(y: np.ndarray, window: int) -> np.ndarray:
@@ -36,7 +43,7 @@ def mean_band(runs: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.nda
     mean = runs.mean(axis=0)
     if k < 2:
         return mean, mean.copy(), mean.copy()
-    half = _st.t.ppf(0.5 + level / 2, k - 1) * runs.std(axis=0, ddof=1) / np.sqrt(k)
+    half = _scipy_stats().t.ppf(0.5 + level / 2, k - 1) * runs.std(axis=0, ddof=1) / np.sqrt(k)
     return mean, mean - half, mean + half
 
 
@@ -55,7 +62,7 @@ def window_band(runs: np.ndarray, window: int, level: float = 0.95
     for i in range(n):
         y = runs[:, max(0, i - window + 1):i + 1].ravel()
         m = y.mean()
-        half = (_st.t.ppf(0.5 + level / 2, y.size - 1) * y.std(ddof=1) / np.sqrt(y.size)
+        half = (_scipy_stats().t.ppf(0.5 + level / 2, y.size - 1) * y.std(ddof=1) / np.sqrt(y.size)
                 if y.size > 1 else 0.0)
         mean[i], lo[i], hi[i] = m, m - half, m + half
     return mean, lo, hi
@@ -87,8 +94,8 @@ def trend(x: np.ndarray, y: np.ndarray, level: float = 0.95) -> Trend:
     n = len(x)
     if n < 3 or np.ptp(x) == 0:
         return Trend(float("nan"), float("nan"), float("nan"), float("nan"), n)
-    r = _st.linregress(x, y)
-    half = _st.t.ppf(0.5 + level / 2, n - 2) * r.stderr
+    r = _scipy_stats().linregress(x, y)
+    half = _scipy_stats().t.ppf(0.5 + level / 2, n - 2) * r.stderr
     return Trend(float(r.slope), float(r.slope - half), float(r.slope + half),
                  float(r.intercept), n)
 
@@ -121,7 +128,7 @@ def difference(a: np.ndarray, b: np.ndarray, level: float = 0.95) -> Difference:
         return Difference(float(a.mean()), float(b.mean()), d, d, d,
                           1.0 if d == 0 else 0.0, len(a), len(b))
     dof = (va + vb) ** 2 / (va ** 2 / (len(a) - 1) + vb ** 2 / (len(b) - 1))
-    half = float(_st.t.ppf(0.5 + level / 2, dof)) * se
-    p = float(2 * _st.t.sf(abs(d) / se, dof))
+    half = float(_scipy_stats().t.ppf(0.5 + level / 2, dof)) * se
+    p = float(2 * _scipy_stats().t.sf(abs(d) / se, dof))
     return Difference(float(a.mean()), float(b.mean()), d, d - half, d + half, p,
                       len(a), len(b))

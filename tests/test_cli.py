@@ -43,3 +43,45 @@ def test_same_seed_same_match():
     b = json.loads(run("match", "--seconds", "2", "--seed", "5", "--json").stdout)
     for key in ("score", "ball_time", "possession"):
         assert a[key] == b[key]
+
+
+#: What --help and argument errors must not import: the simulation stack and its helpers.
+SIMULATION = {"mujoco", "dm_control", "numba", "scipy", "filterpy", "gymnasium", "matplotlib",
+              "OpenGL"}
+
+
+def imported(*argv: str) -> tuple[int, set[str]]:
+    """Exit status and the top-level packages a command imported (python -X importtime)."""
+    from pathlib import Path
+
+    r = subprocess.run([sys.executable, "-X", "importtime", *argv], capture_output=True,
+                       text=True, timeout=300, cwd=Path(__file__).parents[1])
+    names = {line.rsplit("|", 1)[1].strip().split(".")[0] for line in r.stderr.splitlines()
+             if line.startswith("import time:") and line.count("|") == 2}
+    return r.returncode, names - {"imported package"}
+
+
+@pytest.mark.parametrize("argv,status,allowed", [
+    (["-m", "irss_mj.cli", "--help"], 0, set()),
+    (["-m", "irss_mj.cli", "match", "--seconds", "-1"], 2, set()),
+    (["-m", "irss_mj.cli", "match", "--help"], 0, set()),
+    (["-m", "irss_mj.cli", "bench", "--rounds", "x"], 2, set()),
+    (["-m", "irss_mj.cli", "render", "--fps", "0", "--out", "a.mp4"], 2, {"numpy"}),
+    (["-m", "experiments", "--help"], 0, set()),
+    (["-m", "experiments", "case1", "--seeds", "x", "--out", "o"], 2, set()),
+])
+def test_help_and_argument_errors_import_no_simulation(argv, status, allowed):
+    code, names = imported(*argv)
+    assert code == status
+    assert not names & (SIMULATION | {"numpy"}) - allowed, sorted(names)
+
+
+def test_experiments_command_line_reads_what_each_module_declares():
+    import importlib
+
+    from experiments import EXPERIMENTS
+    from experiments.__main__ import declared
+
+    for module_name in EXPERIMENTS.values():
+        meta, module = declared(module_name), importlib.import_module(module_name)
+        assert (meta.HELP, meta.DEFAULTS) == (module.HELP, module.DEFAULTS)

@@ -10,12 +10,11 @@ import pytest
 gymnasium = pytest.importorskip("gymnasium")
 pytest.importorskip("pettingzoo")
 
-import irss_mj  # noqa: E402  (registers the Gymnasium ids)
-from irss_mj import envs, tasks  # noqa: E402
+from irss_mj import envs, tasks  # noqa: E402  (envs registers the Gymnasium ids)
 
 
 def registered_ids():
-    return [i for i, task in irss_mj.GYM_IDS.items() if task in tasks.TASKS]
+    return [i for i, task in envs.GYM_IDS.items() if task in tasks.TASKS]
 
 
 @pytest.mark.parametrize("env_id", registered_ids())
@@ -134,3 +133,23 @@ def test_ppo_example_trains_a_tiny_policy(tmp_path):
     curve = ppo_case.train(steps=512, game_seconds=2.0, out=tmp_path)
     assert len(curve) >= 1 and all(np.isfinite(curve))
     assert (tmp_path / "learning_curve.png").stat().st_size > 1000
+
+
+def test_ppo_example_wrapper_adds_the_ball_progress_to_the_reward():
+    sys.path.insert(0, str(__import__("pathlib").Path(__file__).parents[1] / "examples"))
+    import ppo_case
+
+    inner = envs.gym_env("match_2v2", game_seconds=1.0, sensing="ideal")
+    env = ppo_case.BallProgress(inner, weight=2.0)
+    assert isinstance(env, gymnasium.Wrapper) and env.unwrapped is inner
+    obs, _ = env.reset(seed=1)
+    inner.match.env.physics.set_ball(np.array([0.0, 0.0]), velocity=np.array([1.0, 0.0]))
+    x = start = float(obs[7])
+    shaping = 0.0
+    for _ in range(20):
+        obs, reward, *_ = env.step(np.zeros(2, np.float32))
+        game = float(inner.match.timestep.reward or 0.0)
+        assert reward == pytest.approx(game + 2.0 * (float(obs[7]) - x))
+        shaping += reward - game
+        x = float(obs[7])
+    assert abs(x - start) > 0.05 and shaping == pytest.approx(2.0 * (x - start))
