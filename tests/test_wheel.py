@@ -4,7 +4,9 @@ it into a fresh venv and play a 3-second match from a directory outside the repo
 The fresh venv sees the dev venv's third-party packages through a ``.pth`` file that
 lists the dev venv's site-packages (found from ``sys.prefix``); ``.pth`` files inside a
 directory added that way are not processed, so the checkout's editable install does not
-leak in, and the test checks that ``irss_mj`` is imported from the fresh venv.
+leak in, and the test checks that ``irss_mj`` is imported from the fresh venv. The build
+runs with pip's build isolation (setuptools from the configured package index): the dev
+venv's setuptools cannot build a wheel without the ``wheel`` package.
 """
 
 from __future__ import annotations
