@@ -1,58 +1,220 @@
-"""Sweep scaling: aggregate simulated seconds per wall second with 1 and 2 local workers,
-and how a sweep's wall time grows with games and seeds.
+"""Worker start-up and steady-state scaling of a study's runs, locally and on Ray.
 
-    python benchmarks/scaling.py [--seconds 20] [--runs 4]
+    python benchmarks/scaling.py [--game-seconds 10] [--play-seconds 60] [--workers 1 2]
+                                 [--sensing ideal] [--no-ray]
 
-Each run is one game of ``--seconds`` of the learning team against the balanced opponent
-on physical sensing (the full match). The same sweep is run with 1 worker and with 2,
-then with twice the games and twice the seeds (2 workers). Target: 2 workers >= 1.8 x one.
+Every worker plays runs of sim-human's learning arm through the runner the studies use
+(:func:`irss_mj.runs.run_one`: checkpoint after every game), one run per worker.
+
+1. **Warm-up**: one game in this process, so that the kernels are compiled and cached.
+2. **Start-up of a fresh worker** (the runner's spawn context): seconds from submitting
+   the job to the runner imported in the new process, to the game's modules imported, to
+   the state built (environment and teams: ready to play), the first and the second game's
+   wall time (their difference is what the first game pays to load kernels), and the
+   numba cache hits and misses in that process (a miss is a compilation).
+3. **Steady state**: with 1, then 2 workers, each playing about ``--play-seconds``. The
+   rate is aggregate simulated seconds per wall second inside the window in which every
+   worker plays (the last worker's first game start to the first worker's last game end;
+   a game cut by the window counts pro rata), so start-up is not in it; start-up per
+   worker (submit to first game) and its share of the whole wall time are printed apart.
+   Target: 2 workers >= 1.8 x one on 2 cores.
+4. The same on a local Ray instance (``num_cpus`` = the most workers asked for).
+
+The load average is printed with the figures: on a shared machine the ratio says more
+about the other processes than about this code, and must be measured on a quiet one.
 """
 
 from __future__ import annotations
 
 import argparse
+import concurrent.futures as cf
+import math
+import multiprocessing as mp
+import os
+import sys
 import tempfile
 import time
+from pathlib import Path
 
-from irss_mj.sweep import SweepConfig, run_sweep
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
 
-def timed(cfg: SweepConfig, workers: int) -> tuple[float, float]:
-    with tempfile.TemporaryDirectory() as out:
-        start = time.perf_counter()
-        # worker processes in both cases, so each pays the same start-up
-        result = run_sweep(cfg, out, workers=workers, progress=False, inline=False)
-        wall = time.perf_counter() - start
-    if result.failures:
-        raise SystemExit(f"a run failed: {result.failures[0]['error']}")
-    sim = sum(r["sim_seconds"] for r in result.rows)
-    return sim, wall
+def study_config(game_seconds: float, sensing: str) -> dict:
+    from experiments import sim_human
+
+    return {**sim_human.base_config(False), "game_seconds": game_seconds, "sensing": sensing,
+            "ally": "learning"}
+
+
+# ---- in the worker ---------------------------------------------------------------------
+def numba_cache_counts() -> tuple[int, int, int]:
+    """(kernels called, cache hits, cache misses) over this process's irss_mj kernels."""
+    try:
+        from numba.core.registry import CPUDispatcher
+    except ImportError:
+        return 0, 0, 0
+    called = hits = misses = 0
+    for name, module in list(sys.modules.items()):
+        if not name.startswith("irss_mj"):
+            continue
+        for obj in vars(module).values():
+            if isinstance(obj, CPUDispatcher) and obj.signatures:
+                stats = obj.stats
+                called += 1
+                hits += sum(stats.cache_hits.values())
+                misses += sum(stats.cache_misses.values())
+    return called, hits, misses
+
+
+def probe(t_submit: float, config: dict) -> dict:
+    """A fresh worker's start-up, phase by phase (monotonic clock, shared by processes)."""
+    t_runner = time.monotonic()  # the runner module is imported with this function's own
+    import importlib
+
+    from irss_mj.runs import game_seed
+
+    match = importlib.import_module("experiments._match")
+    t_imported = time.monotonic()
+    state = match.setup(config, 0)
+    t_ready = time.monotonic()
+    walls = []
+    for index in range(2):
+        start = time.monotonic()
+        match.play(state, config, index, game_seed(0, index))
+        walls.append(time.monotonic() - start)
+    called, hits, misses = numba_cache_counts()
+    return {"to_runner_s": t_runner - t_submit, "imports_s": t_imported - t_runner,
+            "setup_s": t_ready - t_imported, "ready_s": t_ready - t_submit,
+            "first_game_s": walls[0], "second_game_s": walls[1], "kernels": called,
+            "cache_hits": hits, "cache_misses": misses}
+
+
+def play_run(t_submit: float, config: dict, seed: int, n_games: int, out: str) -> dict:
+    """One run of ``n_games`` through the runner; each game's end time and wall seconds."""
+    from irss_mj.runs import RunSpec, checkpoint_path, read_checkpoint, run_one
+
+    ends: list[float] = []
+    spec = RunSpec.in_module("experiments._match", f"bench_seed{seed}", config, seed, n_games)
+    rows, _, _ = run_one(spec, out, report=lambda n: ends.append(time.monotonic()))
+    walls = read_checkpoint(checkpoint_path(out, spec.key)).wall_s
+    return {"t_submit": t_submit, "ends": ends, "walls": walls,
+            "sim": [r["sim_seconds"] for r in rows]}
+
+
+# ---- in the parent ---------------------------------------------------------------------
+def steady_rate(results: list[dict]) -> dict:
+    """Aggregate simulated s per wall s inside the window where every worker plays."""
+    games = [[(e - w, e, s) for e, w, s in zip(r["ends"], r["walls"], r["sim"], strict=True)]
+             for r in results]
+    lo = max(g[0][0] for g in games)
+    hi = min(g[-1][1] for g in games)
+    sim = 0.0
+    for g in games:
+        for start, end, s in g:
+            overlap = max(0.0, min(end, hi) - max(start, lo))
+            sim += s * overlap / (end - start)
+    startup = [g[0][0] - r["t_submit"] for g, r in zip(games, results, strict=True)]
+    total = max(g[-1][1] for g in games) - min(r["t_submit"] for r in results)
+    return {"rate": sim / (hi - lo) if hi > lo else math.nan, "window_s": hi - lo,
+            "startup_s": startup, "total_s": total,
+            "startup_share": sum(startup) / len(startup) / total}
+
+
+def local_jobs(fn, args_list: list[tuple], workers: int) -> list[dict]:
+    ctx = mp.get_context("spawn")  # as irss_mj.runs' pool
+    with cf.ProcessPoolExecutor(workers, mp_context=ctx) as ex:
+        futures = [ex.submit(fn, time.monotonic(), *args) for args in args_list]
+        return [f.result() for f in futures]
+
+
+def ray_jobs(ray, fn, args_list: list[tuple]) -> list[dict]:
+    remote = ray.remote(fn)
+    refs = [remote.remote(time.monotonic(), *args) for args in args_list]
+    return ray.get(refs)
+
+
+def load() -> str:
+    one, five, fifteen = os.getloadavg()
+    return f"load average {one:.2f} {five:.2f} {fifteen:.2f} on {os.cpu_count()} CPUs"
+
+
+def report_probe(label: str, p: dict) -> None:
+    print(f"  {label}: ready to play {p['ready_s']:.2f} s after submit (runner "
+          f"{p['to_runner_s']:.2f} + game imports {p['imports_s']:.2f} + setup "
+          f"{p['setup_s']:.2f}); first game {p['first_game_s']:.2f} s, second "
+          f"{p['second_game_s']:.2f} s; numba: {p['kernels']} kernels called, "
+          f"{p['cache_hits']} cache hits, {p['cache_misses']} misses (compilations)")
+
+
+def scaling(label: str, run_jobs, config: dict, n_games: int, worker_counts, out: Path) -> None:
+    rates = {}
+    for w in worker_counts:
+        jobs = [(config, seed, n_games, str(out / f"{label}{w}")) for seed in range(w)]
+        r = steady_rate(run_jobs(play_run, jobs, w))
+        if not r["window_s"] > 0:
+            print(f"  {label} {w} worker(s): the workers never all played at once "
+                  f"(start-up {r['startup_s']} s): give them more --play-seconds")
+            continue
+        rates[w] = r["rate"]
+        startup = ", ".join(f"{s:.2f}" for s in r["startup_s"])
+        print(f"  {label} {w} worker(s): {r['rate']:6.2f} simulated s per wall s over a "
+              f"{r['window_s']:.0f} s window; start-up per worker {startup} s "
+              f"({100 * r['startup_share']:.1f} % of {r['total_s']:.0f} s); {load()}")
+    if 1 in rates and 2 in rates:
+        print(f"  {label}: 2 workers / 1 = x{rates[2] / rates[1]:.2f} (target >= 1.8)")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--seconds", type=float, default=20.0)
-    parser.add_argument("--runs", type=int, default=4, help="seeds in the base sweep")
+    parser.add_argument("--game-seconds", type=float, default=10.0)
+    parser.add_argument("--play-seconds", type=float, default=60.0,
+                        help="wall seconds each worker plays in the steady-state runs")
+    parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--sensing", default="ideal", choices=["ideal", "physical"])
+    parser.add_argument("--no-ray", action="store_true")
     args = parser.parse_args()
+    config = study_config(args.game_seconds, args.sensing)
+    print(f"sim-human learning arm, {args.game_seconds:g} s games, {args.sensing} sensing; "
+          f"{load()}")
 
-    def config(seeds: int, games: int) -> SweepConfig:
-        return SweepConfig.from_mapping({
-            "experiment": "match", "grid": {"ally": ["learning"]}, "seeds": seeds,
-            "games": games, "settings": {"game_seconds": args.seconds,
-                                         "opponent": "opponent_balanced"}})
+    start = time.monotonic()
+    probe(time.monotonic(), config)  # warm-up: kernels compiled and cached
+    second = probe(time.monotonic(), config)  # in this process: the game itself
+    game_wall = second["second_game_s"]
+    print(f"warm-up {time.monotonic() - start:.1f} s; a game of {args.game_seconds:g} s "
+          f"takes {game_wall:.2f} s here (real-time factor {args.game_seconds / game_wall:.1f})")
+    n_games = max(3, math.ceil(args.play_seconds / game_wall))
 
-    base = config(args.runs, 1)
-    sim1, wall1 = timed(base, 1)
-    sim2, wall2 = timed(base, 2)
-    rate1, rate2 = sim1 / wall1, sim2 / wall2
-    print(f"{args.runs} runs x 1 game x {args.seconds:g} s, full match")
-    print(f"  1 worker : {rate1:6.1f} simulated s per wall s ({wall1:.1f} s)")
-    print(f"  2 workers: {rate2:6.1f} simulated s per wall s ({wall2:.1f} s)   "
-          f"x{rate2 / rate1:.2f} (target >= 1.8)")
-    _, wall_g = timed(config(args.runs, 2), 2)
-    _, wall_s = timed(config(2 * args.runs, 1), 2)
-    print(f"  twice the games : wall x{wall_g / wall2:.2f}")
-    print(f"  twice the seeds : wall x{wall_s / wall2:.2f}")
+    print("start-up of a fresh worker (warm caches)")
+    fresh = local_jobs(probe, [(config,)], 1)[0]
+    report_probe("local", fresh)
+    # long enough that a worker's start-up (ready, plus the first game's kernel loading)
+    # is under 5 % of the wall time
+    startup = fresh["ready_s"] + fresh["first_game_s"] - fresh["second_game_s"]
+    n_games = max(n_games, math.ceil(19 * startup / game_wall))
+    with tempfile.TemporaryDirectory() as tmp:
+        print(f"steady state: {n_games} games per worker ({n_games * game_wall:.0f} s)")
+        scaling("local", lambda fn, jobs, w: local_jobs(fn, jobs, w), config, n_games,
+                args.workers, Path(tmp))
+        if args.no_ray:
+            return
+        try:
+            import ray
+        except ImportError:
+            print("ray: not installed (pip install 'irss-mj[ray]'); skipped")
+            return
+        t = time.monotonic()
+        ray.init(num_cpus=max(args.workers), include_dashboard=False, log_to_driver=False,
+                 runtime_env={"env_vars": {"PYTHONPATH": os.pathsep.join(
+                     [str(ROOT), os.environ.get("PYTHONPATH", "")])}})
+        print(f"ray: a local instance started in {time.monotonic() - t:.1f} s")
+        try:
+            report_probe("ray", ray_jobs(ray, probe, [(config,)])[0])
+            scaling("ray", lambda fn, jobs, w: ray_jobs(ray, fn, jobs), config, n_games,
+                    args.workers, Path(tmp))
+        finally:
+            ray.shutdown()
 
 
 if __name__ == "__main__":

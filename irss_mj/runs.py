@@ -52,7 +52,6 @@ from queue import Empty
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from irss_mj.io import write_atomic
 
@@ -545,6 +544,8 @@ def run_all(specs: Sequence[RunSpec], out_dir: str | os.PathLike, resume: bool =
     keys = [s.key for s in specs]
     if len(set(keys)) != len(keys):
         raise ValueError("run keys must be unique")
+    from tqdm import tqdm  # here: a pool worker needs no progress bar
+
     check_checkpoints(specs, out_dir, resume)  # a bad one stops the run before any game
     total = sum(s.n_games for s in specs)
     workers = max(1, min(workers or os.cpu_count() or 1, len(specs)))
