@@ -103,6 +103,21 @@ def test_a_team_restored_from_its_state_equals_the_team():
     assert (fresh.games_played, fresh.game_log) == (team.games_played, team.game_log)
 
 
+def test_a_resumed_3v3_run_equals_one_run_to_the_q_memory(tmp_path):
+    """The teams of experiments/_match.py through a checkpoint: the learning team's
+    Q-tables, games played and log come back, so every column (Q rows, Q memory, goals)
+    of the resumed games equals the uninterrupted run's."""
+    config = {"sensing": "ideal", "game_seconds": 2.0, "opponent": "opponent_balanced",
+              "operator": {}, "learning": {}, "ally": "learning"}
+    spec = runs.RunSpec.in_module("experiments._match", "learning_seed0", config, 3, 3)
+    whole, _, _ = runs.run_one(spec, tmp_path / "whole")
+    with pytest.raises(runs.Interrupted):
+        runs.run_one(spec, tmp_path / "part", stop_after=1)
+    resumed, state, _ = runs.run_one(spec, tmp_path / "part", resume=True)
+    assert resumed == whole and whole[-1]["q_states_defender"] > 0
+    assert state["ally"].games_played == 3 and len(state["ally"].game_log) == 3
+
+
 def test_a_team_refuses_q_tables_learned_otherwise():
     data, arrays = team_state(learned_team())
     other = CooperativeTeam(learning_config=LearningConfig(backup="min"))
