@@ -49,21 +49,21 @@ def study_config(game_seconds: float, sensing: str) -> dict:
 
 # ---- in the worker ---------------------------------------------------------------------
 def numba_cache_counts() -> tuple[int, int, int]:
-    """(kernels called, cache hits, cache misses) over this process's irss_mj kernels."""
+    """(kernels called, cache hits, cache misses) over every numba kernel of this process
+    (all dispatchers alive, wherever they are held); a miss is a compilation."""
+    import gc
+
     try:
         from numba.core.registry import CPUDispatcher
     except ImportError:
         return 0, 0, 0
     called = hits = misses = 0
-    for name, module in list(sys.modules.items()):
-        if not name.startswith("irss_mj"):
-            continue
-        for obj in vars(module).values():
-            if isinstance(obj, CPUDispatcher) and obj.signatures:
-                stats = obj.stats
-                called += 1
-                hits += sum(stats.cache_hits.values())
-                misses += sum(stats.cache_misses.values())
+    for obj in gc.get_objects():
+        if isinstance(obj, CPUDispatcher) and obj.signatures:
+            stats = obj.stats
+            called += 1
+            hits += sum(stats.cache_hits.values())
+            misses += sum(stats.cache_misses.values())
     return called, hits, misses
 
 
