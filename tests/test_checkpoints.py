@@ -118,6 +118,59 @@ def test_a_resumed_3v3_run_equals_one_run_to_the_q_memory(tmp_path):
     assert state["ally"].games_played == 3 and len(state["ally"].game_log) == 3
 
 
+def _same(a, b, path="team", seen=None) -> None:
+    """Assert that ``a`` and ``b`` hold the same values all the way down (Q-tables by their
+    contents, generators by their state, other objects attribute by attribute)."""
+    from irss_mj.agents.qlearning import QTable
+
+    seen = set() if seen is None else seen
+    if id(a) in seen:
+        return
+    seen.add(id(a))
+    assert type(a) is type(b), path
+    if isinstance(a, QTable):
+        for x, y in zip(a.items(), b.items(), strict=True):
+            np.testing.assert_array_equal(x, y, err_msg=path)
+        _same(a.config, b.config, f"{path}.config", seen)
+    elif isinstance(a, np.ndarray):
+        np.testing.assert_array_equal(a, b, err_msg=path)
+    elif isinstance(a, np.random.Generator):
+        assert a.bit_generator.state == b.bit_generator.state, path
+    elif isinstance(a, dict):
+        assert list(a) == list(b), path
+        for k in a:
+            _same(a[k], b[k], f"{path}[{k!r}]", seen)
+    elif isinstance(a, list | tuple):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _same(x, y, f"{path}[{i}]", seen)
+    elif hasattr(a, "__dict__") and not callable(a):
+        _same(vars(a), vars(b), path, seen)
+    else:
+        assert a == b or (a != a and b != b), path  # NaN equals NaN here
+
+
+def test_nothing_a_team_carries_between_games_is_left_out_of_its_state():
+    """After a game, a team restored from :func:`team_state` and reset for the next game is
+    the played team reset for it, attribute by attribute: anything a team learns or counts
+    from game to game outside what team_state keeps would show here."""
+    from irss_mj import tasks
+    from irss_mj.agents import DriveLimits, make_team
+    from irss_mj.match import play_match
+
+    env = tasks.load("match", random=0, game_seconds=5.0, sensing="ideal")
+    limits = DriveLimits.from_geometry(env.physics.robot_geometry)
+    played = CooperativeTeam(limits)
+    play_match(env, played, make_team("opponent_balanced", limits), seed=5)
+    data, arrays = team_state(played)
+    restored = CooperativeTeam(limits)
+    restore_team(restored, json.loads(json.dumps(data)), arrays)
+    for team in (played, restored):
+        team.reset(3, seed=11)
+    assert sum(len(t) for t in played.tables.values()) > 0 and played.games_played == 1
+    _same(played, restored)
+
+
 def test_a_team_refuses_q_tables_learned_otherwise():
     data, arrays = team_state(learned_team())
     other = CooperativeTeam(learning_config=LearningConfig(backup="min"))
