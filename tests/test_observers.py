@@ -130,9 +130,9 @@ def test_tracking_in_pushing_play_with_radio_drops():
     """The learning team against the balanced opponent pushes and spins (sideways speeds up
     to 0.4 m/s, turn rates over 10 rad/s) and 5 % of the slots are lost. Stated bound:
     position RMSE <= 2 mm, heading RMSE <= 2 degrees, NEES mean inside the band, at most
-    two restarts in 10 s. Without the side-slip term (q_lateral = 0) the filters explain a
-    push as a turn and lose the track again and again (12.9 mm RMSE and 28 restarts in a
-    30 s game before the term existed)."""
+    two restarts in 10 s. Without the side-slip term (q_lateral = 0; and without the
+    re-acquisition from coil pairs, which would restart them inside the fix stream) the
+    filters explain a push as a turn and lose the track again and again."""
     pos, head, ne, sensor = play_tracked("learning", "opponent_balanced", seed=0,
                                          drop_prob=0.05)
     assert np.sqrt(np.mean(pos**2)) <= 2e-3
@@ -143,8 +143,26 @@ def test_tracking_in_pushing_play_with_radio_drops():
     from irss_mj.sensing import TrackerConfig
 
     _, _, _, no_slip = play_tracked("learning", "opponent_balanced", seed=0, drop_prob=0.05,
-                                    tracker=TrackerConfig(q_lateral=0.0, q_skid=0.0))
+                                    tracker=TrackerConfig(q_lateral=0.0, q_skid=0.0,
+                                                          reacquire_fixes=0))
     assert no_slip.n_restarts >= 3 * max(1, sensor.n_restarts)
+
+
+def test_a_ram_that_spins_a_robot_does_not_lose_its_track():
+    """Seeded scripted play (seed 2, 3.2 s): without the re-initialisation from coil pairs,
+    robot 3 is rammed at t = 2.84 s, its turn rate jumps from +0.7 to -19 rad/s within one
+    tick, the single-coil fixes turn its filter the wrong way (+25 rad/s) and it is off by
+    over 90 deg until the sensor drops and restarts the track. With it (the default) no
+    robot's heading error reaches 20 deg and no track is lost (the sensed game differs
+    from then on: the teams see other poses)."""
+    from irss_mj.sensing import TrackerConfig
+
+    _, head_off, _, off = play_tracked("scripted", "scripted", seed=2, seconds=3.2,
+                                       tracker=TrackerConfig(reacquire_fixes=0))
+    assert np.abs(head_off[:, 3]).max() > 90.0 and off.n_restarts >= 1
+    _, head, _, sensor = play_tracked("scripted", "scripted", seed=2, seconds=3.2)
+    assert np.abs(head).max() < 20.0
+    assert sensor.n_restarts == 0 and sensor.tracker.n_reinitialised.sum() >= 1
 
 
 def numpy_hermite_coils(times, robot, coil, t0, t1, p0, v0, p1, v1, offsets):

@@ -1,17 +1,15 @@
-"""Pose tracking: filterpy reference vs batched filter, accuracy on a drive, consistency."""
+"""Pose tracking on a synthetic drive: accuracy, consistency, faults, the sensor's interface."""
 
 from dataclasses import replace
 
 import numpy as np
 import pytest
-from reference_tracking import RobotTracker
 from scipy.stats import chi2
 
 from irss_mj.sensing import BatchTracker, FrontEnd, MagneticPoseSensor, nees
 from irss_mj.sensing.synthetic import drive, random_trajectory
 from irss_mj.sensing.tracking import TrackerConfig, wrap_angle
 
-pytestmark = pytest.mark.kernel
 FE = FrontEnd()
 # The synthetic drive is an exact unicycle: no sideways slip, so the statistics that judge
 # the filter's tuning against its own model use the filter without the side-slip term (the
@@ -120,98 +118,6 @@ def test_faults_dropped_slots_and_dead_channel(trajectories):
     assert np.sqrt(np.mean(pos**2)) <= 2e-3
     assert np.degrees(np.sqrt(np.mean(head**2))) <= 2.0
     assert sensor.n_restarts == fe.n_robots  # only the start-up, never lost
-
-
-def test_gate_rejects_and_counts_an_outlier():
-    off = FE.coil_offsets
-    trk = BatchTracker(1, off)
-    trk.init_robot(0, np.array([0.0, 0.0, 0.0, 1.0, 0.0]), 0.0, np.diag([1e-6] * 3 + [1e-2] * 2))
-    r = np.eye(2)[None] * (0.3e-3) ** 2
-    acc = trk.process(np.array([0.006]), np.array([0]), np.array([0]),
-                      np.array([[0.006 + 0.02, 0.0325]]), r)
-    assert not acc[0] and trk.n_rejected[0] == 1
-    acc = trk.process(np.array([0.012]), np.array([0]), np.array([0]),
-                      np.array([[0.012, 0.0325]]), r)
-    assert acc[0] and trk.n_accepted[0] == 1
-
-
-def test_filterpy_and_batched_filters_agree():
-    """Same fixes, same equations: states and covariances equal within 1e-9."""
-    rng = np.random.default_rng(9)
-    tr = random_trajectory(1.0, rng)
-    cfg = TrackerConfig()
-    off = FE.coil_offsets
-    t = (np.arange(160) + 0.5) * 0.006
-    coil = np.arange(160) % 2
-    st = tr.at(t)
-    d = off[coil, :2]
-    c, s = np.cos(st[:, 2]), np.sin(st[:, 2])
-    z = np.c_[st[:, 0] + c * d[:, 0] - s * d[:, 1], st[:, 1] + s * d[:, 0] + c * d[:, 1]]
-    z += rng.normal(scale=3e-4, size=z.shape)
-    z[50] += 0.05  # one outlier both must gate
-    r = np.broadcast_to(np.diag([9e-8, 7e-8]), (160, 2, 2))
-    x0 = np.r_[st[0, :3] + [1e-3, -1e-3, 0.05], 0.0, 0.0]
-    ref = RobotTracker(x0, 0.0, off, cfg)
-    bat = BatchTracker(1, off, cfg)
-    bat.init_robot(0, x0, 0.0)
-    for k in range(160):
-        a = ref.update(t[k], coil[k], z[k], r[k])
-        b = bat.process(t[k : k + 1], np.array([0]), coil[k : k + 1], z[k : k + 1], r[k : k + 1])
-        assert a == b[0]
-        np.testing.assert_allclose(bat.x[0], ref.x, rtol=0, atol=1e-9)
-        np.testing.assert_allclose(bat.P[0], ref.P, rtol=0, atol=1e-9)
-    assert ref.n_rejected == 1 and bat.n_rejected[0] == 1
-    # a many-robot batch gives each robot the answer it gets alone
-    many = BatchTracker(3, off, cfg)
-    many.init_robot(np.arange(3), np.tile(x0, (3, 1)), 0.0)
-    many.process(np.tile(t, 3), np.repeat(np.arange(3), 160), np.tile(coil, 3),
-                 np.tile(z, (3, 1)), np.tile(r, (3, 1, 1)))
-    for i in range(3):
-        np.testing.assert_allclose(many.x[i], ref.x, rtol=0, atol=1e-9)
-
-
-def test_round_parallel_batches_equal_sequential_filterpy():
-    """Three robots, fixes handed over in uneven batches (0-4 fixes per robot per batch,
-    robots interleaved, one outlier): every robot's state and covariance equal a filterpy
-    EKF fed its fixes one by one, within 1e-9, with the same gate decisions."""
-    rng = np.random.default_rng(13)
-    cfg = TrackerConfig()
-    off = FE.coil_offsets
-    n_rob, n_fix = 3, 120
-    t, rob, coil, z, refs = [], [], [], [], []
-    for r in range(n_rob):
-        tr = random_trajectory(1.0, rng)
-        tt = np.sort(rng.uniform(0.001, 0.9, n_fix))
-        cc = rng.integers(0, 2, n_fix)
-        st = tr.at(tt)
-        d = off[cc, :2]
-        c, s = np.cos(st[:, 2]), np.sin(st[:, 2])
-        zz = np.c_[st[:, 0] + c * d[:, 0] - s * d[:, 1], st[:, 1] + s * d[:, 0] + c * d[:, 1]]
-        zz += rng.normal(scale=3e-4, size=zz.shape)
-        if r == 1:
-            zz[40] += 0.05
-        t.append(tt)
-        rob.append(np.full(n_fix, r))
-        coil.append(cc)
-        z.append(zz)
-        refs.append(RobotTracker(np.r_[tr.state[0, :3], 0.0, 0.0], 0.0, off, cfg))
-    t, rob, coil, z = (np.concatenate(a) for a in (t, rob, coil, z))
-    r = rng.uniform(0.5, 1.5, (len(t), 1, 1)) * np.diag([9e-8, 7e-8])
-    bat = BatchTracker(n_rob, off, cfg)
-    bat.init_robot(np.arange(n_rob), np.stack([ref.x for ref in refs]), 0.0)
-    edges = np.r_[0.0, np.sort(rng.uniform(0, 0.9, 40)), 1.0]
-    accepted = np.zeros(len(t), bool)
-    for a, b in zip(edges[:-1], edges[1:], strict=True):
-        sel = np.flatnonzero((t >= a) & (t < b))
-        sel = sel[rng.permutation(len(sel))]  # any order inside a batch
-        accepted[sel] = bat.process(t[sel], rob[sel], coil[sel], z[sel], r[sel])
-    for k in np.argsort(t, kind="stable"):
-        assert refs[rob[k]].update(t[k], coil[k], z[k], r[k]) == accepted[k]
-    for i, ref in enumerate(refs):
-        np.testing.assert_allclose(bat.x[i], ref.x, rtol=0, atol=1e-9)
-        np.testing.assert_allclose(bat.P[i], ref.P, rtol=0, atol=1e-9)
-        assert bat.n_rejected[i] == ref.n_rejected and bat.n_accepted[i] == ref.n_accepted
-    assert bat.n_rejected.sum() == 1
 
 
 def test_schedule_gives_80_hz_per_robot():

@@ -91,6 +91,20 @@ class TrackerConfig:
     simulator (tests/test_observers.py): wider jumps (3 m/s, 60 rad/s) let single-coil
     fixes pull the heading away; without the hypothesis the filters restarted about once
     per robot every 1.5 s of play.
+    ``reacquire_*``: re-initialisation from a coil pair after a detected impact. A ram can
+    spin a robot up by 20-30 rad/s within one control tick (in held random driving and in
+    scripted play); no white-noise or impact covariance follows that, and single-coil
+    fixes cannot tell a turn from a forward shift (a rotation moves each coil along the
+    heading), so the filter can turn the wrong way and was only restarted after 8 gated
+    fixes (50-70 ms, errors up to 145 deg). Now a fix that fails the gate or is taken as an
+    impact opens a window of ``reacquire_fixes`` fixes; as soon as the window holds coil a,
+    coil b, coil a within ``reacquire_span_s`` (the first at or after the trigger) the
+    pose they give at coil b's time (coil a interpolated to it) is compared with the
+    filter's; if the chi-square distance of (x, y, theta) against the filter's covariance
+    plus the pair's (``reacquire_pos_std_m``, ``reacquire_theta_std``) exceeds the gate, the
+    filter restarts from the pair: speed from coil a's two fixes, turn rate 0 with std
+    ``reacquire_omega_std`` and the speed correlated with it through coil a's lateral offset
+    (a coil's forward speed is ``v - omega d_y``). ``reacquire_fixes`` = 0 turns it off.
     """
 
     q_accel: float = 1.0
@@ -109,6 +123,12 @@ class TrackerConfig:
     init_v_std: float = 2.0
     init_omega_std: float = 10.0
     max_coast_s: float = 0.1
+    reacquire_fixes: int = 4
+    reacquire_span_s: float = 0.02
+    reacquire_pos_std_m: float = 1e-3
+    reacquire_theta_std: float = 0.02
+    reacquire_v_std: float = 0.3
+    reacquire_omega_std: float = 15.0
 
     def __post_init__(self) -> None:
         for name in ("q_accel", "q_alpha", "r_floor_m", "max_coast_s"):
@@ -122,6 +142,11 @@ class TrackerConfig:
             raise ValueError("impact_speed_std, impact_turn_std and impact_window_s must be >= 0")
         if not 0 < self.gate_prob < 1:
             raise ValueError("gate_prob must be in (0, 1)")
+        if self.reacquire_fixes < 0 or min(
+                self.reacquire_span_s, self.reacquire_pos_std_m, self.reacquire_theta_std,
+                self.reacquire_v_std, self.reacquire_omega_std) <= 0:
+            raise ValueError("reacquire_fixes must be >= 0 and the reacquire_* spans and "
+                             "stds > 0")
 
     @property
     def gate_chi2(self) -> float:
@@ -145,10 +170,14 @@ class TrackerConfig:
 
     def kernel_params(self) -> np.ndarray:
         """The scalars :func:`process_fixes` reads, in its order: (q_accel, q_alpha, q_pos,
-        q_lateral, q_skid, gate chi^2, r_floor^2, reject inflation, impacts on)."""
+        q_lateral, q_skid, gate chi^2, r_floor^2, reject inflation, impacts on,
+        reacquire fixes, reacquire span, its position, heading, speed and turn-rate stds)."""
         return np.array([self.q_accel, self.q_alpha, self.q_pos, self.q_lateral, self.q_skid,
                          self.gate_chi2, self.r_floor_m**2, self.reject_inflation,
-                         float(self.impacts_enabled)])
+                         float(self.impacts_enabled), float(self.reacquire_fixes),
+                         self.reacquire_span_s, self.reacquire_pos_std_m,
+                         self.reacquire_theta_std, self.reacquire_v_std,
+                         self.reacquire_omega_std])
 
 
 # ---- the filter's laws (compiled kernels; one robot, one interval or fix) --------------
@@ -292,14 +321,79 @@ def _count(i, outcome, n_acc, n_rej, n_imp, consec, rate):
 
 
 @jit
+def reacquire(xi, Pi, ti, hist, offsets, cfg, span, start):
+    """Re-initialise one robot's filter from the coil pair in ``hist`` (3, 4: the robot's
+    last three fixes (t, coil, x, y), oldest first) if they are coil a, b, a within
+    ``span``, the first at or after ``start``, taken up to the filter's time ``ti``, and
+    the pose they give at coil b's time disagrees with the filter's (see
+    :class:`TrackerConfig`, ``reacquire_*``). Returns -1: no such pair (yet), 0: the pair
+    agrees, 1: the filter restarted from it."""
+    t0, c0, t1, c1, t2, c2 = hist[0, 0], hist[0, 1], hist[1, 0], hist[1, 1], hist[2, 0], \
+        hist[2, 1]
+    if not (t0 >= start and c0 == c2 and c0 != c1 and t0 < t1 < t2 and t2 - t0 <= span):
+        return -1
+    if abs(ti - t1) > 1e-9:
+        return -1
+    a = (t1 - t0) / (t2 - t0)
+    ax = (1.0 - a) * hist[0, 2] + a * hist[2, 2]  # coil a at coil b's time
+    ay = (1.0 - a) * hist[0, 3] + a * hist[2, 3]
+    ca, cb = int(c0), int(c1)
+    ex = ax - hist[1, 2]  # coil a minus coil b, measured and in the body frame
+    ey = ay - hist[1, 3]
+    bx = offsets[ca, 0] - offsets[cb, 0]
+    by = offsets[ca, 1] - offsets[cb, 1]
+    th = math.atan2(ey, ex) - math.atan2(by, bx)
+    th = (th + math.pi) % (2 * math.pi) - math.pi
+    c, s = math.cos(th), math.sin(th)
+    mx = 0.5 * (offsets[ca, 0] + offsets[cb, 0])
+    my = 0.5 * (offsets[ca, 1] + offsets[cb, 1])
+    px = 0.5 * (ax + hist[1, 2]) - (c * mx - s * my)
+    py = 0.5 * (ay + hist[1, 3]) - (s * mx + c * my)
+    sp, sth, sv, sw = cfg[11], cfg[12], cfg[13], cfg[14]
+    # chi-square distance of the pair's pose from the filter's (x, y, theta)
+    d0, d1 = px - xi[0], py - xi[1]
+    d2 = (th - xi[2] + math.pi) % (2 * math.pi) - math.pi
+    m00, m01, m02 = Pi[0, 0] + sp * sp, Pi[0, 1], Pi[0, 2]
+    m11, m12, m22 = Pi[1, 1] + sp * sp, Pi[1, 2], Pi[2, 2] + sth * sth
+    # 3 x 3 inverse by cofactors (symmetric)
+    c00 = m11 * m22 - m12 * m12
+    c01 = m02 * m12 - m01 * m22
+    c02 = m01 * m12 - m02 * m11
+    c11 = m00 * m22 - m02 * m02
+    c12 = m01 * m02 - m00 * m12
+    c22 = m00 * m11 - m01 * m01
+    det = m00 * c00 + m01 * c01 + m02 * c02
+    q = (d0 * (c00 * d0 + c01 * d1 + c02 * d2) + d1 * (c01 * d0 + c11 * d1 + c12 * d2)
+         + d2 * (c02 * d0 + c12 * d1 + c22 * d2)) / det
+    if q <= cfg[5]:
+        return 0
+    va = ((hist[2, 2] - hist[0, 2]) * c + (hist[2, 3] - hist[0, 3]) * s) / (t2 - t0)
+    ry = offsets[ca, 1]  # coil a's forward speed is v - omega ry (ry: its lateral offset)
+    xi[0], xi[1], xi[2], xi[3], xi[4] = px, py, th, va, 0.0
+    for i in range(5):
+        for j in range(5):
+            Pi[i, j] = 0.0
+    Pi[0, 0] = Pi[1, 1] = sp * sp
+    Pi[2, 2] = sth * sth
+    Pi[3, 3] = sv * sv + ry * ry * sw * sw
+    Pi[3, 4] = Pi[4, 3] = ry * sw * sw
+    Pi[4, 4] = sw * sw
+    return 1
+
+
+@jit
 def process_fixes(x, P, t_robot, times, robots, coils, offsets, z, r, order, cfg, slip, imp,
-                  acc, n_acc, n_rej, n_imp, consec, rate):
+                  acc, n_acc, n_rej, n_imp, consec, rate, hist, window, window_t, n_reinit):
     """The fixes ``z`` (of coil ``coils[k]`` at body ``offsets``, covariance ``r``) in the
     given ``order``, each predicted to (at least) its robot's time and fused;
     ``cfg``: :meth:`TrackerConfig.kernel_params`, ``slip`` (n,) scales the slip noise per
-    robot. Updates the filters and counters in place; returns how many fixes were gated."""
+    robot. ``hist`` (n, 3, 4): each robot's last three fixes; ``window`` (n,), ``window_t``
+    (n,): fixes left in its re-acquisition window and the trigger's time (see
+    :func:`reacquire`); ``n_reinit``: restarts from a pair. Updates the filters and counters
+    in place; returns how many fixes were gated."""
     q_accel, q_alpha, q_pos, q_lateral, q_skid = cfg[0], cfg[1], cfg[2], cfg[3], cfg[4]
     gate, r_floor2, inflation, impacts = cfg[5], cfg[6], cfg[7], cfg[8] > 0
+    n_window, span = int(cfg[9]), cfg[10]
     F = np.empty((5, 5))
     FP = np.empty((5, 5))
     Pt = np.empty((5, 5))
@@ -309,6 +403,22 @@ def process_fixes(x, P, t_robot, times, robots, coils, offsets, z, r, order, cfg
         k = order[o]
         i = robots[k]
         tk = max(times[k], t_robot[i])
+        if n_window > 0:
+            for m in range(2):
+                for c in range(4):
+                    hist[i, m, c] = hist[i, m + 1, c]
+            hist[i, 2, 0], hist[i, 2, 1] = times[k], coils[k]
+            hist[i, 2, 2], hist[i, 2, 3] = z[k, 0], z[k, 1]
+            if window[i] > 0:
+                window[i] -= 1
+                done = reacquire(x[i], P[i], t_robot[i], hist[i], offsets, cfg, span,
+                                 window_t[i])
+                if done >= 0:
+                    window[i] = 0
+                if done == 1:
+                    n_reinit[i] += 1
+                    consec[i] = 0
+                    rate[i] = 0.0
         dt = tk - t_robot[i]
         t_robot[i] = tk
         predict_filter(x[i], P[i], dt, q_accel, q_alpha, q_pos, slip[i] * q_lateral,
@@ -320,6 +430,9 @@ def process_fixes(x, P, t_robot, times, robots, coils, offsets, z, r, order, cfg
         acc[k] = outcome != REJECTED
         if outcome == REJECTED:
             gated += 1
+        if outcome != ACCEPTED and n_window > 0 and window[i] == 0:
+            window[i] = n_window
+            window_t[i] = times[k]
     return gated
 
 
@@ -428,6 +541,12 @@ class BatchTracker:
         self.slip_scale = np.ones(n)
         self.consecutive_rejects = np.zeros(n, int)
         self.reject_rate = np.zeros(n)  # exponential average over the last ~10 fixes
+        #: Each robot's last three fixes (t, coil, x, y), its re-acquisition window (fixes
+        #: left) and the window's start, and restarts from a coil pair (see ``reacquire_*``).
+        self.recent_fixes = np.full((n, 3, 4), np.nan)
+        self.reacquire_window = np.zeros(n, np.intp)
+        self.reacquire_start = np.zeros(n)
+        self.n_reinitialised = np.zeros(n, int)
         self._orders: dict[int, tuple] = {}  # (arange(n), accept flags) by n: order_buffers
         self._kernel_cfg = self.cfg.kernel_params()
         self._impact_diag = np.diag(self.cfg.impact_covariance()).copy()
@@ -443,6 +562,13 @@ class BatchTracker:
         self.initialized[i] = True
         self.consecutive_rejects[i] = 0
         self.reject_rate[i] = 0.0
+        self.recent_fixes[i] = np.nan
+        self.reacquire_window[i] = 0
+
+    def reacquire_state(self) -> tuple:
+        """The re-acquisition arrays :func:`process_fixes` reads and updates."""
+        return (self.recent_fixes, self.reacquire_window, self.reacquire_start,
+                self.n_reinitialised)
 
     def _counters(self) -> tuple:
         return (self.n_accepted, self.n_rejected, self.n_impacts, self.consecutive_rejects,
@@ -489,7 +615,7 @@ class BatchTracker:
         process_fixes(self.x, self.P, self.t, t, i, coil, self.coil_offsets,
                       np.ascontiguousarray(z, float), np.ascontiguousarray(r, float), order,
                       self._kernel_cfg, self.slip_scale, self._impact_diag, acc,
-                      *self._counters())
+                      *self._counters(), *self.reacquire_state())
         return acc
 
     def process_in_order(self, t: np.ndarray, i: np.ndarray, coil: np.ndarray, z: np.ndarray,
@@ -502,7 +628,7 @@ class BatchTracker:
         order, acc = self.order_buffers(len(t))
         return process_fixes(self.x, self.P, self.t, t, i, coil, self.coil_offsets, z, r,
                              order, self._kernel_cfg, self.slip_scale, self._impact_diag, acc,
-                             *self._counters())
+                             *self._counters(), *self.reacquire_state())
 
     def order_buffers(self, nf: int) -> tuple[np.ndarray, np.ndarray]:
         """The process kernel's in-order index ``arange(nf)`` and a scratch array of ``nf``
