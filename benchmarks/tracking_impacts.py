@@ -1,7 +1,7 @@
 """Tracked pose accuracy through collisions: held random match-like driving and the teams.
 
     python benchmarks/tracking_impacts.py [--seeds 8] [--seconds 20] [--kinds random teams]
-           [--timestep 0.0010416667] [--jobs 1]
+           [--timestep 0.0010416667] [--reacquire-fixes 4] [--jobs 1]
 
 Kinds: ``random``: all six robots on held random wheel commands (forward speed uniform in
 +-80 % of the wheel range, turning at most +-20 %, a new command every 0.5 s), so they
@@ -16,7 +16,9 @@ contact with another robot begins, or its velocity jumps within one tick by more
 per robot per 0.1 s. Its recovery time is how long after it the error is above 2 deg or
 2 mm before staying below both for three ticks (0 when it never leaves). Robot-ticks
 tipped more than 10 deg are excluded (the flat-coil model does not hold there).
-``--timestep`` overrides the physics timestep (the control tick stays 1/60 s).
+``--timestep`` overrides the physics timestep (the control tick stays 1/60 s);
+``--reacquire-fixes 0`` turns off the re-initialisation from coil pairs (the filter
+before it).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ import numpy as np
 
 from irss_mj import tasks
 from irss_mj.agents import make_team, team_view
-from irss_mj.sensing import nees
+from irss_mj.sensing import TrackerConfig, nees
 
 HEAD_DEG, POS_M = 2.0, 2e-3  # recovered: below both
 TIP_COS = float(np.cos(np.radians(10.0)))
@@ -197,13 +199,19 @@ def main() -> None:
     ap.add_argument("--kinds", nargs="+", default=["random", "teams"],
                     choices=["random", "teams"])
     ap.add_argument("--timestep", type=float, default=None, help="physics timestep (s)")
+    ap.add_argument("--reacquire-fixes", type=int, default=None,
+                    help="TrackerConfig.reacquire_fixes (0: off)")
     ap.add_argument("--jobs", type=int, default=1)
     args = ap.parse_args()
     if args.seeds < 1 or args.seconds <= 0 or args.jobs < 1:
         ap.error("--seeds, --seconds and --jobs must be positive")
+    if args.reacquire_fixes is not None and args.reacquire_fixes < 0:
+        ap.error("--reacquire-fixes must be >= 0")
     a = time.perf_counter()
     for kind in args.kinds:
-        todo = [(kind, s, args.seconds, args.timestep)
+        tracker = (None if args.reacquire_fixes is None
+                   else TrackerConfig(reacquire_fixes=args.reacquire_fixes))
+        todo = [(kind, s, args.seconds, args.timestep, tracker)
                 for s in range(args.first_seed, args.first_seed + args.seeds)]
         if args.jobs > 1:
             with multiprocessing.Pool(args.jobs) as pool:

@@ -14,8 +14,7 @@ Inside the full match the sensor's whole interval and the six controllers are ti
 reported per simulated second. The sensor makes an interval's fixes (slot schedule, coil
 positions, surrogate fixes), updates its filters and estimates them in one compiled call;
 its time is split into sensing (fixes) and tracking (filters) in the proportions of a
-replay of recorded intervals through the sensor's path of separate calls, where the
-filters' part is timed on its own (:func:`tracking_share`).
+replay of recorded intervals with and without the filters (:func:`tracking_share`).
 """
 
 from __future__ import annotations
@@ -142,32 +141,27 @@ def record_intervals(env, ally, opponent, seed: int, steps: int) -> list[tuple]:
     return calls
 
 
-def tracking_share(sensor, calls: list[tuple], repeats: int = 3) -> float:
-    """The filters' share of the sensor's interval time: ``calls`` replayed through its
-    path of separate calls (fixes kernel, then the filters' ``process_in_order`` and
-    ``estimate``, each timed), the median of ``repeats`` replays, each from the filters
-    reset to the first interval's true poses (the sensor's state is not the game's
-    afterwards)."""
-    from irss_mj.sensing import sensor as sensor_module
-
-    trk = sensor.tracker
+def tracking_share(sensor, calls: list[tuple], repeats: int = 5) -> float:
+    """The filters' share of the sensor's interval time: ``calls`` replayed through
+    ``track_interval`` (fixes and filters in one compiled call) and through
+    ``interval_fixes`` (the same fixes and draws, no filters), each from the filters reset
+    to the first interval's true poses; one minus the ratio, the median of ``repeats``
+    replays (the sensor's state is not the game's afterwards)."""
     shares = []
-    fused = sensor_module.interval_track_kernel
-    sensor_module.interval_track_kernel = None
-    try:
-        for _ in range(repeats):
-            whole, filters = [0.0], [0.0]
-            with _timed(sensor, "track_interval", whole), \
-                    _timed(trk, "process", filters), \
-                    _timed(trk, "process_in_order", filters), \
-                    _timed(trk, "estimate", filters):
-                t0, _, p0 = calls[0][:3]
-                sensor.reset(p0, t0)
-                for args in calls:
-                    sensor.track_interval(*args)
-            shares.append(filters[0] / whole[0] if whole[0] > 0 else 0.0)
-    finally:
-        sensor_module.interval_track_kernel = fused
+    t0, _, p0 = calls[0][:3]
+    sensor.interval_fixes(*calls[0])  # compiled (or loaded from the cache) outside the timing
+    for _ in range(repeats):
+        sensor.reset(p0, t0)
+        start = time.perf_counter()
+        for args in calls:
+            sensor.track_interval(*args)
+        whole = time.perf_counter() - start
+        sensor.reset(p0, t0)
+        start = time.perf_counter()
+        for args in calls:
+            sensor.interval_fixes(*args)
+        fixes = time.perf_counter() - start
+        shares.append(min(max(1.0 - fixes / whole, 0.0), 1.0) if whole > 0 else 0.0)
     return statistics.median(shares)
 
 

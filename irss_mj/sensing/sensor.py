@@ -194,16 +194,7 @@ class MagneticPoseSensor:
             hermite_coils(times, ri, ci, t0, t1, p0, v0, p1, v1, coil_offsets, xyz)
             self.step(times, ri, ci, xyz, t_now=t1)
             return self._estimate(t1)[0]
-        buffers = self._buffers.get(n)  # reused: nothing keeps a reference past this call
-        if buffers is None:
-            buffers = self._buffers[n] = (
-                np.empty((n, 2)), np.empty(n), np.empty(n), np.empty((n, 2)),
-                np.empty((n, 2, 2)), np.empty(n, np.intp), np.empty(n, np.intp),
-                np.empty(n, bool))
-        noise, drop, times, xy, cov, ri, ci, ok = buffers
-        self.rng.standard_normal(out=noise)  # the draws of measure_fixes, in its order
-        if fe.drop_prob > 0:
-            self.rng.random(out=drop)
+        noise, drop, times, xy, cov, ri, ci, ok = self._draws(n)
         trk = self.tracker
         self._cache = None
         order, acc = trk.order_buffers(n)
@@ -225,6 +216,42 @@ class MagneticPoseSensor:
             return self._estimate(t1)[0]
         self._cache = ((float(t1), trk.version), xo, po)
         return xo
+
+    def _draws(self, n: int) -> tuple:
+        """The interval buffers for ``n`` slots (reused: nothing keeps a reference past the
+        call), with the interval's standard normals and radio-drop uniforms drawn (the
+        draws of :meth:`measure_fixes`, in its order)."""
+        buffers = self._buffers.get(n)
+        if buffers is None:
+            buffers = self._buffers[n] = (
+                np.empty((n, 2)), np.empty(n), np.empty(n), np.empty((n, 2)),
+                np.empty((n, 2, 2)), np.empty(n, np.intp), np.empty(n, np.intp),
+                np.empty(n, bool))
+        self.rng.standard_normal(out=buffers[0])
+        if self.frontend.drop_prob > 0:
+            self.rng.random(out=buffers[1])
+        return buffers
+
+    def interval_fixes(self, t0: float, t1: float, p0: np.ndarray, v0: np.ndarray,
+                       p1: np.ndarray, v1: np.ndarray, coil_offsets: np.ndarray) -> tuple:
+        """The surrogate fixes of the slots of [t0, t1) as :meth:`track_interval` makes them
+        (the same random draws), without updating the filters: ``(times, robot, coil, xy,
+        cov, ok)`` (views of reused buffers). For timing the fixes apart from the filters
+        (``irss_mj.bench.tracking_share``)."""
+        fe = self.frontend
+        if self.fix_model != "surrogate":
+            raise ValueError("interval_fixes needs the surrogate fix model")
+        k0 = max(math.ceil(t0 / fe.slot_s - 0.5 - 1e-9), 0)
+        n = max(math.ceil(t1 / fe.slot_s - 0.5 - 1e-9), 0) - k0
+        if n <= 0:
+            e = np.empty(0)
+            return e, e.astype(np.intp), e.astype(np.intp), np.empty((0, 2)), \
+                np.empty((0, 2, 2)), e.astype(bool)
+        noise, drop, times, xy, cov, ri, ci, ok = self._draws(n)
+        interval_fixes(k0, fe.slot_s, fe.n_robots, t0, t1, p0, v0, p1, v1, coil_offsets,
+                       noise, drop, fe.drop_prob, self._stuck, self.tracker.initialized,
+                       *self.table.kernel_args, times, ri, ci, xy, cov, ok)
+        return times, ri, ci, xy, cov, ok
 
     def _fuse(self, t, ri, ci, xyz) -> None:
         start = self._predicted_coils(t, ri, ci) if self.fix_model == "adc" else None
