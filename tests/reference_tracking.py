@@ -3,8 +3,9 @@
 The reference the compiled kernels of :mod:`irss_mj.sensing.tracking` are checked against:
 the same model (midpoint-heading unicycle, white forward and angular accelerations,
 positional and sideways diffusion, single-coil fixes, chi-square gate, impact hypothesis,
-fading memory on a rejection), written here with numpy matrices and filterpy's predict and
-update. It uses nothing of the code it checks but the config's numbers.
+fading memory on a rejection, re-initialisation from a coil pair), written here with numpy
+matrices and filterpy's predict and update. It uses nothing of the code it checks but the
+config's numbers.
 """
 
 from __future__ import annotations
@@ -100,6 +101,8 @@ class RobotTracker:
                                 + [(c.impact_turn_std * w) ** 2, c.impact_speed_std**2,
                                    c.impact_turn_std**2])
         self.gate = -2.0 * math.log(1.0 - c.gate_prob)  # chi-square quantile, 2 dof
+        self.history: list[tuple] = []  # the last three fixes (t, coil, z)
+        self.window, self.window_start, self.n_reinitialised = 0, -math.inf, 0
 
     @property
     def x(self) -> np.ndarray:
@@ -120,25 +123,79 @@ class RobotTracker:
             self.ekf.P = 0.5 * (self.ekf.P + self.ekf.P.T)
         self.t = max(self.t, float(t))
 
+    def _pair_restart(self) -> bool | None:
+        """Coil a, b, a in the history, all in the window: restart from the pair when its
+        pose at coil b's time disagrees with the filter's. None: no such pair."""
+        c = self.cfg
+        if len(self.history) < 3:
+            return None
+        (t0, c0, a0), (t1, c1, b1), (t2, c2, a2) = self.history
+        if not (t0 >= self.window_start and c0 == c2 != c1 and t0 < t1 < t2
+                and t2 - t0 <= c.reacquire_span_s and abs(self.t - t1) <= 1e-9):
+            return None
+        a1 = a0 + (a2 - a0) * (t1 - t0) / (t2 - t0)  # coil a at coil b's time
+        da, db = self.coil_offsets[c0], self.coil_offsets[c1]
+        if abs(np.linalg.norm(a1 - b1) - np.linalg.norm(da - db)) > c.reacquire_spacing_tol_m:
+            return False  # an outlier among the three
+        turn = complex(*(a1 - b1)) / complex(*(da - db))
+        theta = math.atan2(turn.imag, turn.real)
+        mid = np.exp(1j * theta) * complex(*(da + db)) / 2
+        p = (a1 + b1) / 2 - np.array([mid.real, mid.imag])
+        x = self.ekf.x[:, 0]
+        d = np.r_[p - x[:2], wrap(theta - x[2])]
+        m = self.ekf.P[:3, :3] + np.diag([c.reacquire_pos_std_m**2] * 2
+                                         + [c.reacquire_theta_std**2])
+        if d @ np.linalg.solve(m, d) <= self.gate:
+            return False
+        heading = np.array([math.cos(theta), math.sin(theta)])
+        v_coil = (a2 - a0) @ heading / (t2 - t0)
+        # the coil's forward speed is v - omega * (its lateral offset)
+        lat, sw = da[1], c.reacquire_omega_std
+        self.ekf.x = np.array([p[0], p[1], theta, v_coil, 0.0]).reshape(DIM_X, 1)
+        pv = np.zeros((DIM_X, DIM_X))
+        pv[:2, :2] = c.reacquire_pos_std_m**2 * np.eye(2)
+        pv[2, 2] = c.reacquire_theta_std**2
+        pv[np.ix_([3, 4], [3, 4])] = np.array([[c.reacquire_v_std**2 + lat**2 * sw**2,
+                                                lat * sw**2], [lat * sw**2, sw**2]])
+        self.ekf.P = pv
+        self.n_reinitialised += 1
+        return True
+
     def update(self, t: float, coil_index: int, z, r) -> bool:
         """Fuse one fix ``z`` (2,) of covariance ``r`` (2, 2) taken at ``t``; False when gated."""
+        if self.cfg.reacquire_fixes > 0:
+            self.history = (self.history + [(float(t), int(coil_index),
+                                             np.asarray(z, float))])[-3:]
+            if self.window > 0:
+                self.window -= 1
+                if self._pair_restart() is not None:
+                    self.window = 0
+        accepted, impact = self._fuse(t, coil_index, z, r)
+        if (not accepted or impact) and self.cfg.reacquire_fixes > 0 and self.window == 0:
+            self.window, self.window_start = self.cfg.reacquire_fixes, float(t)
+        return accepted
+
+    def _fuse(self, t: float, coil_index: int, z, r) -> tuple[bool, bool]:
+        """Predict to ``t`` and fuse the fix: (accepted, as an impact)."""
         self.predict(t)
+        impact = False
         d = self.coil_offsets[coil_index]
         r = np.asarray(r, float) + self.cfg.r_floor_m**2 * np.eye(DIM_Z)
         zp, h = coil(self.ekf.x[:, 0], d)
         y = np.asarray(z, float) - zp
         if y @ np.linalg.solve(h @ self.ekf.P @ h.T + r, y) > self.gate:
-            impact = self.ekf.P + self.q_impact
+            impact_p = self.ekf.P + self.q_impact
             enabled = self.cfg.impact_speed_std > 0 or self.cfg.impact_turn_std > 0
-            if not enabled or y @ np.linalg.solve(h @ impact @ h.T + r, y) > self.gate:
+            if not enabled or y @ np.linalg.solve(h @ impact_p @ h.T + r, y) > self.gate:
                 self.n_rejected += 1
                 self.ekf.P = self.ekf.P * self.cfg.reject_inflation
-                return False
-            self.ekf.P = impact
+                return False, False
+            self.ekf.P = impact_p
             self.n_impacts += 1
+            impact = True
         self.ekf.update(np.asarray(z, float).reshape(DIM_Z, 1), lambda x: h,
                         lambda x: coil(x[:, 0], d)[0].reshape(DIM_Z, 1), R=r)
         self.ekf.x[2, 0] = wrap(self.ekf.x[2, 0])
         self.ekf.P = 0.5 * (self.ekf.P + self.ekf.P.T)
         self.n_accepted += 1
-        return True
+        return True, impact

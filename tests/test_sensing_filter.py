@@ -15,13 +15,10 @@ from irss_mj.sensing.tracking import TrackerConfig
 
 pytestmark = pytest.mark.kernel
 FE = FrontEnd()
-#: The reference has no re-acquisition from coil pairs (tests/test_sensing_impacts.py
-#: checks that on a spin-up); everything else is the default filter.
-NO_REACQUIRE = TrackerConfig(reacquire_fixes=0)
 
 
 def test_filterpy_reference_agrees_through_impacts():
-    cfg = NO_REACQUIRE
+    cfg = TrackerConfig()
     fe = FrontEnd(n_robots=1)
     traj = collision_trajectory()
     times, _, coil = fe.slot_schedule(0.001, 0.9)
@@ -44,12 +41,13 @@ def test_filterpy_reference_agrees_through_impacts():
 
 def test_batch_with_per_robot_slip_equals_filterpy_through_a_jump_and_outliers():
     """Three robots with different sideways-noise scales (as the sensor sets them), a
-    collision (everyone jumps 8 mm) and outliers, fixes handed over per control tick: the
-    batch filter's states, covariances, gate decisions and counters equal three filterpy
-    filters fed the same fixes one by one."""
+    collision (everyone jumps 8 mm, which restarts the filters from coil pairs) and
+    outliers, fixes handed over per control tick: the batch filter's states, covariances,
+    gate decisions and counters equal three filterpy filters fed the same fixes one by
+    one."""
     rng = np.random.default_rng(3)
     fe = FrontEnd(n_robots=3)
-    cfg = NO_REACQUIRE
+    cfg = TrackerConfig()
     bt = BatchTracker(3, fe.coil_offsets, cfg)
     x0 = np.c_[rng.uniform(-0.5, 0.5, (3, 2)), rng.uniform(-3, 3, 3), np.ones(3), np.zeros(3)]
     start = x0 + [0, 0, 0, 0, 4.0]  # turning: skid noise on
@@ -77,9 +75,11 @@ def test_batch_with_per_robot_slip_equals_filterpy_through_a_jump_and_outliers()
     for i, ref in enumerate(refs):
         np.testing.assert_allclose(bt.x[i], ref.x, rtol=0, atol=1e-9)
         np.testing.assert_allclose(bt.P[i], ref.P, rtol=0, atol=1e-9)
-        assert (bt.n_accepted[i], bt.n_rejected[i], bt.n_impacts[i]) == (
-            ref.n_accepted, ref.n_rejected, ref.n_impacts)
-    assert bt.n_rejected.sum() > 0 and bt.n_impacts.sum() > 0  # both branches were reached
+        assert (bt.n_accepted[i], bt.n_rejected[i], bt.n_impacts[i],
+                bt.n_reinitialised[i]) == (ref.n_accepted, ref.n_rejected, ref.n_impacts,
+                                          ref.n_reinitialised)
+    # the branches were reached: gate, impact, restart from a coil pair
+    assert bt.n_rejected.sum() > 0 and bt.n_impacts.sum() > 0 and bt.n_reinitialised.sum() > 0
 
 
 def test_estimate_equals_the_reference_prediction():
@@ -152,7 +152,7 @@ def test_filterpy_and_batched_filters_agree():
     """Same fixes, same equations: states and covariances equal within 1e-9."""
     rng = np.random.default_rng(9)
     tr = random_trajectory(1.0, rng)
-    cfg = NO_REACQUIRE
+    cfg = TrackerConfig()
     off = FE.coil_offsets
     t = (np.arange(160) + 0.5) * 0.006
     coil = np.arange(160) % 2
@@ -188,7 +188,7 @@ def test_round_parallel_batches_equal_sequential_filterpy():
     robots interleaved, one outlier): every robot's state and covariance equal a filterpy
     EKF fed its fixes one by one, within 1e-9, with the same gate decisions."""
     rng = np.random.default_rng(13)
-    cfg = NO_REACQUIRE
+    cfg = TrackerConfig()
     off = FE.coil_offsets
     n_rob, n_fix = 3, 120
     t, rob, coil, z, refs = [], [], [], [], []

@@ -104,7 +104,9 @@ class TrackerConfig:
     plus the pair's (``reacquire_pos_std_m``, ``reacquire_theta_std``) exceeds the gate, the
     filter restarts from the pair: speed from coil a's two fixes, turn rate 0 with std
     ``reacquire_omega_std`` and the speed correlated with it through coil a's lateral offset
-    (a coil's forward speed is ``v - omega d_y``). ``reacquire_fixes`` = 0 turns it off.
+    (a coil's forward speed is ``v - omega d_y``). A triple whose pair is not the coils'
+    spacing apart within ``reacquire_spacing_tol_m`` (an outlier among them) is not used.
+    ``reacquire_fixes`` = 0 turns it off.
     """
 
     q_accel: float = 1.0
@@ -129,6 +131,7 @@ class TrackerConfig:
     reacquire_theta_std: float = 0.02
     reacquire_v_std: float = 0.3
     reacquire_omega_std: float = 15.0
+    reacquire_spacing_tol_m: float = 3e-3
 
     def __post_init__(self) -> None:
         for name in ("q_accel", "q_alpha", "r_floor_m", "max_coast_s"):
@@ -144,7 +147,8 @@ class TrackerConfig:
             raise ValueError("gate_prob must be in (0, 1)")
         if self.reacquire_fixes < 0 or min(
                 self.reacquire_span_s, self.reacquire_pos_std_m, self.reacquire_theta_std,
-                self.reacquire_v_std, self.reacquire_omega_std) <= 0:
+                self.reacquire_v_std, self.reacquire_omega_std,
+                self.reacquire_spacing_tol_m) <= 0:
             raise ValueError("reacquire_fixes must be >= 0 and the reacquire_* spans and "
                              "stds > 0")
 
@@ -171,13 +175,14 @@ class TrackerConfig:
     def kernel_params(self) -> np.ndarray:
         """The scalars :func:`process_fixes` reads, in its order: (q_accel, q_alpha, q_pos,
         q_lateral, q_skid, gate chi^2, r_floor^2, reject inflation, impacts on,
-        reacquire fixes, reacquire span, its position, heading, speed and turn-rate stds)."""
+        reacquire fixes, reacquire span, its position, heading, speed and turn-rate stds,
+        the pair's spacing tolerance)."""
         return np.array([self.q_accel, self.q_alpha, self.q_pos, self.q_lateral, self.q_skid,
                          self.gate_chi2, self.r_floor_m**2, self.reject_inflation,
                          float(self.impacts_enabled), float(self.reacquire_fixes),
                          self.reacquire_span_s, self.reacquire_pos_std_m,
                          self.reacquire_theta_std, self.reacquire_v_std,
-                         self.reacquire_omega_std])
+                         self.reacquire_omega_std, self.reacquire_spacing_tol_m])
 
 
 # ---- the filter's laws (compiled kernels; one robot, one interval or fix) --------------
@@ -327,7 +332,7 @@ def reacquire(xi, Pi, ti, hist, offsets, cfg, span, start):
     ``span``, the first at or after ``start``, taken up to the filter's time ``ti``, and
     the pose they give at coil b's time disagrees with the filter's (see
     :class:`TrackerConfig`, ``reacquire_*``). Returns -1: no such pair (yet), 0: the pair
-    agrees, 1: the filter restarted from it."""
+    agrees (or is not the coils' spacing apart), 1: the filter restarted from it."""
     t0, c0, t1, c1, t2, c2 = hist[0, 0], hist[0, 1], hist[1, 0], hist[1, 1], hist[2, 0], \
         hist[2, 1]
     if not (t0 >= start and c0 == c2 and c0 != c1 and t0 < t1 < t2 and t2 - t0 <= span):
@@ -342,6 +347,8 @@ def reacquire(xi, Pi, ti, hist, offsets, cfg, span, start):
     ey = ay - hist[1, 3]
     bx = offsets[ca, 0] - offsets[cb, 0]
     by = offsets[ca, 1] - offsets[cb, 1]
+    if abs(math.sqrt(ex * ex + ey * ey) - math.sqrt(bx * bx + by * by)) > cfg[15]:
+        return 0  # not the coils' spacing apart: an outlier among the three
     th = math.atan2(ey, ex) - math.atan2(by, bx)
     th = (th + math.pi) % (2 * math.pi) - math.pi
     c, s = math.cos(th), math.sin(th)
