@@ -174,6 +174,7 @@ def summarise(rows: list[dict], title: str) -> None:
     print(f"{title}: {len(rows)} episodes")
     print("  per episode position RMSE mm: " + " ".join(f"{v:.2f}" for v in pr))
     print("  per episode heading RMSE deg: " + " ".join(f"{v:.2f}" for v in hr))
+    print("  per episode heading max deg:  " + " ".join(f"{r['head'].max():.1f}" for r in rows))
     print(f"  | worst episode RMSE | {pr.max():.2f} mm | {hr.max():.2f} deg |")
     for q in (99, 99.9):
         print(f"  | pooled p{q:g} | {np.percentile(pos, q):.2f} mm | "

@@ -130,7 +130,7 @@ class TrackerConfig:
     reacquire_pos_std_m: float = 1e-3
     reacquire_theta_std: float = 0.02
     reacquire_v_std: float = 0.3
-    reacquire_omega_std: float = 15.0
+    reacquire_omega_std: float = 40.0
     reacquire_spacing_tol_m: float = 3e-3
 
     def __post_init__(self) -> None:
