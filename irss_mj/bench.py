@@ -16,8 +16,8 @@ sensor's whole interval and the six controllers (both teams' ``act`` and ``obser
 their views excluded) are timed and reported per simulated second. The sensor makes an
 interval's fixes (slot schedule, coil positions, surrogate fixes), updates its filters and
 estimates them in one compiled call; its time is split into sensing (fixes) and tracking
-(filters) in the proportions of a replay of recorded intervals, whole and through the
-filters alone (:func:`tracking_share`).
+(filters) in the proportions of a replay of recorded intervals with and without the
+filters (:func:`tracking_share`).
 """
 
 from __future__ import annotations
@@ -111,23 +111,16 @@ class FullMatch:
 
 
 def record_intervals(env, ally, opponent, seed: int, steps: int) -> list[tuple]:
-    """``steps`` calls of the sensor's ``track_interval`` in a full match: each call's
-    arguments and the fixes it made (times, robots, coils, positions, covariances, usable),
-    copies, for :func:`tracking_share`."""
+    """The arguments of ``steps`` calls of the sensor's ``track_interval`` in a full match
+    (copies), for :func:`tracking_share`."""
     sensor = env.task.observer.sensor
     calls: list[tuple] = []
     original = sensor.track_interval
 
     def recording(*args):
-        args = tuple(np.array(a, copy=True) if isinstance(a, np.ndarray) else a
-                     for a in args)
-        out = original(*args)
-        n = len(sensor.slot_schedule(args[0], args[1])[0])
-        buffers = sensor._buffers.get(n)  # the interval's fixes (noise, drop, times, xy, ...)
-        fixes = None if buffers is None else tuple(
-            np.array(buffers[k], copy=True) for k in (2, 5, 6, 3, 4, 7))
-        calls.append((args, fixes))
-        return out
+        calls.append(tuple(np.array(a, copy=True) if isinstance(a, np.ndarray) else a
+                           for a in args))
+        return original(*args)
 
     sensor.track_interval = recording
     try:
@@ -137,29 +130,27 @@ def record_intervals(env, ally, opponent, seed: int, steps: int) -> list[tuple]:
     return calls
 
 
-def tracking_share(sensor, calls: list[tuple], repeats: int = 3) -> float:
-    """The filters' share of the sensor's interval time: the recorded intervals replayed
-    whole (fixes, filters and estimate in the sensor's one compiled call) and their fixes
-    replayed through the filters alone (``process_in_order`` and ``estimate``), each from
-    the filters reset to the first interval's true poses; the median of ``repeats``."""
-    trk = sensor.tracker
-    t0, _, p0 = calls[0][0][:3]
+def tracking_share(sensor, calls: list[tuple], repeats: int = 5) -> float:
+    """The filters' share of the sensor's interval time: ``calls`` replayed through
+    ``track_interval`` (fixes and filters in one compiled call) and through
+    ``interval_fixes`` (the same fixes and draws, no filters), each from the filters reset
+    to the first interval's true poses; one minus the ratio, the median of ``repeats``
+    replays (the sensor's state is not the game's afterwards)."""
     shares = []
+    t0, _, p0 = calls[0][:3]
+    sensor.interval_fixes(*calls[0])  # compiled (or loaded from the cache) outside the timing
     for _ in range(repeats):
         sensor.reset(p0, t0)
         start = time.perf_counter()
-        for args, _ in calls:
+        for args in calls:
             sensor.track_interval(*args)
         whole = time.perf_counter() - start
         sensor.reset(p0, t0)
         start = time.perf_counter()
-        for args, fixes in calls:
-            if fixes is not None:
-                times, ri, ci, xy, cov, ok = fixes
-                trk.process_in_order(times[ok], ri[ok], ci[ok], xy[ok], cov[ok])
-            trk.estimate(args[1])
-        filters = time.perf_counter() - start
-        shares.append(min(filters / whole, 1.0) if whole > 0 else 0.0)
+        for args in calls:
+            sensor.interval_fixes(*args)
+        fixes = time.perf_counter() - start
+        shares.append(min(max(1.0 - fixes / whole, 0.0), 1.0) if whole > 0 else 0.0)
     return statistics.median(shares)
 
 

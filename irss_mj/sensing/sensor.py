@@ -194,16 +194,7 @@ class MagneticPoseSensor:
             hermite_coils(times, ri, ci, t0, t1, p0, v0, p1, v1, coil_offsets, xyz)
             self.step(times, ri, ci, xyz, t_now=t1)
             return self._estimate(t1)[0]
-        buffers = self._buffers.get(n)  # reused: nothing keeps a reference past this call
-        if buffers is None:
-            buffers = self._buffers[n] = (
-                np.empty((n, 2)), np.empty(n), np.empty(n), np.empty((n, 2)),
-                np.empty((n, 2, 2)), np.empty(n, np.intp), np.empty(n, np.intp),
-                np.empty(n, bool))
-        noise, drop, times, xy, cov, ri, ci, ok = buffers
-        self.rng.standard_normal(out=noise)  # the draws of measure_fixes, in its order
-        if fe.drop_prob > 0:
-            self.rng.random(out=drop)
+        noise, drop, times, xy, cov, ri, ci, ok = self._draws(n)
         trk = self.tracker
         self._cache = None
         order, acc = trk.order_buffers(n)
@@ -213,8 +204,8 @@ class MagneticPoseSensor:
             fe.drop_prob, self._stuck, trk.initialized, *self.table.kernel_args, times, ri,
             ci, xy, cov, ok, trk.x, trk.P, trk.t, trk.coil_offsets, order, trk._kernel_cfg,
             trk.slip_scale, trk._impact_diag, acc, trk.n_accepted, trk.n_rejected,
-            trk.n_impacts, trk.consecutive_rejects, trk.reject_rate, trk.cfg.max_coast_s,
-            xo, po)
+            trk.n_impacts, trk.consecutive_rejects, trk.reject_rate, *trk.reacquire_state(),
+            trk.cfg.max_coast_s, xo, po)
         if status < 0:  # lost slots, or a filter (re)starting: the general path
             self._apply(times, ri, ci, xy, cov, ok, in_order=True)
             return self._estimate(t1)[0]
@@ -225,6 +216,42 @@ class MagneticPoseSensor:
             return self._estimate(t1)[0]
         self._cache = ((float(t1), trk.version), xo, po)
         return xo
+
+    def _draws(self, n: int) -> tuple:
+        """The interval buffers for ``n`` slots (reused: nothing keeps a reference past the
+        call), with the interval's standard normals and radio-drop uniforms drawn (the
+        draws of :meth:`measure_fixes`, in its order)."""
+        buffers = self._buffers.get(n)
+        if buffers is None:
+            buffers = self._buffers[n] = (
+                np.empty((n, 2)), np.empty(n), np.empty(n), np.empty((n, 2)),
+                np.empty((n, 2, 2)), np.empty(n, np.intp), np.empty(n, np.intp),
+                np.empty(n, bool))
+        self.rng.standard_normal(out=buffers[0])
+        if self.frontend.drop_prob > 0:
+            self.rng.random(out=buffers[1])
+        return buffers
+
+    def interval_fixes(self, t0: float, t1: float, p0: np.ndarray, v0: np.ndarray,
+                       p1: np.ndarray, v1: np.ndarray, coil_offsets: np.ndarray) -> tuple:
+        """The surrogate fixes of the slots of [t0, t1) as :meth:`track_interval` makes them
+        (the same random draws), without updating the filters: ``(times, robot, coil, xy,
+        cov, ok)`` (views of reused buffers). For timing the fixes apart from the filters
+        (``irss_mj.bench.tracking_share``)."""
+        fe = self.frontend
+        if self.fix_model != "surrogate":
+            raise ValueError("interval_fixes needs the surrogate fix model")
+        k0 = max(math.ceil(t0 / fe.slot_s - 0.5 - 1e-9), 0)
+        n = max(math.ceil(t1 / fe.slot_s - 0.5 - 1e-9), 0) - k0
+        if n <= 0:
+            e = np.empty(0)
+            return e, e.astype(np.intp), e.astype(np.intp), np.empty((0, 2)), \
+                np.empty((0, 2, 2)), e.astype(bool)
+        noise, drop, times, xy, cov, ri, ci, ok = self._draws(n)
+        interval_fixes(k0, fe.slot_s, fe.n_robots, t0, t1, p0, v0, p1, v1, coil_offsets,
+                       noise, drop, fe.drop_prob, self._stuck, self.tracker.initialized,
+                       *self.table.kernel_args, times, ri, ci, xy, cov, ok)
+        return times, ri, ci, xy, cov, ok
 
     def _fuse(self, t, ri, ci, xyz) -> None:
         start = self._predicted_coils(t, ri, ci) if self.fix_model == "adc" else None
@@ -377,7 +404,8 @@ def interval_fixes(k0, slot_s, n_robots, t0, t1, p0, v0, p1, v1, offsets, noise,
 def interval_track(k0, slot_s, n_robots, t0, t1, p0, v0, p1, v1, offsets, noise, drop,
                    drop_prob, stuck, tracked, x0, y0, step, nx, ny, flat, region, times,
                    robot, coil, fix, cov, ok, x, P, t_robot, trk_offsets, order, cfg, slip,
-                   imp, acc, n_acc, n_rej, n_imp, consec, rate, max_coast, xo, Po):
+                   imp, acc, n_acc, n_rej, n_imp, consec, rate, hist, window, window_t,
+                   n_reinit, max_coast, xo, Po):
     """One physics interval of a sensor in one call: :func:`interval_fixes`, then, when
     every fix goes to a running filter, :func:`process_fixes` of them in time order and,
     when none was gated, :func:`estimate_filters` of every filter at ``t1`` into ``xo``,
@@ -392,7 +420,8 @@ def interval_track(k0, slot_s, n_robots, t0, t1, p0, v0, p1, v1, offsets, noise,
     if unusable:
         return -1
     gated = process_fixes(x, P, t_robot, times, robot, coil, trk_offsets, fix, cov, order,
-                          cfg, slip, imp, acc, n_acc, n_rej, n_imp, consec, rate)
+                          cfg, slip, imp, acc, n_acc, n_rej, n_imp, consec, rate, hist,
+                          window, window_t, n_reinit)
     if gated:
         return gated
     estimate_filters(x, P, t_robot, t1, max_coast, cfg[0], cfg[1], cfg[2], slip, cfg[3],
