@@ -1,23 +1,115 @@
-"""Print what the physical probes measure on the default model (irss_mj.probes).
+"""What the physical probes (irss_mj.probes) measure, on the model as it is or on variants
+of it (timestep, solver, contact filtering: benchmarks/profile_step.py's levers), each
+probe against its pass criterion, and the raw cost of each variant, interleaved.
 
     python benchmarks/physics.py [--json]
+    python benchmarks/physics.py --variants base,dt480,dt240 [--play] [--cost]
+
+The first variant is the reference of the criteria that compare against one (the
+ball-robot bounce, the robot's push into the wall). ``--play`` adds 2 minutes of random
+3 vs 3 play per variant (about 30 s each); ``--cost`` the ms of bare ``mj_step`` per
+simulated second of recorded 3 vs 3 play (profile_step.interleaved_cost).
 """
+
+from __future__ import annotations
 
 import argparse
 import dataclasses
 import json
+from collections.abc import Callable
+
+from profile_step import interleaved_cost, recorded_play, scene_variant, variant_model
 
 from irss_mj import probes
 
-if __name__ == "__main__":
+# Pass criteria, written before the timestep sweep was run (docs/physics.md). Each takes
+# the probe and the reference variant's probe of the same name.
+Criterion = Callable[[probes.Probe, probes.Probe], bool]
+
+
+def _within(rel: float) -> Criterion:
+    return lambda p, ref: abs(p.relative_error) <= rel
+
+
+def _near_reference(tol: float) -> Criterion:
+    return lambda p, ref: abs(p.measured - ref.measured) <= tol
+
+
+CRITERIA: dict[str, tuple[str, Criterion]] = {
+    "top speed": ("within 10 % of the rim-speed limit", _within(0.10)),
+    "spin rate": ("within 10 % of 2 v / track", _within(0.10)),
+    "rolling deceleration": ("within 2 % of (5/7) g mu_roll / r", _within(0.02)),
+    "wall restitution": ("within 10 % of 0.80", _within(0.10)),
+    "robot restitution": ("within 0.03 of the reference's", _near_reference(0.03)),
+    "robot pushed": ("no escape, upright; depth within 2 mm of the reference's",
+                     _near_reference(0.002)),
+    "ball pinned": ("no escape; depth under 5 mm", lambda p, ref: p.measured < 0.005),
+    "goals": ("exactly the goals predicted", lambda p, ref: p.measured == p.predicted),
+}
+
+
+def criterion(name: str) -> tuple[str, Criterion]:
+    for prefix, c in CRITERIA.items():
+        if name.startswith(prefix):
+            return c
+    raise KeyError(name)
+
+
+def measure(variant: str, play: bool) -> tuple[list[probes.Probe], probes.RandomPlay | None]:
+    with scene_variant(variant):
+        return probes.all_probes(), (probes.random_play() if play else None)
+
+
+def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--variants", default="base")
+    parser.add_argument("--play", action="store_true", help="2 minutes of random play each")
+    parser.add_argument("--cost", action="store_true", help="raw cost of each, interleaved")
+    parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--json", action="store_true")
-    args = parser.parse_args()
-    results = probes.all_probes()
+    args = parser.parse_args(argv)
+    variants = args.variants.split(",")
+    results = {}
+    for v in variants:
+        try:
+            results[v] = measure(v, args.play)
+        except RuntimeError as e:  # a probe's state went bad: the variant fails
+            results[v] = ([], None)
+            print(f"{v}: FAILED ({e})")
+    ref = {p.name: p for p in results[variants[0]][0]}
+    cost = {}
+    if args.cost:
+        qpos0, commands = recorded_play(4.0)
+        cost = interleaved_cost({v: variant_model(v) for v in variants}, qpos0, commands,
+                                args.rounds)
+    rows = {}
+    for v in variants:
+        found, play = results[v]
+        rows[v] = {"probes": [dataclasses.asdict(p) | {
+            "relative_error": p.relative_error,
+            "passed": bool(criterion(p.name)[1](p, ref.get(p.name, p)))} for p in found]}
+        if play is not None:
+            rows[v]["random_play"] = dataclasses.asdict(play) | {"stable": play.stable}
+        if v in cost:
+            rows[v]["ms_per_sim_s"] = cost[v]
     if args.json:
-        print(json.dumps([dataclasses.asdict(r) | {"relative_error": r.relative_error}
-                          for r in results]))
-    else:
-        for r in results:
-            print(f"{r.name:34s} measured {r.measured:8.4f}  predicted {r.predicted:8.4f} "
-                  f"{r.unit:6s} error {100 * r.relative_error:+6.2f}%")
+        print(json.dumps(rows, indent=1))
+        return
+    for v in variants:
+        print(f"== {v}" + (f"   raw {cost[v]:.1f} ms per simulated s "
+                           f"({cost[v] / cost[variants[0]]:.3f} x {variants[0]})"
+                           if v in cost else ""))
+        for r in rows[v]["probes"]:
+            print(f"  {r['name']:44s} {r['measured']:9.4f} predicted {r['predicted']:8.4f} "
+                  f"{r['unit']:6s} {100 * r['relative_error']:+7.2f}%  "
+                  f"{'pass' if r['passed'] else 'FAIL'} ({criterion(r['name'])[0]})")
+        if "random_play" in rows[v]:
+            rp = rows[v]["random_play"]
+            print(f"  2 min random play: {rp['steps']} steps, min uprightness "
+                  f"{rp['min_uprightness']:.3f}, ball lift {1e3 * rp['max_ball_lift_m']:.2f} mm, "
+                  f"ball out {rp['ball_left_field']}, robot out {rp['robot_left_field']}, "
+                  f"warnings {rp['new_warnings']}  {'pass' if rp['stable'] else 'FAIL'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -34,11 +34,13 @@ ID_COLOURS = ((0.1, 0.85, 0.2, 1.0), (0.9, 0.2, 0.8, 1.0), (0.2, 0.85, 0.85, 1.0
 
 @dataclasses.dataclass(frozen=True)
 class SceneConfig:
-    """What the scene holds: robots per team and parameter overrides."""
+    """What the scene holds: robots per team, parameter overrides and, where given, a
+    physics timestep replacing models/field.xml's (for measurements across timesteps)."""
 
     n_ally: int = 3
     n_opponent: int = 3
     overrides: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    timestep_s: float | None = None
 
     def __post_init__(self) -> None:
         for name, n in (("n_ally", self.n_ally), ("n_opponent", self.n_opponent)):
@@ -46,6 +48,9 @@ class SceneConfig:
                 raise ValueError(f"{name} must be an integer, got {n!r}")
             if not 1 <= n <= MAX_ROBOTS_PER_TEAM:
                 raise ValueError(f"{name} must be 1 to {MAX_ROBOTS_PER_TEAM}, got {n}")
+        if self.timestep_s is not None and not (np.isfinite(self.timestep_s)
+                                                and self.timestep_s > 0):
+            raise ValueError(f"timestep_s must be a positive number, got {self.timestep_s!r}")
 
     def robot_names(self) -> list[str]:
         """Robot prefixes without the slash, ally robots first: ally0, ..., opponent0, ..."""
@@ -76,6 +81,8 @@ def build_spec(config: SceneConfig | None = None) -> mujoco.MjSpec:
             spec.add_pair(default=ball_robot, name=f"ball_robot_{team}{i}",
                           geomname1="ball", geomname2=f"{prefix}chassis")
     apply_overrides(spec, config.overrides)
+    if config.timestep_s is not None:
+        spec.option.timestep = config.timestep_s
     return spec
 
 

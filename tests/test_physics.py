@@ -35,10 +35,10 @@ def test_spin_rate_matches_wheel_kinematics(physics):
     assert np.linalg.norm(physics.robot_pose()[0, :2] - [-0.3, 0.0]) < 0.01  # spins in place
 
 
-@pytest.mark.parametrize("speed", [0.5, 1.0, 1.5])
+@pytest.mark.parametrize("speed", probes.ROLL_SPEEDS)
 def test_rolling_deceleration(physics, speed):
     p = probes.rolling_deceleration(physics, speed)
-    assert p.measured == pytest.approx(p.predicted, rel=0.05)
+    assert p.measured == pytest.approx(p.predicted, rel=0.02)
 
 
 def test_rolling_deceleration_follows_an_override():
@@ -47,10 +47,63 @@ def test_rolling_deceleration_follows_an_override():
     assert p.measured == pytest.approx(p.predicted, rel=0.05)
 
 
-@pytest.mark.parametrize("speed", [0.5, 1.0, 2.0])
+@pytest.mark.parametrize("speed", probes.BOUNCE_SPEEDS)
 def test_wall_restitution(physics, speed):
     p = probes.wall_restitution(physics, speed)
     assert p.measured == pytest.approx(p.predicted, rel=0.10)
+
+
+@pytest.mark.parametrize("speed", probes.BOUNCE_SPEEDS)
+def test_wall_bounce_over_impact_phases(speed):
+    """Wherever in a timestep the contact begins, the bounce stays in a golf ball's range
+    on a painted wooden wall (0.7 to 0.9), and on average within 5 % of the model's 0.8."""
+    b = probes.over_phases(probes.wall_restitution, speed)
+    assert b.mean == pytest.approx(b.predicted, rel=0.05)
+    assert 0.7 <= b.low and b.high <= 0.9
+
+
+#: The reference timestep for the timestep's own error: 1/960 s resolves the 10 ms ball
+#: contacts in about 10 steps (docs/physics.md).
+FINE_TIMESTEP_S = 1 / 960
+
+
+@pytest.mark.parametrize("probe", [probes.wall_restitution, probes.robot_restitution],
+                         ids=["wall", "robot"])
+def test_mean_bounce_is_that_of_a_fine_timestep(probe):
+    """The model's timestep returns the ball, on average over impact phases, as 1/960 s
+    does (within 3 %), and no bounce off a robot returns it faster than it came."""
+    coarse = probes.over_phases(probe, 1.0)
+    fine = probes.over_phases(probe, 1.0, timestep_s=FINE_TIMESTEP_S)
+    assert coarse.mean == pytest.approx(fine.mean, rel=0.03)
+    assert coarse.high < 1.0
+
+
+def test_robot_bounce_near_the_linear_contact():
+    """The ball-robot bounce is the pair's spring-damper restitution (0.50) within 15 %:
+    the wheels braking the robot during the contact add about 8 %."""
+    b = probes.over_phases(probes.robot_restitution, 1.0)
+    assert b.mean == pytest.approx(b.predicted, rel=0.15)
+    assert b.high < 1.0
+
+
+def test_robot_pushed_into_a_wall_stays_out_of_it(physics):
+    p = probes.wall_push(physics)  # raises on a warning, a tipped robot, an escape
+    assert p.measured < 0.015  # m: the soft chassis-wall contact (default solref) at 2.4 N
+
+
+def test_ball_pinned_against_a_wall_by_a_robot_stays_in(physics):
+    p = probes.wall_push(physics, pin_ball=True)
+    assert p.measured < 0.005  # m, against a 25 mm wall
+
+
+@pytest.mark.parametrize("speed", [1.2, 2.0])
+def test_a_fast_ball_into_the_goal_counts_once(speed):
+    p = probes.goal_detection(speed)
+    assert p.measured == 1
+
+
+def test_a_ball_beside_the_post_is_no_goal():
+    assert probes.goal_detection(1.2, beside_post=True).measured == 0
 
 
 def test_more_wall_damping_means_less_bounce():

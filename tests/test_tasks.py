@@ -148,3 +148,66 @@ def test_last_step_after_game_seconds():
         ts = env.step(np.zeros((6, 2)))
         n += 1
     assert n == 60 and ts.step_type == dm_env.StepType.LAST
+
+
+#: The candidate physics timesteps of docs/physics.md, written as models/field.xml writes
+#: them (15 significant digits): 1/480 s so written is a little under 1/480, and
+#: dm_control's float step limit, 120 / (timestep x 8) = 7200.000000000001, played a
+#: 7201st step.
+CANDIDATE_TIMESTEPS = [float(f"{1 / (60 * n):.15g}") for n in (16, 12, 8, 6, 4)]
+
+
+def play_to_the_end(env):
+    ts = env.reset()
+    steps, time_left = 0, [ts.observation["time_left"][0]]
+    while not ts.last():
+        ts = env.step(np.zeros((6, 2)))
+        steps += 1
+        time_left.append(ts.observation["time_left"][0])
+    return steps, time_left, ts
+
+
+def test_the_float_step_limit_would_overrun_at_1_480():
+    dt = CANDIDATE_TIMESTEPS[2]
+    assert 120.0 / (dt * 8) > 7200  # why the game counts its steps in integers
+
+
+@pytest.mark.parametrize("timestep", CANDIDATE_TIMESTEPS)
+def test_a_game_is_a_whole_number_of_control_steps_at_every_timestep(timestep):
+    env = tasks.load("match", random=0, game_seconds=2.0, sensing="ideal",
+                     physics_timestep_s=timestep)
+    steps, time_left, ts = play_to_the_end(env)
+    assert steps == 120 and env.task.control_step == 120
+    assert ts.step_type == dm_env.StepType.LAST and ts.discount == 1.0
+    assert time_left[-1] == 0.0  # exactly
+    assert time_left == [(120 - k) / 60 for k in range(121)]
+    assert env.task.game_time_s == 2.0
+
+
+@pytest.mark.slow  # ~40 s: five 2-minute games
+@pytest.mark.parametrize("timestep", CANDIDATE_TIMESTEPS)
+def test_a_two_minute_game_is_7200_control_steps_at_every_timestep(timestep):
+    env = tasks.load("match", random=0, sensing="ideal", physics_timestep_s=timestep)
+    steps, time_left, _ = play_to_the_end(env)
+    assert steps == 7200 and time_left[-1] == 0.0
+
+
+def test_free_ball_timer_counts_control_steps():
+    """A ball held still trips the free-ball rule on the control step that completes
+    free_ball_seconds, not one later or earlier (the timer is an integer count)."""
+    env = tasks.load("match", random=0, free_ball_seconds=0.5, sensing="ideal",
+                     physics_timestep_s=CANDIDATE_TIMESTEPS[2])
+    env.reset()
+    p = env.physics
+    p.set_robot_poses([[x, 0.55, 0.0] for x in np.linspace(-0.5, 0.5, 6)])
+    p.forward()
+    counts = []
+    for _ in range(31):
+        env.step(np.zeros((6, 2)))
+        counts.append(env.task.stats.free_balls)
+    assert counts.index(1) == 29  # the 30th step: 30 steps since the kickoff at step 0
+
+
+def test_a_timestep_that_does_not_divide_the_control_step_is_refused():
+    with pytest.raises(ValueError, match="does not divide the 60 Hz control step"):
+        tasks.load("match", physics_timestep_s=1 / 500)

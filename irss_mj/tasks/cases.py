@@ -92,8 +92,7 @@ class RegulatedSituation(Soccer):
         physics.forward()
         self._pose_at = None
         self.observer.reset(physics)
-        self._stuck_anchor = np.array(p.ball)
-        self._stuck_since = physics.data.time
+        self.restart_stuck_clock(p.ball)
 
     def after_step(self, physics: Physics) -> None:
         if self.outcome != "time_limit":

@@ -14,6 +14,7 @@ import logging
 import math
 import time
 
+import dm_env
 import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
@@ -26,7 +27,14 @@ from irss_mj.scene import SceneConfig, build_model, robot_names
 from irss_mj.tasks import _kernel
 from irss_mj.tasks.observers import Observer, SensingConfig
 
-CONTROL_TIMESTEP_S = 1.0 / 60.0  #: 60 Hz control, the camera rate of MiroSot systems
+CONTROL_HZ = 60  #: control steps per second, the camera rate of MiroSot systems
+CONTROL_TIMESTEP_S = 1.0 / CONTROL_HZ
+
+
+def control_steps(seconds: float) -> int:
+    """Control steps in ``seconds``, rounded up: the game clock is an integer count of
+    steps, so a game's end and its timers do not hang on float sums of the timestep."""
+    return max(1, math.ceil(round(seconds * CONTROL_HZ, 6)))
 
 log = logging.getLogger(__name__)
 
@@ -340,9 +348,10 @@ class Soccer(base.Task):
 
     Args:
       n_ally, n_opponent: robots per team (1 to 3).
-      game_seconds: length of a game; the environment's time limit.
-      free_ball_seconds: a ball that moves less than ``stuck_distance_m`` in this long is
-        stuck, and play restarts with a free ball.
+      game_seconds: length of a game: it ends after ``control_steps(game_seconds)``
+        control steps (7200 for 2 minutes at 60 Hz, whatever the physics timestep).
+      free_ball_seconds: a ball that moves less than ``stuck_distance_m`` in this long
+        (counted in control steps) is stuck, and play restarts with a free ball.
       possession_radius_m: a team possesses the ball while its nearest robot's centre is
         within this distance of the ball's and nearer than any opponent.
       kickoff_jitter_m: random offset of every robot at kickoff (from the task's seed).
@@ -358,12 +367,16 @@ class Soccer(base.Task):
                  sensing: str | SensingConfig = "physical", random=None) -> None:
         if not (np.isfinite(game_seconds) and game_seconds > 0):
             raise ValueError(f"game_seconds must be positive, got {game_seconds!r}")
-        if not free_ball_seconds > 0:
+        if not (np.isfinite(free_ball_seconds) and free_ball_seconds > 0):
             raise ValueError(f"free_ball_seconds must be positive, got {free_ball_seconds!r}")
         super().__init__(random=random)
         self.scene = SceneConfig(n_ally=n_ally, n_opponent=n_opponent)
         self.game_seconds = float(game_seconds)
+        self.game_steps = control_steps(game_seconds)
         self.free_ball_seconds = float(free_ball_seconds)
+        self.free_ball_steps = control_steps(free_ball_seconds)
+        #: Control steps played in this game (the game clock; set by before_step).
+        self.control_step = 0
         self.stuck_distance_m = float(stuck_distance_m)
         self.possession_radius_m = float(possession_radius_m)
         self.kickoff_jitter_m = float(kickoff_jitter_m)
@@ -376,6 +389,21 @@ class Soccer(base.Task):
     @property
     def n_robots(self) -> int:
         return len(self.names)
+
+    @property
+    def game_time_s(self) -> float:
+        """The game clock in seconds: control steps played / 60 Hz (exact, not a sum)."""
+        return self.control_step / CONTROL_HZ
+
+    @property
+    def game_over(self) -> bool:
+        """The game's last control step has been played."""
+        return self.control_step >= self.game_steps
+
+    def restart_stuck_clock(self, anchor: tuple[float, float]) -> None:
+        """The ball at ``anchor`` starts the free-ball timer afresh (a restart of play)."""
+        self._stuck_anchor = (float(anchor[0]), float(anchor[1]))
+        self._stuck_since = self.control_step
 
     # ---- game rules --------------------------------------------------------------------
     def kickoff(self, physics: Physics, kicking_team: Team) -> None:
@@ -390,8 +418,7 @@ class Soccer(base.Task):
         physics.forward()
         self._pose_at = None
         self.observer.reset(physics)
-        self._stuck_anchor = (0.0, 0.0)
-        self._stuck_since = physics.data.time
+        self.restart_stuck_clock((0.0, 0.0))
 
     def free_ball(self, physics: Physics) -> None:
         """Restart a stuck ball at the free-ball spot of its quarter; clear robots off it."""
@@ -411,8 +438,7 @@ class Soccer(base.Task):
         self._pose_at = None
         self.observer.reset(physics)
         self.stats.free_balls += 1
-        self._stuck_anchor = (float(spot[0]), float(spot[1]))
-        self._stuck_since = physics.data.time
+        self.restart_stuck_clock(spot)
 
     # ---- dm_control Task API -----------------------------------------------------------
     def initialize_episode(self, physics: Physics) -> None:
@@ -420,6 +446,7 @@ class Soccer(base.Task):
         self._reward = 0.0
         self._last_touch: int | None = None
         self._shot_counted = True
+        self.control_step = 0
         if self.observer is None:  # built once: the sensor's calibration is a power-up step
             self.observer = Observer(physics, self.sensing, seed=int(self.random.randint(2**31)))
         self.kickoff(physics, TEAMS[int(self.random.randint(2))])
@@ -430,6 +457,7 @@ class Soccer(base.Task):
                                   name="wheel_speed")
 
     def before_step(self, action, physics: Physics) -> None:
+        self.control_step += 1  # the step about to be played
         physics.set_wheel_commands(action)
         self.observer.begin_step(physics)
 
@@ -472,7 +500,7 @@ class Soccer(base.Task):
 
     def recover(self, physics: Physics, kind: str, detail: str) -> None:
         """Count and log an incident, then restart play at a kickoff."""
-        t = float(physics.data.time)
+        t = self.game_time_s
         self.stats.incidents[kind] += 1
         self.stats.incident_log.append((t, kind, detail))
         log.warning("physics incident at t=%.3f s: %s (%s); restarting at kickoff", t, kind,
@@ -496,21 +524,20 @@ class Soccer(base.Task):
         scorer = physics.field.goal_scored(ball)
         if scorer is not None:
             self.stats.goals[scorer] += 1
-            self.stats.goal_times.append((float(physics.data.time), scorer))
+            self.stats.goal_times.append((self.game_time_s, scorer))
             self._reward = 1.0 if scorer == "ally" else -1.0
             self.kickoff(physics, other_team(scorer))
             return
         bx, by, bvx, bvy = ball_state.tolist()
         half = "ally_half" if bx < 0 else "opponent_half"
         self.stats.ball_time[half] += dt
-        self._pose_at = (physics.data.time, pose)  # reused by get_observation
+        self._pose_at = (self.control_step, pose)  # reused by get_observation
         self._update_possession(physics, pose, (bx, by), (bvx, bvy), dt)
         self.observer.end_step(physics, pose, velocity, ball)
         ax, ay = self._stuck_anchor
         if math.hypot(bx - ax, by - ay) > self.stuck_distance_m:
-            self._stuck_anchor = (bx, by)
-            self._stuck_since = physics.data.time
-        elif physics.data.time - self._stuck_since >= self.free_ball_seconds:
+            self.restart_stuck_clock((bx, by))
+        elif self.control_step - self._stuck_since >= self.free_ball_steps:
             self.free_ball(physics)
 
     def _update_possession(self, physics: Physics, poses: np.ndarray,
@@ -561,14 +588,14 @@ class Soccer(base.Task):
             obs["ball_velocity"] = o.ball_velocity.copy()
         else:
             cached = getattr(self, "_pose_at", None)
-            fresh = cached is not None and cached[0] == physics.data.time
+            fresh = cached is not None and cached[0] == self.control_step
             obs["robot_pose"] = cached[1].copy() if fresh else physics.robot_pose()
             obs["robot_velocity"] = physics.robot_velocity()
             obs["ball_position"] = physics.ball_position()
             obs["ball_velocity"] = physics.ball_velocity()
         obs["score"] = np.array([self.stats.goals["ally"], self.stats.goals["opponent"]],
                                 dtype=np.float64)
-        obs["time_left"] = np.array([max(self.game_seconds - physics.data.time, 0.0)])
+        obs["time_left"] = np.array([max(self.game_steps - self.control_step, 0) / CONTROL_HZ])
         return obs
 
     def get_reward(self, physics: Physics) -> float:
@@ -576,36 +603,76 @@ class Soccer(base.Task):
         return self._reward
 
     def get_termination(self, physics: Physics):
-        return None  # a game ends on the environment's time limit
+        return None  # a game ends on its last control step (SoccerEnvironment)
+
+
+class SoccerEnvironment(control.Environment):
+    """dm_control's ``Environment`` with the game's end counted in control steps.
+
+    dm_control's own step limit is ``time_limit / (timestep * n_sub_steps)`` in floats:
+    120 s at 1/480 s x 8 gives 7200.000000000001 and a 7201st step. Here the episode ends
+    (``LAST``, discount 1) on the task's ``game_over``: after ``task.game_steps`` steps.
+    """
+
+    def __init__(self, physics: Physics, task: Soccer, n_sub_steps: int, **kwargs) -> None:
+        super().__init__(physics, task, time_limit=float("inf"), n_sub_steps=n_sub_steps,
+                         **kwargs)
+
+    def step(self, action) -> dm_env.TimeStep:
+        """``control.Environment.step`` with the task's integer clock as the time limit."""
+        if self._reset_next_step:
+            return self.reset()
+        task, physics = self._task, self._physics
+        task.before_step(action, physics)
+        physics.step(self._n_sub_steps)
+        task.after_step(physics)
+        reward = task.get_reward(physics)
+        observation = task.get_observation(physics)
+        if self._flat_observation:
+            observation = control.flatten_observation(observation)
+        self._step_count += 1
+        discount = 1.0 if task.game_over else task.get_termination(physics)
+        if discount is not None:
+            self._reset_next_step = True
+            return dm_env.TimeStep(dm_env.StepType.LAST, reward, discount, observation)
+        return dm_env.TimeStep(dm_env.StepType.MID, reward, 1.0, observation)
 
 
 def make_environment(task: Soccer, overrides: dict | None = None,
-                     environment_kwargs: dict | None = None) -> control.Environment:
-    """Compile the task's scene and wrap it in a dm_control ``Environment``."""
-    scene = dataclasses.replace(task.scene, overrides=dict(overrides or {}))
+                     environment_kwargs: dict | None = None,
+                     physics_timestep_s: float | None = None) -> SoccerEnvironment:
+    """Compile the task's scene and wrap it in a dm_control ``Environment``.
+
+    ``physics_timestep_s`` replaces the model file's timestep (it must divide the 60 Hz
+    control step into a whole number of substeps).
+    """
+    scene = dataclasses.replace(task.scene, overrides=dict(overrides or {}),
+                                timestep_s=physics_timestep_s)
     physics = Physics.from_model(dm_mujoco.wrapper.MjModel(build_model(scene)))
     n_sub_steps = CONTROL_TIMESTEP_S / physics.timestep()
     if abs(n_sub_steps - round(n_sub_steps)) > 1e-6:
         raise ValueError(f"timestep {physics.timestep()} s does not divide the 60 Hz control step")
     kwargs = {"legacy_step": Physics.legacy_step, **(environment_kwargs or {})}
-    return control.Environment(physics, task, time_limit=task.game_seconds,
-                               n_sub_steps=int(round(n_sub_steps)), **kwargs)
+    return SoccerEnvironment(physics, task, n_sub_steps=int(round(n_sub_steps)), **kwargs)
 
 
 def match(game_seconds: float = 120.0, random=None, overrides: dict | None = None,
           n_ally: int = 3, n_opponent: int = 3, environment_kwargs: dict | None = None,
-          **task_kwargs) -> control.Environment:
+          physics_timestep_s: float | None = None, **task_kwargs) -> SoccerEnvironment:
     """The 3 vs 3 match (2-minute games by default)."""
     task = Soccer(n_ally=n_ally, n_opponent=n_opponent, game_seconds=game_seconds,
                   random=random, **task_kwargs)
-    return make_environment(task, overrides, environment_kwargs)
+    return make_environment(task, overrides, environment_kwargs, physics_timestep_s)
 
 
 def match_2v2(game_seconds: float = 120.0, random=None, overrides: dict | None = None,
-              environment_kwargs: dict | None = None, **task_kwargs) -> control.Environment:
+              environment_kwargs: dict | None = None, physics_timestep_s: float | None = None,
+              **task_kwargs) -> SoccerEnvironment:
     """A 2 vs 2 match on the same field (the situations of the paper's section 4.1)."""
-    return match(game_seconds, random, overrides, 2, 2, environment_kwargs, **task_kwargs)
+    return match(game_seconds, random, overrides, 2, 2, environment_kwargs,
+                 physics_timestep_s, **task_kwargs)
 
 
-__all__ = ["FIELD", "Physics", "RobotGeometry", "Soccer", "GameStats", "match", "match_2v2",
-           "make_environment", "CONTROL_TIMESTEP_S"]
+__all__ = ["FIELD", "Physics", "RobotGeometry", "Soccer", "SoccerEnvironment", "GameStats",
+           "match", "match_2v2", "make_environment", "control_steps", "CONTROL_HZ",
+           "CONTROL_TIMESTEP_S"]
