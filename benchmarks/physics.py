@@ -40,12 +40,28 @@ CRITERIA: dict[str, tuple[str, Criterion]] = {
     "spin rate": ("within 10 % of 2 v / track", _within(0.10)),
     "rolling deceleration": ("within 2 % of (5/7) g mu_roll / r", _within(0.02)),
     "wall restitution": ("within 10 % of 0.80", _within(0.10)),
-    "robot restitution": ("within 0.03 of the reference's", _near_reference(0.03)),
     "robot pushed": ("no escape, upright; depth within 2 mm of the reference's",
                      _near_reference(0.002)),
     "ball pinned": ("no escape; depth under 5 mm", lambda p, ref: p.measured < 0.005),
     "goals": ("exactly the goals predicted", lambda p, ref: p.measured == p.predicted),
 }
+
+
+#: Bounces over 8 impact phases (probes.over_phases). The first sweep judged single impacts
+#: (robot: within 0.03 of the reference's); one impact at 1/960 s itself ranges 0.50 to
+#: 0.58 with its phase, so the criteria judge the mean and the range (docs/physics.md).
+BounceCriterion = Callable[[probes.Bounce, probes.Bounce], bool]
+BOUNCE_CRITERIA: dict[str, tuple[str, BounceCriterion]] = {
+    "wall restitution": ("mean within 5 % of 0.80, every impact in 0.7-0.9",
+                         lambda b, ref: abs(b.mean / b.predicted - 1) <= 0.05
+                         and 0.7 <= b.low and b.high <= 0.9),
+    "robot restitution": ("mean within 3 % of the reference's, every impact below 1",
+                          lambda b, ref: abs(b.mean / ref.mean - 1) <= 0.03 and b.high < 1),
+}
+
+
+def bounce_criterion(name: str) -> tuple[str, BounceCriterion]:
+    return next(c for prefix, c in BOUNCE_CRITERIA.items() if name.startswith(prefix))
 
 
 def criterion(name: str) -> tuple[str, Criterion]:
@@ -55,9 +71,14 @@ def criterion(name: str) -> tuple[str, Criterion]:
     raise KeyError(name)
 
 
-def measure(variant: str, play: bool) -> tuple[list[probes.Probe], probes.RandomPlay | None]:
+def measure(variant: str, play: bool
+            ) -> tuple[list[probes.Probe], list[probes.Bounce], probes.RandomPlay | None]:
     with scene_variant(variant):
-        return probes.all_probes(), (probes.random_play() if play else None)
+        single = [p for p in probes.all_probes() if not p.name.startswith("robot restitution")]
+        bounces = [probes.over_phases(f, s) for f in (probes.wall_restitution,
+                                                      probes.robot_restitution)
+                   for s in probes.BOUNCE_SPEEDS]
+        return single, bounces, (probes.random_play() if play else None)
 
 
 def main(argv=None) -> None:
@@ -74,20 +95,23 @@ def main(argv=None) -> None:
         try:
             results[v] = measure(v, args.play)
         except RuntimeError as e:  # a probe's state went bad: the variant fails
-            results[v] = ([], None)
+            results[v] = ([], [], None)
             print(f"{v}: FAILED ({e})")
     ref = {p.name: p for p in results[variants[0]][0]}
+    ref_bounce = {b.name: b for b in results[variants[0]][1]}
     cost = {}
     if args.cost:
         qpos0, commands = recorded_play(4.0)
-        cost = interleaved_cost({v: variant_model(v) for v in variants}, qpos0, commands,
-                                args.rounds)
+        cost = {k: c["ms_per_sim_s"] for k, c in interleaved_cost(
+            {v: variant_model(v) for v in variants}, qpos0, commands, args.rounds).items()}
     rows = {}
     for v in variants:
-        found, play = results[v]
+        found, bounces, play = results[v]
         rows[v] = {"probes": [dataclasses.asdict(p) | {
             "relative_error": p.relative_error,
             "passed": bool(criterion(p.name)[1](p, ref.get(p.name, p)))} for p in found]}
+        rows[v]["bounces"] = [dataclasses.asdict(b) | {"passed": bool(bounce_criterion(
+            b.name)[1](b, ref_bounce.get(b.name, b)))} for b in bounces]
         if play is not None:
             rows[v]["random_play"] = dataclasses.asdict(play) | {"stable": play.stable}
         if v in cost:
@@ -103,6 +127,10 @@ def main(argv=None) -> None:
             print(f"  {r['name']:44s} {r['measured']:9.4f} predicted {r['predicted']:8.4f} "
                   f"{r['unit']:6s} {100 * r['relative_error']:+7.2f}%  "
                   f"{'pass' if r['passed'] else 'FAIL'} ({criterion(r['name'])[0]})")
+        for b in rows[v]["bounces"]:
+            print(f"  {b['name']:44s} mean {b['mean']:.3f} ({b['low']:.3f} to {b['high']:.3f} "
+                  f"over {b['n']} impact phases)  {'pass' if b['passed'] else 'FAIL'} "
+                  f"({bounce_criterion(b['name'])[0]})")
         if "random_play" in rows[v]:
             rp = rows[v]["random_play"]
             print(f"  2 min random play: {rp['steps']} steps, min uprightness "

@@ -165,6 +165,7 @@ def replay(model: mujoco.MjModel, qpos0: np.ndarray, commands: np.ndarray,
     n_sub = int(round(1.0 / (CONTROL_HZ * model.opt.timestep)))
     ctrl = _ctrl_index(model)
     stats: dict[str, list] = {"ncon": [], "nefc": [], "niter": []}
+    cpu = time.thread_time()
     start = time.perf_counter()
     if not counters:
         for u in commands:
@@ -178,7 +179,9 @@ def replay(model: mujoco.MjModel, qpos0: np.ndarray, commands: np.ndarray,
                 stats["ncon"].append(d.ncon)
                 stats["nefc"].append(d.nefc)
                 stats["niter"].append(int(d.solver_niter[: max(d.nisland, 1)].max()))
-    return time.perf_counter() - start, d, stats
+    wall = time.perf_counter() - start
+    stats["cpu_s"] = [time.thread_time() - cpu]
+    return wall, d, stats
 
 
 TIMERS = ("STEP", "POS_KINEMATICS", "POS_INERTIA", "POS_COLLISION", "COL_BROAD",
@@ -186,12 +189,18 @@ TIMERS = ("STEP", "POS_KINEMATICS", "POS_INERTIA", "POS_COLLISION", "COL_BROAD",
           "ADVANCE")
 
 
-def profile(model: mujoco.MjModel, qpos0: np.ndarray, commands: np.ndarray) -> dict:
-    """MuJoCo's stage timers (us per step) and counters (mean per step) over a replay."""
-    _, d, stats = replay(model, qpos0, commands, counters=True)
-    steps = d.timer[mujoco.mjtTimer.mjTIMER_STEP].number
-    out = {f"{name.lower()}_us": 1e6 * d.timer[getattr(mujoco.mjtTimer, f"mjTIMER_{name}")]
-           .duration / steps for name in TIMERS}
+def timers(d: mujoco.MjData) -> dict[str, float]:
+    """MuJoCo's stage timers of a replay, microseconds per step."""
+    steps = max(d.timer[mujoco.mjtTimer.mjTIMER_STEP].number, 1)
+    return {f"{name.lower()}_us": 1e6 * d.timer[getattr(mujoco.mjtTimer, f"mjTIMER_{name}")]
+            .duration / steps for name in TIMERS}
+
+
+def counters(model: mujoco.MjModel, qpos0: np.ndarray, commands: np.ndarray) -> dict:
+    """Contacts, constraint rows and solver iterations per step over a replay (mean, max)."""
+    stats = replay(model, qpos0, commands, counters=True)[2]
+    del stats["cpu_s"]
+    out = {}
     for k, v in stats.items():
         out[f"{k}_mean"] = float(np.mean(v))
         out[f"{k}_max"] = int(np.max(v))
@@ -199,16 +208,24 @@ def profile(model: mujoco.MjModel, qpos0: np.ndarray, commands: np.ndarray) -> d
 
 
 def interleaved_cost(models: dict[str, mujoco.MjModel], qpos0: np.ndarray,
-                     commands: np.ndarray, rounds: int) -> dict[str, float]:
-    """Median wall ms per simulated second of bare ``mj_step``, the variants taking turns
-    in every round (machine noise hits them alike)."""
+                     commands: np.ndarray, rounds: int) -> dict[str, dict[str, float]]:
+    """Median ms per simulated second of bare ``mj_step``, of this thread's CPU time
+    (``ms_per_sim_s``: what the step costs, whatever else the machine runs) and of wall
+    time (``wall_ms_per_sim_s``), and the median stage timers (wall clock), the variants
+    taking turns in every round (machine noise hits them alike)."""
     sim_s = len(commands) / CONTROL_HZ
-    times: dict[str, list[float]] = {k: [] for k in models}
+    runs: dict[str, list[tuple[float, float, dict]]] = {k: [] for k in models}
     order = list(models)
     for r in range(rounds):
         for k in order[r % len(order):] + order[: r % len(order)]:  # rotate the start
-            times[k].append(replay(models[k], qpos0, commands)[0])
-    return {k: 1e3 * statistics.median(v) / sim_s for k, v in times.items()}
+            wall, d, stats = replay(models[k], qpos0, commands)
+            runs[k].append((stats["cpu_s"][0], wall, timers(d)))
+    out = {}
+    for k, v in runs.items():
+        out[k] = {"ms_per_sim_s": 1e3 * statistics.median(c for c, _, _ in v) / sim_s,
+                  "wall_ms_per_sim_s": 1e3 * statistics.median(w for _, w, _ in v) / sim_s}
+        out[k] |= {t: statistics.median(x[t] for _, _, x in v) for t in v[0][2]}
+    return out
 
 
 def main(argv=None) -> None:
@@ -223,18 +240,18 @@ def main(argv=None) -> None:
     variants = args.variants.split(",")
     qpos0, commands = recorded_play(args.seconds, args.seed)
     models = {v: variant_model(v) for v in variants}
-    rows = {v: profile(m, qpos0, commands) for v, m in models.items()}
+    rows = {v: counters(m, qpos0, commands) for v, m in models.items()}
     cost = interleaved_cost(models, qpos0, commands, args.rounds)
-    base = cost[variants[0]]
+    base = cost[variants[0]]["ms_per_sim_s"]
     for v in variants:
+        rows[v] |= cost[v]
         rows[v]["timestep_s"] = float(models[v].opt.timestep)
-        rows[v]["ms_per_sim_s"] = cost[v]
-        rows[v]["cost_vs_first"] = cost[v] / base
+        rows[v]["cost_vs_first"] = cost[v]["ms_per_sim_s"] / base
     if args.json:
         print(json.dumps(rows, indent=1))
         return
     print(f"{len(commands)} control ticks of recorded 3 vs 3 play, {args.rounds} interleaved "
-          f"rounds (medians); timers in us per step")
+          f"rounds (medians); MuJoCo's timers in us per step; cost in CPU ms per simulated s")
     cols = ("step", "pos_kinematics", "pos_inertia", "pos_collision", "col_narrow",
             "pos_make", "velocity", "constraint", "advance")
     head = "variant".ljust(28) + "".join(c.replace("pos_", "")[:10].rjust(11) for c in cols)

@@ -211,3 +211,23 @@ def test_free_ball_timer_counts_control_steps():
 def test_a_timestep_that_does_not_divide_the_control_step_is_refused():
     with pytest.raises(ValueError, match="does not divide the 60 Hz control step"):
         tasks.load("match", physics_timestep_s=1 / 500)
+
+
+def test_ideal_observation_is_the_state_after_the_step():
+    """The observation reuses the state the rules read after the step; it must be what
+    the accessors read, also on the steps where play restarts (a goal, a free ball)."""
+    env = tasks.load("match", random=0, sensing="ideal", free_ball_seconds=0.5)
+    env.reset()
+    p = env.physics
+    p.set_robot_poses([[x, 0.55, 0.0] for x in np.linspace(-0.5, 0.5, 6)])
+    p.set_ball([0.6, 0.05], velocity=[1.5, 0.0])  # a goal within the first steps
+    p.forward()
+    rng = np.random.default_rng(1)
+    for k in range(90):
+        ts = env.step(rng.uniform(-0.3, 0.3, (6, 2)) if k > 40 else np.zeros((6, 2)))
+        o = ts.observation
+        np.testing.assert_array_equal(o["robot_pose"], p.robot_pose())
+        np.testing.assert_array_equal(o["robot_velocity"], p.robot_velocity())
+        np.testing.assert_array_equal(o["ball_position"], p.ball_position())
+        np.testing.assert_array_equal(o["ball_velocity"], p.ball_velocity())
+    assert env.task.stats.goals["ally"] == 1 and env.task.stats.free_balls >= 1

@@ -131,6 +131,12 @@ def physics_seconds() -> float:
 class Physics(dm_mujoco.Physics):
     """Soccer physics with named accessors (no bare indices outside this class)."""
 
+    def _reload_from_data(self, data) -> None:
+        super()._reload_from_data(data)
+        #: The raw ``mujoco.MjModel``/``MjData`` behind dm_control's wrappers, for the
+        #: per-step paths (each ``self.data.ptr`` costs two property calls).
+        self._m, self._d = data.model.ptr, data.ptr
+
     @functools.cached_property
     def layout(self) -> _Layout:
         return _Layout.from_model(self.model.ptr)
@@ -170,7 +176,7 @@ class Physics(dm_mujoco.Physics):
         lay = self.layout
         n = len(lay.root_qpos)
         pose, velocity, ball = np.empty((n, 3)), np.empty((n, 3)), np.empty(4)
-        d = self.data.ptr
+        d = self._d
         status = _kernel.snapshot(d.qpos, d.qvel, lay.root_qpos, lay.root_qvel, lay.ball_qpos,
                                   lay.ball_qvel, self._state_limits, pose, velocity, ball)
         return status, pose, velocity, ball
@@ -184,7 +190,7 @@ class Physics(dm_mujoco.Physics):
         """(n, 3): vx, vy (m/s, field frame) and turn rate (rad/s) of every robot."""
         # A free joint's angular velocity is in the body frame; for an upright robot its
         # z component is the turn rate.
-        return self.data.ptr.qvel[self.layout.velocity_qvel]
+        return self._d.qvel[self.layout.velocity_qvel]
 
     def robot_height(self) -> np.ndarray:
         """(n,): height of each robot's body origin above the floor (m)."""
@@ -212,7 +218,7 @@ class Physics(dm_mujoco.Physics):
     def ball_position(self) -> np.ndarray:
         """(2,): x, y of the ball centre (m)."""
         b = self.layout.ball_qpos
-        return self.data.ptr.qpos[b:b + 2].copy()
+        return self._d.qpos[b:b + 2].copy()
 
     def ball_height(self) -> float:
         return float(self.data.qpos[self.layout.ball_qpos + 2])
@@ -220,7 +226,7 @@ class Physics(dm_mujoco.Physics):
     def ball_velocity(self) -> np.ndarray:
         """(2,): vx, vy of the ball (m/s)."""
         b = self.layout.ball_qvel
-        return self.data.ptr.qvel[b:b + 2].copy()
+        return self._d.qvel[b:b + 2].copy()
 
     def set_ball(self, xy: np.ndarray, velocity: np.ndarray | None = None,
                  rolling: bool = True) -> None:
@@ -261,7 +267,7 @@ class Physics(dm_mujoco.Physics):
         """
         global _physics_seconds
         start = time.perf_counter()
-        m, d = self.model.ptr, self.data.ptr
+        m, d = self._m, self._d
         t_start = d.time
         _kernel.save_warnings(self._warnings, self._warnings_before)
         if not self.legacy_step:
@@ -311,11 +317,13 @@ class Physics(dm_mujoco.Physics):
 
     def set_wheel_commands(self, commands: np.ndarray) -> None:
         """Rim-speed commands (n, 2) in m/s, clipped to the actuator range."""
-        c = np.asarray(commands, dtype=float)
-        if c.shape != (self.n_robots, 2):
-            c = c.reshape(self.n_robots, 2)
-        _kernel.set_wheels(self.data.ptr.ctrl, self.layout.ctrl, c,
-                           self.robot_geometry.max_wheel_speed)
+        c = commands
+        if type(c) is not np.ndarray or c.dtype != np.float64 or c.ndim != 2:
+            c = np.asarray(commands, dtype=float)
+        lay = self.layout
+        if c.shape != lay.ctrl.shape:
+            c = c.reshape(lay.ctrl.shape)
+        _kernel.set_wheels(self._d.ctrl, lay.ctrl, c, self.robot_geometry.max_wheel_speed)
 
 
 @dataclasses.dataclass
@@ -531,7 +539,7 @@ class Soccer(base.Task):
         bx, by, bvx, bvy = ball_state.tolist()
         half = "ally_half" if bx < 0 else "opponent_half"
         self.stats.ball_time[half] += dt
-        self._pose_at = (self.control_step, pose)  # reused by get_observation
+        self._pose_at = (self.control_step, pose, velocity, ball_state)  # for get_observation
         self._update_possession(physics, pose, (bx, by), (bvx, bvy), dt)
         self.observer.end_step(physics, pose, velocity, ball)
         ax, ay = self._stuck_anchor
@@ -587,12 +595,18 @@ class Soccer(base.Task):
             obs["ball_position"] = o.ball_position.copy()
             obs["ball_velocity"] = o.ball_velocity.copy()
         else:
+            # the state as after_step read it (the same numbers as the accessors give),
+            # unless play restarted since
             cached = getattr(self, "_pose_at", None)
-            fresh = cached is not None and cached[0] == self.control_step
-            obs["robot_pose"] = cached[1].copy() if fresh else physics.robot_pose()
-            obs["robot_velocity"] = physics.robot_velocity()
-            obs["ball_position"] = physics.ball_position()
-            obs["ball_velocity"] = physics.ball_velocity()
+            if cached is None or cached[0] != self.control_step:
+                _, pose, velocity, ball = physics.snapshot()
+            else:
+                _, pose, velocity, ball = cached
+                pose, velocity = pose.copy(), velocity.copy()
+            obs["robot_pose"] = pose
+            obs["robot_velocity"] = velocity
+            obs["ball_position"] = ball[:2].copy()
+            obs["ball_velocity"] = ball[2:].copy()
         obs["score"] = np.array([self.stats.goals["ally"], self.stats.goals["opponent"]],
                                 dtype=np.float64)
         obs["time_left"] = np.array([max(self.game_steps - self.control_step, 0) / CONTROL_HZ])
