@@ -233,21 +233,21 @@ def ball_in_front(me, ball, rules):
 
 
 def rule_tree(role, me, human_xy, other, ball, rules, clear_width_m):
-    """The skill the tree picks ("shoot", "pass", "clear"), None for a learned action,
-    or "not in front".
+    """The skill the tree picks ("shoot", "pass", "clear"), or "not in front".
 
-    Attacker (Fig. 4): ball in front and the way to the goal clear: shoot; else R_t ahead
-    of the ball with an open lane: pass to it; else a learned action. Defender (Fig. 5):
-    R_t ahead with an open lane: pass; else clear.
+    Attacker (Fig. 4): the ball at its feet (within the front distance, any side): shoot
+    when the way to the goal is clear, else pass to R_t. Defender (Fig. 5): the ball in
+    front (close and within the front angle of the way to the goal): R_t ahead of the
+    ball with an open lane: pass; else clear.
     """
+    if role == "attacker":
+        if np.linalg.norm(ball - me[:2]) >= rules.front_distance_m:
+            return "not in front"
+        return "shoot" if path_clear(ball, GOAL, other[:, :2], clear_width_m) else "pass"
     if not ball_in_front(me, ball, rules):
         return "not in front"
     lane_to_human = human_xy[0] > ball[0] and path_clear(ball, human_xy, other[:, :2],
                                                          clear_width_m)
-    if role == "attacker":
-        if path_clear(ball, GOAL, other[:, :2], clear_width_m):
-            return "shoot"
-        return "pass" if lane_to_human else None
     return "pass" if lane_to_human else "clear"
 
 

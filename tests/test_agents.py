@@ -238,38 +238,92 @@ def test_role_hysteresis_keeps_the_attacker_on_a_near_tie():
     assert team.robots[1].role == "attacker"  # 2 cm is inside the 5 cm margin
 
 
-def test_attacker_shoots_on_a_clear_path_and_passes_when_blocked():
+def test_attacker_with_the_ball_shoots_when_clear_and_else_passes_to_the_operator():
+    """Fig. 4 as printed: never a learned action with the ball at its feet."""
     team = CooperativeTeam()
     team.reset(3, seed=0)
     ball = [0.35, 0.0]
     own = [[0.2, 0.35, 0], [0.28, 0.0, 0], [-0.5, 0, 0]]
-    far_opp = [[0.0, -0.5, 0]]
-    # robot 0 nearest? no: robot 1 is 7 cm from the ball; the operator takes robot 1 ...
-    # so put the operator's robot on the ball first and let the attacker meet it later.
     team.operator.robot = 0
     team.operator.style = agents.OperatorStyle(switch_hold_s=10.0)
-    team.act(_obs(own, far_opp, ball))
-    assert team.robots[1].role == "attacker" and team.robots[1].skill == "shoot"
-    blocked = [[0.55, 0.0, 0]]  # on the ball-goal line
+    team.act(_obs(own, [[0.0, -0.5, 0]], ball))
+    attacker = team.robots[1]
+    assert attacker.role == "attacker" and attacker.skill == "shoot"
+    blocked = [[0.55, 0.0, 0]]  # on the ball-goal line; R_t (x = 0.2) behind the ball
     team.act(_obs(own, blocked, ball))
-    assert team.robots[1].skill is None  # R_t (x=0.2) is not in front of the ball
-    own_ahead = [[0.5, 0.3, 0], [0.28, 0.0, 0], [-0.5, 0, 0]]
-    team.act(_obs(own_ahead, blocked, ball))
-    assert team.robots[1].skill == "pass"
+    assert attacker.skill == "pass"
+    behind = [[0.2, 0.35, 0], [0.40, 0.0, 0], [-0.5, 0, 0]]  # the ball behind the attacker
+    team.act(_obs(behind, blocked, ball))
+    assert attacker.skill == "pass" and attacker.action < 0
+    assert sum(team._log["started"]["attacker"]) == 0
 
 
-def test_ball_coming_in_front_evaluates_the_action_at_once():
+def test_ball_coming_to_the_attackers_feet_evaluates_the_action_at_once():
     team = CooperativeTeam()
     team.reset(3, seed=0)
     team.operator.style = agents.OperatorStyle(switch_hold_s=10.0)
     own = [[-0.3, 0.3, 0], [0.2, 0.0, 0], [-0.5, -0.2, 0]]
     opp = [[0.55, 0.0, 0]]
     team.act(_obs(own, opp, [-0.3, 0.25]))
-    attacker = team.robots[1]
-    assert attacker.action >= 0 and team._log["evaluated"] == 0
+    attacker, counts = team.robots[1], team._log["learning"]["attacker"]
+    assert attacker.action >= 0 and counts["evaluations"] == 0
     team.act(_obs(own, opp, [0.27, 0.0]))  # 7 cm ahead of the attacker
-    assert team._log["evaluated"] == 1
+    assert counts["evaluations"] == 1 and counts["ended"]["ball_at_feet"] == 1
     assert len(team.tables["attacker"]) == 1
+
+
+def test_operator_takeover_ends_the_action_with_an_update():
+    """The robot the operator takes over evaluates its action (g = 0, the state it had
+    reached); an intercept that got the ball counts as completed (Table 1)."""
+    team = CooperativeTeam()
+    team.reset(3, seed=0)
+    team.operator.style = agents.OperatorStyle(switch_hold_s=0.0, switch_margin_m=0.0)
+    own = [[-0.3, 0.3, 0], [0.1, -0.3, 0], [-0.5, -0.2, 0]]
+    opp = [[0.55, 0.0, 0]]
+    team.act(_obs(own, opp, [-0.32, 0.28]))  # robot 0 is R_t
+    moved = [i for i, r in enumerate(team.robots) if r.action >= 0]
+    assert moved == [1, 2]
+    r = team.robots[2]
+    r.action = agents.ACTIONS[r.role].index("intercept")
+    ball = [-0.45, -0.2]  # at robot 2's feet: it becomes R_t
+    team.act(_obs([[-0.3, 0.3, 0], [0.1, -0.3, 0], [-0.5, -0.2, 0]], opp, ball))
+    assert team.operator.robot == 2 and r.role is None and r.action < 0
+    counts = team._log["learning"]["defender"]
+    assert counts["evaluations"] == 1 and counts["ended"]["completed"] == 1
+    assert r.last is not None and r.last[0] == "defender"  # a goal now would credit it
+    team.observe(_obs(own, opp, ball), 1.0)
+    assert team._log["credited"] >= 1
+    assert team._log["goal_log"] == [{"time_s": pytest.approx(2 / 60, abs=1e-4), "team": "ally",
+                                      "last_touch": "operator"}]
+
+
+def test_role_change_ends_the_action_with_an_update():
+    team = CooperativeTeam()
+    team.reset(3, seed=0)
+    ball = [-0.1, 0.0]
+    team.act(_obs([[-0.15, 0, 0], [0.4, 0.3, 0], [-0.5, -0.2, 0]], [[0.6, 0, 0]], ball))
+    assert team.robots[1].action >= 0 and team.robots[2].action >= 0
+    for _ in range(2):  # robot 2 is now the forward one: both change role
+        team.act(_obs([[-0.15, 0, 0], [-0.5, -0.2, 0], [0.4, 0.3, 0]], [[0.6, 0, 0]], ball))
+    log = team._log["learning"]
+    assert log["attacker"]["ended"]["role_change"] == 1
+    assert log["defender"]["ended"]["role_change"] == 1
+
+
+def test_goal_log_names_the_last_toucher():
+    team = CooperativeTeam()
+    team.reset(3, seed=0)
+    team.operator.robot = 0
+    team.operator.style = agents.OperatorStyle(switch_hold_s=10.0)
+    own = [[-0.5, 0.3, 0], [0.5, 0.0, 0], [-0.5, -0.3, 0]]
+    team.act(_obs(own, [[0.0, -0.5, 0]], [0.55, 0.0]))  # the attacker touches it
+    team.observe(_obs(own, [[0.0, -0.5, 0]], [0.55, 0.0]), 1.0)
+    team.act(_obs(own, [[0.0, -0.5, 0]], [0.1, 0.1]))  # nobody in reach after kickoff
+    team.observe(_obs(own, [[0.0, -0.5, 0]], [0.1, 0.1]), -1.0)
+    team.act(_obs(own, [[0.0, -0.5, 0]], [0.0, -0.45]))  # an opponent touches it
+    team.observe(_obs(own, [[0.0, -0.5, 0]], [0.0, -0.45]), -1.0)
+    assert [(g["team"], g["last_touch"]) for g in team._log["goal_log"]] == [
+        ("ally", "attacker"), ("opponent", "none"), ("opponent", "opponent")]
 
 
 @pytest.mark.parametrize("role,action", [

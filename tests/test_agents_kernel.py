@@ -145,11 +145,12 @@ def test_team_sense_rule_trees_equal_figures_4_and_5(team):
             front = expected != "not in front"
             assert out_i[i, K_FRONT] == int(front)
             code = out_i[i, K_SKILL]
-            assert (SKILLS[code] if code >= 0 else None if front else "not in front") == expected
+            assert (SKILLS[code] if code >= 0 else "not in front") == expected
             counts[role, expected] += 1
-    assert set(counts) == {("attacker", "shoot"), ("attacker", "pass"), ("attacker", None),
+    assert set(counts) == {("attacker", "shoot"), ("attacker", "pass"),
                            ("attacker", "not in front"), ("defender", "pass"),
                            ("defender", "clear"), ("defender", "not in front")}, counts
+    assert min(counts.values()) >= 5, counts
 
 
 def test_team_sense_without_opponents_marks_the_attacked_goal(team):

@@ -104,6 +104,15 @@ def test_learning_team_plays_games_against_every_opponent(opponent):
     # the tables carry over from game to game
     assert log["q_states"]["attacker"] >= team.game_log[0]["q_states"]["attacker"]
     assert len(team.tables["attacker"]) + len(team.tables["defender"]) > 0
+    # every learned action ended in an eq. (1) update: none dropped
+    for role, counts in log["learning"].items():
+        assert counts["dropped"] == 0, (role, counts)
+        assert counts["evaluations"] == sum(log["started"][role]) > 0
+        assert sum(counts["ended"].values()) == counts["evaluations"]
+        assert counts["states"] == len(team.tables[role])
+    scored = [g["team"] for g in log["goal_log"]]
+    assert (scored.count("ally"), scored.count("opponent")) == (result.score["ally"],
+                                                                 result.score["opponent"])
 
 
 @pytest.mark.slow
@@ -162,12 +171,29 @@ def test_cli_learning_match_saves_and_reloads_its_qtables(tmp_path, capsys):
     second = json.loads(capsys.readouterr().out)
     for role in ("attacker", "defender"):
         assert second["qtable"]["states"][role] >= first["qtable"]["states"][role]
+        counts = second["learning"][role]
+        assert counts["dropped"] == 0 and counts["states"] == second["qtable"]["states"][role]
+    assert second["sensing"] == "physical" and isinstance(second["goal_log"], list)
+
+
+def test_cli_match_ideal_sensing_reports_the_goal_log(capsys):
+    from irss_mj import cli
+
+    assert cli.main(["match", "--ally", "learning", "--opponent", "opponent_aggressive",
+                     "--seconds", "12", "--seed", "1", "--sensing", "ideal", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["sensing"] == "ideal"
+    assert len(out["goal_log"]) == out["score"]["ally"] + out["score"]["opponent"]
+    for goal in out["goal_log"]:
+        assert goal["team"] in ("ally", "opponent") and 0 < goal["time_s"] <= 12
+        assert goal["last_touch"] in ("operator", "attacker", "defender", "opponent", "none")
 
 
 @pytest.mark.parametrize("args,needle", [
     (["--ally", "learning", "--qtable", "CORRUPT"], "not a readable Q-table file"),
     (["--ally", "scripted", "--qtable", "CORRUPT"], "needs a learning ally team"),
     (["--opponent", "nobody"], "--opponent: unknown team 'nobody'"),
+    (["--sensing", "perfect"], "--sensing: 'perfect' is not ideal or physical"),
 ])
 def test_cli_bad_team_or_qtable_is_one_line_and_exit_2(tmp_path, capsys, args, needle):
     from irss_mj import cli

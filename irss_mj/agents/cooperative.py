@@ -120,21 +120,20 @@ def team_sense(own, other, ball, ball_velocity, human, roles, params, out_i, out
             continue
         x, y, th = own[i, 0], own[i, 1], own[i, 2]
         attacker = role == ROLE_ATTACKER
-        # the ball in front: close, and within the front angle of the way to the goal
+        # the ball in front: close, and (for the defender) within the front angle of the
+        # way to the goal; the attacker never leaves the ball at its feet to a learned
+        # action (push_target takes it round a ball on the wrong side)
         rx, ry = bx - x, by - y
         d = math.hypot(rx, ry)
-        front = d < c.rules.front_distance_m and (
-            rx * (gx - x) + ry * (gy - y) >= c.front_cos * d * math.hypot(gx - x, gy - y))
+        front = d < c.rules.front_distance_m and (attacker or (
+            rx * (gx - x) + ry * (gy - y) >= c.front_cos * d * math.hypot(gx - x, gy - y)))
         out_i[i, K_FRONT] = 1 if front else 0
         skill = -1
         if front:  # Figs. 4 and 5
-            human_ahead = hx > bx and segment_clear(bx, by, hx, hy, other, width)
-            if attacker:
-                if segment_clear(bx, by, gx, gy, other, width):
-                    skill = SHOOT
-                elif human_ahead:
-                    skill = PASS
-            else:
+            if attacker:  # shoot if the path is clear, else pass to R_t
+                skill = SHOOT if segment_clear(bx, by, gx, gy, other, width) else PASS
+            else:  # pass to R_t ahead with an open lane, else clear
+                human_ahead = hx > bx and segment_clear(bx, by, hx, hy, other, width)
                 skill = PASS if human_ahead else CLEAR
         out_i[i, K_SKILL] = skill
         if skill >= 0:
@@ -195,6 +194,15 @@ class _Robot:
     front: bool = False
     skill: str | None = None  #: the rule-tree skill this tick: shoot, pass, clear
     last: tuple | None = None  #: (role, state, action, time) of the last evaluation
+    seen: int = -1  #: its Table 2 state on the last tick it had a role (raw index)
+
+
+#: How a learned action can end; each is an eq. (1) update (``goal``: terminal, with the
+#: goal's fitness; the others g = 0 and the bootstrap of the state reached).
+ENDINGS = ("completed", "time_limit", "ball_at_feet", "takeover", "role_change", "goal",
+           "game_end")
+#: Who touched the ball last before a goal, in the team's goal log.
+TOUCHERS = ("operator", "attacker", "defender", "opponent", "none")
 
 
 class CooperativeTeam:
@@ -265,8 +273,11 @@ class CooperativeTeam:
         self._slot = np.zeros(n_robots, dtype=np.int64)
         self.time_s = 0.0
         self._log = {"started": {r: [0] * len(a) for r, a in ACTIONS.items()},
-                     "evaluated": 0, "skills": {"shoot": 0, "pass": 0, "clear": 0},
-                     "credited": 0}
+                     "learning": {r: {"evaluations": 0, "dropped": 0, "states": 0,
+                                      "ended": dict.fromkeys(ENDINGS, 0)} for r in ACTIONS},
+                     "skills": {"shoot": 0, "pass": 0, "clear": 0}, "credited": 0,
+                     "goal_log": []}
+        self._last_touch = "none"
 
     def act(self, obs: TeamObservation) -> np.ndarray:
         own, ball = obs.own_pose, obs.ball_position
@@ -284,8 +295,11 @@ class CooperativeTeam:
         bx, by = float(ball[0]), float(ball[1])
         human = self.operator.select([math.hypot(p[0] - bx, p[1] - by) for p in own.tolist()])
         taken = self.robots[human]
-        if taken.role is not None:  # the operator took this robot: its action is dropped
-            taken.role, taken.action, taken.front = None, -1, False
+        if taken.role is not None:  # the operator takes this robot over
+            if taken.action >= 0:
+                self._evaluate(taken, self.state_index(taken.role, taken.seen),
+                               self._takeover_ending(taken, own[human], bx, by))
+            taken.role, taken.front = None, False
             self._roles[human] = ROLE_NONE
         human_wheels = self.operator.act(own, obs.other_pose, ball)
         if n > 1:
@@ -298,14 +312,21 @@ class CooperativeTeam:
         team_drive(own, obs.own_velocity, self._sense_f, self._slot, human,
                    np.asarray(human_wheels, dtype=float), self.recovery.state, self._params,
                    out)
+        self._note_touch(own, obs.other_pose, bx, by, human)
         return out
 
     def observe(self, obs: TeamObservation, reward: float) -> None:
         if not reward:
             return
+        other_team = "opponent" if obs.team == "ally" else "ally"
+        self._log["goal_log"].append({"time_s": round(self.time_s, 4),
+                                      "team": obs.team if reward > 0 else other_team,
+                                      "last_touch": self._last_touch})
+        self._last_touch = "none"  # kickoff
         for r in self.robots:
-            if r.action >= 0:
+            if r.action >= 0:  # section 3.3: the action in progress, a terminal update
                 self._update(r.role, r.state, r.action, reward, None)
+                self._count_end(r.role, "goal")
             elif r.last is not None and self.time_s - r.last[3] <= self.rules.credit_window_s:
                 self._update(r.last[0], r.last[1], r.last[2], reward, None)
             else:
@@ -314,9 +335,43 @@ class CooperativeTeam:
             r.action, r.last = -1, None  # kickoff: every robot starts afresh
 
     def end_game(self, stats: dict) -> None:
+        """The game's end also ends the actions in progress (g = 0, the state reached);
+        the game's log gets each role's counts."""
+        for r in self.robots:
+            if r.role is not None and r.action >= 0:
+                self._evaluate(r, self.state_index(r.role, r.seen), "game_end")
         self.games_played += 1
         self._log["q_states"] = {role: len(t) for role, t in self.tables.items()}
+        for role, counts in self._log["learning"].items():
+            counts["states"] = len(self.tables[role])
+            counts["dropped"] = sum(self._log["started"][role]) - counts["evaluations"]
         self.game_log.append(self._log)
+
+    def _takeover_ending(self, r: _Robot, pose, bx: float, by: float) -> str:
+        """Table 1: an intercept that got the ball or a wait that received it is complete
+        when the operator takes the robot over; any other action ends by the takeover."""
+        action = ACTIONS[r.role][r.action]
+        d = math.hypot(bx - float(pose[0]), by - float(pose[1]))
+        if (action == "intercept" and d < self.actions.possession_m
+                or action == "wait_for_pass" and d < self.actions.receive_radius_m):
+            return "completed"
+        return "takeover"
+
+    def _note_touch(self, own, other, bx: float, by: float, human: int) -> None:
+        """The robot in reach of the ball (nearest, within the possession radius) touches
+        it: its role now, or the opponent."""
+        reach = self.actions.possession_m
+        best, who = reach, None
+        for i, p in enumerate(own.tolist()):
+            d = math.hypot(p[0] - bx, p[1] - by)
+            if d < best:
+                best, who = d, "operator" if i == human else self.robots[i].role
+        for p in other.tolist():
+            d = math.hypot(p[0] - bx, p[1] - by)
+            if d < best:
+                best, who = d, "opponent"
+        if who is not None:
+            self._last_touch = who
 
     # ---- decisions ---------------------------------------------------------------------
     def params(self) -> np.ndarray:
@@ -347,11 +402,17 @@ class CooperativeTeam:
         r.state, r.action, r.started_s = state, self._select(role, state), self.time_s
         self._log["started"][role][r.action] += 1
 
-    def _evaluate(self, r: _Robot, next_state: int) -> None:
+    def _count_end(self, role: str, ending: str) -> None:
+        counts = self._log["learning"][role]
+        counts["evaluations"] += 1
+        counts["ended"][ending] += 1
+
+    def _evaluate(self, r: _Robot, next_state: int, ending: str) -> None:
+        """Eq. (1) for the action in progress: g = 0, J of ``next_state``."""
         self._update(r.role, r.state, r.action, 0.0, next_state)
         r.last = (r.role, r.state, r.action, self.time_s)
         r.action = -1
-        self._log["evaluated"] += 1
+        self._count_end(r.role, ending)
 
     def _decide(self, i: int) -> int:
         """Figs. 4 and 5 for autonomous robot ``i`` on this tick's ``team_sense``; returns
@@ -360,12 +421,15 @@ class CooperativeTeam:
         flags = self._sense_i[i].tolist()
         role = _ROLE_NAMES[flags[K_ROLE]]
         self._roles[i] = flags[K_ROLE]
-        if r.role != role:  # a new role: the action in progress is dropped, not evaluated
-            r.role, r.action, r.last = role, -1, None
+        if r.role != role:  # a new role ends the old role's action at the state it reached
+            if r.role is not None and r.action >= 0:
+                self._evaluate(r, self.state_index(r.role, r.seen), "role_change")
+            r.role, r.action = role, -1
         front = flags[K_FRONT] == 1
         state = flags[K_STATE]  # Table 2, as the learner sees it: state_index
-        if front and not r.front and r.action >= 0:  # the ball came in front: evaluate now
-            self._evaluate(r, self.state_index(role, state))
+        r.seen = state
+        if front and not r.front and r.action >= 0:  # the ball came to its feet: evaluate
+            self._evaluate(r, self.state_index(role, state), "ball_at_feet")
         r.front = front
         code = flags[K_SKILL]
         if code >= 0:
@@ -378,10 +442,10 @@ class CooperativeTeam:
         if r.action < 0:
             self._start(r, role, self.state_index(role, state))
         elapsed = self.time_s - r.started_s
-        if (elapsed >= self.actions.min_duration_s and flags[K_DONE + r.action] == 1
-                or elapsed >= self.actions.limit(ACTIONS[role][r.action])):
+        done = elapsed >= self.actions.min_duration_s and flags[K_DONE + r.action] == 1
+        if done or elapsed >= self.actions.limit(ACTIONS[role][r.action]):
             state = self.state_index(role, state)
-            self._evaluate(r, state)
+            self._evaluate(r, state, "completed" if done else "time_limit")
             self._start(r, role, state)
         return 1 + r.action
 

@@ -3,6 +3,10 @@
 ``--ally`` and ``--opponent`` name teams (:func:`irss_mj.agents.make_team`); with
 ``--qtable FILE`` a learning ally team loads its Q-tables from FILE when it exists and
 saves them there after the match (a corrupt or mismatched file: one line, exit 2).
+``--sensing ideal|physical`` picks the observation (default physical: the magnetic pose
+system). For a learning ally, ``--json`` also reports the game's ``learning`` counts
+({role: {evaluations, dropped, states, ended}}) and ``goal_log`` ([{time_s, team,
+last_touch}]) from :class:`irss_mj.agents.cooperative.CooperativeTeam`.
 """
 
 from __future__ import annotations
@@ -33,6 +37,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
                         "opponent_aggressive (default scripted)")
     p.add_argument("--qtable", type=Path,
                    help="Q-table file of a learning ally: loaded if it exists, saved after")
+    p.add_argument("--sensing", default="physical",
+                   help="ideal or physical (default physical: the magnetic pose system)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", type=Path, help="also write the result as DIR/match.json")
     p.add_argument("--progress", action="store_true", help="show a progress bar")
@@ -52,7 +58,10 @@ def run(args: argparse.Namespace) -> int:
         if name not in team_names():
             raise UsageError(f"{flag}: unknown team {name!r}; known teams: "
                              f"{', '.join(team_names())}")
-    env = tasks.load(args.task, random=args.seed, game_seconds=args.seconds)
+    if args.sensing not in ("ideal", "physical"):
+        raise UsageError(f"--sensing: {args.sensing!r} is not ideal or physical")
+    env = tasks.load(args.task, random=args.seed, game_seconds=args.seconds,
+                     sensing=args.sensing)
     limits = DriveLimits.from_geometry(env.physics.robot_geometry)
     ally = make_team(args.ally, limits)
     if args.qtable is not None:
@@ -64,8 +73,12 @@ def run(args: argparse.Namespace) -> int:
                         progress=args.progress)
     if args.qtable is not None:
         ally.save(args.qtable)
-    out = {"task": args.task, "seed": args.seed, "ally_team": args.ally,
-           "opponent_team": args.opponent, **result.as_dict()}
+    out = {"task": args.task, "seed": args.seed, "sensing": args.sensing,
+           "ally_team": args.ally, "opponent_team": args.opponent, **result.as_dict()}
+    game_log = getattr(ally, "game_log", None)
+    if game_log:
+        out["learning"] = game_log[-1]["learning"]
+        out["goal_log"] = game_log[-1]["goal_log"]
     if args.qtable is not None:
         out["qtable"] = {"path": str(args.qtable), "memory_bytes": ally.memory_bytes(),
                          "states": {role: len(t) for role, t in ally.tables.items()}}
