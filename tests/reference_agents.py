@@ -41,6 +41,32 @@ def push_target(robot, ball, aim, standoff_m=0.075, through_m=0.15):
     return ball - standoff_m * u, "behind"
 
 
+def lead_point(ball, receiver, velocity, ball_speed, deceleration, horizon_s):
+    """Where the receiver will be when the pass first reaches it: the smallest t in
+    [0, horizon] where the rolling ball's distance covered, ball_speed t - deceleration
+    t^2 / 2 (it stops at ball_speed / deceleration), reaches the receiver's distance
+    (a fine scan of 1 ms, then bisection); the horizon's position if never."""
+    ball, receiver, velocity = (np.asarray(v, dtype=float)[:2] for v in (ball, receiver,
+                                                                       velocity))
+    stop = ball_speed / deceleration
+
+    def gap(t):
+        s = np.minimum(t, stop)
+        return np.linalg.norm(receiver + np.multiply.outer(t, velocity) - ball, axis=-1) - (
+            ball_speed * s - deceleration * s * s / 2)
+
+    hi = min(horizon_s, stop)
+    ts = np.linspace(0.0, hi, int(np.ceil(hi / 1e-3)) + 1)
+    inside = np.nonzero(gap(ts) <= 0)[0]
+    if len(inside) == 0:
+        return receiver + velocity * hi
+    lo, hi = ts[max(inside[0] - 1, 0)], ts[inside[0]]
+    for _ in range(50):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if gap(np.array(mid)) > 0 else (lo, mid)
+    return receiver + velocity * hi
+
+
 # ---- motion ------------------------------------------------------------------------------
 def wheels(v, omega, track_width_m, vmax):
     """Unicycle (v, omega) to rim speeds, both scaled by one factor within ``vmax``."""
@@ -200,11 +226,14 @@ def action_target(role, action, robot, s, config, geometry=FIELD):
         u = goal - start
         n = np.linalg.norm(u)
         return tuple(start + min(config.block_offset_m, 0.5 * n) / max(n, 1e-9) * u), pace
-    if action == "wait_for_pass":
-        hx, hy = s.own[s.human, :2]
-        side = hy if abs(hy) > 0.05 else s.human_marker[1]
-        return (min(max(hx + config.wait_ahead_m, -0.3), hl - 0.2),
-                -config.wait_lane_y_m if side > 0 else config.wait_lane_y_m), pace
+    if action == "wait_for_pass":  # toward a point before the goal, across its axis
+        human = s.own[s.human, :2]
+        side = human[1] if abs(human[1]) > 0.05 else s.human_marker[1]
+        point = np.array([hl - config.wait_goal_offset_m,
+                          -config.wait_lane_y_m if side > 0 else config.wait_lane_y_m])
+        u = point - human
+        n = np.linalg.norm(u)
+        return tuple(human + min(config.wait_ahead_m, n) / max(n, 1e-9) * u), pace
     assert action == "guard_the_goal"
     u = s.ball - np.array([-hl, 0.0])
     u = u / max(np.linalg.norm(u), 1e-9)
@@ -232,23 +261,40 @@ def ball_in_front(me, ball, rules):
         math.radians(rules.front_half_angle_deg)) * d * np.linalg.norm(to_goal))
 
 
-def rule_tree(role, me, human_xy, other, ball, rules, clear_width_m):
-    """The skill the tree picks ("shoot", "pass", "clear"), or "not in front".
+def rule_tree(role, me, human_xy, other, ball, rules, clear_width_m, ball_velocity=(0, 0)):
+    """The skill the tree picks ("shoot", "pass", "clear", "receive"), or "not in front".
 
     Attacker (Fig. 4): the ball at its feet (within the front distance, any side): shoot
-    when the way to the goal is clear, else pass to R_t. Defender (Fig. 5): the ball in
-    front (close and within the front angle of the way to the goal): R_t ahead of the
-    ball with an open lane: pass; else clear.
+    when the way to the goal is clear, else pass to R_t; otherwise, a ball moving faster
+    than the receive speed whose path passes within the receive lane of it within the
+    receive horizon: receive (our extension). Defender (Fig. 5): the ball in front (close
+    and within the front angle of the way to the goal): R_t ahead of the ball with an open
+    lane: pass; else clear.
     """
     if role == "attacker":
         if np.linalg.norm(ball - me[:2]) >= rules.front_distance_m:
-            return "not in front"
+            return "receive" if receive_point(me, ball, ball_velocity, rules) is not None \
+                else "not in front"
         return "shoot" if path_clear(ball, GOAL, other[:, :2], clear_width_m) else "pass"
     if not ball_in_front(me, ball, rules):
         return "not in front"
     lane_to_human = human_xy[0] > ball[0] and path_clear(ball, human_xy, other[:, :2],
                                                          clear_width_m)
     return "pass" if lane_to_human else "clear"
+
+
+def receive_point(me, ball, ball_velocity, rules):
+    """The point of the ball's straight path nearest the robot, if the ball gets there
+    within the horizon, moving fast enough, and passes within the lane; else None."""
+    v = np.asarray(ball_velocity, dtype=float)
+    speed = np.linalg.norm(v)
+    if speed <= rules.receive_min_speed:
+        return None
+    t = (me[:2] - ball) @ v / speed**2
+    if not 0 < t <= rules.receive_horizon_s:
+        return None
+    point = ball + v * t
+    return point if np.linalg.norm(point - me[:2]) < rules.receive_lane_m else None
 
 
 # ---- team view ---------------------------------------------------------------------------

@@ -267,8 +267,11 @@ def test_ball_coming_to_the_attackers_feet_evaluates_the_action_at_once():
     team.act(_obs(own, opp, [-0.3, 0.25]))
     attacker, counts = team.robots[1], team._log["learning"]["attacker"]
     assert attacker.action >= 0 and counts["evaluations"] == 0
+    action = agents.ACTIONS["attacker"][attacker.action]
     team.act(_obs(own, opp, [0.27, 0.0]))  # 7 cm ahead of the attacker
-    assert counts["evaluations"] == 1 and counts["ended"]["ball_at_feet"] == 1
+    got_it = action in ("intercept", "wait_for_pass")  # Table 1: the ball is got
+    assert counts["evaluations"] == 1
+    assert counts["ended"]["completed" if got_it else "ball_at_feet"] == 1
     assert len(team.tables["attacker"]) == 1
 
 
@@ -333,7 +336,8 @@ def test_each_action_reaches_its_completion_in_a_scripted_situation(role, action
     """Drive one robot by the action in real physics until its completion condition holds.
 
     Ally 0 is R_t at (-0.2, 0.3), ally 1 the robot under test; the opponents stand still;
-    for ``wait_for_pass`` the ball is rolled to the robot once it has waited a second.
+    for ``wait_for_pass`` the ball is rolled to the robot once it is at its spot (or after
+    2.5 s).
     """
     env = match_2v2
     p = env.physics
@@ -341,7 +345,7 @@ def test_each_action_reaches_its_completion_in_a_scripted_situation(role, action
     env.reset()
     p.set_robot_poses([[-0.2, 0.3, 0.0], [-0.4, -0.3, 1.0], [0.3, 0.2, np.pi],
                        [-0.1, -0.4, np.pi]])
-    p.set_ball([0.1, 0.0] if action != "wait_for_pass" else [-0.6, 0.5])
+    p.set_ball([0.1, 0.0] if action != "wait_for_pass" else [-0.5, -0.5])
     p.forward()
     limits = agents.DriveLimits.from_geometry(p.robot_geometry)
     steps = int(cfg.limit(action) * 60)
@@ -355,7 +359,8 @@ def test_each_action_reaches_its_completion_in_a_scripted_situation(role, action
         if ref.action_complete(action, 1, s, target, k / 60, cfg):
             done_at = k
             break
-        if action == "wait_for_pass" and k == 60 and not rolled:
+        if action == "wait_for_pass" and not rolled and (
+                k >= 60 and np.hypot(*(pose[1, :2] - target)) < 0.03 or k == 150):
             v = (pose[1, :2] - ball) / np.linalg.norm(pose[1, :2] - ball) * 1.0
             p.set_ball(ball, velocity=v)
             rolled = True

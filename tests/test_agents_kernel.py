@@ -32,7 +32,7 @@ from irss_mj.agents.cooperative import (
 from irss_mj.agents.motion import StuckRecovery, drive_toward, go_to_point
 from irss_mj.agents.observation import TeamObservation, team_view
 from irss_mj.agents.operator import INTENTS, OperatorStyle, SimulatedOperator
-from irss_mj.agents.skills import SKILLS, push_target, push_targets
+from irss_mj.agents.skills import SKILLS, lead_point, push_target, push_targets
 from irss_mj.agents.teleop import stick_to_wheels, teleop_to_wheels
 
 pytestmark = pytest.mark.kernel
@@ -53,10 +53,11 @@ def random_situations(n, seed=0):
         yield own, other, ball, rng.normal(0, 0.5, 2), int(rng.integers(3))
 
 
-def sense(team, own, other, ball, ball_v, human, roles):
+def sense(team, own, other, ball, ball_v, human, roles, own_v=None):
     out_i = np.zeros((3, K_DONE + 3), dtype=np.int64)
     out_f = np.zeros((3, 4, 3))
-    team_sense(own, other, ball, ball_v, human, roles, team.params(), out_i, out_f)
+    own_v = np.zeros((3, 3)) if own_v is None else own_v
+    team_sense(own, own_v, other, ball, ball_v, human, roles, team.params(), out_i, out_f)
     return out_i, out_f
 
 
@@ -126,31 +127,68 @@ def on_the_ball(own, i, ball, rng):
 
 
 def test_team_sense_rule_trees_equal_figures_4_and_5(team):
-    """Every branch of both trees is reached and agrees with the readable trees."""
+    """Every branch of both trees is reached and agrees with the readable trees; the
+    skills' drive targets equal the reference's (the pass leading R_t)."""
     roles = np.full(3, ROLE_NONE, dtype=np.int64)
     rng = np.random.default_rng(7)
     counts = Counter()
+    sk, rules = team.skills, team.rules
     for own, other, ball, ball_v, human in random_situations(500, seed=1):
-        if rng.random() < 0.8:
+        if rng.random() < 0.6:
             on_the_ball(own, (human + 1 + int(rng.integers(2))) % 3, ball, rng)
         if rng.random() < 0.4:  # the operated robot ahead of the ball
             own[human, :2] = ball + rng.uniform([0.1, -0.3], [0.5, 0.3])
-        out_i, _ = sense(team, own, other, ball, ball_v, human, roles)
+        if rng.random() < 0.3:  # a pass rolling toward an autonomous robot
+            i = (human + 1 + int(rng.integers(2))) % 3
+            aim = own[i, :2] + rng.normal(0, 0.08, 2)
+            ball_v = (aim - ball) / max(np.linalg.norm(aim - ball), 1e-9) * rng.uniform(0.2, 2)
+        own_v = np.c_[rng.normal(0, 0.3, (3, 2)), np.zeros(3)]
+        out_i, out_f = sense(team, own, other, ball, ball_v, human, roles, own_v)
         for i in range(3):
             if i == human:
                 continue
             role = "attacker" if out_i[i, K_ROLE] == ROLE_ATTACKER else "defender"
-            expected = ref.rule_tree(role, own[i], own[human, :2], other, ball, team.rules,
-                                     team.state_config.clear_width_m)
-            front = expected != "not in front"
-            assert out_i[i, K_FRONT] == int(front)
+            expected = ref.rule_tree(role, own[i], own[human, :2], other, ball, rules,
+                                     team.state_config.clear_width_m, ball_v)
             code = out_i[i, K_SKILL]
             assert (SKILLS[code] if code >= 0 else "not in front") == expected
+            assert out_i[i, K_FRONT] == int(expected not in ("not in front", "receive"))
             counts[role, expected] += 1
+            if expected == "pass":
+                aim = ref.lead_point(ball, own[human], own_v[human], sk.pass_speed,
+                                     sk.ball_deceleration_mps2, sk.lead_horizon_s)
+                target, _ = ref.push_target(own[i], ball, aim, sk.standoff_m, sk.through_m)
+                np.testing.assert_allclose(out_f[i, 0, :2], target, atol=1e-4)  # 0.1 mm
+                assert out_f[i, 0, 2] == sk.pass_speed
+            elif expected == "receive":
+                point = ref.receive_point(own[i], ball, ball_v, rules)
+                u = (ref.GOAL - point) / np.linalg.norm(ref.GOAL - point)
+                np.testing.assert_allclose(out_f[i, 0, :2], point - sk.standoff_m * u,
+                                           atol=1e-12)
     assert set(counts) == {("attacker", "shoot"), ("attacker", "pass"),
-                           ("attacker", "not in front"), ("defender", "pass"),
-                           ("defender", "clear"), ("defender", "not in front")}, counts
+                           ("attacker", "receive"), ("attacker", "not in front"),
+                           ("defender", "pass"), ("defender", "clear"),
+                           ("defender", "not in front")}, counts
     assert min(counts.values()) >= 5, counts
+
+
+def test_lead_point_equals_the_reference_on_reached_and_short_passes():
+    rng = np.random.default_rng(14)
+    counts = Counter()
+    for _ in range(200):
+        ball, receiver = rng.uniform(-0.6, 0.6, 2), rng.uniform(-0.6, 0.6, 2)
+        velocity = rng.normal(0, 0.4, 2)
+        speed = rng.uniform(0.3, 2.0)
+        expected = ref.lead_point(ball, receiver, velocity, speed, 0.33, 1.5)
+        got = lead_point(*ball, *receiver, *velocity, speed, 0.33, 1.5)
+        np.testing.assert_allclose(got, expected, atol=1e-4)
+        t = np.linalg.norm(expected - receiver) / max(np.linalg.norm(velocity), 1e-12)
+        counts["horizon" if t > 1.5 - 1e-9 or t > speed / 0.33 - 1e-9 else "reached"] += 1
+    assert min(counts["horizon"], counts["reached"]) >= 10, counts
+    # a still receiver is aimed at; one moving across gets the ball ahead of it
+    assert lead_point(0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 1.4, 0.33, 1.5) == (0.5, 0.0)
+    x, y = lead_point(0.0, 0.0, 0.5, 0.0, 0.0, 0.5, 1.4, 0.33, 1.5)
+    assert x == 0.5 and 0.15 < y < 0.3
 
 
 def test_team_sense_without_opponents_marks_the_attacked_goal(team):
@@ -369,7 +407,9 @@ def test_actions_replaced_mid_game_take_effect_at_once():
     defender = [i for i, r in enumerate(team.robots) if r.role == "defender"][0]
     wait = 1 + agents.ACTIONS["attacker"].index("wait_for_pass")
     guard = 1 + agents.ACTIONS["defender"].index("guard_the_goal")
-    assert team._sense_f[attacker, wait, 0] == pytest.approx(before[attacker, wait, 0] + 0.2)
+    human = own[team.operator.robot, :2]
+    assert np.hypot(*(before[attacker, wait, :2] - human)) == pytest.approx(0.35)
+    assert np.hypot(*(team._sense_f[attacker, wait, :2] - human)) == pytest.approx(0.5)
     assert team._sense_f[defender, guard, 0] > before[defender, guard, 0]
 
 

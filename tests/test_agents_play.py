@@ -81,6 +81,46 @@ def test_operator_passes_when_the_path_is_blocked_and_dribbles_when_clear():
     assert op.intent == "pass"
 
 
+def test_operator_leaves_the_robot_it_passed_to_alone_for_its_grace_time():
+    """Extension: after a pass the receiver stays autonomous for pass_grace_s, then the
+    operator may take it (here it is nearest the ball all along)."""
+    op = SimulatedOperator(OperatorStyle(reaction_s=0.0, switch_hold_s=0.0,
+                                         pass_grace_s=0.5))
+    op.reset(np.random.default_rng(0))
+    own = np.array([[0.0, 0.0, 0.0], [0.3, 0.1, 0.0], [-0.5, 0.0, 0.0]])
+    blocker = np.array([[0.4, 0.0, 0.0]])
+    ball = np.array([0.06, 0.0])
+    op.select(np.hypot(*(own[:, :2] - ball).T))
+    op.act(own, blocker, ball)
+    assert op.robot == 0 and op.intent == "pass"
+    ball = np.array([0.28, 0.1])  # the pass arrives at robot 1
+    taken = []
+    for _ in range(60):
+        taken.append(op.select(np.hypot(*(own[:, :2] - ball).T)))
+        op.act(own, blocker, ball)
+    first = taken.index(1)  # 0.5 s = 30 ticks of grace, counted from the first tick away
+    assert taken[:first] == [0] * first and 29 <= first <= 31
+    assert set(taken[first:]) == {1}
+
+
+def test_operator_pass_leads_a_moving_teammate():
+    """Extension: the pass aims where the teammate will be (its velocity as seen)."""
+    def first_pass_wheels(mate_velocity):
+        op = SimulatedOperator(OperatorStyle(reaction_s=0.0, skill=1.0))
+        op.reset(np.random.default_rng(0))
+        own = np.array([[0.0, 0.0, 0.0], [0.4, 0.0, 0.0], [-0.5, 0.3, 0.0]])
+        ball = np.array([0.06, 0.0])
+        op.select(np.hypot(*(own[:, :2] - ball).T))
+        velocity = np.zeros((3, 3))
+        velocity[1, :2] = mate_velocity
+        wheels = op.act(own, np.array([[0.3, -0.05, 0.0]]), ball, velocity)
+        assert op.intent == "pass"
+        return wheels
+    still, moving_left = first_pass_wheels([0.0, 0.0]), first_pass_wheels([0.0, 0.5])
+    # the same robot and ball: leading a mate moving to +y turns the robot to +y (left)
+    assert (moving_left[1] - moving_left[0]) > (still[1] - still[0]) + 0.05
+
+
 def test_style_schedule_changes_the_operator_between_games():
     late = OperatorStyle(aggression=1.0, pass_bias=0.0)
     team = agents.make_team("learning", operator_style=OperatorStyle(pass_bias=1.0),

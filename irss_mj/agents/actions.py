@@ -10,8 +10,10 @@ paper gives no geometry; ours (see :class:`ActionConfig`):
   closest to the human-operated robot R_t) on its way to R_t. Complete when in position.
 * ``blocking`` (defender): stand in front of O_b (the opponent closest to the ball) on its
   way to the own goal. Complete when in position.
-* ``wait_for_pass``: go to a spot ahead of R_t on the other side of the field from it
-  and wait there; complete when the ball arrives within ``receive_radius_m``.
+* ``wait_for_pass``: go to a spot the operator can pass to, ``wait_ahead_m`` from R_t
+  toward a point ``wait_goal_offset_m`` in front of the attacked goal, ``wait_lane_y_m``
+  across the goal axis from R_t, and wait there; complete when the ball arrives within
+  ``receive_radius_m``.
 * ``intercept``: chase the ball where it will be, from behind (toward the attacked goal);
   complete when the ball is within ``possession_m``.
 * ``guard_the_goal``: stand on the line from the own goal centre to the ball,
@@ -54,8 +56,11 @@ class ActionConfig:
     receive_radius_m: float = 0.12  #: a pass is received
     block_offset_m: float = 0.12
     guard_radius_m: float = 0.18
-    wait_ahead_m: float = 0.30  #: the receiving spot lies this far ahead of R_t
-    wait_lane_y_m: float = 0.25
+    #: the receiving spot: this far from R_t (inside the pass study's 0.3-0.6 m, so the
+    #: operator, who passes to its nearest teammate, can reach it) toward a point ...
+    wait_ahead_m: float = 0.35
+    wait_goal_offset_m: float = 0.25  #: ... this far in front of the attacked goal line,
+    wait_lane_y_m: float = 0.15  #: ... this far across the goal axis from R_t
     intercept_lead_s: float = 0.4  #: longest look-ahead on the ball's motion
     speed: tuple[tuple[str, float], ...] = (
         ("blocking", 2.0), ("wait_for_pass", 1.6), ("intercept", 2.2), ("guard_the_goal", 1.6))
@@ -94,10 +99,13 @@ def action_target(action, attacker, x, y, bx, by, bvx, bvy, hx, hy, mx, my, ox, 
         step = min(ac.block_offset_m, 0.5 * n) / max(n, 1e-9)
         return sx + step * ux, sy + step * uy, ac.speed.blocking
     if action == WAIT_FOR_PASS:
-        tx = min(max(hx + ac.wait_ahead_m, -0.3), hl - 0.2)
         side = hy if abs(hy) > 0.05 else my
-        ty = -ac.wait_lane_y_m if side > 0 else ac.wait_lane_y_m
-        return tx, ty, ac.speed.wait_for_pass
+        px = hl - ac.wait_goal_offset_m
+        py = -ac.wait_lane_y_m if side > 0 else ac.wait_lane_y_m
+        ux, uy = px - hx, py - hy
+        n = math.hypot(ux, uy)
+        step = min(ac.wait_ahead_m, n) / max(n, 1e-9)
+        return hx + step * ux, hy + step * uy, ac.speed.wait_for_pass
     ux, uy = bx + hl, by  # guard the goal
     n = max(math.hypot(ux, uy), 1e-9)
     tx = max(-hl + ac.guard_radius_m * ux / n, -hl + 0.06)

@@ -43,6 +43,7 @@ from irss_mj.agents.records import field_fields, record
 from irss_mj.agents.skills import (
     CLEAR,
     PASS,
+    RECEIVE,
     SHOOT,
     SKILLS,
     SkillConfig,
@@ -63,7 +64,8 @@ SLOT_SKILL = 0
 
 
 @jit
-def team_sense(own, other, ball, ball_velocity, human, roles, params, out_i, out_f):
+def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, params, out_i,
+               out_f):
     """One tick of the paper's team but its learning: situation, roles, rule trees, Table 2
     state and every Table 1 action's target.
 
@@ -77,6 +79,7 @@ def team_sense(own, other, ball, ball_velocity, human, roles, params, out_i, out
     bx, by = ball[0], ball[1]
     bvx, bvy = ball_velocity[0], ball_velocity[1]
     hx, hy, hth = own[human, 0], own[human, 1], own[human, 2]
+    hvx, hvy = own_velocity[human, 0], own_velocity[human, 1]
     gx, gy = c.goal.x, c.goal.y
     # O_b, O_t: the opponents nearest the ball and R_t (first of equals); with nobody to
     # mark, the stand-in is the attacked goal
@@ -129,15 +132,28 @@ def team_sense(own, other, ball, ball_velocity, human, roles, params, out_i, out
             rx * (gx - x) + ry * (gy - y) >= c.front_cos * d * math.hypot(gx - x, gy - y)))
         out_i[i, K_FRONT] = 1 if front else 0
         skill = -1
+        qx = qy = 0.0
         if front:  # Figs. 4 and 5
             if attacker:  # shoot if the path is clear, else pass to R_t
                 skill = SHOOT if segment_clear(bx, by, gx, gy, other, width) else PASS
             else:  # pass to R_t ahead with an open lane, else clear
                 human_ahead = hx > bx and segment_clear(bx, by, hx, hy, other, width)
                 skill = PASS if human_ahead else CLEAR
+        elif attacker:  # a ball coming to it (a pass): meet it goal-side of its path
+            v2 = bvx * bvx + bvy * bvy
+            t = -(rx * bvx + ry * bvy) / v2 if v2 > c.rules.receive_min_speed ** 2 else -1.0
+            if 0.0 < t <= c.rules.receive_horizon_s:
+                qx, qy = bx + bvx * t, by + bvy * t
+                if math.hypot(qx - x, qy - y) < c.rules.receive_lane_m:
+                    skill = RECEIVE
         out_i[i, K_SKILL] = skill
-        if skill >= 0:
-            ax, ay, speed = skill_aim(skill, by, hx, hy, c)
+        if skill == RECEIVE:  # stand off the meeting point, away from the goal: the ball
+            ux, uy = gx - qx, gy - qy  # then arrives at the face that shoots (a one-timer)
+            k = c.skills.standoff_m / max(math.hypot(ux, uy), 1e-9)
+            out_f[i, SLOT_SKILL, 0], out_f[i, SLOT_SKILL, 1] = qx - k * ux, qy - k * uy
+            out_f[i, SLOT_SKILL, 2] = c.actions.speed.intercept
+        elif skill >= 0:
+            ax, ay, speed = skill_aim(skill, bx, by, hx, hy, hvx, hvy, c)
             tx, ty = push_target(x, y, bx, by, ax, ay, c.skills.standoff_m, c.skills.through_m)
             out_f[i, SLOT_SKILL, 0], out_f[i, SLOT_SKILL, 1] = tx, ty
             out_f[i, SLOT_SKILL, 2] = speed
@@ -181,6 +197,11 @@ class RuleConfig:
     front_half_angle_deg: float = 45.0  #: ... within this angle of the way to the goal
     role_margin_m: float = 0.05  #: the defender must be this much closer to take over
     credit_window_s: float = 3.0  #: a goal also credits an action evaluated this recently
+    #: receive (our extension): the attacker meets a ball moving faster than this (m/s)
+    #: whose path passes within ``receive_lane_m`` of it within ``receive_horizon_s``
+    receive_min_speed: float = 0.3
+    receive_lane_m: float = 0.15
+    receive_horizon_s: float = 1.5
 
 
 @dataclasses.dataclass
@@ -275,7 +296,7 @@ class CooperativeTeam:
         self._log = {"started": {r: [0] * len(a) for r, a in ACTIONS.items()},
                      "learning": {r: {"evaluations": 0, "dropped": 0, "states": 0,
                                       "ended": dict.fromkeys(ENDINGS, 0)} for r in ACTIONS},
-                     "skills": {"shoot": 0, "pass": 0, "clear": 0}, "credited": 0,
+                     "skills": dict.fromkeys(SKILLS, 0), "credited": 0,
                      "goal_log": []}
         self._last_touch = "none"
 
@@ -301,10 +322,10 @@ class CooperativeTeam:
                                self._takeover_ending(taken, own[human], bx, by))
             taken.role, taken.front = None, False
             self._roles[human] = ROLE_NONE
-        human_wheels = self.operator.act(own, obs.other_pose, ball)
+        human_wheels = self.operator.act(own, obs.other_pose, ball, obs.own_velocity)
         if n > 1:
-            team_sense(own, obs.other_pose, ball, obs.ball_velocity, human, self._roles,
-                       self._params, self._sense_i, self._sense_f)
+            team_sense(own, obs.own_velocity, obs.other_pose, ball, obs.ball_velocity, human,
+                       self._roles, self._params, self._sense_i, self._sense_f)
             for i in range(n):
                 if i != human:
                     self._slot[i] = self._decide(i)
@@ -429,7 +450,9 @@ class CooperativeTeam:
         state = flags[K_STATE]  # Table 2, as the learner sees it: state_index
         r.seen = state
         if front and not r.front and r.action >= 0:  # the ball came to its feet: evaluate
-            self._evaluate(r, self.state_index(role, state), "ball_at_feet")
+            got = ACTIONS[role][r.action] in ("intercept", "wait_for_pass")  # Table 1
+            self._evaluate(r, self.state_index(role, state),
+                           "completed" if got else "ball_at_feet")
         r.front = front
         code = flags[K_SKILL]
         if code >= 0:

@@ -6,6 +6,11 @@
 2. When it has the ball it dribbles toward the opponent's goal, and shoots when close.
 3. When the path to the opponent's goal is not clear it passes to the nearest teammate.
 
+Beyond these three rules (our extensions, named as such in docs/agents.md): the pass
+leads the teammate (:func:`irss_mj.agents.skills.lead_point`, from its velocity as seen),
+and after a pass the operator leaves the robot it passed to under autonomous control for
+``pass_grace_s`` (it selects another robot meanwhile), so that robot can receive and shoot.
+
 Operators differ (:class:`OperatorStyle`): skill (stick precision and pace), reaction
 delay (it acts on what it saw ``reaction_s`` ago), aggression (shoots from farther,
 through narrower gaps, dribbles faster) and a bias to pass even when it could go alone
@@ -26,7 +31,7 @@ import numpy as np
 from irss_mj._jit import jit
 from irss_mj.agents.motion import DriveLimits
 from irss_mj.agents.records import field_fields, record
-from irss_mj.agents.skills import SkillConfig, push_target
+from irss_mj.agents.skills import SkillConfig, lead_point, push_target
 from irss_mj.agents.state import segment_clear
 from irss_mj.agents.teleop import DEAD_ZONE, stick_to_wheels
 from irss_mj.field import FIELD, FieldGeometry
@@ -57,25 +62,29 @@ class OperatorStyle:
     switch_hold_s: float = 0.3
     has_ball_m: float = 0.11
     clear_width_m: float = 0.08
+    #: after a pass, the robot passed to stays autonomous this long (our extension: about
+    #: the pass's travel time over 0.3-0.6 m plus a shot's start)
+    pass_grace_s: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("skill", "aggression", "pass_bias"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
-        if self.reaction_s < 0 or self.switch_hold_s < 0:
-            raise ValueError("reaction_s and switch_hold_s must be >= 0")
+        if self.reaction_s < 0 or self.switch_hold_s < 0 or self.pass_grace_s < 0:
+            raise ValueError("reaction_s, switch_hold_s and pass_grace_s must be >= 0")
 
 
 @jit
-def operator_tick(own, other, ball, robot, seen_own, seen_other, seen_ball, state, normals,
-                  uniforms, params, out):
+def operator_tick(own, own_velocity, other, ball, robot, seen_own, seen_own_velocity,
+                  seen_other, seen_ball, state, normals, uniforms, params, out):
     """Wheel commands ``out`` (2,) of the operated robot ``robot``; returns the intent's
     code in :data:`INTENTS`.
 
     ``seen_*`` hold the last ``len(seen_ball)`` ticks (a ring buffer); the operator acts on
     the oldest, ``reaction_s`` ago. ``state[0]``: the ring's head and fill, whether it held
-    the ball last tick, the pass intent of this possession, the stick's AR(1) aim error and
-    the next pre-drawn ``normals`` and ``uniforms`` (the caller refills them).
+    the ball last tick, the pass intent of this possession, the stick's AR(1) aim error,
+    the next pre-drawn ``normals`` and ``uniforms`` (the caller refills them) and the
+    teammate of the last pass (``pass_mate``).
     ``params[0]``: the style, skills, field and drive (:meth:`SimulatedOperator.params`).
     """
     c, s = params[0], state[0]
@@ -83,6 +92,7 @@ def operator_tick(own, other, ball, robot, seen_own, seen_other, seen_ball, stat
     cap = seen_ball.shape[0]
     head = s.head
     seen_own[head] = own
+    seen_own_velocity[head] = own_velocity
     seen_other[head] = other
     seen_ball[head] = ball
     count = min(s.count + 1, cap)
@@ -90,6 +100,7 @@ def operator_tick(own, other, ball, robot, seen_own, seen_other, seen_ball, stat
     oldest = (head - count + 1) % cap
     s.head = (head + 1) % cap
     mine, theirs = seen_own[oldest], seen_other[oldest]
+    mine_v = seen_own_velocity[oldest]
     bx, by = seen_ball[oldest, 0], seen_ball[oldest, 1]
     x, y = mine[robot, 0], mine[robot, 1]
     gx, gy = c.field.half_length + 0.05, 0.0
@@ -114,7 +125,11 @@ def operator_tick(own, other, ball, robot, seen_own, seen_other, seen_ball, stat
                     mate, best = i, d
         if mate >= 0 and (s.pass_intent == 1 or not clear):
             intent, speed = PASS, c.skills.pass_speed
-            ax, ay = mine[mate, 0], mine[mate, 1]
+            sk = c.skills
+            ax, ay = lead_point(bx, by, mine[mate, 0], mine[mate, 1], mine_v[mate, 0],
+                                mine_v[mate, 1], sk.pass_speed, sk.ball_deceleration_mps2,
+                                sk.lead_horizon_s)
+            s.pass_mate = mate
         elif math.hypot(gx - bx, gy - by) < 0.35 + 0.4 * aggression:
             intent, speed = SHOOT, c.skills.shoot_speed
         else:
@@ -169,15 +184,24 @@ class SimulatedOperator:
         self._challenger, self._challenge_s = -1, 0.0
         self._seen = None
         self._state = record(head=0, count=0, had_ball=0, pass_intent=0, aim_noise=0.0,
-                             next_normal=0, next_uniform=0)
+                             next_normal=0, next_uniform=0, pass_mate=-1)
+        self._grace_robot, self._grace_left_s = -1, 0.0
         self._packed = None
         self.intent = "chase"  #: what it is doing: chase, dribble, shoot or pass
 
     # ---- selection ---------------------------------------------------------------------
     def select(self, ball_distance) -> int:
-        """The robot it operates, given each own robot's distance to the ball (now)."""
-        nearest = min(range(len(ball_distance)), key=ball_distance.__getitem__)
+        """The robot it operates, given each own robot's distance to the ball (now); a robot
+        it has just passed to is not taken while its grace time runs."""
         st = self.style
+        self._grace_left_s = max(self._grace_left_s - self.dt, 0.0)
+        if (self.intent == "pass" and 0 <= self.robot < len(ball_distance)
+                and ball_distance[self.robot] >= st.has_ball_m):  # the pass is away
+            self._grace_robot = int(self._state["pass_mate"][0])
+            self._grace_left_s = st.pass_grace_s
+        spare = self._grace_robot if self._grace_left_s > 0 else -1
+        nearest = min((i for i in range(len(ball_distance)) if i != spare),
+                      key=ball_distance.__getitem__, default=self.robot)
         if self.robot < 0 or self.robot >= len(ball_distance):
             self.robot = nearest
         elif nearest != self.robot and ball_distance[self.robot] >= st.has_ball_m and (
@@ -198,15 +222,19 @@ class SimulatedOperator:
         return record(style=self.style, skills=self.skills, field=field_fields(self.field),
                       drive=self.limits.drive(), dead_zone=DEAD_ZONE)
 
-    def act(self, own: np.ndarray, other: np.ndarray, ball: np.ndarray) -> np.ndarray:
-        """Wheel commands (left, right) for the operated robot (call :meth:`select` first)."""
+    def act(self, own: np.ndarray, other: np.ndarray, ball: np.ndarray,
+            own_velocity: np.ndarray | None = None) -> np.ndarray:
+        """Wheel commands (left, right) for the operated robot (call :meth:`select` first);
+        ``own_velocity`` (k, 3) lets a pass lead its receiver (zeros: aim at it)."""
+        if own_velocity is None:
+            own_velocity = np.zeros_like(own)
         if self._packed is None or self._packed[0] is not self.style:
             self._packed = (self.style, self.params())
         seen = self._seen
         if seen is None or seen[0].shape[1:] != own.shape or seen[1].shape[1:] != other.shape:
             cap = self._delay + 1
-            seen = self._seen = (np.empty((cap, *own.shape)), np.empty((cap, *other.shape)),
-                                 np.empty((cap, 2)))
+            seen = self._seen = (np.empty((cap, *own.shape)), np.empty((cap, *own.shape)),
+                                 np.empty((cap, *other.shape)), np.empty((cap, 2)))
             self._state["head"] = self._state["count"] = 0
         state = self._state
         if state["next_normal"][0] >= len(self._normals):
@@ -216,7 +244,7 @@ class SimulatedOperator:
             self._uniforms = self._choice_rng.random(BLOCK)
             state["next_uniform"] = 0
         out = np.empty(2)
-        code = operator_tick(own, other, ball[:2], self.robot, *seen, state, self._normals,
-                             self._uniforms, self._packed[1], out)
+        code = operator_tick(own, own_velocity, other, ball[:2], self.robot, *seen, state,
+                             self._normals, self._uniforms, self._packed[1], out)
         self.intent = INTENTS[code]
         return out

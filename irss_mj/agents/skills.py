@@ -19,11 +19,13 @@ import numpy as np
 from irss_mj._jit import jit
 from irss_mj.field import FIELD, FieldGeometry
 
-__all__ = ["SKILLS", "SkillConfig", "goal_aim", "push_target", "push_targets", "skill_aim"]
+__all__ = ["SKILLS", "SkillConfig", "goal_aim", "lead_point", "push_target", "push_targets",
+           "skill_aim"]
 
-#: the rule trees' skills by code (Figs. 4 and 5; -1 in a tick's output: none)
-SKILLS = ("shoot", "pass", "clear")
-SHOOT, PASS, CLEAR = range(3)
+#: the rule trees' skills by code (Figs. 4 and 5; -1 in a tick's output: none); receive
+#: (the attacker meets a ball coming to it, goal-side of its path) is our extension
+SKILLS = ("shoot", "pass", "clear", "receive")
+SHOOT, PASS, CLEAR, RECEIVE = range(4)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,6 +39,10 @@ class SkillConfig:
     standoff_m: float = 0.075  #: behind the ball before pushing (robot half + ball radius)
     through_m: float = 0.15  #: how far past the ball the push aims
     clear_wing_y_m: float = 0.45  #: a clearance goes toward this |y| in the other half
+    #: a pass leads the receiver: the ball rolls at the pass pace and slows at the field's
+    #: rolling deceleration (models/field.xml: (5/7) g mu_roll / r = 0.33 m/s^2) ...
+    ball_deceleration_mps2: float = 0.33
+    lead_horizon_s: float = 1.5  #: ... for at most this long (the pass study's window)
 
 
 @jit
@@ -76,15 +82,54 @@ def push_targets(pose: np.ndarray, ball: np.ndarray, aim: np.ndarray,
 
 
 @jit
-def skill_aim(skill, by, hx, hy, c):
+def _pass_gap(t, bx, by, rx, ry, rvx, rvy, ball_speed, deceleration):
+    """Receiver's distance from the passer's spot at time t minus the ball's roll by then."""
+    s = min(t, ball_speed / deceleration)  # the ball stops at ball_speed / deceleration
+    roll = ball_speed * s - 0.5 * deceleration * s * s
+    return math.hypot(rx + rvx * t - bx, ry + rvy * t - by) - roll
+
+
+@jit
+def lead_point(bx, by, rx, ry, rvx, rvy, ball_speed, deceleration, horizon_s):
+    """Where a receiver at (rx, ry) moving at (rvx, rvy) will be when a ball passed from
+    (bx, by) at ``ball_speed`` (m/s), slowing at ``deceleration`` (m/s^2), first reaches
+    it: the first t with |r + v t - b| = roll(t), found in 20 ms steps and refined by
+    bisection; a ball that does not get there within ``horizon_s`` (or before it stops)
+    is aimed where the receiver will be then."""
+    hi = min(horizon_s, ball_speed / deceleration)
+    step = 0.02
+    lo, t = 0.0, -1.0
+    while lo < hi:
+        nxt = min(lo + step, hi)
+        if _pass_gap(nxt, bx, by, rx, ry, rvx, rvy, ball_speed, deceleration) <= 0.0:
+            t = nxt
+            break
+        lo = nxt
+    if t < 0.0:
+        return rx + rvx * hi, ry + rvy * hi
+    for _ in range(30):
+        mid = 0.5 * (lo + t)
+        if _pass_gap(mid, bx, by, rx, ry, rvx, rvy, ball_speed, deceleration) > 0.0:
+            lo = mid
+        else:
+            t = mid
+    return rx + rvx * t, ry + rvy * t
+
+
+@jit
+def skill_aim(skill, bx, by, hx, hy, hvx, hvy, c):
     """(aim x, aim y, pace) of a rule-tree skill: shoot at the attacked goal, pass to the
-    operated robot R_t at (hx, hy), clear toward the wing of the other half on the ball's
-    side (away from the middle, where the opponents come from). ``c``: a tick's record
-    (``c.goal``, ``c.field``, ``c.skills``)."""
+    operated robot R_t at (hx, hy) moving at (hvx, hvy) where it will be
+    (:func:`lead_point`), clear toward the wing of the other half on the ball's side (away
+    from the middle, where the opponents come from). ``c``: a tick's record (``c.goal``,
+    ``c.field``, ``c.skills``)."""
+    sk = c.skills
     if skill == SHOOT:
-        return c.goal.x, c.goal.y, c.skills.shoot_speed
+        return c.goal.x, c.goal.y, sk.shoot_speed
     if skill == PASS:
-        return hx, hy, c.skills.pass_speed
+        ax, ay = lead_point(bx, by, hx, hy, hvx, hvy, sk.pass_speed,
+                            sk.ball_deceleration_mps2, sk.lead_horizon_s)
+        return ax, ay, sk.pass_speed
     wing = c.skills.clear_wing_y_m
     return c.field.half_length, wing if by >= 0 else -wing, c.skills.clear_speed
 
