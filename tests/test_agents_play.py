@@ -81,6 +81,46 @@ def test_operator_passes_when_the_path_is_blocked_and_dribbles_when_clear():
     assert op.intent == "pass"
 
 
+def test_operator_leaves_the_robot_it_passed_to_alone_for_its_grace_time():
+    """Extension: after a pass the receiver stays autonomous for pass_grace_s, then the
+    operator may take it (here it is nearest the ball all along)."""
+    op = SimulatedOperator(OperatorStyle(reaction_s=0.0, switch_hold_s=0.0,
+                                         pass_grace_s=0.5))
+    op.reset(np.random.default_rng(0))
+    own = np.array([[0.0, 0.0, 0.0], [0.3, 0.1, 0.0], [-0.5, 0.0, 0.0]])
+    blocker = np.array([[0.4, 0.0, 0.0]])
+    ball = np.array([0.06, 0.0])
+    op.select(np.hypot(*(own[:, :2] - ball).T))
+    op.act(own, blocker, ball)
+    assert op.robot == 0 and op.intent == "pass"
+    ball = np.array([0.28, 0.1])  # the pass arrives at robot 1
+    taken = []
+    for _ in range(60):
+        taken.append(op.select(np.hypot(*(own[:, :2] - ball).T)))
+        op.act(own, blocker, ball)
+    first = taken.index(1)  # 0.5 s = 30 ticks of grace, counted from the first tick away
+    assert taken[:first] == [0] * first and 29 <= first <= 31
+    assert set(taken[first:]) == {1}
+
+
+def test_operator_pass_leads_a_moving_teammate():
+    """Extension: the pass aims where the teammate will be (its velocity as seen)."""
+    def first_pass_wheels(mate_velocity):
+        op = SimulatedOperator(OperatorStyle(reaction_s=0.0, skill=1.0))
+        op.reset(np.random.default_rng(0))
+        own = np.array([[0.0, 0.0, 0.0], [0.4, 0.0, 0.0], [-0.5, 0.3, 0.0]])
+        ball = np.array([0.06, 0.0])
+        op.select(np.hypot(*(own[:, :2] - ball).T))
+        velocity = np.zeros((3, 3))
+        velocity[1, :2] = mate_velocity
+        wheels = op.act(own, np.array([[0.3, -0.05, 0.0]]), ball, velocity)
+        assert op.intent == "pass"
+        return wheels
+    still, moving_left = first_pass_wheels([0.0, 0.0]), first_pass_wheels([0.0, 0.5])
+    # the same robot and ball: leading a mate moving to +y turns the robot to +y (left)
+    assert (moving_left[1] - moving_left[0]) > (still[1] - still[0]) + 0.05
+
+
 def test_style_schedule_changes_the_operator_between_games():
     late = OperatorStyle(aggression=1.0, pass_bias=0.0)
     team = agents.make_team("learning", operator_style=OperatorStyle(pass_bias=1.0),
@@ -104,6 +144,15 @@ def test_learning_team_plays_games_against_every_opponent(opponent):
     # the tables carry over from game to game
     assert log["q_states"]["attacker"] >= team.game_log[0]["q_states"]["attacker"]
     assert len(team.tables["attacker"]) + len(team.tables["defender"]) > 0
+    # every learned action ended in an eq. (1) update: none dropped
+    for role, counts in log["learning"].items():
+        assert counts["dropped"] == 0, (role, counts)
+        assert counts["evaluations"] == sum(log["started"][role]) > 0
+        assert sum(counts["ended"].values()) == counts["evaluations"]
+        assert counts["states"] == len(team.tables[role])
+    scored = [g["team"] for g in log["goal_log"]]
+    assert (scored.count("ally"), scored.count("opponent")) == (result.score["ally"],
+                                                                 result.score["opponent"])
 
 
 @pytest.mark.slow
@@ -162,12 +211,29 @@ def test_cli_learning_match_saves_and_reloads_its_qtables(tmp_path, capsys):
     second = json.loads(capsys.readouterr().out)
     for role in ("attacker", "defender"):
         assert second["qtable"]["states"][role] >= first["qtable"]["states"][role]
+        counts = second["learning"][role]
+        assert counts["dropped"] == 0 and counts["states"] == second["qtable"]["states"][role]
+    assert second["sensing"] == "physical" and isinstance(second["goal_log"], list)
+
+
+def test_cli_match_ideal_sensing_reports_the_goal_log(capsys):
+    from irss_mj import cli
+
+    assert cli.main(["match", "--ally", "learning", "--opponent", "opponent_aggressive",
+                     "--seconds", "12", "--seed", "1", "--sensing", "ideal", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["sensing"] == "ideal"
+    assert len(out["goal_log"]) == out["score"]["ally"] + out["score"]["opponent"]
+    for goal in out["goal_log"]:
+        assert goal["team"] in ("ally", "opponent") and 0 < goal["time_s"] <= 12
+        assert goal["last_touch"] in ("operator", "attacker", "defender", "opponent", "none")
 
 
 @pytest.mark.parametrize("args,needle", [
     (["--ally", "learning", "--qtable", "CORRUPT"], "not a readable Q-table file"),
     (["--ally", "scripted", "--qtable", "CORRUPT"], "needs a learning ally team"),
     (["--opponent", "nobody"], "--opponent: unknown team 'nobody'"),
+    (["--sensing", "perfect"], "--sensing: 'perfect' is not ideal or physical"),
 ])
 def test_cli_bad_team_or_qtable_is_one_line_and_exit_2(tmp_path, capsys, args, needle):
     from irss_mj import cli
