@@ -221,8 +221,11 @@ class HumanOperator:
         self.robot = self.joystick.robot % len(ball_distance)
         return self.robot
 
-    def act(self, own: np.ndarray, other: np.ndarray, ball: np.ndarray) -> np.ndarray:
-        """Wheel commands (2,) for the driven robot, through ground-frame teleoperation."""
+    def act(self, own: np.ndarray, other: np.ndarray, ball: np.ndarray,
+            own_velocity: np.ndarray | None = None) -> np.ndarray:
+        """Wheel commands (2,) for the driven robot, through ground-frame teleoperation
+        (``own_velocity``, which the simulated operator leads its passes with, is not
+        needed: the person aims)."""
         c = self.override or self.joystick.command(self.clock())
         return teleop_to_wheels(own[self.robot], np.array([c.vx, c.vy]), self.limits,
                                 kick=c.kick)[0]

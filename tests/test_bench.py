@@ -15,9 +15,11 @@ def test_bench_json_is_consistent(capsys):
     out = json.loads(capsys.readouterr().out)
     for key in ("raw_steps_per_s", "env_steps_per_s", "full_steps_per_s"):
         assert out[key] > 0
-    # 0.2 s is 12 control steps of 1/60 s, each 16 physics steps of the model's 1/960 s
+    # 0.2 s is 12 control steps of 1/60 s, each a whole number of the model's physics steps
     assert out["sim_seconds_per_round"] == pytest.approx(12 / 60)
-    assert out["timestep_s"] == pytest.approx(1 / 960)
+    env = tasks.load("match", sensing="ideal")
+    assert out["timestep_s"] == pytest.approx(env.physics.timestep())
+    assert (1 / 60) / out["timestep_s"] == pytest.approx(round((1 / 60) / out["timestep_s"]))
     assert out["render_fps_640x480"] is None  # --no-render
     parts = out["sensing_ms_per_sim_s"] + out["tracking_ms_per_sim_s"]
     # the parts of the full match fit inside it: its cost per simulated second
