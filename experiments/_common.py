@@ -40,7 +40,17 @@ def add_common_arguments(p: argparse.ArgumentParser, module) -> None:
     p.add_argument("--workers", type=int, default=None,
                    help="parallel processes (default: one per run, at most the cores)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--trust-pickle-checkpoints", action="store_true",
+                   help="with --resume: convert old (format 1, pickle) checkpoints in --out "
+                        "to the current format; loading a pickle runs any code it holds, so "
+                        "only for files you wrote yourself")
     p.add_argument("--stop-after", type=int, default=None, help=argparse.SUPPRESS)
+
+
+def run_options(args) -> dict:
+    """The keyword arguments of :func:`irss_mj.runs.run_all` that the common options set."""
+    return {"resume": args.resume, "workers": args.workers, "progress": not args.no_progress,
+            "stop_after": args.stop_after, "trust_pickles": args.trust_pickle_checkpoints}
 
 
 def settings(module, args) -> dict:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from experiments import case2
+from experiments._common import run_options
 from irss_mj import figures, stats
 from irss_mj.runs import RunSpec, by_run, run_all
 
@@ -34,8 +35,7 @@ def run(args, s: dict):
             specs.append(RunSpec.in_module("experiments.case2", f"eta{eta}_seed{seed}", c,
                                            seed, s["games"],
                                            {"arm": f"eta_min={eta}", "seed": seed}))
-    results = run_all(specs, args.out, resume=args.resume, workers=args.workers,
-                      progress=not args.no_progress, stop_after=args.stop_after)
+    results = run_all(specs, args.out, **run_options(args))
     rows = [r for rr, _, _ in results.values() for r in rr]
     seeds = s["seed_list"]
     out = {}

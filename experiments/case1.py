@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from experiments._common import run_options
 from experiments._match import restore_teams, teams_state
 from irss_mj import figures, stats
 from irss_mj.agents import ACTIONS, LearningConfig, OperatorStyle, StateConfig, make_team
@@ -128,8 +129,7 @@ def outcome_counts(rows: list[dict]) -> dict[str, int]:
 
 def run(args, s: dict):
     config = base_config()
-    results = run_all(specs(config, s), args.out, resume=args.resume, workers=args.workers,
-                      progress=not args.no_progress, stop_after=args.stop_after)
+    results = run_all(specs(config, s), args.out, **run_options(args))
     rows = [r for rr, _, _ in results.values() for r in rr]
     seeds = s["seed_list"]
     curves = q_curves(rows, seeds)

@@ -12,6 +12,7 @@ the attacker's preference to move from ``wait_for_pass`` to ``blocking``.
 from __future__ import annotations
 
 from experiments import case1
+from experiments._common import run_options
 from irss_mj.runs import run_all
 
 NAME = "case2"
@@ -48,8 +49,7 @@ def run(args, s: dict):
     config = config_for(s["games"])
     switch = config["switch_after_trials"]
     specs = case1.specs(config, s, "experiments.case2")
-    results = run_all(specs, args.out, resume=args.resume, workers=args.workers,
-                      progress=not args.no_progress, stop_after=args.stop_after)
+    results = run_all(specs, args.out, **run_options(args))
     rows = [r for rr, _, _ in results.values() for r in rr]
     seeds = s["seed_list"]
     curves = case1.q_curves(rows, seeds)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from experiments import sim_human
+from experiments._common import run_options
 from irss_mj import stats
 
 NAME = "sensing"
@@ -32,8 +33,7 @@ def run(args, s: dict):
             specs.append(sim_human.RunSpec.in_module(sim_human.MODULE, f"{arm}_seed{seed}", c,
                                                      seed, s["games"],
                                                      {"arm": arm, "seed": seed}))
-    results = sim_human.run_all(specs, args.out, resume=args.resume, workers=args.workers,
-                                progress=not args.no_progress, stop_after=args.stop_after)
+    results = sim_human.run_all(specs, args.out, **run_options(args))
     rows = [r for rr, _, _ in results.values() for r in rr]
     panels = (("ally_goals", "sensing_ally_goals.png", "ally goals per game", "sensing"),
               ("opponent_goals", "sensing_opponent_goals.png", "opponent goals per game",

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from experiments._common import run_options
 from irss_mj import figures, runs, stats
 from irss_mj.runs import RunSpec, by_run, run_all
 
@@ -136,8 +137,7 @@ def timing(results, rows, out_dir) -> dict:
 def run(args, s: dict):
     config = base_config(args.quick)
     specs = make_specs(config, s)
-    results = run_all(specs, args.out, resume=args.resume, workers=args.workers,
-                      progress=not args.no_progress, stop_after=args.stop_after)
+    results = run_all(specs, args.out, **run_options(args))
     rows = [r for rr, _, _ in results.values() for r in rr]
     seeds = s["seed_list"]
     figs = plot_panels(rows, seeds, ARMS, args.out, s["games"])

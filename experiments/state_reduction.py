@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from experiments import sim_human
+from experiments._common import run_options
 from experiments._match import reduced_state_count
 from irss_mj import figures, stats
 from irss_mj.agents import ACTIONS, STATE_VARIABLES
@@ -64,8 +65,7 @@ def run(args, s: dict):
             specs.append(sim_human.RunSpec.in_module(sim_human.MODULE, f"{v}_seed{seed}", c,
                                                      seed, s["games"],
                                                      {"arm": v, "seed": seed}))
-    results = sim_human.run_all(specs, args.out, resume=args.resume, workers=args.workers,
-                                progress=not args.no_progress, stop_after=args.stop_after)
+    results = sim_human.run_all(specs, args.out, **run_options(args))
     rows = [r for rr, _, _ in results.values() for r in rr]
     late = s["games"] // 2
     table = {}

@@ -14,6 +14,7 @@ and curves are means over seeds with 95% bands. Sensing ``ideal``.
 from __future__ import annotations
 
 from experiments import sim_human
+from experiments._common import run_options
 
 NAME = "two-operators"
 HELP = "Section 4.3 (Figs. 12-15): two operators swapping teams every 10 games"
@@ -33,8 +34,7 @@ def run(args, s: dict):
     config = {**sim_human.base_config(args.quick), "operators": [OPERATOR_A, OPERATOR_B],
               "swap_every": 1 if args.quick else 10, "opponent_operated": True}
     specs = sim_human.make_specs(config, s)
-    results = sim_human.run_all(specs, args.out, resume=args.resume, workers=args.workers,
-                                progress=not args.no_progress, stop_after=args.stop_after)
+    results = sim_human.run_all(specs, args.out, **run_options(args))
     rows = [r for rr, _, _ in results.values() for r in rr]
     seeds = s["seed_list"]
     swap = config["swap_every"]

@@ -236,10 +236,10 @@ def decode_checkpoint(data: bytes, name: str = "checkpoint") -> Checkpoint:
 
     if not data:
         raise bad("empty file (0 bytes), not a run checkpoint")
-    if data[:1] == b"\x80" and data[1:2] in (b"\x02", b"\x03", b"\x04", b"\x05"):
-        raise bad("an old pickle checkpoint (format 1), which this build does not load (a "
-                  "pickle can run code): delete it and run again to replay that run's games, "
-                  "or use another --out")
+    if _is_pickle(data):
+        raise bad("an old pickle checkpoint (format 1), which is not loaded (a pickle can run "
+                  "code): delete it to replay that run's games, or if you wrote it yourself, "
+                  "convert it by running again with --resume --trust-pickle-checkpoints")
     if not data.startswith(CHECKPOINT_MAGIC):
         raise bad("not a run checkpoint (it does not start with "
                   f"{CHECKPOINT_MAGIC.decode().strip()!r})")
@@ -315,6 +315,53 @@ def _checkpoint_from(header: Any, blob: memoryview) -> Checkpoint:
                       {k[len("state."):]: a for k, a in arrays.items()})
 
 
+def _is_pickle(data: bytes) -> bool:
+    """Whether ``data`` starts as a pickle of protocol 2 to 5 does (format 1 used 5)."""
+    return data[:1] == b"\x80" and data[1:2] in (b"\x02", b"\x03", b"\x04", b"\x05")
+
+
+def _fingerprint_v1(spec: RunSpec) -> str:
+    """The configuration fingerprint format 1 recorded (before ``state_arrays``/``restore``
+    were part of a spec)."""
+    blob = json.dumps({"setup": spec.setup, "play": spec.play, "config": spec.config,
+                       "seed": spec.seed, "labels": spec.labels}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def convert_pickle_checkpoint(path: str | os.PathLike, spec: RunSpec) -> Checkpoint:
+    """Rewrite the format-1 checkpoint (a pickle) at ``path`` of run ``spec`` as format 2.
+
+    Unpickling runs whatever code the file holds: this is only for files the user says
+    they trust (the experiments' ``--trust-pickle-checkpoints``); :func:`read_checkpoint`
+    never does it. Games timed before format 1 recorded wall times count 0 s, as they did.
+    """
+    import pickle
+
+    path = Path(path)
+    data = path.read_bytes()
+    if not _is_pickle(data):
+        raise CheckpointError(f"{path}: not a format-1 (pickle) checkpoint")
+    try:
+        old = pickle.loads(data)  # trusted by the caller
+    except Exception as e:  # noqa: BLE001 - whatever a broken pickle raises
+        raise CheckpointError(f"{path}: a pickle that does not load ({type(e).__name__})"
+                              ) from None
+    if not (isinstance(old, dict) and old.get("version") == 1 and "rows" in old):
+        raise CheckpointError(f"{path}: a pickle, but not a format-1 run checkpoint")
+    if old.get("fingerprint") != _fingerprint_v1(spec):
+        raise CheckpointMismatch(f"{path}: written by a run with another configuration; "
+                                 "use another --out or drop --resume")
+    rows = list(old["rows"])
+    walls = [float(w) for w in old.get("wall_s", [])]
+    physics = [float(p) for p in old.get("physics_s", [])]
+    walls = [0.0] * (len(rows) - len(walls)) + walls
+    physics = [math.nan] * (len(rows) - len(physics)) + physics
+    state_json, arrays = _resolve(spec.state_arrays)(old["state"])
+    ck = Checkpoint(spec.key, spec.fingerprint(), rows, walls, physics, state_json, arrays)
+    write_checkpoint(path, ck)
+    return ck
+
+
 def write_checkpoint(path: str | os.PathLike, ck: Checkpoint) -> Path:
     """Write ``ck`` to ``path`` atomically (a reader or a kill never sees half a file)."""
     return write_atomic(path, encode_checkpoint(ck))
@@ -356,11 +403,17 @@ def check_checkpoint(ck: Checkpoint, spec: RunSpec, path: str | os.PathLike) -> 
 
 
 def check_checkpoints(specs: Sequence[RunSpec], out_dir: str | os.PathLike,
-                      resume: bool) -> None:
+                      resume: bool, trust_pickles: bool = False) -> None:
     """Before any game: every checkpoint a resumed run would read is whole and its run's,
-    and nothing but a file stands where a checkpoint will be written."""
+    and nothing but a file stands where a checkpoint will be written. With
+    ``trust_pickles``, format-1 checkpoints are converted first
+    (:func:`convert_pickle_checkpoint`), each with a line on stderr."""
     for spec in specs:
         path = checkpoint_path(out_dir, spec.key)
+        if resume and trust_pickles and path.is_file() and _is_pickle(path.read_bytes()[:2]):
+            convert_pickle_checkpoint(path, spec)
+            print(f"{path}: converted from format 1 (a pickle, loaded because "
+                  "--trust-pickle-checkpoints says it is trusted) to format 2", file=sys.stderr)
         if resume and (path.exists() or path.is_symlink()):
             read_checkpoint(path, spec)
         elif path.exists() and not path.is_file():
@@ -536,17 +589,20 @@ def stop_workers(ex: cf.ProcessPoolExecutor, timeout_s: float = 30.0) -> None:
 
 def run_all(specs: Sequence[RunSpec], out_dir: str | os.PathLike, resume: bool = False,
             workers: int | None = None, progress: bool = True,
-            stop_after: int | None = None) -> dict[str, tuple[list[dict], Any, float]]:
+            stop_after: int | None = None, trust_pickles: bool = False
+            ) -> dict[str, tuple[list[dict], Any, float]]:
     """Run every spec (in ``workers`` processes; 1 runs them here) with one progress bar.
 
     Returns ``{key: (rows, final state, wall seconds)}`` in the order of ``specs``.
+    ``trust_pickles`` converts format-1 checkpoints before resuming (see
+    :func:`check_checkpoints`); without it they are refused.
     """
     keys = [s.key for s in specs]
     if len(set(keys)) != len(keys):
         raise ValueError("run keys must be unique")
     from tqdm import tqdm  # here: a pool worker needs no progress bar
 
-    check_checkpoints(specs, out_dir, resume)  # a bad one stops the run before any game
+    check_checkpoints(specs, out_dir, resume, trust_pickles)  # a bad one: before any game
     total = sum(s.n_games for s in specs)
     workers = max(1, min(workers or os.cpu_count() or 1, len(specs)))
     bar = tqdm(total=total, desc=Path(out_dir).name or "runs", unit="game",

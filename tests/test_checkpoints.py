@@ -118,6 +118,34 @@ def test_a_resumed_3v3_run_equals_one_run_to_the_q_memory(tmp_path):
     assert state["ally"].games_played == 3 and len(state["ally"].game_log) == 3
 
 
+def test_a_trusted_format_1_pickle_is_converted_and_resumes_exactly(tmp_path, capsys):
+    """A pickle checkpoint as format 1 wrote it (the whole state pickled beside the rows):
+    refused by default; converted with trust_pickles (the command's
+    --trust-pickle-checkpoints), after which the run goes on as if never interrupted."""
+    config = {"sensing": "ideal", "game_seconds": 2.0, "opponent": "opponent_balanced",
+              "operator": {}, "learning": {}, "ally": "learning"}
+    spec = runs.RunSpec.in_module("experiments._match", "learning_seed0", config, 4, 3)
+    whole = runs.run_all([spec], tmp_path / "whole", progress=False)["learning_seed0"][0]
+    first = runs.RunSpec.in_module("experiments._match", "learning_seed0", config, 4, 1)
+    rows, state, wall = runs.run_one(first, tmp_path / "scratch")
+    path = runs.checkpoint_path(tmp_path / "old", spec.key)
+    path.parent.mkdir(parents=True)
+    old = {"version": 1, "fingerprint": runs._fingerprint_v1(spec), "rows": rows,
+           "state": state, "wall_s": [wall], "physics_s": [0.5]}
+    path.write_bytes(pickle.dumps(old, protocol=pickle.HIGHEST_PROTOCOL))
+    with pytest.raises(runs.CheckpointError, match="--trust-pickle-checkpoints"):
+        runs.run_all([spec], tmp_path / "old", resume=True, progress=False)
+    other = runs.RunSpec.in_module("experiments._match", "learning_seed0", config, 5, 3)
+    with pytest.raises(runs.CheckpointMismatch):
+        runs.run_all([other], tmp_path / "old", resume=True, progress=False,
+                     trust_pickles=True)
+    resumed = runs.run_all([spec], tmp_path / "old", resume=True, progress=False,
+                           trust_pickles=True)["learning_seed0"][0]
+    assert resumed == whole
+    assert "converted from format 1" in capsys.readouterr().err
+    assert runs.read_checkpoint(path, spec).wall_s[0] == wall
+
+
 def _same(a, b, path="team", seen=None) -> None:
     """Assert that ``a`` and ``b`` hold the same values all the way down (Q-tables by their
     contents, generators by their state, other objects attribute by attribute)."""
