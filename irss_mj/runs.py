@@ -299,6 +299,8 @@ def _checkpoint_from(header: Any, blob: memoryview) -> Checkpoint:
         raise TypeError("its rows are not a list of mappings")
     if not all(isinstance(v, int | float | str | None) for r in rows for v in r.values()):
         raise TypeError("a row holds a value that is not a number or a string")
+    if any(r.get("game") != i for i, r in enumerate(rows)):
+        raise ValueError("its rows are not games 0, 1, 2, ... in order")
     wall, physics = arrays.pop("wall_s"), arrays.pop("physics_s")
     if not (wall.ndim == physics.ndim == 1 and games == len(rows) == len(wall)
             == len(physics)):

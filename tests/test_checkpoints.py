@@ -280,11 +280,29 @@ def _parts(blob: bytes) -> tuple[dict, bytes]:
 
 @FUZZ
 @given(st.sampled_from(["arrays", "rows", "games", "key"]), JSON)
-def test_a_sealed_checkpoint_with_one_header_field_replaced_is_refused(field, value):
+def test_a_sealed_checkpoint_with_one_header_field_replaced_is_refused_or_read(field, value):
+    """Past the digest a crafted file is judged by its structure: an array table or game
+    count that does not fit is refused; rows and key are refused or read as written."""
     header, arrays = _parts(BLOB)
-    if header[field] == value or (field == "key" and isinstance(value, str)):
-        return  # the same file, or another name (which check_checkpoint refuses)
-    refused(_sealed(json.dumps({**header, field: value}).encode(), arrays))
+    if header[field] == value:
+        return
+    data = _sealed(json.dumps({**header, field: value}).encode(), arrays)
+    if field in ("arrays", "games"):
+        refused(data)
+        return
+    try:
+        ck = runs.decode_checkpoint(data, "DIR/runs/k.ckpt")
+    except runs.CheckpointError as e:
+        assert str(e).startswith("DIR/runs/k.ckpt: ") and "\n" not in str(e)
+    else:
+        assert (ck.rows if field == "rows" else ck.key) == value
+
+
+def test_rows_must_be_the_games_in_order():
+    header, arrays = _parts(BLOB)
+    for rows in ([{}, {}, {}], [{"game": 0}, {"game": 2}, {"game": 1}]):
+        assert "not games 0, 1, 2" in refused(_sealed(json.dumps({**header, "rows": rows})
+                                                      .encode(), arrays))
 
 
 def test_every_kind_of_file_is_named_in_its_error(tmp_path):
