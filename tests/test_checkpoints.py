@@ -118,6 +118,34 @@ def test_a_resumed_3v3_run_equals_one_run_to_the_q_memory(tmp_path):
     assert state["ally"].games_played == 3 and len(state["ally"].game_log) == 3
 
 
+def test_a_trusted_format_1_pickle_is_converted_and_resumes_exactly(tmp_path, capsys):
+    """A pickle checkpoint as format 1 wrote it (the whole state pickled beside the rows):
+    refused by default; converted with trust_pickles (the command's
+    --trust-pickle-checkpoints), after which the run goes on as if never interrupted."""
+    config = {"sensing": "ideal", "game_seconds": 2.0, "opponent": "opponent_balanced",
+              "operator": {}, "learning": {}, "ally": "learning"}
+    spec = runs.RunSpec.in_module("experiments._match", "learning_seed0", config, 4, 3)
+    whole = runs.run_all([spec], tmp_path / "whole", progress=False)["learning_seed0"][0]
+    first = runs.RunSpec.in_module("experiments._match", "learning_seed0", config, 4, 1)
+    rows, state, wall = runs.run_one(first, tmp_path / "scratch")
+    path = runs.checkpoint_path(tmp_path / "old", spec.key)
+    path.parent.mkdir(parents=True)
+    old = {"version": 1, "fingerprint": runs._fingerprint_v1(spec), "rows": rows,
+           "state": state, "wall_s": [wall], "physics_s": [0.5]}
+    path.write_bytes(pickle.dumps(old, protocol=pickle.HIGHEST_PROTOCOL))
+    with pytest.raises(runs.CheckpointError, match="--trust-pickle-checkpoints"):
+        runs.run_all([spec], tmp_path / "old", resume=True, progress=False)
+    other = runs.RunSpec.in_module("experiments._match", "learning_seed0", config, 5, 3)
+    with pytest.raises(runs.CheckpointMismatch):
+        runs.run_all([other], tmp_path / "old", resume=True, progress=False,
+                     trust_pickles=True)
+    resumed = runs.run_all([spec], tmp_path / "old", resume=True, progress=False,
+                           trust_pickles=True)["learning_seed0"][0]
+    assert resumed == whole
+    assert "converted from format 1" in capsys.readouterr().err
+    assert runs.read_checkpoint(path, spec).wall_s[0] == wall
+
+
 def _same(a, b, path="team", seen=None) -> None:
     """Assert that ``a`` and ``b`` hold the same values all the way down (Q-tables by their
     contents, generators by their state, other objects attribute by attribute)."""
@@ -252,11 +280,29 @@ def _parts(blob: bytes) -> tuple[dict, bytes]:
 
 @FUZZ
 @given(st.sampled_from(["arrays", "rows", "games", "key"]), JSON)
-def test_a_sealed_checkpoint_with_one_header_field_replaced_is_refused(field, value):
+def test_a_sealed_checkpoint_with_one_header_field_replaced_is_refused_or_read(field, value):
+    """Past the digest a crafted file is judged by its structure: an array table or game
+    count that does not fit is refused; rows and key are refused or read as written."""
     header, arrays = _parts(BLOB)
-    if header[field] == value or (field == "key" and isinstance(value, str)):
-        return  # the same file, or another name (which check_checkpoint refuses)
-    refused(_sealed(json.dumps({**header, field: value}).encode(), arrays))
+    if header[field] == value:
+        return
+    data = _sealed(json.dumps({**header, field: value}).encode(), arrays)
+    if field in ("arrays", "games"):
+        refused(data)
+        return
+    try:
+        ck = runs.decode_checkpoint(data, "DIR/runs/k.ckpt")
+    except runs.CheckpointError as e:
+        assert str(e).startswith("DIR/runs/k.ckpt: ") and "\n" not in str(e)
+    else:
+        assert (ck.rows if field == "rows" else ck.key) == value
+
+
+def test_rows_must_be_the_games_in_order():
+    header, arrays = _parts(BLOB)
+    for rows in ([{}, {}, {}], [{"game": 0}, {"game": 2}, {"game": 1}]):
+        assert "not games 0, 1, 2" in refused(_sealed(json.dumps({**header, "rows": rows})
+                                                      .encode(), arrays))
 
 
 def test_every_kind_of_file_is_named_in_its_error(tmp_path):
