@@ -101,9 +101,9 @@ def main(argv=None) -> None:
     ref_bounce = {b.name: b for b in results[variants[0]][1]}
     cost = {}
     if args.cost:
-        qpos0, commands = recorded_play(4.0)
+        games = recorded_play(8.0, (0, 1, 2))
         cost = {k: c["ms_per_sim_s"] for k, c in interleaved_cost(
-            {v: variant_model(v) for v in variants}, qpos0, commands, args.rounds).items()}
+            {v: variant_model(v) for v in variants}, games, args.rounds).items()}
     rows = {}
     for v in variants:
         found, bounces, play = results[v]

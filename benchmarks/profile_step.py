@@ -84,7 +84,10 @@ LEVERS: dict[str, Callable[[mujoco.MjSpec], None]] = {
     "pgs": _option(solver=mujoco.mjtSolver.mjSOL_PGS),
     "iter10": _option(iterations=10, ls_iterations=5),
     "iter4": _option(iterations=4, ls_iterations=4),
+    "tol1e-7": _option(tolerance=1e-7),
     "tol1e-6": _option(tolerance=1e-6),
+    "tol1e-5": _option(tolerance=1e-5),
+    "ls5": _option(ls_iterations=5),
     "pyramidal": _option(cone=mujoco.mjtCone.mjCONE_PYRAMIDAL),
     "noslip": _option(noslip_iterations=2),
     "noisland": _disable(mujoco.mjtDisableBit.mjDSBL_ISLAND),
@@ -125,26 +128,34 @@ def variant_model(variant: str) -> mujoco.MjModel:
     return spec.compile()
 
 
-def recorded_play(seconds: float, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """The kickoff state ``qpos`` and the wheel commands (ticks, n, 2) of a recorded game
-    (learning team against the balanced opponent, ideal sensing, the default model)."""
+#: A recorded game: the kickoff state ``qpos`` and the wheel commands (ticks, n, 2).
+Game = tuple[np.ndarray, np.ndarray]
+
+
+def recorded_play(seconds: float, seeds: tuple[int, ...] = (0,)) -> list[Game]:
+    """Games of ``seconds`` (learning team against the balanced opponent, ideal sensing,
+    the default model), one per seed: the cost of a replay depends on the contacts of
+    its play, so several games average them."""
     from irss_mj import tasks
     from irss_mj.agents import make_team, team_view
 
-    env = tasks.load("match", random=seed, game_seconds=1e6, sensing="ideal")
-    ally, opponent = make_team("learning"), make_team("opponent_balanced")
-    n_ally = env.task.scene.n_ally
-    ally.reset(n_ally, seed)
-    opponent.reset(env.task.scene.n_opponent, seed + 1)
-    ts = env.reset()
-    qpos0 = env.physics.data.qpos.copy()
-    ticks = int(round(seconds * CONTROL_HZ))
-    commands = np.zeros((ticks, env.physics.n_robots, 2))
-    for k in range(ticks):
-        commands[k, :n_ally] = ally.act(team_view(ts.observation, "ally", n_ally))
-        commands[k, n_ally:] = opponent.act(team_view(ts.observation, "opponent", n_ally))
-        ts = env.step(commands[k])
-    return qpos0, commands
+    games = []
+    for seed in seeds:
+        env = tasks.load("match", random=seed, game_seconds=1e6, sensing="ideal")
+        ally, opponent = make_team("learning"), make_team("opponent_balanced")
+        n_ally = env.task.scene.n_ally
+        ally.reset(n_ally, seed)
+        opponent.reset(env.task.scene.n_opponent, seed + 1)
+        ts = env.reset()
+        qpos0 = env.physics.data.qpos.copy()
+        ticks = int(round(seconds * CONTROL_HZ))
+        commands = np.zeros((ticks, env.physics.n_robots, 2))
+        for k in range(ticks):
+            commands[k, :n_ally] = ally.act(team_view(ts.observation, "ally", n_ally))
+            commands[k, n_ally:] = opponent.act(team_view(ts.observation, "opponent", n_ally))
+            ts = env.step(commands[k])
+        games.append((qpos0, commands))
+    return games
 
 
 def _ctrl_index(model: mujoco.MjModel) -> np.ndarray:
@@ -153,78 +164,80 @@ def _ctrl_index(model: mujoco.MjModel) -> np.ndarray:
                      for n in names])
 
 
-def replay(model: mujoco.MjModel, qpos0: np.ndarray, commands: np.ndarray,
-           counters: bool = False) -> tuple[float, mujoco.MjData, dict]:
-    """Wall seconds of bare ``mj_step`` over the commands (at 60 Hz), the final data (its
-    timers hold the whole replay) and, with ``counters``, per-step ncon/nefc/niter."""
-    d = mujoco.MjData(model)
-    d.qpos[:] = qpos0
-    mujoco.mj_forward(model, d)
-    for t in d.timer:
-        t.duration, t.number = 0.0, 0
-    n_sub = int(round(1.0 / (CONTROL_HZ * model.opt.timestep)))
-    ctrl = _ctrl_index(model)
-    stats: dict[str, list] = {"ncon": [], "nefc": [], "niter": []}
-    cpu = time.thread_time()
-    start = time.perf_counter()
-    if not counters:
-        for u in commands:
-            d.ctrl[ctrl] = u
-            mujoco.mj_step(model, d, n_sub)
-    else:
-        for u in commands:
-            d.ctrl[ctrl] = u
-            for _ in range(n_sub):
-                mujoco.mj_step(model, d)
-                stats["ncon"].append(d.ncon)
-                stats["nefc"].append(d.nefc)
-                stats["niter"].append(int(d.solver_niter[: max(d.nisland, 1)].max()))
-    wall = time.perf_counter() - start
-    stats["cpu_s"] = [time.thread_time() - cpu]
-    return wall, d, stats
-
-
 TIMERS = ("STEP", "POS_KINEMATICS", "POS_INERTIA", "POS_COLLISION", "COL_BROAD",
           "COL_NARROW", "POS_MAKE", "POS_PROJECT", "VELOCITY", "ACTUATION", "CONSTRAINT",
           "ADVANCE")
 
 
-def timers(d: mujoco.MjData) -> dict[str, float]:
-    """MuJoCo's stage timers of a replay, microseconds per step."""
-    steps = max(d.timer[mujoco.mjtTimer.mjTIMER_STEP].number, 1)
-    return {f"{name.lower()}_us": 1e6 * d.timer[getattr(mujoco.mjtTimer, f"mjTIMER_{name}")]
-            .duration / steps for name in TIMERS}
-
-
-def counters(model: mujoco.MjModel, qpos0: np.ndarray, commands: np.ndarray) -> dict:
-    """Contacts, constraint rows and solver iterations per step over a replay (mean, max)."""
-    stats = replay(model, qpos0, commands, counters=True)[2]
-    del stats["cpu_s"]
-    out = {}
-    for k, v in stats.items():
-        out[f"{k}_mean"] = float(np.mean(v))
-        out[f"{k}_max"] = int(np.max(v))
+def replay(model: mujoco.MjModel, games: list[Game], counters: bool = False) -> dict:
+    """Bare ``mj_step`` over the games' commands (at 60 Hz), each from its kickoff state:
+    ``cpu_s`` (this thread's CPU time), ``wall_s``, MuJoCo's stage timers summed
+    (``timers``: seconds, steps) and, with ``counters``, per-step ncon/nefc/niter."""
+    n_sub = int(round(1.0 / (CONTROL_HZ * model.opt.timestep)))
+    ctrl = _ctrl_index(model)
+    out: dict = {"cpu_s": 0.0, "wall_s": 0.0, "ncon": [], "nefc": [], "niter": [],
+                 "timers": dict.fromkeys(TIMERS, 0.0), "steps": 0}
+    for qpos0, commands in games:
+        d = mujoco.MjData(model)
+        d.qpos[:] = qpos0
+        mujoco.mj_forward(model, d)
+        for t in d.timer:
+            t.duration, t.number = 0.0, 0
+        cpu, start = time.thread_time(), time.perf_counter()
+        if not counters:
+            for u in commands:
+                d.ctrl[ctrl] = u
+                mujoco.mj_step(model, d, n_sub)
+        else:
+            for u in commands:
+                d.ctrl[ctrl] = u
+                for _ in range(n_sub):
+                    mujoco.mj_step(model, d)
+                    out["ncon"].append(d.ncon)
+                    out["nefc"].append(d.nefc)
+                    out["niter"].append(int(d.solver_niter[: max(d.nisland, 1)].max()))
+        out["wall_s"] += time.perf_counter() - start
+        out["cpu_s"] += time.thread_time() - cpu
+        for name in TIMERS:
+            out["timers"][name] += d.timer[getattr(mujoco.mjtTimer, f"mjTIMER_{name}")].duration
+        out["steps"] += d.timer[mujoco.mjtTimer.mjTIMER_STEP].number
     return out
 
 
-def interleaved_cost(models: dict[str, mujoco.MjModel], qpos0: np.ndarray,
-                     commands: np.ndarray, rounds: int) -> dict[str, dict[str, float]]:
+def timers(run: dict) -> dict[str, float]:
+    """MuJoCo's stage timers of a replay (wall clock), microseconds per step."""
+    steps = max(run["steps"], 1)
+    return {f"{name.lower()}_us": 1e6 * run["timers"][name] / steps for name in TIMERS}
+
+
+def counters(model: mujoco.MjModel, games: list[Game]) -> dict:
+    """Contacts, constraint rows and solver iterations per step over a replay (mean, max)."""
+    run = replay(model, games, counters=True)
+    out = {}
+    for k in ("ncon", "nefc", "niter"):
+        out[f"{k}_mean"] = float(np.mean(run[k]))
+        out[f"{k}_max"] = int(np.max(run[k]))
+    return out
+
+
+def interleaved_cost(models: dict[str, mujoco.MjModel], games: list[Game],
+                     rounds: int) -> dict[str, dict[str, float]]:
     """Median ms per simulated second of bare ``mj_step``, of this thread's CPU time
     (``ms_per_sim_s``: what the step costs, whatever else the machine runs) and of wall
-    time (``wall_ms_per_sim_s``), and the median stage timers (wall clock), the variants
-    taking turns in every round (machine noise hits them alike)."""
-    sim_s = len(commands) / CONTROL_HZ
-    runs: dict[str, list[tuple[float, float, dict]]] = {k: [] for k in models}
+    time (``wall_ms_per_sim_s``), and the median stage timers (wall clock, so inflated
+    where other processes take the CPU), the variants taking turns in every round."""
+    sim_s = sum(len(c) for _, c in games) / CONTROL_HZ
+    runs: dict[str, list[dict]] = {k: [] for k in models}
     order = list(models)
     for r in range(rounds):
         for k in order[r % len(order):] + order[: r % len(order)]:  # rotate the start
-            wall, d, stats = replay(models[k], qpos0, commands)
-            runs[k].append((stats["cpu_s"][0], wall, timers(d)))
+            runs[k].append(replay(models[k], games))
     out = {}
     for k, v in runs.items():
-        out[k] = {"ms_per_sim_s": 1e3 * statistics.median(c for c, _, _ in v) / sim_s,
-                  "wall_ms_per_sim_s": 1e3 * statistics.median(w for _, w, _ in v) / sim_s}
-        out[k] |= {t: statistics.median(x[t] for _, _, x in v) for t in v[0][2]}
+        out[k] = {"ms_per_sim_s": 1e3 * statistics.median(x["cpu_s"] for x in v) / sim_s,
+                  "wall_ms_per_sim_s": 1e3 * statistics.median(x["wall_s"] for x in v) / sim_s}
+        per_run = [timers(x) for x in v]
+        out[k] |= {t: statistics.median(x[t] for x in per_run) for t in per_run[0]}
     return out
 
 
@@ -232,16 +245,16 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--variants", default="base,dt480",
                         help="comma-separated variants, each a +-joined list of levers")
-    parser.add_argument("--seconds", type=float, default=4.0, help="simulated s replayed")
+    parser.add_argument("--seconds", type=float, default=8.0, help="simulated s per game")
     parser.add_argument("--rounds", type=int, default=5)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seeds", default="0,1,2", help="recorded games, one per seed")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     variants = args.variants.split(",")
-    qpos0, commands = recorded_play(args.seconds, args.seed)
+    games = recorded_play(args.seconds, tuple(int(x) for x in args.seeds.split(",")))
     models = {v: variant_model(v) for v in variants}
-    rows = {v: counters(m, qpos0, commands) for v, m in models.items()}
-    cost = interleaved_cost(models, qpos0, commands, args.rounds)
+    rows = {v: counters(m, games) for v, m in models.items()}
+    cost = interleaved_cost(models, games, args.rounds)
     base = cost[variants[0]]["ms_per_sim_s"]
     for v in variants:
         rows[v] |= cost[v]
@@ -250,8 +263,10 @@ def main(argv=None) -> None:
     if args.json:
         print(json.dumps(rows, indent=1))
         return
-    print(f"{len(commands)} control ticks of recorded 3 vs 3 play, {args.rounds} interleaved "
-          f"rounds (medians); MuJoCo's timers in us per step; cost in CPU ms per simulated s")
+    ticks = sum(len(c) for _, c in games)
+    print(f"{ticks} control ticks of recorded 3 vs 3 play ({len(games)} games), "
+          f"{args.rounds} interleaved rounds (medians); MuJoCo's timers in us per step; "
+          "cost in CPU ms per simulated s")
     cols = ("step", "pos_kinematics", "pos_inertia", "pos_collision", "col_narrow",
             "pos_make", "velocity", "constraint", "advance")
     head = "variant".ljust(28) + "".join(c.replace("pos_", "")[:10].rjust(11) for c in cols)

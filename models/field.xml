@@ -15,21 +15,24 @@
 <mujoco model="mirosot_field">
   <compiler angle="radian" autolimits="true"/>
 
-  <!-- 1/480 s with 8 substeps is exactly 60 Hz control (the task counts control steps as
+  <!-- 1/720 s with 12 substeps is exactly 60 Hz control (the task counts control steps as
        integers, irss_mj/tasks/soccer.py). Chosen on measurements (docs/physics.md;
        benchmarks/physics.py, benchmarks/profile_step.py): of 1/960, 1/720, 1/480, 1/360 and
-       1/240 s, the cheapest that passes every physics probe. Raw mj_step of the 3 vs 3 match
-       costs 0.53 x 1/960 s's per simulated second. At 1/480 s the rolling deceleration is
-       within 0.2 % of (5/7) g mu_roll / r at 0.3 to 2 m/s (the ball-floor solref 5 ms is
-       above 2 timesteps) and the restitutions averaged over impact phases are those of
-       1/960 s within 1.5 %; one impact's restitution depends on where in a step the 10 ms
-       contact begins: wall 0.77 to 0.89 (1/960 s: 0.79 to 0.83), ball-robot 0.46 to 0.64
-       (0.50 to 0.58). 1/360 s puts wall bounces past 0.9 and tips a robot in random play;
-       1/240 s returns balls off robots faster than they came.
+       1/240 s, the cheapest that passes every physics probe and sysid's noise-free
+       recovery. Raw mj_step of 3 vs 3 play costs 0.78 x 1/960 s's CPU time per simulated
+       second. At 1/720 s the rolling deceleration is within 0.3 % of (5/7) g mu_roll / r at
+       0.3 to 2 m/s, one ball-wall impact returns 0.79 to 0.84 of its speed wherever in a
+       step the 10 ms contact begins (1/960 s: 0.79 to 0.83) and one ball-robot impact 0.49
+       to 0.60 (0.50 to 0.58), with the same means. 1/480 s (0.58 x the cost) passes the
+       physics probes with a wider bounce spread (wall 0.77 to 0.89, robot 0.46 to 0.64) but
+       not tests/test_sysid.py's six-parameter stand fit (noise-free: wheel.kv stalls 1 %
+       off; noisy: robot.mass's cost turns ragged); 1/360 s puts wall bounces past 0.9 and
+       tips a robot in random play; 1/240 s returns balls off robots faster than they came.
        implicitfast + Newton: the cheapest stable choice measured (CG, PGS, sparse Jacobians
-       and fewer solver iterations were no cheaper here). Elliptic cones: pyramidal cones made
-       the ball creep instead of rolling (2 to 30% error); elliptic cones match. -->
-  <option timestep="0.0020833333333333333" integrator="implicitfast" solver="Newton"
+       cost more; fewer iterations tip a robot pushed into a wall). Elliptic cones:
+       pyramidal cones made the ball creep instead of rolling (7 to 20 % slow at 1/480 s);
+       elliptic cones match. -->
+  <option timestep="0.0013888888888888889" integrator="implicitfast" solver="Newton"
           cone="elliptic" iterations="50" ls_iterations="20"/>
 
   <visual>
