@@ -1,113 +1,172 @@
-"""Recovery of known parameters by the system identification, per parameter and data kind.
+"""Recovery of random truths over the plausible box by the system identification.
 
-    python benchmarks/sysid_recovery.py [--cases wheels,wheels_stand,ball_friction,...]
-           [--global-samples 8] [--coverage N] [--json FILE]
+    python benchmarks/sysid_recovery.py run [--groups wheels,ball] [--draws 10]
+           [--data noise-free,ideal,magnetic] [--out outputs/sysid_recovery]
+    python benchmarks/sysid_recovery.py summary [--out outputs/sysid_recovery]
 
-Each case records the targeted experiments on a model whose parameters are set off their
-nominal values (the truth), noise-free, with 0.5 mm ideal-sensor noise and (wheels) through
-the magnetic pose sensor, fits them with ``irss_mj.identification.fit`` and prints, per
-parameter: the relative error of the fitted value, whether the 95 % interval holds the
-truth, whether the fit flagged it identifiable, and the fit's wall time.  ``wheels_stand``
-fits all six wheel parameters from floor runs and stand runs (wheels spinning free, encoders
-logged).  ``--coverage N`` then repeats each case's noisy variant with N noise seeds and
-prints, per parameter, how often the 95 % interval held the truth and the median error.
+Each draw sets every parameter of the group independently to nominal x U, log-uniform in
+0.7 .. 1.4 (inside its bounds), records the default experiments (``python -m sysid
+record``) noise-free, with the ideal sensor's default noise (1 mm, encoders 1 mrad) or,
+for wheels, through the magnetic pose sensor (the ball is always seen by the camera), and
+fits them with the defaults (``python -m sysid fit``).  A draw's truth is the same for
+every data kind (draw ``i`` of a group always gets the same truth).
+
+``run`` writes one JSON per draw (``OUT/GROUP_DATA_DRAW.json``, atomically) and skips the
+draws already there, so it can be stopped and resumed; it runs the noise-free draws of
+every group first.  ``summary`` prints, per group and data kind over the excited
+parameters: draws, median and worst relative error, how often the 95 % interval held the
+truth, how many parameter-draws were flagged and why, and the median fit wall time.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import re
 import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository's sysid/
 
 from irss_mj import identification as ident  # noqa: E402
+from irss_mj import params as registry  # noqa: E402
+from irss_mj.io import write_json  # noqa: E402
 from sysid.record import record  # noqa: E402
 
-# truth (off nominal), recorded sequences and data variants of each case
-CASES = {
-    "wheels": ({"wheel.kv": 12.0, "robot.mass": 0.45, "wheel.tau": 0.006},
-               ["step_0.1", "spin_0.3", "spin_0.6"], ("noise-free", "noisy", "sensed")),
-    "wheels_stand": ({"wheel.kv": 12.0, "robot.mass": 0.45, "wheel.tau": 0.006,
-                      "wheel.damping": 1.3e-5, "wheel.armature": 2.5e-6, "wheel.friction": 1.0},
-                     ["spin_0.1", "spin_0.3", "spin_0.6", "stand_0.1", "stand_0.5",
-                      "stand_2.5"], ("noise-free", "noisy", "sensed")),
-    "ball_friction": ({"ball.rolling_friction": 1.2e-3, "ball.sliding_friction": 0.36},
-                      ["coast_rolling_1", "coast_sliding_1.5"], ("noise-free", "noisy")),
-    "ball_wall": ({"ball.wall_damping": 60.0}, ["wall_90", "wall_60"],
-                  ("noise-free", "noisy")),
-    "ball_robot": ({"ball.robot_damping": 100.0}, ["robot_0", "robot_20"],
-                   ("noise-free", "noisy")),
-}
-VARIANTS = {"noise-free": {"noise": 0.0}, "noisy": {"noise": 5e-4},
-            "sensed": {"sensing": "physical"}}
+GROUPS = ("wheels", "ball")
+#: Data kind -> record() arguments; magnetic sensing measures robots only.
+DATA = {"noise-free": {"noise": 0.0}, "ideal": {"noise": 1e-3},
+        "magnetic": {"sensing": "physical"}}
+APPLIES = {"wheels": ("noise-free", "ideal", "magnetic"), "ball": ("noise-free", "ideal")}
+#: The plausible box: each parameter nominal x 0.7 .. 1.4, log-uniform.
+BOX = (0.7, 1.4)
+#: Fit defaults of ``python -m sysid fit``.
+GLOBAL_SAMPLES = 32
+MAX_ITERS = 100
 
 
-def run_case(name: str, variant: str, global_samples: int, seed: int = 1) -> list[dict]:
-    truth, runs, _ = CASES[name]
-    kind = "wheels" if name.startswith("wheels") else "ball"
-    rec = record(kind, truth, names=runs, seed=seed, **VARIANTS[variant])
+def truth_of(group: str, draw: int) -> dict[str, float]:
+    """Draw ``draw``'s truth for ``group``: every parameter independently in the box."""
+    rng = np.random.default_rng([GROUPS.index(group), draw])
+    spec = ident.sysid_spec()
+    out = {}
+    for p in registry.sysid_parameters(group):
+        nom = p.get(spec)
+        factor = math.exp(rng.uniform(math.log(BOX[0]), math.log(BOX[1])))
+        out[p.name] = float(min(max(nom * factor, p.min), p.max))
+    return out
+
+
+def run_draw(group: str, data: str, draw: int) -> dict:
+    """Record and fit one draw; the per-parameter outcome and the costs."""
+    truth = truth_of(group, draw)
     t0 = time.perf_counter()
-    result = ident.fit([rec], list(truth), global_samples=global_samples)
-    wall = time.perf_counter() - t0
-    rows = []
-    for pname, p in result.parameters.items():
-        rows.append({"case": name, "data": variant, "parameter": pname, "truth": truth[pname],
-                     "value": p.value, "error": p.value / truth[pname] - 1,
-                     "ci_low": p.ci_low, "ci_high": p.ci_high,
-                     "covered": bool(p.ci_low <= truth[pname] <= p.ci_high),
-                     "identifiable": bool(p.identifiable), "fit_s": wall})
-    return rows
+    rec = record(group, truth, seed=1000 + draw, **DATA[data])
+    record_s = time.perf_counter() - t0
+    result = ident.fit([rec], global_samples=GLOBAL_SAMPLES, max_iters=MAX_ITERS)
+    params = {}
+    for name, p in result.parameters.items():
+        params[name] = {
+            "truth": truth[name], "value": p.value, "nominal": p.nominal,
+            "error": p.value / truth[name] - 1,
+            "ci_low": p.ci_low if math.isfinite(p.ci_low) else None,
+            "ci_high": p.ci_high if math.isfinite(p.ci_high) else None,
+            "covered": bool(p.ci_low <= truth[name] <= p.ci_high),
+            "excited": not p.reason.startswith("not excited"),
+            "identifiable": bool(p.identifiable), "reason": p.reason}
+    opt = result.opt_result
+    return {"group": group, "data": data, "draw": draw, "parameters": params,
+            "fit_s": result.wall_s, "record_s": record_s,
+            "cost": {"initial": result.cost_initial, "final": result.cost_final},
+            "residual_variance": result.residual_variance,
+            "converged": bool(opt.converged), "evaluations": int(opt.nfev)}
+
+
+def path_of(out: Path, group: str, data: str, draw: int) -> Path:
+    return out / f"{group}_{data}_{draw:03d}.json"
+
+
+def run(args: argparse.Namespace) -> None:
+    out = Path(args.out)
+    todo = [(g, d, i) for d in args.data for i in range(args.draws) for g in args.groups
+            if d in APPLIES[g]]
+    for group, data, draw in todo:
+        path = path_of(out, group, data, draw)
+        if path.exists():
+            continue
+        row = run_draw(group, data, draw)
+        write_json(path, row)
+        excited = [p for p in row["parameters"].values() if p["excited"]]
+        print(f"{group:6s} {data:10s} draw {draw:3d}: worst error "
+              f"{100 * max(abs(p['error']) for p in excited):6.2f} %, flagged "
+              f"{sum(not p['identifiable'] for p in excited)}, fit {row['fit_s']:6.1f} s, "
+              f"{row['evaluations']} evaluations", flush=True)
+
+
+#: Flag reasons by what they say.
+REASONS = (("iteration limit", "not converged"), ("noise-free data not reproduced", "stalled"),
+           ("ragged", "ragged"), ("far from quadratic", "not quadratic"),
+           ("does not explain", "poor fit"), ("interval", "wide interval"),
+           ("near-null", "null direction"), ("correlation", "correlated"))
+
+
+def why(reason: str) -> list[str]:
+    return [label for key, label in REASONS if key in reason] or ["other"]
+
+
+def summary(args: argparse.Namespace) -> None:
+    rows = [json.loads(p.read_text()) for p in sorted(Path(args.out).glob("*.json"))]
+    print("| group | data | draws | median error | worst error | interval holds truth "
+          "| flagged (why) | median fit s |")
+    print("|---|---|---|---|---|---|---|---|")
+    for group in GROUPS:
+        for data in APPLIES[group]:
+            sel = [r for r in rows if r["group"] == group and r["data"] == data]
+            if not sel:
+                continue
+            ps = [p for r in sel for p in r["parameters"].values() if p["excited"]]
+            errs = np.abs([p["error"] for p in ps])
+            cov = sum(p["covered"] for p in ps)
+            flagged = [p for p in ps if not p["identifiable"]]
+            counts: dict[str, int] = {}
+            for p in flagged:
+                for label in why(p["reason"]):
+                    counts[label] = counts.get(label, 0) + 1
+            reasons = ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
+            worst = max(ps, key=lambda p: abs(p["error"]))
+            name = next(n for r in sel for n, p in r["parameters"].items() if p is worst)
+            fit_s = float(np.median([r["fit_s"] for r in sel]))
+            print(f"| {group} | {data} | {len(sel)} | {100 * np.median(errs):.3g} % | "
+                  f"{100 * errs.max():.3g} % (`{name}`) | {cov} / {len(ps)} | "
+                  f"{len(flagged)} / {len(ps)}{f' ({reasons})' if reasons else ''} | "
+                  f"{fit_s:.0f} |")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--cases", default=",".join(CASES))
-    parser.add_argument("--global-samples", type=int, default=8)
-    parser.add_argument("--coverage", type=int, default=0, metavar="N",
-                        help="also repeat each case's noisy variant over N noise seeds")
-    parser.add_argument("--json", help="also write the rows to this file")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name in ("run", "summary"):
+        p = sub.add_parser(name)
+        p.add_argument("--out", default="outputs/sysid_recovery")
+        if name == "run":
+            p.add_argument("--groups", default=",".join(GROUPS))
+            p.add_argument("--data", default=",".join(DATA))
+            p.add_argument("--draws", type=int, default=10)
     args = parser.parse_args()
-    names = [c for c in args.cases.split(",") if c]
-    unknown = sorted(set(names) - set(CASES))
-    if unknown:
-        parser.error(f"unknown cases {unknown}; choose from {sorted(CASES)}")
-    rows = []
-    print(f"{'case':14s} {'data':10s} {'parameter':22s} {'error':>8s} {'95% CI holds truth':>19s}"
-          f" {'identifiable':>12s} {'fit s':>6s}")
-    for name in names:
-        for variant in CASES[name][2]:
-            for r in run_case(name, variant, args.global_samples):
-                rows.append(r)
-                print(f"{r['case']:14s} {r['data']:10s} {r['parameter']:22s} "
-                      f"{100 * r['error']:+7.2f}% {str(r['covered']):>19s} "
-                      f"{str(r['identifiable']):>12s} {r['fit_s']:6.1f}", flush=True)
-    if args.coverage > 0:
-        print(f"\n95% interval coverage over {args.coverage} noise seeds (noisy variant)")
-        print(f"{'case':14s} {'parameter':22s} {'held truth':>10s} {'median |error|':>15s} "
-              f"{'identifiable':>12s} {'held, of those':>14s} {'median fit s':>12s}")
-        for name in names:
-            runs = [run_case(name, "noisy", args.global_samples, seed=100 + i)
-                    for i in range(args.coverage)]
-            for j, first in enumerate(runs[0]):
-                col = [run[j] for run in runs]
-                cov = sum(r["covered"] for r in col)
-                ok = sum(r["identifiable"] for r in col)
-                ok_cov = sum(r["identifiable"] and r["covered"] for r in col)
-                err = sorted(abs(r["error"]) for r in col)[len(col) // 2]
-                fit_s = sorted(r["fit_s"] for r in col)[len(col) // 2]
-                print(f"{name:14s} {first['parameter']:22s} {cov:>4d} / {len(col):<3d} "
-                      f"{100 * err:14.2f}% {ok:>6d} / {len(col):<3d} {ok_cov:>7d} / {ok:<4d} "
-                      f"{fit_s:12.1f}", flush=True)
-                rows.append({"case": name, "data": "coverage", "parameter": first["parameter"],
-                             "seeds": len(col), "covered": cov, "identifiable": ok,
-                             "covered_when_identifiable": ok_cov,
-                             "median_abs_error": err, "median_fit_s": fit_s})
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(rows, f, indent=1)
+    if args.command == "run":
+        args.groups = [g for g in re.split(r"[, ]+", args.groups) if g]
+        args.data = [d for d in re.split(r"[, ]+", args.data) if d]
+        bad = sorted(set(args.groups) - set(GROUPS)) + sorted(set(args.data) - set(DATA))
+        if bad or args.draws < 1:
+            parser.error(f"unknown groups or data kinds {bad} (groups {GROUPS}, data "
+                         f"{tuple(DATA)}), or --draws below 1")
+        run(args)
+    else:
+        summary(args)
 
 
 if __name__ == "__main__":

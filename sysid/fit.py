@@ -31,7 +31,8 @@ def add_parser(sub) -> None:
     p.add_argument("--global-samples", type=int, default=32,
                    help="quasi-random starts tried before Gauss-Newton (default 32)")
     p.add_argument("--max-iters", type=int, default=100,
-                   help="function evaluations per Gauss-Newton run (default 100)")
+                   help="function evaluations per Gauss-Newton run; a run stops earlier once "
+                        "converged (default 100)")
     p.add_argument("--no-report", action="store_true", help="skip the HTML report")
     p.add_argument("--quiet", action="store_true")
 

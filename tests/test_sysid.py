@@ -8,6 +8,7 @@ import pytest
 from irss_mj import identification as ident
 from irss_mj.identification import recording
 from irss_mj.identification.diagnostics import flag_nonlinear
+from irss_mj.identification.fitting import remaining_decrease
 from irss_mj.identification.recording import RecordingError
 from sysid.__main__ import main
 from sysid.record import record
@@ -324,6 +325,27 @@ def test_noise_free_ball_robot_restitution_recovered_from_the_free_roll_start():
     assert p.identifiable and p.ci_low <= 100.0 <= p.ci_high
 
 
+def test_noise_free_ball_far_from_nominal_recovered_by_the_staged_start():
+    """Issue 22: with every ball parameter 1.3 x nominal the fit stalled (sliding friction
+    -66 %). A ball launched sliding decelerates at mu g while it slips, so the first-guess
+    launch (a line through the first samples) is ~15 cm/s slow, and the global search,
+    scoring its points with it, chose a sliding friction of 0.4 x nominal. Fitting the
+    friction with the launches on the free roll first, then the restitution with them
+    held, recovers both within 2 % (before: -66 % and +77 %). Not within 1 %: the ball
+    stops slipping in one physics step or the next, a jump in the cost that Gauss-Newton
+    does not cross (measured here: sliding friction -1.6 %; -0.6 % from the default
+    experiments' two sliding launches)."""
+    from irss_mj import params
+
+    spec = ident.sysid_spec()
+    truth = {n: 1.3 * params.get_parameter(n).get(spec)
+             for n in ("ball.sliding_friction", "ball.wall_damping")}
+    rec = record("ball", truth, noise=0.0, seed=3, names=["coast_sliding_1.5", "wall_60"])
+    result = ident.fit([rec], list(truth))
+    for name, p in result.parameters.items():
+        assert abs(p.value / truth[name] - 1) < 0.02, (name, p.value)
+
+
 @pytest.mark.slow  # ~40 s
 def test_noisy_bounce_fit_on_a_ragged_cost_is_not_reported_as_precise():
     """With 0.5 mm noise a neighbouring tooth of the saw-tooth fits as well: the value
@@ -390,12 +412,46 @@ def test_a_fit_stopped_at_its_iteration_limit_is_not_reported_as_precise():
     names = ["wheel.kv", "wheel.tau", "wheel.damping", "wheel.armature", "wheel.friction",
              "robot.mass"]
     result = ident.fit([rec], names, global_samples=0, max_iters=3)
-    assert result.opt_result.status == 0
+    assert result.opt_result.status == 0 and not result.opt_result.converged
     assert not any(p.identifiable for p in result.parameters.values())
     # the tyres' friction is not excited at all: held at nominal, flagged for that
     assert "not excited" in result.parameters["wheel.friction"].reason
     assert all("iteration limit" in p.reason for n, p in result.parameters.items()
                if n != "wheel.friction")
+
+
+def test_remaining_decrease_is_what_one_gauss_newton_step_gains():
+    """On a linear least-squares problem r = A x - b one Gauss-Newton step lands on the
+    optimum, so the remaining decrease at x is cost(x) - cost(x*), 0 at x*; a variable held
+    (on a bound) drops out and the optimum is the one over the others."""
+    rng = np.random.default_rng(0)
+    a, b = rng.standard_normal((50, 3)), rng.standard_normal(50)
+
+    def cost(x):
+        return float(np.sum((a @ x - b) ** 2))
+
+    best = np.linalg.solve(a.T @ a, a.T @ b)  # normal equations: an independent optimum
+    x = best + np.array([0.3, -0.2, 0.1])
+    assert remaining_decrease(a, a @ x - b) == pytest.approx(cost(x) - cost(best), rel=1e-9)
+    assert remaining_decrease(a, a @ best - b) == pytest.approx(0.0, abs=1e-12)
+    a2 = a[:, :2]
+    held = np.r_[np.linalg.solve(a2.T @ a2, a2.T @ (b - a[:, 2] * x[2])), x[2]]
+    free = np.array([True, True, False])
+    assert remaining_decrease(a, a @ x - b, free) == pytest.approx(cost(x) - cost(held),
+                                                                  rel=1e-9)
+
+
+def test_a_converged_noise_free_fit_is_not_flagged_for_its_iteration_budget():
+    """Scipy's relative tests never fire on noise-free data (the cost keeps halving towards
+    round-off), so such fits ran to their evaluation limit and were all called unconverged
+    (issue 22: exact wheel values flagged). Judged by what one more Gauss-Newton step would
+    gain, the fit stops early, converged, and keeps its parameters identifiable."""
+    rec = record("wheels", WHEELS, noise=0.0, names=WHEEL_RUNS)
+    result = ident.fit([rec], list(WHEELS), global_samples=0, max_iters=100)
+    assert result.opt_result.converged and result.opt_result.nfev < 100
+    for name, p in result.parameters.items():
+        assert p.identifiable and "iteration limit" not in p.reason, (name, p.reason)
+        assert abs(p.value / WHEELS[name] - 1) < 1e-3, (name, p.value)
 
 
 @pytest.mark.slow  # ~40 s

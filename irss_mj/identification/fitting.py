@@ -22,7 +22,9 @@ from irss_mj.identification.diagnostics import (
     NOISE_FREE_RESIDUAL,
     RAGGED_EXACT_FIT,
     RESIDUAL_VARIANCE_WARN,
+    UNEXCITED,
     ParameterResult,
+    central_jacobian,
     flag,
     flag_nonlinear,
     flag_ragged,
@@ -30,7 +32,7 @@ from irss_mj.identification.diagnostics import (
     unexcited,
 )
 from irss_mj.identification.forward import ENCODER_FLOOR_RAD, POSITION_FLOOR_M
-from irss_mj.identification.problem import OPTIMIZER, Problem, quiet
+from irss_mj.identification.problem import FD_STEP, OPTIMIZER, Problem, quiet
 from irss_mj.identification.recording import RecordedSequence, Recording
 
 #: The global search looks within nominal / GLOBAL_RANGE .. nominal * GLOBAL_RANGE (inside
@@ -62,7 +64,6 @@ class FitResult:
         return {n: p.value for n, p in self.parameters.items()}
 
 
-
 def gentle(seq: RecordedSequence, limit_ms: float = 0.15) -> bool:
     """A sequence whose forward command stays small (spins allowed): the robot never pitches
     hard onto a caster, so its cost is smooth in the parameters.  Hard straight steps make
@@ -76,11 +77,16 @@ def gentle(seq: RecordedSequence, limit_ms: float = 0.15) -> bool:
 
 def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
         nominal: Mapping[str, float] | None = None, global_samples: int = 32,
-        max_iters: int = 40, seed: int = 0,
+        max_iters: int = 100, seed: int = 0,
         progress: Callable[[str], None] | None = None) -> FitResult:
-    """Fit physical parameters to recordings: a coarse global start, Gauss-Newton on the
-    gentle sequences (when there are both gentle and hard ones), Gauss-Newton on all of
-    them from there, then intervals and identifiability.
+    """Fit physical parameters to recordings, then intervals and identifiability.
+
+    Wheel fits: a coarse global start, Gauss-Newton on the gentle sequences (when there
+    are both gentle and hard ones), Gauss-Newton on all of them from there; again from the
+    nominal values unless the first run already fits the data to the noise.  Ball fits
+    with bounces: the staged start of :func:`ball_start_staged`, then Gauss-Newton on
+    everything.  ``max_iters`` bounds the function evaluations of each Gauss-Newton run;
+    a run stops earlier once converged (:func:`solve`).
 
     A parameter the recordings do not excite at all (no sensitivity at the nominal model,
     e.g. the tyres' friction when the wheels never slip) is held at its nominal value and
@@ -89,6 +95,10 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
     parameters)."""
     t0 = time.perf_counter()
     say = progress or (lambda _msg: None)
+
+    def stamp() -> str:
+        return f"[{time.perf_counter() - t0:.1f} s]"
+
     prob = Problem(recordings, names, nominal)
     held = unexcited(prob)
     if held:
@@ -96,8 +106,7 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
         if not keep:
             raise ValueError(f"the recordings excite none of {', '.join(prob.names)}: "
                              "nothing to fit (see docs/sysid.md for what excites what)")
-        say(f"[{time.perf_counter() - t0:.1f} s] not excited by these recordings, held at "
-            f"nominal: {', '.join(held)}")
+        say(f"{stamp()} not excited by these recordings, held at nominal: {', '.join(held)}")
         all_names, held_nominal = prob.names, {n: prob.nominal[n] for n in held}
         prob = Problem(recordings, keep, nominal)
         names = keep
@@ -108,63 +117,50 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
             stages.insert(0, Problem(recordings, names, nominal, select=gentle))
     x0 = prob.params.as_vector()
     cost0 = float(prob.cost(x0))
-    say(f"[{time.perf_counter() - t0:.1f} s] {len(prob.sequences)} sequences, {len(x0)} "
-        f"decision variables ({len(prob.names)} physical), initial cost {cost0:.4g}")
-
-    # Coarse global start: Sobol points, log-uniform in nominal / 3 .. nominal * 3 (within
-    # the bounds) over the physical scales, nuisance at its first estimate.
-    first = stages[0]
     k = len(prob.names)
-    xs = first.params.as_vector()
-    best_x, best_cost = xs, float(first.cost(xs))
-    if global_samples > 0:
-        lo, hi = first.params.get_bounds()
-        u = qmc.Sobol(k, scramble=True, seed=seed).random(global_samples)
-        glo = np.log(np.maximum(lo[:k], 1 / GLOBAL_RANGE))
-        ghi = np.log(np.minimum(hi[:k], GLOBAL_RANGE))
-        cand = np.repeat(xs[:, None], global_samples, axis=1)
-        cand[:k] = np.exp(glo[:, None] + u.T * (ghi - glo)[:, None])
-        costs = first.cost(cand)
-        j = int(np.argmin(costs))
-        if costs[j] < best_cost:
-            best_x, best_cost = cand[:, j].copy(), float(costs[j])
-    say(f"[{time.perf_counter() - t0:.1f} s] global start ({len(first.sequences)} "
-        f"sequences): cost {best_cost:.4g}")
-
-    # Gauss-Newton from the global start and from the nominal values (when they differ):
-    # the wheel problem has a spurious basin (low mass and low tyre friction, wheels
-    # slipping) that a lucky quasi-random point can fall into.
-    starts = [(best_x[:k], None)]
-    if not np.allclose(best_x[:k], xs[:k]):
-        starts.append((xs[:k], None))
+    say(f"{stamp()} {len(prob.sequences)} sequences, {len(x0)} decision variables ({k} "
+        f"physical), initial cost {cost0:.4g}")
     bounces = prob.kind == "ball" and any(
         n < len(seq.time) - 1 for n, seq in zip(prob.free_roll_samples(), prob.sequences,
                                                 strict=True))
     if bounces:
-        starts.append(free_roll_start(prob, best_x, max_iters))
-        say(f"[{time.perf_counter() - t0:.1f} s] launches from the free roll, then the "
-            f"physical parameters: cost {float(prob.cost(starts[-1][1])):.4g}")
+        x_staged = ball_start_staged(prob, x0, max_iters, global_samples, seed, say, stamp)
+        best_cost = float(prob.cost(x_staged))
+        starts = [x_staged]
+    else:
+        first = stages[0]
+        xs = first.params.as_vector()
+        best_x, best_cost = global_start(first, xs, range(k), global_samples, seed)
+        say(f"{stamp()} global start ({len(first.sequences)} sequences): cost {best_cost:.4g}")
+        # Gauss-Newton from the global start and from the nominal values (when they
+        # differ): the wheel problem has a spurious basin (low mass and low tyre friction,
+        # wheels slipping) that a lucky quasi-random point can fall into.
+        starts = [best_x[:k]]
+        if not np.allclose(best_x[:k], xs[:k]):
+            starts.append(xs[:k])
     best = None
-    for x_start, full_start in starts:
-        x_phys = x_start
+    for x_start in starts:
+        x_phys = x_start[:k]
         for stage in stages:
             start = stage.params.copy()
-            xv = start.as_vector() if full_start is None else full_start.copy()
+            xv = x_start.copy() if len(x_start) > k else start.as_vector()
             xv[:k] = x_phys
             start.update_from_vector(xv)
             start.move_off_bounds()
-            with quiet():
-                opt_params, opt_result = sysid.optimize(
-                    start, stage.residual_fn, verbose=False, max_iters=max_iters, **OPTIMIZER)
+            opt_params, opt_result = solve(start, stage.residual_fn, max_iters,
+                                           prob.noise_free)
             x_phys = opt_params.as_vector()[:k]
-            say(f"[{time.perf_counter() - t0:.1f} s] Gauss-Newton on {len(stage.sequences)} "
-                f"sequences: cost {float(stage.cost(opt_params.as_vector())):.4g}")
+            say(f"{stamp()} Gauss-Newton on {len(stage.sequences)} sequences: cost "
+                f"{2 * opt_result.cost:.4g} ({opt_result.nfev} evaluations, "
+                f"{'converged' if opt_result.converged else 'not converged'})")
         x = opt_params.as_vector()
         with quiet():
             res, _, _ = prob.residual_fn(x, opt_params.copy())
         cost = float(sum((np.asarray(r) ** 2).sum() for r in res))
         if best is None or cost < best[0]:
             best = (cost, opt_params, opt_result, res)
+        if at_noise_floor(prob, cost, len(x)):
+            break  # another start cannot do better than the noise
     cost, opt_params, opt_result, res = best
 
     jac = np.asarray(opt_result.jac)
@@ -175,12 +171,17 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
     flag_nonlinear(prob, opt_params, cost, cov, max(s2, 1.0), results)
     if prob.noise_free and s2 > NOISE_FREE_RESIDUAL:
         flag(results.values(), f"noise-free data not reproduced (residual RMS "
-              f"{math.sqrt(s2):.2g} x the noise floor, {POSITION_FLOOR_M * 1e3:g} mm and "
-              f"{ENCODER_FLOOR_RAD * 1e3:g} mrad): the fit stalled in a valley of traded-off "
-              "parameters; value and interval unreliable")
-    if getattr(opt_result, "status", 1) == 0:  # scipy: stopped at the evaluation limit
+             f"{math.sqrt(s2):.2g} x the noise floor, {POSITION_FLOOR_M * 1e3:g} mm and "
+             f"{ENCODER_FLOOR_RAD * 1e3:g} mrad): the fit stopped short of the optimum, in "
+             "a valley of traded-off parameters or on a ragged cost; value and interval "
+             "unreliable")
+    if not opt_result.converged:
+        left = ("noise-free data not yet reproduced" if prob.noise_free else
+                f"one more Gauss-Newton step would lower the cost by "
+                f"{opt_result.remaining_decrease:.3g}, above {CONVERGED_DECREASE:g} x the "
+                "residual variance")
         flag(results.values(), f"the optimiser stopped at its iteration limit ({max_iters}) "
-              "before converging: value and interval unreliable (raise max_iters)")
+             f"before converging ({left}): value and interval unreliable (raise max_iters)")
     if held:
         for n, v in held_nominal.items():
             reg = registry.get_parameter(n)
@@ -194,44 +195,142 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
                      opt_params, opt_result, s2)
 
 
+def at_noise_floor(prob: Problem, cost: float, n_variables: int) -> bool:
+    """Whether a fit's cost is at the noise: reproduced exactly (noise-free data) or a
+    residual variance below :data:`RESIDUAL_VARIANCE_WARN` (declared noise)."""
+    s2 = cost / max(prob.n_residuals() - n_variables, 1)
+    if prob.noise_free:
+        return s2 <= NOISE_FREE_RESIDUAL
+    return prob.noise_declared and s2 < RESIDUAL_VARIANCE_WARN
 
 
-def free_roll_start(prob: Problem, x: np.ndarray, max_iters: int
-                     ) -> tuple[np.ndarray, np.ndarray]:
-    """A start for ball problems, ``(physical, full vector)``: the launches fitted to the
-    free roll before each first contact, then the physical parameters with the launches
-    held.
+def global_start(prob: Problem, x: np.ndarray, which: Sequence[int], samples: int,
+                 seed: int) -> tuple[np.ndarray, float]:
+    """The best of ``x`` and ``samples`` Sobol points that vary the decision variables
+    ``which`` (physical scales) log-uniformly in nominal / GLOBAL_RANGE .. * GLOBAL_RANGE,
+    within their bounds, the others held: ``(vector, cost)``."""
+    best_x, best_cost = x, float(prob.cost(x))
+    which = list(which)
+    if samples <= 0 or not which:
+        return best_x, best_cost
+    lo, hi = prob.params.get_bounds()
+    u = qmc.Sobol(len(which), scramble=True, seed=seed).random(samples)
+    glo = np.log(np.maximum(lo[which], 1 / GLOBAL_RANGE))
+    ghi = np.log(np.minimum(hi[which], GLOBAL_RANGE))
+    cand = np.repeat(x[:, None], samples, axis=1)
+    cand[which] = np.exp(glo[:, None] + u.T * (ghi - glo)[:, None])
+    costs = prob.cost(cand)
+    j = int(np.argmin(costs))
+    if costs[j] < best_cost:
+        best_x, best_cost = cand[:, j].copy(), float(costs[j])
+    return best_x, best_cost
+
+
+#: A Gauss-Newton run has converged when one more full step from where it stands would
+#: lower the cost by less than this fraction of the residual variance (floored at 1, the
+#: declared noise): the remaining step is then under 0.1 standard error in every direction
+#: (the decrease of a Gauss-Newton step is the step's squared length in the metric of
+#: J^T J, whose inverse is the covariance).
+CONVERGED_DECREASE = 1e-2
+
+
+def remaining_decrease(jac: np.ndarray, residuals: np.ndarray,
+                       free: np.ndarray | None = None) -> float:
+    """The cost decrease of one full Gauss-Newton step from a point with Jacobian ``jac``
+    and ``residuals`` (linearised: |J s|^2 for the least-squares step s), over the decision
+    variables ``free`` (default all; those held on a bound excluded)."""
+    jac = np.asarray(jac, float)
+    if free is not None:
+        jac = jac[:, np.asarray(free, bool)]
+    if jac.size == 0:
+        return 0.0
+    step = np.linalg.lstsq(jac, -np.asarray(residuals, float), rcond=None)[0]
+    return float(np.sum((jac @ step) ** 2))
+
+
+def solve(start: sysid.ParameterDict, residual_fn: Callable, max_iters: int,
+          exact: bool = False) -> tuple[sysid.ParameterDict, object]:
+    """The toolbox's Gauss-Newton (:data:`OPTIMIZER`) from ``start`` for at most
+    ``max_iters`` evaluations, and whether it converged: scipy's own step, gradient or
+    cost-change test fired, or one more full step would gain less than
+    :data:`CONVERGED_DECREASE`, or (noise-free data, ``exact``) the data are reproduced
+    (residual variance at most :data:`NOISE_FREE_RESIDUAL` of the floor; the run stops
+    there).  Scipy's relative tests never fire on a noise-free fit (the cost keeps halving
+    towards round-off), so such a fit used to run to its limit and be reported
+    unconverged.  The result carries ``converged`` and ``remaining_decrease``."""
+
+    def reproduced(intermediate_result) -> None:  # scipy's callback: this name is its API
+        r = np.asarray(intermediate_result.fun, float)
+        if float(r @ r) / max(r.size - len(intermediate_result.x), 1) <= NOISE_FREE_RESIDUAL:
+            raise StopIteration
+
+    with quiet():
+        pd, result = sysid.optimize(start, residual_fn, verbose=False, max_iters=max_iters,
+                                    callback=reproduced if exact else None, **OPTIMIZER)
+    r = np.asarray(result.fun, float)
+    s2 = float(r @ r) / max(r.size - len(result.x), 1)
+    free = np.asarray(result.active_mask) == 0
+    result.remaining_decrease = remaining_decrease(result.jac, r, free)
+    result.converged = bool(result.status > 0 or result.status == -2
+                            or result.remaining_decrease < CONVERGED_DECREASE * max(s2, 1.0))
+    return pd, result
+
+
+def _holding(pd: sysid.ParameterDict, names: Sequence[str]) -> sysid.ParameterDict:
+    """A copy of ``pd`` with ``names`` frozen at their values."""
+    out = pd.copy()
+    for n in names:
+        out[n].frozen = True
+    return out
+
+
+def ball_start_staged(prob: Problem, x0: np.ndarray, max_iters: int, global_samples: int,
+                      seed: int, say: Callable[[str], None], stamp: Callable[[], str]
+                      ) -> np.ndarray:
+    """A start for ball problems with bounces (full decision vector), in two smooth fits.
 
     A bounce starts in the physics step where the ball first touches, so the rollout's
     dependence on the launch is a saw-tooth with the period of one step's travel (0.8 mm at
     0.8 m/s): Gauss-Newton on launch and restitution together can stall on it far from the
-    optimum (it did for ball-robot restitution, at nominal, 36 % off). The free roll has
-    no contact, so the launch fit is smooth; with the launches held the bounce starts in
-    the same step for every restitution, so that fit is smooth too.
+    optimum.  And the first-guess launch (a line through the first samples) is off by
+    ~15 cm/s for a ball launched sliding, which decelerates at mu g while it slips: scored
+    with those launches, the global search preferred a sliding friction of 0.4 x nominal
+    (truth 1.3 x) and the fit stalled there (cost 6e5 from 4e7, noise-free).  So:
+
+    1. the parameters that act on the free roll (rolling and sliding friction) and every
+       launch, fitted to the samples before each ball's first contact with anything but
+       the floor (no contact: smooth) from the nominal values;
+    2. with those held, the contact parameters (restitution): the bounce now starts in the
+       same step for every restitution, so this cost is smooth too; a global search over
+       them first (cheap: launches are right), then Gauss-Newton.
     """
     k = len(prob.names)
     pd = prob.params.copy()
-    pd.update_from_vector(x)
-    for n in prob.names:
-        pd[n].frozen = True
+    pd.update_from_vector(x0)
     prob.free_roll_only = True
     try:
-        with quiet():
-            launch, _ = sysid.optimize(pd, prob.residual_fn, verbose=False,
-                                       max_iters=max_iters, **OPTIMIZER)
+        sens = np.linalg.norm(central_jacobian(prob, pd, np.full(k, FD_STEP)), axis=0)
+        rolling = [n for n, v in zip(prob.names, sens, strict=True)
+                   if v > UNEXCITED * max(float(sens.max()), 1e-300)]
+        contact = [n for n in prob.names if n not in rolling]
+        pd, result = solve(_holding(pd, contact), prob.residual_fn, max_iters,
+                           prob.noise_free)
     finally:
         prob.free_roll_only = False
-    full = x.copy()
-    full[k:] = launch.as_vector()
-    pd = prob.params.copy()
-    pd.update_from_vector(full)
-    for names in prob.nuisance_names:
-        for c in names:
-            pd[c].frozen = True
-    pd.move_off_bounds()
-    with quiet():
-        phys, _ = sysid.optimize(pd, prob.residual_fn, verbose=False, max_iters=max_iters,
-                                 **OPTIMIZER)
-    full[:k] = phys.as_vector()
-    return full[:k].copy(), full
-
+    say(f"{stamp()} free roll: {', '.join(rolling) or 'launches only'} and launches: cost "
+        f"{2 * result.cost:.4g} on the free roll ({result.nfev} evaluations)")
+    x = pd.as_vector(include_frozen=True)
+    if contact:
+        which = [prob.names.index(n) for n in contact]
+        x, cost = global_start(prob, x, which, global_samples, seed)
+        say(f"{stamp()} global start over {', '.join(contact)}: cost {cost:.4g}")
+        pd = prob.params.copy()
+        pd.update_from_vector(x)
+        nuisance = [c for names in prob.nuisance_names for c in names]
+        held = _holding(pd, rolling + nuisance)
+        held.move_off_bounds()
+        pd, result = solve(held, prob.residual_fn, max_iters, prob.noise_free)
+        x = pd.as_vector(include_frozen=True)
+        say(f"{stamp()} contact parameters with the launches held: cost "
+            f"{2 * result.cost:.4g} ({result.nfev} evaluations)")
+    return x
