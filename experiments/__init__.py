@@ -16,4 +16,5 @@ EXPERIMENTS = {
     "state-reduction": "experiments.state_reduction",
     "adaptation": "experiments.adaptation",
     "sensing": "experiments.sensing",
+    "skills": "experiments.skills",
 }

@@ -29,6 +29,7 @@ def main(argv: list[str] | None = None) -> int:
         modules[name] = module
         p = sub.add_parser(name, help=module.HELP, description=module.HELP)
         add_common_arguments(p, module)
+        getattr(module, "add_arguments", lambda _: None)(p)  # its own options
     args = parser.parse_args(argv)
     return run_experiment(modules[args.name], args)
 

@@ -85,4 +85,5 @@ def standalone(module) -> None:
     """``python -m experiments.MODULE ...`` (the same options as the dispatcher)."""
     p = OneLineParser(prog=f"python -m {module.__name__}", description=module.HELP)
     add_common_arguments(p, module)
+    getattr(module, "add_arguments", lambda _: None)(p)  # its own options
     sys.exit(run_experiment(module, p.parse_args()))

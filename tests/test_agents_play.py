@@ -280,3 +280,27 @@ def test_team_commands_stay_inside_the_wheel_limits():
             wheels = team.act(obs)
             assert wheels.shape == (3, 2)
             assert np.all(np.abs(wheels) <= 1.5 + 1e-9), name
+
+
+def test_skills_study_quick_reports_rates_with_intervals(tmp_path):
+    from experiments.__main__ import main
+
+    assert main(["skills", "--out", str(tmp_path), "--quick", "--trials", "3"]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for key, target in (("pass_completion", 0.8), ("one_timer_goal_rate", 0.6)):
+        r = summary[key]
+        assert r["trials"] == 3 and r["target"] == target
+        assert r["rate"] == r["successes"] / 3
+        assert 0 <= r["ci_low"] <= r["rate"] <= r["ci_high"] <= 1
+        assert r["ci_high"] - r["ci_low"] > 0.3  # three trials cannot pin a rate down
+    assert sum(summary["one_timer_outcomes"].values()) == 3
+
+
+def test_wilson_interval_of_known_proportions():
+    from scipy.stats import binomtest
+
+    from experiments.skills import wilson
+
+    for k, n in ((80, 100), (3, 8), (0, 10), (10, 10)):
+        ci = binomtest(k, n).proportion_ci(method="wilson")
+        assert wilson(k, n) == pytest.approx((ci.low, ci.high), abs=1e-8)
