@@ -154,10 +154,12 @@ def test_team_sense_rule_trees_equal_figures_4_and_5(team):
             assert (SKILLS[code] if code >= 0 else "not in front") == expected
             assert out_i[i, K_FRONT] == int(expected not in ("not in front", "receive"))
             counts[role, expected] += 1
-            if expected == "pass":
-                aim = ref.lead_point(ball, own[human], own_v[human], sk.pass_speed,
+            if expected == "pass":  # the ball where it will be, as intercept's
+                ahead = ball + ball_v * min(np.linalg.norm(ball - own[i, :2]) / 2.0,
+                                            team.actions.intercept_lead_s)
+                aim = ref.lead_point(ahead, own[human], own_v[human], sk.pass_speed,
                                      sk.ball_deceleration_mps2, sk.lead_horizon_s)
-                target, _ = ref.push_target(own[i], ball, aim, sk.standoff_m, sk.through_m)
+                target, _ = ref.push_target(own[i], ahead, aim, sk.standoff_m, sk.through_m)
                 np.testing.assert_allclose(out_f[i, 0, :2], target, atol=1e-4)  # 0.1 mm
                 assert out_f[i, 0, 2] == sk.pass_speed
             elif expected == "receive":

@@ -152,9 +152,13 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, para
             k = c.skills.standoff_m / max(math.hypot(ux, uy), 1e-9)
             out_f[i, SLOT_SKILL, 0], out_f[i, SLOT_SKILL, 1] = qx - k * ux, qy - k * uy
             out_f[i, SLOT_SKILL, 2] = c.actions.speed.intercept
-        elif skill >= 0:
-            ax, ay, speed = skill_aim(skill, bx, by, hx, hy, hvx, hvy, c)
-            tx, ty = push_target(x, y, bx, by, ax, ay, c.skills.standoff_m, c.skills.through_m)
+        elif skill >= 0:  # push the ball where it will be (as intercept does): a moving
+            # ball, such as a pass just received, is struck on its way (a one-timer)
+            lead = min(d / 2.0, c.actions.intercept_lead_s)
+            pbx, pby = bx + bvx * lead, by + bvy * lead
+            ax, ay, speed = skill_aim(skill, pbx, pby, hx, hy, hvx, hvy, c)
+            tx, ty = push_target(x, y, pbx, pby, ax, ay, c.skills.standoff_m,
+                                 c.skills.through_m)
             out_f[i, SLOT_SKILL, 0], out_f[i, SLOT_SKILL, 1] = tx, ty
             out_f[i, SLOT_SKILL, 2] = speed
         if attacker:
