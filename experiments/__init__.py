@@ -17,4 +17,5 @@ EXPERIMENTS = {
     "adaptation": "experiments.adaptation",
     "sensing": "experiments.sensing",
     "skills": "experiments.skills",
+    "headroom": "experiments.headroom",
 }

@@ -304,3 +304,44 @@ def test_wilson_interval_of_known_proportions():
     for k, n in ((80, 100), (3, 8), (0, 10), (10, 10)):
         ci = binomtest(k, n).proportion_ci(method="wilson")
         assert wilson(k, n) == pytest.approx((ci.low, ci.high), abs=1e-8)
+
+
+def test_fixed_policy_team_only_starts_its_actions():
+    from experiments.headroom import FixedPolicyTeam
+
+    env = tasks.load("match", random=2, game_seconds=6.0, sensing="ideal")
+    team = FixedPolicyTeam(attacker="wait_for_pass", defender="blocking")
+    play_match(env, team, agents.make_team("opponent_balanced"), seed=2)
+    started = team.game_log[-1]["started"]
+    assert started["attacker"][0] == started["attacker"][2] == 0 < started["attacker"][1]
+    assert started["defender"][1] == started["defender"][2] == 0 < started["defender"][0]
+    assert len(team.tables["attacker"]) == len(team.tables["defender"]) == 0  # no learning
+
+
+@pytest.mark.slow  # about 35 s on the loaded 2-core box; the tests above and below stay
+def test_headroom_quick_reports_every_policy_with_intervals(tmp_path):
+    from experiments.__main__ import main
+
+    assert main(["headroom", "--out", str(tmp_path), "--quick", "--seconds", "2"]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    policies = summary["policies"]
+    assert len(policies) == 10 and "uniform" in policies
+    assert summary["best_fixed"] in policies and summary["best_fixed"] != "uniform"
+    for p in policies.values():
+        assert p["games"] == 1 and p["ci_low"] <= p["goal_difference"] <= p["ci_high"]
+    assert summary["dropped"] == 0
+    best = policies[summary["best_fixed"]]["goal_difference"]
+    assert all(best >= v["goal_difference"] for k, v in policies.items() if k != "uniform")
+
+
+def test_headroom_interval_is_the_t_interval_of_the_mean():
+    from scipy.stats import ttest_1samp
+
+    from experiments.headroom import interval
+
+    games = [1, -2, 0, 3, 1, -1, 2]
+    mean, low, high = interval(games)
+    ci = ttest_1samp(games, 0.0).confidence_interval(0.95)
+    assert mean == pytest.approx(np.mean(games))
+    assert (low, high) == pytest.approx((ci.low, ci.high), abs=1e-12)
+    assert interval([2]) == (2.0, 2.0, 2.0)
