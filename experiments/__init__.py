@@ -16,4 +16,6 @@ EXPERIMENTS = {
     "state-reduction": "experiments.state_reduction",
     "adaptation": "experiments.adaptation",
     "sensing": "experiments.sensing",
+    "skills": "experiments.skills",
+    "headroom": "experiments.headroom",
 }

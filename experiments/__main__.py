@@ -21,12 +21,15 @@ from experiments._common import OneLineParser, add_common_arguments
 
 def declared(module_name: str) -> SimpleNamespace:
     """An experiment module's ``HELP`` and ``DEFAULTS``, read from its source without
-    importing it (what its command line needs)."""
+    importing it (what its command line needs), and whether it adds options of its own
+    (an ``add_arguments(parser)`` function)."""
     tree = ast.parse(Path(importlib.util.find_spec(module_name).origin).read_text())
     values = {node.targets[0].id: ast.literal_eval(node.value) for node in tree.body
               if isinstance(node, ast.Assign) and len(node.targets) == 1
               and isinstance(node.targets[0], ast.Name)
               and node.targets[0].id in ("HELP", "DEFAULTS")}
+    values["own_arguments"] = any(isinstance(node, ast.FunctionDef)
+                                  and node.name == "add_arguments" for node in tree.body)
     return SimpleNamespace(**values)
 
 
@@ -49,6 +52,8 @@ def main(argv: list[str] | None = None) -> int:
         p = sub.add_parser(name, help=meta.HELP, description=meta.HELP)
         if name == chosen:
             add_common_arguments(p, meta)
+            if meta.own_arguments:  # options of its own: only then is it imported here
+                importlib.import_module(module_name).add_arguments(p)
     args = parser.parse_args(argv)
     from experiments._common import run_experiment
 

@@ -280,3 +280,68 @@ def test_team_commands_stay_inside_the_wheel_limits():
             wheels = team.act(obs)
             assert wheels.shape == (3, 2)
             assert np.all(np.abs(wheels) <= 1.5 + 1e-9), name
+
+
+def test_skills_study_quick_reports_rates_with_intervals(tmp_path):
+    from experiments.__main__ import main
+
+    assert main(["skills", "--out", str(tmp_path), "--quick", "--trials", "3"]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for key, target in (("pass_completion", 0.8), ("one_timer_goal_rate", 0.6)):
+        r = summary[key]
+        assert r["trials"] == 3 and r["target"] == target
+        assert r["rate"] == r["successes"] / 3
+        assert 0 <= r["ci_low"] <= r["rate"] <= r["ci_high"] <= 1
+        assert r["ci_high"] - r["ci_low"] > 0.3  # three trials cannot pin a rate down
+    assert sum(summary["one_timer_outcomes"].values()) == 3
+
+
+def test_wilson_interval_of_known_proportions():
+    from scipy.stats import binomtest
+
+    from experiments.skills import wilson
+
+    for k, n in ((80, 100), (3, 8), (0, 10), (10, 10)):
+        ci = binomtest(k, n).proportion_ci(method="wilson")
+        assert wilson(k, n) == pytest.approx((ci.low, ci.high), abs=1e-8)
+
+
+def test_fixed_policy_team_only_starts_its_actions():
+    from experiments.headroom import FixedPolicyTeam
+
+    env = tasks.load("match", random=2, game_seconds=6.0, sensing="ideal")
+    team = FixedPolicyTeam(attacker="wait_for_pass", defender="blocking")
+    play_match(env, team, agents.make_team("opponent_balanced"), seed=2)
+    started = team.game_log[-1]["started"]
+    assert started["attacker"][0] == started["attacker"][2] == 0 < started["attacker"][1]
+    assert started["defender"][1] == started["defender"][2] == 0 < started["defender"][0]
+    assert len(team.tables["attacker"]) == len(team.tables["defender"]) == 0  # no learning
+
+
+@pytest.mark.slow  # about 35 s on the loaded 2-core box; the tests above and below stay
+def test_headroom_quick_reports_every_policy_with_intervals(tmp_path):
+    from experiments.__main__ import main
+
+    assert main(["headroom", "--out", str(tmp_path), "--quick", "--seconds", "2"]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    policies = summary["policies"]
+    assert len(policies) == 10 and "uniform" in policies
+    assert summary["best_fixed"] in policies and summary["best_fixed"] != "uniform"
+    for p in policies.values():
+        assert p["games"] == 1 and p["ci_low"] <= p["goal_difference"] <= p["ci_high"]
+    assert summary["dropped"] == 0
+    best = policies[summary["best_fixed"]]["goal_difference"]
+    assert all(best >= v["goal_difference"] for k, v in policies.items() if k != "uniform")
+
+
+def test_headroom_interval_is_the_t_interval_of_the_mean():
+    from scipy.stats import ttest_1samp
+
+    from experiments.headroom import interval
+
+    games = [1, -2, 0, 3, 1, -1, 2]
+    mean, low, high = interval(games)
+    ci = ttest_1samp(games, 0.0).confidence_interval(0.95)
+    assert mean == pytest.approx(np.mean(games))
+    assert (low, high) == pytest.approx((ci.low, ci.high), abs=1e-12)
+    assert interval([2]) == (2.0, 2.0, 2.0)
