@@ -6,7 +6,8 @@ probe against its pass criterion, and the raw cost of each variant, interleaved.
     python benchmarks/physics.py --variants base,dt480,dt240 [--play] [--cost]
 
 The first variant is the reference of the criteria that compare against one (the
-ball-robot bounce, the robot's push into the wall). ``--play`` adds 2 minutes of random
+ball-robot bounce, the robot's push into the wall): put ``dt960`` first to judge others
+against 1/960 s (alone, a variant is its own reference). ``--play`` adds 2 minutes of random
 3 vs 3 play per variant (about 30 s each); ``--cost`` the ms of bare ``mj_step`` per
 simulated second of recorded 3 vs 3 play (profile_step.interleaved_cost).
 """
@@ -124,8 +125,10 @@ def main(argv=None) -> None:
                            f"({cost[v] / cost[variants[0]]:.3f} x {variants[0]})"
                            if v in cost else ""))
         for r in rows[v]["probes"]:
+            error = (f"{100 * r['relative_error']:+7.2f}%" if r["predicted"] != 0
+                     else f"{r['measured'] - r['predicted']:+8.4f}")
             print(f"  {r['name']:44s} {r['measured']:9.4f} predicted {r['predicted']:8.4f} "
-                  f"{r['unit']:6s} {100 * r['relative_error']:+7.2f}%  "
+                  f"{r['unit']:6s} {error}  "
                   f"{'pass' if r['passed'] else 'FAIL'} ({criterion(r['name'])[0]})")
         for b in rows[v]["bounces"]:
             print(f"  {b['name']:44s} mean {b['mean']:.3f} ({b['low']:.3f} to {b['high']:.3f} "
