@@ -166,7 +166,7 @@ def test_track_interval_equals_schedule_interpolate_and_step(drop_prob, stuck):
         t0, t1 = k * h, (k + 1) * h
         v_new = velocity + rng.normal(0, 0.3, (3, 3))
         p_new = pose + h * 0.5 * (velocity + v_new)
-        if k == 40:  # a kidnapped robot: its filter gates and restarts from a coil pair
+        if k == 40:  # a kidnapped robot: its filter gates, is dropped and restarts
             p_new[2, :2] += 0.2
         x_fast = fast.track_interval(t0, t1, pose, velocity, p_new, v_new, offsets)
         times, ri, ci = slow.slot_schedule(t0, t1)
@@ -178,7 +178,7 @@ def test_track_interval_equals_schedule_interpolate_and_step(drop_prob, stuck):
         pose, velocity = p_new, v_new
     assert (fast.n_slots, fast.n_lost, fast.n_restarts) == (
         slow.n_slots, slow.n_lost, slow.n_restarts)
-    assert fast.tracker.n_reinitialised[2] >= 1 and fast.n_slots == 1500
+    assert fast.n_restarts >= 1 and fast.n_slots == 1500
     np.testing.assert_array_equal(fast.tracker.n_rejected, slow.tracker.n_rejected)
     np.testing.assert_array_equal(fast.tracker.n_reinitialised, slow.tracker.n_reinitialised)
     if drop_prob or stuck:
