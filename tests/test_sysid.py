@@ -325,25 +325,24 @@ def test_noise_free_ball_robot_restitution_recovered_from_the_free_roll_start():
     assert p.identifiable and p.ci_low <= 100.0 <= p.ci_high
 
 
+@pytest.mark.slow  # ~4 min: the default ball experiments, fitted with the defaults
 def test_noise_free_ball_far_from_nominal_recovered_by_the_staged_start():
     """Issue 22: with every ball parameter 1.3 x nominal the fit stalled (sliding friction
-    -66 %). A ball launched sliding decelerates at mu g while it slips, so the first-guess
-    launch (a line through the first samples) is ~15 cm/s slow, and the global search,
-    scoring its points with it, chose a sliding friction of 0.4 x nominal. Fitting the
-    friction with the launches on the free roll first, then the restitution with them
-    held, recovers both within 2 % (before: -66 % and +77 %). Not within 1 %: the ball
-    stops slipping in one physics step or the next, a jump in the cost that Gauss-Newton
-    does not cross (measured here: sliding friction -1.6 %; -0.6 % from the default
-    experiments' two sliding launches)."""
+    -66 %, wall damping +77 %). A ball launched sliding decelerates at mu g while it slips,
+    so the first-guess launch (a line through the first samples) is ~15 cm/s slow, and the
+    global search, scoring its points with it, chose a sliding friction of 0.4 x nominal.
+    Fitting the frictions with the launches on the free roll first, then the restitution
+    with them held, recovers every parameter within 1 % (measured: -0.6 % sliding, under
+    0.3 % the others). The fast equivalent is the robot-restitution test above."""
     from irss_mj import params
 
     spec = ident.sysid_spec()
     truth = {n: 1.3 * params.get_parameter(n).get(spec)
-             for n in ("ball.sliding_friction", "ball.wall_damping")}
-    rec = record("ball", truth, noise=0.0, seed=3, names=["coast_sliding_1.5", "wall_60"])
-    result = ident.fit([rec], list(truth))
+             for n in params.SYSID_PARAMETERS["ball"]}
+    rec = record("ball", truth, noise=0.0, seed=3)
+    result = ident.fit([rec])
     for name, p in result.parameters.items():
-        assert abs(p.value / truth[name] - 1) < 0.02, (name, p.value)
+        assert abs(p.value / truth[name] - 1) < 0.01, (name, p.value)
 
 
 @pytest.mark.slow  # ~40 s

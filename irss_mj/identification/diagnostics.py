@@ -35,7 +35,9 @@ NOISE_FREE_RESIDUAL = 1e-6
 NULL_EIGENVALUE = 1e-12
 #: The raggedness test of ball fits with bounces (:func:`flag_ragged`): launch steps (mm,
 #: cm/s), the largest ratio of intervals that still counts as smooth, and the residual
-#: variance (in noise units) below which the fit is exact and the test is skipped.
+#: variance (in noise units) below which the fit is exact and this test and the
+#: quadratic-model test (:func:`flag_nonlinear`) are skipped: noise-free data reproduced
+#: exactly pin the values, whatever the shape of the cost around them.
 RAGGED_STEPS = (0.1, 1.0)
 RAGGED_RATIO = 2.0
 RAGGED_EXACT_FIT = 1e-6

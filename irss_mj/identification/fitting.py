@@ -81,12 +81,12 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
         progress: Callable[[str], None] | None = None) -> FitResult:
     """Fit physical parameters to recordings, then intervals and identifiability.
 
-    Wheel fits: a coarse global start, Gauss-Newton on the gentle sequences (when there
-    are both gentle and hard ones), Gauss-Newton on all of them from there; again from the
-    nominal values unless the first run already fits the data to the noise.  Ball fits
-    with bounces: the staged start of :func:`ball_start_staged`, then Gauss-Newton on
-    everything.  ``max_iters`` bounds the function evaluations of each Gauss-Newton run;
-    a run stops earlier once converged (:func:`solve`).
+    Wheel fits (and ball fits without bounces): Gauss-Newton on the gentle sequences (when
+    there are both gentle and hard ones), then on all of them, from the nominal values;
+    when that does not fit the data to the noise, again from the best of a coarse global
+    search, and the lower cost wins.  Ball fits with bounces: the staged start of
+    :func:`ball_start_staged`, then Gauss-Newton on everything.  ``max_iters`` bounds the
+    function evaluations of each Gauss-Newton run (:func:`solve`).
 
     A parameter the recordings do not excite at all (no sensitivity at the nominal model,
     e.g. the tyres' friction when the wheels never slip) is held at its nominal value and
@@ -123,23 +123,9 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
     bounces = prob.kind == "ball" and any(
         n < len(seq.time) - 1 for n, seq in zip(prob.free_roll_samples(), prob.sequences,
                                                 strict=True))
-    if bounces:
-        x_staged = ball_start_staged(prob, x0, max_iters, global_samples, seed, say, stamp)
-        best_cost = float(prob.cost(x_staged))
-        starts = [x_staged]
-    else:
-        first = stages[0]
-        xs = first.params.as_vector()
-        best_x, best_cost = global_start(first, xs, range(k), global_samples, seed)
-        say(f"{stamp()} global start ({len(first.sequences)} sequences): cost {best_cost:.4g}")
-        # Gauss-Newton from the global start and from the nominal values (when they
-        # differ): the wheel problem has a spurious basin (low mass and low tyre friction,
-        # wheels slipping) that a lucky quasi-random point can fall into.
-        starts = [best_x[:k]]
-        if not np.allclose(best_x[:k], xs[:k]):
-            starts.append(xs[:k])
-    best = None
-    for x_start in starts:
+    def gauss_newton(x_start: np.ndarray) -> tuple:
+        """Gauss-Newton through the stages from ``x_start`` (physical scales, or a full
+        vector): (cost, parameters, optimiser result, residuals)."""
         x_phys = x_start[:k]
         for stage in stages:
             start = stage.params.copy()
@@ -153,22 +139,41 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
             say(f"{stamp()} Gauss-Newton on {len(stage.sequences)} sequences: cost "
                 f"{2 * opt_result.cost:.4g} ({opt_result.nfev} evaluations, "
                 f"{'converged' if opt_result.converged else 'not converged'})")
-        x = opt_params.as_vector()
         with quiet():
-            res, _, _ = prob.residual_fn(x, opt_params.copy())
+            res, _, _ = prob.residual_fn(opt_params.as_vector(), opt_params.copy())
         cost = float(sum((np.asarray(r) ** 2).sum() for r in res))
-        if best is None or cost < best[0]:
-            best = (cost, opt_params, opt_result, res)
-        if at_noise_floor(prob, cost, len(x)):
-            break  # another start cannot do better than the noise
+        return cost, opt_params, opt_result, res
+
+    if bounces:
+        x_staged = ball_start_staged(prob, x0, max_iters, global_samples, seed, say, stamp)
+        best_cost = float(prob.cost(x_staged))
+        best = gauss_newton(x_staged)
+    else:
+        # From the nominal values first; when that does not fit the data to the noise,
+        # again from the best point of a coarse global search, and the better one wins
+        # (the wheel problem also has a spurious basin, low mass and low tyre friction
+        # with the wheels slipping, that a quasi-random point can fall into).
+        first = stages[0]
+        xs = first.params.as_vector()
+        best_cost = float(first.cost(xs))
+        best = gauss_newton(xs)
+        if not at_noise_floor(prob, best[0], len(x0)):
+            best_x, global_cost = global_start(first, xs, range(k), global_samples, seed)
+            say(f"{stamp()} global start ({len(first.sequences)} sequences): cost "
+                f"{global_cost:.4g}")
+            if not np.allclose(best_x[:k], xs[:k]):
+                other = gauss_newton(best_x[:k])
+                if other[0] < best[0]:
+                    best, best_cost = other, global_cost
     cost, opt_params, opt_result, res = best
+    x = opt_params.as_vector()
 
     jac = np.asarray(opt_result.jac)
     results, corr, cov = intervals(prob, opt_params, res, jac)
     s2 = cost / max(prob.n_residuals() - len(x), 1)  # residual variance, in noise units
-    if s2 >= RAGGED_EXACT_FIT:
+    if s2 >= RAGGED_EXACT_FIT:  # an exact fit holds its value whatever the cost's shape
         flag_ragged(prob, opt_params, results, bounces)
-    flag_nonlinear(prob, opt_params, cost, cov, max(s2, 1.0), results)
+        flag_nonlinear(prob, opt_params, cost, cov, max(s2, 1.0), results)
     if prob.noise_free and s2 > NOISE_FREE_RESIDUAL:
         flag(results.values(), f"noise-free data not reproduced (residual RMS "
              f"{math.sqrt(s2):.2g} x the noise floor, {POSITION_FLOOR_M * 1e3:g} mm and "
