@@ -35,11 +35,18 @@ import numpy as np
 
 from irss_mj._jit import jit
 from irss_mj.agents.actions import ROLE_ACTIONS, ActionConfig, action_reached, action_target
-from irss_mj.agents.motion import DriveLimits, StuckRecovery, drive_toward, recover
+from irss_mj.agents.motion import (
+    RECOVERY_STATE,
+    DriveLimits,
+    RecoveryConfig,
+    StuckRecovery,
+    drive_toward,
+    recover,
+)
 from irss_mj.agents.observation import TeamObservation
 from irss_mj.agents.operator import OperatorStyle, SimulatedOperator
 from irss_mj.agents.qlearning import ACTIONS, LearningConfig, QTable, load_qtables, save_qtables
-from irss_mj.agents.records import field_fields, record
+from irss_mj.agents.records import field_fields, flat, record, record_dtype
 from irss_mj.agents.skills import (
     CLEAR,
     PASS,
@@ -63,6 +70,18 @@ K_ROLE, K_FRONT, K_SKILL, K_STATE, K_DONE = 0, 1, 2, 3, 4
 SLOT_SKILL = 0
 
 
+def team_parts(rules: RuleConfig, state: StateConfig, skills: SkillConfig,
+               actions: ActionConfig, limits: DriveLimits, geometry: FieldGeometry,
+               recovery: RecoveryConfig) -> dict:
+    """The parts of the team's record (:data:`TEAM`): its configs by name, the field, the
+    shot's aim, the cosine of the front angle and the drive."""
+    gx, gy = goal_aim(geometry).tolist()
+    return {"field": field_fields(geometry), "goal": {"x": gx, "y": gy}, "rules": rules,
+            "front_cos": math.cos(math.radians(rules.front_half_angle_deg)), "state": state,
+            "skills": skills, "actions": actions, "drive": limits.drive(),
+            "recovery": recovery}
+
+
 @jit
 def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, params, out_i,
                out_f):
@@ -74,7 +93,7 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, para
     targets and paces. The operated robot ``human`` gets ``ROLE_NONE``. ``params``: the
     team's record (:meth:`CooperativeTeam.params`).
     """
-    c = params[0]
+    c = params.view(TEAM)[0]
     n = own.shape[0]
     bx, by = ball[0], ball[1]
     bvx, bvy = ball_velocity[0], ball_velocity[1]
@@ -179,7 +198,7 @@ def team_drive(own, velocity, targets, slot, human, human_wheels, recovery_state
                out):
     """Wheel commands ``out`` (n, 2): each autonomous robot toward ``targets[i, slot[i]]``,
     the operated one ``human_wheels``, then stuck recovery for all."""
-    c = params[0]
+    c = params.view(TEAM)[0]
     d = c.drive
     for i in range(own.shape[0]):
         if i == human:
@@ -190,7 +209,7 @@ def team_drive(own, velocity, targets, slot, human, human_wheels, recovery_state
                                                 targets[i, k, 0], targets[i, k, 1],
                                                 targets[i, k, 2], d.max_wheel_speed,
                                                 d.half_track_gain, d.slow_radius_m)
-    recover(own, velocity, out, recovery_state, c.recovery)
+    recover(own, velocity, out, recovery_state.view(RECOVERY_STATE), c.recovery)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -206,6 +225,11 @@ class RuleConfig:
     receive_min_speed: float = 0.3
     receive_lane_m: float = 0.15
     receive_horizon_s: float = 1.5
+
+
+#: the schema of the team's record (its configs' defaults fix the names and types)
+TEAM = record_dtype(**team_parts(RuleConfig(), StateConfig(), SkillConfig(), ActionConfig(),
+                                 DriveLimits(), FIELD, RecoveryConfig()))
 
 
 @dataclasses.dataclass
@@ -258,7 +282,6 @@ class CooperativeTeam:
             role: QTable(role, self.learning_config) for role in ACTIONS}
         self.games_played = 0
         self.dt = 1 / 60
-        self._goal_xy = tuple(goal_aim(geometry).tolist())
         #: per game: counts of actions started per role, evaluations, rule-tree skills.
         self.game_log: list[dict] = []
         if qtable is not None:
@@ -335,8 +358,8 @@ class CooperativeTeam:
                     self._slot[i] = self._decide(i)
         out = np.empty((n, 2))
         team_drive(own, obs.own_velocity, self._sense_f, self._slot, human,
-                   np.asarray(human_wheels, dtype=float), self.recovery.state, self._params,
-                   out)
+                   np.asarray(human_wheels, dtype=float), self.recovery.state_flat,
+                   self._params, out)
         self._note_touch(own, obs.other_pose, bx, by, human)
         return out
 
@@ -400,14 +423,11 @@ class CooperativeTeam:
 
     # ---- decisions ---------------------------------------------------------------------
     def params(self) -> np.ndarray:
-        """The team's record for :func:`team_sense` and :func:`team_drive`: its configs by
-        name, the field, the shot's aim and the drive."""
-        gx, gy = self._goal_xy
-        front_cos = math.cos(math.radians(self.rules.front_half_angle_deg))
-        return record(field=field_fields(self.field), goal={"x": gx, "y": gy},
-                      rules=self.rules, front_cos=front_cos, state=self.state_config,
-                      skills=self.skills, actions=self.actions, drive=self.limits.drive(),
-                      recovery=self.recovery.config)
+        """The team's record for :func:`team_sense` and :func:`team_drive`, as the float
+        view they take (:func:`irss_mj.agents.records.flat`)."""
+        return flat(record(dtype=TEAM, **team_parts(
+            self.rules, self.state_config, self.skills, self.actions, self.limits,
+            self.field, self.recovery.config)))
 
     def state_index(self, role: str, index: int) -> int:
         """The state the learner sees for Table 2 state ``index`` (a hook: the identity

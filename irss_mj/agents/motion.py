@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from irss_mj._jit import jit
-from irss_mj.agents.records import record
+from irss_mj.agents.records import flat, record, record_dtype
 
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
@@ -134,6 +134,12 @@ class RecoveryConfig:
     backoff_speed: float = 1.0
 
 
+#: per robot: time pushing without moving, back-off time left, its direction
+RECOVERY_STATE_FIELDS = {"stuck_s": 0.0, "left_s": 0.0, "direction": 0.0}
+RECOVERY_STATE = record_dtype(**RECOVERY_STATE_FIELDS)
+RECOVERY = record_dtype(recovery=RecoveryConfig())
+
+
 @jit
 def recover(pose, velocity, command, state, r):
     """Overwrite ``command`` (n, 2) of robots that push without moving with a straight
@@ -164,22 +170,25 @@ def recover(pose, velocity, command, state, r):
 
 @jit
 def _recover_tick(pose, velocity, command, state, params):
-    recover(pose, velocity, command, state, params[0].recovery)
+    recover(pose, velocity, command, state.view(RECOVERY_STATE),
+            params.view(RECOVERY)[0].recovery)
 
 
 class StuckRecovery:
     """Backs a robot off when it pushes without moving (a cube wedged against a wall
     cannot turn in place). One per team; the state is kept per robot.
 
-    The teams run :func:`recover` inside their compiled ticks on :attr:`state` with the
-    :class:`RecoveryConfig` part of their record; :meth:`apply` runs it alone.
+    The teams run :func:`recover` inside their compiled ticks on :attr:`state_flat`
+    (viewed as :data:`RECOVERY_STATE`) with the :class:`RecoveryConfig` part of their
+    record; :meth:`apply` runs it alone.
     """
 
     def __init__(self, n_robots: int, config: RecoveryConfig | None = None) -> None:
         self.config = config or RecoveryConfig()
-        self.params = record(recovery=self.config)
-        #: per robot: time pushing without moving, back-off time left, its direction
-        self.state = record(n_robots, stuck_s=0.0, left_s=0.0, direction=0.0)
+        self.params = flat(record(dtype=RECOVERY, recovery=self.config))
+        #: per robot (:data:`RECOVERY_STATE_FIELDS`); :attr:`state_flat` is its float view
+        self.state = record(n_robots, dtype=RECOVERY_STATE, **RECOVERY_STATE_FIELDS)
+        self.state_flat = flat(self.state)
 
     @property
     def backing_off(self) -> np.ndarray:
@@ -191,7 +200,7 @@ class StuckRecovery:
         backing off."""
         out = np.array(command, dtype=float).reshape(-1, 2)
         _recover_tick(np.ascontiguousarray(pose, dtype=float),
-                      np.ascontiguousarray(velocity, dtype=float), out, self.state,
+                      np.ascontiguousarray(velocity, dtype=float), out, self.state_flat,
                       self.params)
         return out
 

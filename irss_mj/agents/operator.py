@@ -30,7 +30,7 @@ import numpy as np
 
 from irss_mj._jit import jit
 from irss_mj.agents.motion import DriveLimits
-from irss_mj.agents.records import field_fields, record
+from irss_mj.agents.records import field_fields, flat, record, record_dtype
 from irss_mj.agents.skills import SkillConfig, lead_point, push_target
 from irss_mj.agents.state import segment_clear
 from irss_mj.agents.teleop import DEAD_ZONE, stick_to_wheels
@@ -74,6 +74,22 @@ class OperatorStyle:
             raise ValueError("reaction_s, switch_hold_s and pass_grace_s must be >= 0")
 
 
+def operator_parts(style: OperatorStyle, skills: SkillConfig, limits: DriveLimits,
+                   geometry: FieldGeometry) -> dict:
+    """The parts of the operator's record (:data:`OPERATOR`)."""
+    return {"style": style, "skills": skills, "field": field_fields(geometry),
+            "drive": limits.drive(), "dead_zone": DEAD_ZONE}
+
+
+#: the schemas of the operator's record and of its state (ring buffer, possession, the
+#: hand's aim error, the pre-drawn numbers' next indices, the teammate of the last pass)
+OPERATOR = record_dtype(**operator_parts(OperatorStyle(), SkillConfig(), DriveLimits(), FIELD))
+OPERATOR_STATE_FIELDS = {"head": 0, "count": 0, "had_ball": 0, "pass_intent": 0,
+                         "aim_noise": 0.0, "next_normal": 0, "next_uniform": 0,
+                         "pass_mate": -1}
+OPERATOR_STATE = record_dtype(**OPERATOR_STATE_FIELDS)
+
+
 @jit
 def operator_tick(own, own_velocity, other, ball, robot, seen_own, seen_own_velocity,
                   seen_other, seen_ball, state, normals, uniforms, params, out):
@@ -87,7 +103,7 @@ def operator_tick(own, own_velocity, other, ball, robot, seen_own, seen_own_velo
     teammate of the last pass (``pass_mate``).
     ``params[0]``: the style, skills, field and drive (:meth:`SimulatedOperator.params`).
     """
-    c, s = params[0], state[0]
+    c, s = params.view(OPERATOR)[0], state.view(OPERATOR_STATE)[0]
     st = c.style
     cap = seen_ball.shape[0]
     head = s.head
@@ -183,8 +199,8 @@ class SimulatedOperator:
         self.robot = -1  #: index of the operated robot in the team (R_t)
         self._challenger, self._challenge_s = -1, 0.0
         self._seen = None
-        self._state = record(head=0, count=0, had_ball=0, pass_intent=0, aim_noise=0.0,
-                             next_normal=0, next_uniform=0, pass_mate=-1)
+        self._state = record(dtype=OPERATOR_STATE, **OPERATOR_STATE_FIELDS)
+        self._state_flat = flat(self._state)
         self._grace_robot, self._grace_left_s = -1, 0.0
         self._packed = None
         self.intent = "chase"  #: what it is doing: chase, dribble, shoot or pass
@@ -219,8 +235,8 @@ class SimulatedOperator:
     # ---- play --------------------------------------------------------------------------
     def params(self) -> np.ndarray:
         """The record of :func:`operator_tick`: style, skills, field and drive by name."""
-        return record(style=self.style, skills=self.skills, field=field_fields(self.field),
-                      drive=self.limits.drive(), dead_zone=DEAD_ZONE)
+        return flat(record(dtype=OPERATOR, **operator_parts(self.style, self.skills,
+                                                            self.limits, self.field)))
 
     def act(self, own: np.ndarray, other: np.ndarray, ball: np.ndarray,
             own_velocity: np.ndarray | None = None) -> np.ndarray:
@@ -244,7 +260,8 @@ class SimulatedOperator:
             self._uniforms = self._choice_rng.random(BLOCK)
             state["next_uniform"] = 0
         out = np.empty(2)
-        code = operator_tick(own, own_velocity, other, ball[:2], self.robot, *seen, state,
-                             self._normals, self._uniforms, self._packed[1], out)
+        code = operator_tick(own, own_velocity, other, ball[:2], self.robot, *seen,
+                             self._state_flat, self._normals, self._uniforms, self._packed[1],
+                             out)
         self.intent = INTENTS[code]
         return out

@@ -22,9 +22,17 @@ import math
 import numpy as np
 
 from irss_mj._jit import jit
-from irss_mj.agents.motion import DriveLimits, StuckRecovery, drive_toward, recover, target_box
+from irss_mj.agents.motion import (
+    RECOVERY_STATE,
+    DriveLimits,
+    RecoveryConfig,
+    StuckRecovery,
+    drive_toward,
+    recover,
+    target_box,
+)
 from irss_mj.agents.observation import TeamObservation
-from irss_mj.agents.records import field_fields, record
+from irss_mj.agents.records import field_fields, flat, record, record_dtype
 from irss_mj.agents.skills import goal_aim, push_target
 from irss_mj.field import FIELD, FieldGeometry
 
@@ -55,7 +63,7 @@ def opponent_tick(pose, velocity, ball, params, speeds, recovery_state, out):
     """Wheel commands ``out`` (n, 2) of a pre-programmed team (see the module docstring);
     ``speeds`` per job (chaser, second, the rest), ``params[0]``: style, field, aim,
     targets' box, drive and recovery (:meth:`OpponentTeam.params`)."""
-    c = params[0]
+    c = params.view(OPPONENT)[0]
     st, box, dr = c.style, c.box, c.drive
     n = pose.shape[0]
     bx, by = ball[0], ball[1]
@@ -110,8 +118,21 @@ def opponent_tick(pose, velocity, ball, params, speeds, recovery_state, out):
         out[i, 0], out[i, 1] = drive_toward(pose[i, 0], pose[i, 1], pose[i, 2], tx, ty,
                                             speeds[min(job, last)], dr.max_wheel_speed,
                                             dr.half_track_gain, dr.slow_radius_m)
-    recover(pose, velocity, out, recovery_state, c.recovery)
+    recover(pose, velocity, out, recovery_state.view(RECOVERY_STATE), c.recovery)
 
+
+def opponent_parts(style: OpponentStyle, limits: DriveLimits, geometry: FieldGeometry,
+                   recovery: RecoveryConfig) -> dict:
+    """The parts of an opponent team's record (:data:`OPPONENT`)."""
+    ax, ay = goal_aim(geometry).tolist()
+    return {"style": style, "support_code": SUPPORT_CODES[style.support],
+            "field": field_fields(geometry), "aim": {"x": ax, "y": ay},
+            "box": target_box(geometry), "drive": limits.drive(), "recovery": recovery}
+
+
+#: the schema of an opponent team's record
+OPPONENT = record_dtype(**opponent_parts(OpponentStyle(), DriveLimits(), FIELD,
+                                         RecoveryConfig()))
 
 #: The named variants (see the module docstring).
 OPPONENT_STYLES: dict[str, OpponentStyle] = {
@@ -137,8 +158,6 @@ class OpponentTeam:
         self.limits = limits or DriveLimits()
         self.style = style
         self.field = geometry
-        self._aim = goal_aim(geometry)
-        self._aim_xy = (float(self._aim[0]), float(self._aim[1]))
 
     def reset(self, n_robots: int, seed: int | None = None) -> None:
         self.n_robots = n_robots
@@ -153,11 +172,8 @@ class OpponentTeam:
 
     def params(self) -> np.ndarray:
         """The record of :func:`opponent_tick`: style, field, aim, box, drive, recovery."""
-        ax, ay = self._aim_xy
-        return record(style=self.style, support_code=SUPPORT_CODES[self.style.support],
-                      field=field_fields(self.field), aim={"x": ax, "y": ay},
-                      box=target_box(self.field), drive=self.limits.drive(),
-                      recovery=self.recovery.config)
+        return flat(record(dtype=OPPONENT, **opponent_parts(
+            self.style, self.limits, self.field, self.recovery.config)))
 
     def act(self, obs: TeamObservation) -> np.ndarray:
         if len(obs.own_pose) != len(self.recovery.state):
@@ -165,7 +181,7 @@ class OpponentTeam:
                              f"the view has {len(obs.own_pose)}")
         out = np.empty((len(obs.own_pose), 2))
         opponent_tick(obs.own_pose, obs.own_velocity, obs.ball_position, self._params,
-                      self._speeds, self.recovery.state, out)
+                      self._speeds, self.recovery.state_flat, out)
         return out
 
 

@@ -15,10 +15,10 @@ derived from the dataclasses' fields, so a field is named once, where it is decl
 Keyword arguments that are plain numbers or dicts (derived values such as the cosine of
 an angle, or a kernel's mutable state) are taken as they are.
 
-With numba, kernels get the plain structured ndarray (its dispatch costs about a
-microsecond, a ``np.recarray`` several); where kernels run as plain Python
-(``NUMBA_DISABLE_JIT=1``) the same array is viewed as a ``np.recarray`` so that
-``params[0].name`` works there too.
+Kernels take the record's float64 view (:func:`flat`; numba dispatches a plain float
+array fastest) and turn it back with ``params.view(SCHEMA)[0]``, ``SCHEMA`` the module's
+:func:`record_dtype` of its configs' defaults. The dtype's scalar type is ``np.record``,
+so ``c.name`` works compiled and as plain Python (``NUMBA_DISABLE_JIT=1``) alike.
 """
 
 from __future__ import annotations
@@ -27,8 +27,6 @@ import dataclasses
 import numbers
 
 import numpy as np
-
-from irss_mj._jit import COMPILED
 
 
 def _fields(value) -> dict | None:
@@ -64,18 +62,42 @@ def _layout(parts: dict) -> tuple[list, list]:
     return spec, values
 
 
-def record(n: int = 1, **parts) -> np.ndarray:
-    """A structured array of ``n`` equal records of ``parts`` (see the module docstring).
+def record_dtype(**parts) -> np.dtype:
+    """The dtype :func:`record` builds from ``parts``: a kernel module's schema, derived
+    once from its configs' defaults (kernels view their float64 argument as it)."""
+    spec, _ = _layout(parts)
+    return np.dtype((np.record, spec))
+
+
+def record(n: int = 1, dtype: np.dtype | None = None, **parts) -> np.ndarray:
+    """A structured array of ``n`` equal records of ``parts`` (see the module docstring),
+    in ``dtype`` when given (the kernel's schema: the same names; numbers converted to
+    its types, so an int given for a float field stays a float).
 
     ``record(state=StateConfig(), drive=limits.drive(), front_cos=0.7)[0].state.clear_width_m``
     """
     spec, values = _layout(parts)
-    out = np.empty(n, dtype=np.dtype(spec))
+    own = np.dtype((np.record, spec))
+    if dtype is not None:
+        if _names(own) != _names(dtype):
+            raise ValueError(f"record fields {_names(own)} do not match {_names(dtype)}")
+        own = dtype
+    out = np.empty(n, dtype=own)
     out[:] = tuple(values)
-    return out if COMPILED else out.view(np.recarray)
+    return out
 
 
+def _names(dtype: np.dtype) -> tuple:
+    if dtype.names is None:
+        return ()
+    return tuple((name, _names(dtype.fields[name][0])) for name in dtype.names)
 
+
+def flat(rec: np.ndarray) -> np.ndarray:
+    """The float64 view of a record array that kernels take (every field is 8 bytes); a
+    kernel turns it back with ``params.view(SCHEMA)``, so numba dispatches on a plain
+    float array (a structured argument costs about a microsecond more per call)."""
+    return rec.view(np.float64)
 
 
 def field_fields(geometry) -> dict[str, float]:
@@ -83,4 +105,6 @@ def field_fields(geometry) -> dict[str, float]:
     (m), the derived sizes the kernels use."""
     return {"half_length": geometry.half_length, "half_width": geometry.half_width,
             "half_goal_width": geometry.half_goal_width}
-__all__ = ["field_fields", "record"]
+
+
+__all__ = ["field_fields", "flat", "record", "record_dtype"]

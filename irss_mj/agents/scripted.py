@@ -15,18 +15,37 @@ import math
 import numpy as np
 
 from irss_mj._jit import jit
-from irss_mj.agents.motion import DriveLimits, StuckRecovery, drive_toward, recover, target_box
+from irss_mj.agents.motion import (
+    RECOVERY_STATE,
+    DriveLimits,
+    RecoveryConfig,
+    StuckRecovery,
+    drive_toward,
+    recover,
+    target_box,
+)
 from irss_mj.agents.observation import TeamObservation
-from irss_mj.agents.records import field_fields, record
+from irss_mj.agents.records import field_fields, flat, record, record_dtype
 from irss_mj.agents.skills import push_target
 from irss_mj.field import FIELD, FieldGeometry
+
+
+def scripted_parts(speed: float, keeper_speed: float, limits: DriveLimits,
+                   geometry: FieldGeometry, recovery: RecoveryConfig) -> dict:
+    """The parts of the scripted team's record (:data:`SCRIPTED`)."""
+    return {"speed": speed, "keeper_speed": keeper_speed, "field": field_fields(geometry),
+            "box": target_box(geometry), "drive": limits.drive(), "recovery": recovery}
+
+
+#: the schema of the scripted team's record
+SCRIPTED = record_dtype(**scripted_parts(2.2, 0.8, DriveLimits(), FIELD, RecoveryConfig()))
 
 
 @jit
 def scripted_tick(pose, velocity, ball, params, recovery_state, out):
     """Wheel commands ``out`` (n, 2) of :class:`ScriptedTeam` (see the module docstring);
     ``params[0]``: paces, field, targets' box, drive and recovery."""
-    c = params[0]
+    c = params.view(SCRIPTED)[0]
     box, dr = c.box, c.drive
     n = pose.shape[0]
     bx, by = ball[0], ball[1]
@@ -60,7 +79,7 @@ def scripted_tick(pose, velocity, ball, params, recovery_state, out):
         out[i, 0], out[i, 1] = drive_toward(pose[i, 0], pose[i, 1], pose[i, 2], tx, ty, speed,
                                             dr.max_wheel_speed, dr.half_track_gain,
                                             dr.slow_radius_m)
-    recover(pose, velocity, out, recovery_state, c.recovery)
+    recover(pose, velocity, out, recovery_state.view(RECOVERY_STATE), c.recovery)
 
 
 class ScriptedTeam:
@@ -76,9 +95,8 @@ class ScriptedTeam:
     def reset(self, n_robots: int, seed: int | None = None) -> None:
         self.n_robots = n_robots
         self.recovery = StuckRecovery(n_robots)
-        self._params = record(speed=self.speed, keeper_speed=self.keeper_speed,
-                              field=field_fields(self.field), box=target_box(self.field),
-                              drive=self.limits.drive(), recovery=self.recovery.config)
+        self._params = flat(record(dtype=SCRIPTED, **scripted_parts(
+            self.speed, self.keeper_speed, self.limits, self.field, self.recovery.config)))
 
     def act(self, obs: TeamObservation) -> np.ndarray:
         if len(obs.own_pose) != len(self.recovery.state):
@@ -86,5 +104,5 @@ class ScriptedTeam:
                              f"the view has {len(obs.own_pose)}")
         out = np.empty((len(obs.own_pose), 2))
         scripted_tick(obs.own_pose, obs.own_velocity, obs.ball_position, self._params,
-                      self.recovery.state, out)
+                      self.recovery.state_flat, out)
         return out
