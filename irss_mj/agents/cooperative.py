@@ -194,6 +194,21 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, para
 
 
 @jit
+def toucher(own, other, bx, by, reach_m):
+    """Index of the own robot nearest the ball within ``reach_m`` (first of equals), -1
+    when an opponent is nearer, -2 when nobody is in reach."""
+    best, who = reach_m, -2
+    for i in range(own.shape[0]):
+        d = math.hypot(own[i, 0] - bx, own[i, 1] - by)
+        if d < best:
+            best, who = d, i
+    for k in range(other.shape[0]):
+        if math.hypot(other[k, 0] - bx, other[k, 1] - by) < best:
+            return -1
+    return who
+
+
+@jit
 def team_drive(own, velocity, targets, slot, human, human_wheels, recovery_state, params,
                out):
     """Wheel commands ``out`` (n, 2): each autonomous robot toward ``targets[i, slot[i]]``,
@@ -408,20 +423,12 @@ class CooperativeTeam:
     def _note_touch(self, own, other, bx: float, by: float, human: int) -> None:
         """The robot in reach of the ball (nearest, within the possession radius) touches
         it: its role now, or the opponent."""
-        reach = self.actions.possession_m
-        best, who = reach, None
-        for i, p in enumerate(own.tolist()):
-            d = math.hypot(p[0] - bx, p[1] - by)
-            if d < best:
-                best, who = d, "operator" if i == human else self.robots[i].role
-        for p in other.tolist():
-            d = math.hypot(p[0] - bx, p[1] - by)
-            if d < best:
-                best, who = d, "opponent"
-        if who is not None:
-            self._last_touch = who
+        who = toucher(own, other, bx, by, self.actions.possession_m)
+        if who >= 0:
+            self._last_touch = "operator" if who == human else self.robots[who].role
+        elif who == -1:
+            self._last_touch = "opponent"
 
-    # ---- decisions ---------------------------------------------------------------------
     def params(self) -> np.ndarray:
         """The team's record for :func:`team_sense` and :func:`team_drive`, as the float
         view they take (:func:`irss_mj.agents.records.flat`)."""
