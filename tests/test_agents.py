@@ -375,3 +375,36 @@ def match_2v2():
     from irss_mj import tasks
     return tasks.load("match_2v2", random=0, game_seconds=30.0, free_ball_seconds=30.0,
                       sensing="ideal")
+
+
+# ---- the linear learner (beyond the paper) -----------------------------------------------
+
+def test_linear_q_moves_the_updated_pair_by_eq1_and_generalises():
+    cfg = LearningConfig(model="linear", eta0=0.5, eta_decay=0.0, eta_min=0.5)
+    q = qlearning.LinearQ("attacker", cfg)
+    sizes = [len(levels) for _, levels in agents.STATE_VARIABLES["attacker"]]
+    seen = state.encode("attacker", tuple([0] * len(sizes)))
+    near = state.encode("attacker", tuple([0] * (len(sizes) - 1) + [1]))  # one level off
+    far = state.encode("attacker", tuple(n - 1 for n in sizes))  # no level shared
+    assert q.update(seen, 2, 1.0, None) == pytest.approx(0.5)  # (1 - eta) 0 + eta 1
+    assert q.values(near)[2] == pytest.approx(0.5 * (len(sizes) - 1) / len(sizes))
+    assert q.values(far)[2] == 0.0 and q.values(near)[0] == 0.0
+    table = QTable("attacker", LearningConfig())
+    table.update(seen, 2, 1.0, None)
+    assert table.values(near)[2] == 0.0  # the table shares nothing
+    assert len(q) == 1 and q.memory_bytes() > 0
+
+
+def test_linear_learning_team_plays_and_refuses_to_save(tmp_path):
+    from irss_mj import tasks
+    from irss_mj.match import play_match
+
+    team = agents.make_team("learning", learning_config=LearningConfig(model="linear"))
+    env = tasks.load("match", random=1, game_seconds=5.0, sensing="ideal")
+    play_match(env, team, agents.make_team("opponent_balanced"), seed=1)
+    assert isinstance(team.tables["attacker"], qlearning.LinearQ)
+    assert team.game_log[-1]["learning"]["attacker"]["dropped"] == 0
+    with pytest.raises(QTableFormatError, match="only Q-tables are saved"):
+        team.save(tmp_path / "q.npz")
+    with pytest.raises(ValueError, match="model must be"):
+        LearningConfig(model="tiles")

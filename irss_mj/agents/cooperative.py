@@ -45,7 +45,15 @@ from irss_mj.agents.motion import (
 )
 from irss_mj.agents.observation import TeamObservation
 from irss_mj.agents.operator import OperatorStyle, SimulatedOperator
-from irss_mj.agents.qlearning import ACTIONS, LearningConfig, QTable, load_qtables, save_qtables
+from irss_mj.agents.qlearning import (
+    ACTIONS,
+    LearningConfig,
+    LinearQ,
+    QTable,
+    load_qtables,
+    make_q,
+    save_qtables,
+)
 from irss_mj.agents.records import field_fields, flat, record, record_dtype
 from irss_mj.agents.skills import (
     CLEAR,
@@ -293,8 +301,8 @@ class CooperativeTeam:
                                             clear_speed=self.limits.max_wheel_speed)
         self.style_schedule = sorted(style_schedule, key=lambda p: p[0])
         self.operator = SimulatedOperator(operator_style, self.limits, self.skills, geometry)
-        self.tables: dict[str, QTable] = {
-            role: QTable(role, self.learning_config) for role in ACTIONS}
+        self.tables: dict[str, QTable | LinearQ] = {
+            role: make_q(role, self.learning_config) for role in ACTIONS}
         self.games_played = 0
         self.dt = 1 / 60
         #: per game: counts of actions started per role, evaluations, rule-tree skills.

@@ -32,9 +32,17 @@ from typing import Literal
 
 import numpy as np
 
-from irss_mj.agents.state import ROLES, STATE_VARIABLES, Role, StateConfig, state_space_size
+from irss_mj.agents.state import (
+    ROLES,
+    STATE_VARIABLES,
+    Role,
+    StateConfig,
+    decode,
+    state_space_size,
+)
 
 Backup = Literal["max", "min"]
+Model = Literal["table", "linear"]
 
 #: Table 1 of the paper, snake_case, in the order the tables store them.
 ACTIONS: dict[str, tuple[str, ...]] = {
@@ -66,8 +74,11 @@ class LearningConfig:
     eta_decay: float = 0.5
     eta_min: float = 0.05
     temperature: float = 0.2
+    model: Model = "table"
 
     def __post_init__(self) -> None:
+        if self.model not in ("table", "linear"):
+            raise ValueError(f"model must be 'table' or 'linear', got {self.model!r}")
         if self.backup not in ("max", "min"):
             raise ValueError(f"backup must be 'max' or 'min', got {self.backup!r}")
         if not 0 <= self.gamma <= 1:
@@ -174,6 +185,73 @@ class QTable:
         return int(min(np.searchsorted(np.cumsum(p), rng.random(), side="right"), len(p) - 1))
 
 
+class LinearQ:
+    """Q(i, a) = sum over Table 2 variables v of w[v, level_v(i), a] (one-hot features).
+
+    Beyond the paper (its section 4.4 asks for fewer state variables and a changed
+    learning algorithm): a state never seen gets the values its levels learned elsewhere.
+    Eq. (1) moves Q(i, a) by eta (g + gamma J(j) - Q(i, a)), the change spread equally
+    over the active weights; eta follows the config's schedule on the visits of the
+    least-visited active weight. The same interface as :class:`QTable` for the team.
+    """
+
+    def __init__(self, role: Role, config: LearningConfig | None = None) -> None:
+        if role not in ROLES:
+            raise ValueError(f"unknown role {role!r}; roles: {', '.join(ROLES)}")
+        self.role: Role = role
+        self.config = config or LearningConfig(model="linear")
+        self.actions = ACTIONS[role]
+        self.n_states = state_space_size(role)
+        sizes = [len(levels) for _, levels in STATE_VARIABLES[role]]
+        self._offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+        self._w = np.zeros((int(sum(sizes)), len(self.actions)))
+        self._visits = np.zeros_like(self._w, dtype=np.int64)
+        self._seen: set[int] = set()
+
+    def _features(self, state: int) -> np.ndarray:
+        if not 0 <= state < self.n_states:
+            raise ValueError(f"state {state} out of range for {self.role}")
+        return self._offsets + np.array(decode(self.role, state), dtype=np.int64)
+
+    def __len__(self) -> int:
+        """Number of distinct states updated."""
+        return len(self._seen)
+
+    def values(self, state: int) -> np.ndarray:
+        return self._w[self._features(state)].sum(axis=0)
+
+    def expected(self, state: int) -> float:
+        q = self.values(state)
+        return float(q.max() if self.config.backup == "max" else q.min())
+
+    def update(self, state: int, action: int, reward: float,
+               next_state: int | None) -> float:
+        c = self.config
+        future = 0.0 if next_state is None else self.expected(next_state)
+        f = self._features(state)
+        q = float(self._w[f, action].sum())
+        eta = float(c.learning_rate(int(self._visits[f, action].min())))
+        self._w[f, action] += eta * (reward + c.gamma * future - q) / len(f)
+        self._visits[f, action] += 1
+        self._seen.add(int(state))
+        return float(self._w[f, action].sum())
+
+    def probabilities(self, state: int) -> np.ndarray:
+        return boltzmann_probabilities(self.values(state), self.config.temperature)
+
+    def select(self, state: int, rng: np.random.Generator) -> int:
+        p = self.probabilities(state)
+        return int(min(np.searchsorted(np.cumsum(p), rng.random(), side="right"), len(p) - 1))
+
+    def memory_bytes(self) -> int:
+        return int(self._w.nbytes + self._visits.nbytes)
+
+
+def make_q(role: Role, config: LearningConfig) -> QTable | LinearQ:
+    """The learner ``config.model`` names for ``role``."""
+    return LinearQ(role, config) if config.model == "linear" else QTable(role, config)
+
+
 # ---- persistence -------------------------------------------------------------------------
 def _layout(role: Role) -> list:
     return [[name, list(labels)] for name, labels in STATE_VARIABLES[role]]
@@ -184,6 +262,10 @@ def save_qtables(path: str | os.PathLike, tables: Mapping[str, QTable],
     """Write the tables (one per role) to ``path`` (npz), atomically."""
     from irss_mj.io import write_atomic
 
+    for role, table in tables.items():
+        if not isinstance(table, QTable):
+            raise QTableFormatError(f"the {role} learner is a {type(table).__name__}; only "
+                                    "Q-tables are saved to files")
     header = {"format": FORMAT, "version": FORMAT_VERSION,
               "state_config": state_config.as_dict(), "roles": {}}
     arrays = {}
