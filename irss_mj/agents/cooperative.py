@@ -372,7 +372,10 @@ class CooperativeTeam:
                                self._takeover_ending(taken, own[human], bx, by))
             taken.role, taken.front = None, False
             self._roles[human] = ROLE_NONE
-        human_wheels = self.operator.act(own, obs.other_pose, ball, obs.own_velocity)
+        if isinstance(self.operator, SimulatedOperator):  # its pass leads the teammate
+            human_wheels = self.operator.act(own, obs.other_pose, ball, obs.own_velocity)
+        else:  # an operator with the plain protocol (a person: irss_mj.play)
+            human_wheels = self.operator.act(own, obs.other_pose, ball)
         if n > 1:
             team_sense(own, obs.own_velocity, obs.other_pose, ball, obs.ball_velocity, human,
                        self._roles, self._params, self._sense_i, self._sense_f)
