@@ -79,14 +79,22 @@ def test_unknown_sensing_mode():
         SensingConfig(camera=BallCameraConfig(noise_m=-1.0))
 
 
-def play_tracked(ally, opponent, seed, seconds=10.0, drop_prob=0.0, tracker=None):
+#: The physics timestep the seeded collision scenarios below were found at: a ram is an
+#: event of one seeded game, and another timestep plays another game.
+SCENARIO_TIMESTEP_S = 1 / 960
+
+
+def play_tracked(ally, opponent, seed, seconds=10.0, drop_prob=0.0, tracker=None,
+                 timestep_s=None):
     """One sensed game; per-tick position / heading errors of the observed poses, the pose
-    NEES of the filters (mean over the robots, ticks where all are tracked), the sensor."""
+    NEES of the filters (mean over the robots, ticks where all are tracked), the sensor.
+    ``timestep_s``: the physics timestep (default: the model's)."""
     from irss_mj.agents import make_team, team_view
     from irss_mj.sensing import FrontEnd, nees
 
     sensing = SensingConfig(frontend=FrontEnd(drop_prob=drop_prob), tracker=tracker)
-    env = tasks.load("match", random=seed, game_seconds=seconds, sensing=sensing)
+    env = tasks.load("match", random=seed, game_seconds=seconds, sensing=sensing,
+                     physics_timestep_s=timestep_s)
     teams = make_team(ally), make_team(opponent)
     teams[0].reset(3, seed)
     teams[1].reset(3, seed + 1)
@@ -142,10 +150,14 @@ def test_tracking_in_pushing_play_with_radio_drops():
     assert sensor.n_restarts <= 2
     from irss_mj.sensing import TrackerConfig
 
+    # the mechanism, on the seeded game it was found in (both arms at its timestep)
+    _, _, _, with_slip = play_tracked("learning", "opponent_balanced", seed=0,
+                                      drop_prob=0.05, timestep_s=SCENARIO_TIMESTEP_S)
     _, _, _, no_slip = play_tracked("learning", "opponent_balanced", seed=0, drop_prob=0.05,
                                     tracker=TrackerConfig(q_lateral=0.0, q_skid=0.0,
-                                                          reacquire_fixes=0))
-    assert no_slip.n_restarts >= 3 * max(1, sensor.n_restarts)
+                                                          reacquire_fixes=0),
+                                    timestep_s=SCENARIO_TIMESTEP_S)
+    assert no_slip.n_restarts >= 3 * max(1, with_slip.n_restarts)
 
 
 def test_a_ram_that_spins_a_robot_does_not_lose_its_track():
@@ -158,9 +170,11 @@ def test_a_ram_that_spins_a_robot_does_not_lose_its_track():
     from irss_mj.sensing import TrackerConfig
 
     _, head_off, _, off = play_tracked("scripted", "scripted", seed=2, seconds=3.2,
-                                       tracker=TrackerConfig(reacquire_fixes=0))
+                                       tracker=TrackerConfig(reacquire_fixes=0),
+                                       timestep_s=SCENARIO_TIMESTEP_S)
     assert np.abs(head_off[:, 3]).max() > 90.0 and off.n_restarts >= 1
-    _, head, _, sensor = play_tracked("scripted", "scripted", seed=2, seconds=3.2)
+    _, head, _, sensor = play_tracked("scripted", "scripted", seed=2, seconds=3.2,
+                                      timestep_s=SCENARIO_TIMESTEP_S)
     assert np.abs(head).max() < 20.0
     assert sensor.n_restarts == 0 and sensor.tracker.n_reinitialised.sum() >= 1
 
