@@ -28,11 +28,17 @@ if _njit is not None:
     COMPILED = not _config.DISABLE_JIT
 
 
-def jit(f: F) -> F:
+def jit(f: F | None = None, *, inline: bool = False):
     """``f`` compiled by numba (``cache=True, nogil=True``), or ``f`` itself where numba is
-    missing or disabled."""
+    missing or disabled. ``@jit(inline=True)``: a small kernel other kernels call per
+    element, inlined into them (numba's ``inline="always"``: no call and no reference
+    counting of its array arguments per call)."""
+    if f is None:
+        return lambda g: jit(g, inline=inline)
     if _njit is None:
         return f
+    if inline:
+        return _njit(cache=True, nogil=True, inline="always")(f)
     return _njit(cache=True, nogil=True)(f)
 
 

@@ -204,7 +204,7 @@ class MagneticPoseSensor:
             fe.drop_prob, self._stuck, trk.initialized, *self.table.kernel_args, times, ri,
             ci, xy, cov, ok, trk.x, trk.P, trk.t, trk.coil_offsets, order, trk._kernel_cfg,
             trk.slip_scale, trk._impact_diag, acc, trk.n_accepted, trk.n_rejected,
-            trk.n_impacts, trk.consecutive_rejects, trk.reject_rate, *trk.reacquire_state(),
+            trk.n_impacts, trk.consecutive_rejects, trk.reject_rate, trk.reacquisition,
             trk.cfg.max_coast_s, xo, po)
         if status < 0:  # lost slots, or a filter (re)starting: the general path
             self._apply(times, ri, ci, xy, cov, ok, in_order=True)
@@ -404,8 +404,7 @@ def interval_fixes(k0, slot_s, n_robots, t0, t1, p0, v0, p1, v1, offsets, noise,
 def interval_track(k0, slot_s, n_robots, t0, t1, p0, v0, p1, v1, offsets, noise, drop,
                    drop_prob, stuck, tracked, x0, y0, step, nx, ny, flat, region, times,
                    robot, coil, fix, cov, ok, x, P, t_robot, trk_offsets, order, cfg, slip,
-                   imp, acc, n_acc, n_rej, n_imp, consec, rate, hist, window, window_t,
-                   n_reinit, max_coast, xo, Po):
+                   imp, acc, n_acc, n_rej, n_imp, consec, rate, reacq, max_coast, xo, Po):
     """One physics interval of a sensor in one call: :func:`interval_fixes`, then, when
     every fix goes to a running filter, :func:`process_fixes` of them in time order and,
     when none was gated, :func:`estimate_filters` of every filter at ``t1`` into ``xo``,
@@ -420,8 +419,7 @@ def interval_track(k0, slot_s, n_robots, t0, t1, p0, v0, p1, v1, offsets, noise,
     if unusable:
         return -1
     gated = process_fixes(x, P, t_robot, times, robot, coil, trk_offsets, fix, cov, order,
-                          cfg, slip, imp, acc, n_acc, n_rej, n_imp, consec, rate, hist,
-                          window, window_t, n_reinit)
+                          cfg, slip, imp, acc, n_acc, n_rej, n_imp, consec, rate, reacq)
     if gated:
         return gated
     estimate_filters(x, P, t_robot, t1, max_coast, cfg[0], cfg[1], cfg[2], slip, cfg[3],

@@ -187,7 +187,7 @@ class TrackerConfig:
 
 # ---- the filter's laws (compiled kernels; one robot, one interval or fix) --------------
 
-@jit
+@jit(inline=True)
 def predict_filter(xi, Pi, dt, q_accel, q_alpha, q_pos, q_lat, q_skid, xo, Po, F, FP):
     """One robot's unicycle predict over ``dt``: state ``xi`` (5,) and covariance ``Pi``
     (5, 5) into ``xo`` and ``Po`` (either may be its input); ``F``, ``FP`` are scratch
@@ -246,7 +246,7 @@ def predict_filter(xi, Pi, dt, q_accel, q_alpha, q_pos, q_lat, q_skid, xo, Po, F
     Po[4, 4] += q_alpha * dt
 
 
-@jit
+@jit(inline=True)
 def update_filter(xi, Pi, dx, dy, z0, z1, r, gate, r_floor2, inflation, impacts, imp, pht, Pt):
     """Fuse one coil fix ``(z0, z1)`` with covariance ``r`` (2, 2) of the coil at body
     offset ``(dx, dy)`` into state ``xi`` (5,) and covariance ``Pi`` (5, 5) in place.
@@ -310,7 +310,7 @@ def update_filter(xi, Pi, dx, dy, z0, z1, r, gate, r_floor2, inflation, impacts,
     return ACCEPTED_AS_IMPACT if hit else ACCEPTED
 
 
-@jit
+@jit(inline=True)
 def _count(i, outcome, n_acc, n_rej, n_imp, consec, rate):
     """The per-robot counters after one fix's ``outcome``."""
     if outcome == REJECTED:
@@ -325,10 +325,10 @@ def _count(i, outcome, n_acc, n_rej, n_imp, consec, rate):
         rate[i] -= 0.1 * rate[i]
 
 
-@jit
+@jit(inline=True)
 def reacquire(xi, Pi, ti, hist, offsets, cfg, span, start):
-    """Re-initialise one robot's filter from the coil pair in ``hist`` (3, 4: the robot's
-    last three fixes (t, coil, x, y), oldest first) if they are coil a, b, a within
+    """Re-initialise one robot's filter from the coil pair in ``hist`` (rows 0-2: the
+    robot's last three fixes (t, coil, x, y), oldest first) if they are coil a, b, a within
     ``span``, the first at or after ``start``, taken up to the filter's time ``ti``, and
     the pose they give at coil b's time disagrees with the filter's (see
     :class:`TrackerConfig`, ``reacquire_*``). Returns -1: no such pair (yet), 0: the pair
@@ -390,14 +390,14 @@ def reacquire(xi, Pi, ti, hist, offsets, cfg, span, start):
 
 @jit
 def process_fixes(x, P, t_robot, times, robots, coils, offsets, z, r, order, cfg, slip, imp,
-                  acc, n_acc, n_rej, n_imp, consec, rate, hist, window, window_t, n_reinit):
+                  acc, n_acc, n_rej, n_imp, consec, rate, reacq):
     """The fixes ``z`` (of coil ``coils[k]`` at body ``offsets``, covariance ``r``) in the
     given ``order``, each predicted to (at least) its robot's time and fused;
     ``cfg``: :meth:`TrackerConfig.kernel_params`, ``slip`` (n,) scales the slip noise per
-    robot. ``hist`` (n, 3, 4): each robot's last three fixes; ``window`` (n,), ``window_t``
-    (n,): fixes left in its re-acquisition window and the trigger's time (see
-    :func:`reacquire`); ``n_reinit``: restarts from a pair. Updates the filters and counters
-    in place; returns how many fixes were gated."""
+    robot. ``reacq`` (n, 4, 4): per robot its last three fixes (t, coil, x, y) and (fixes
+    left in its re-acquisition window, the trigger's time, restarts from a pair, 0) (see
+    :func:`reacquire`). Updates the filters and counters in place; returns how many fixes
+    were gated."""
     q_accel, q_alpha, q_pos, q_lateral, q_skid = cfg[0], cfg[1], cfg[2], cfg[3], cfg[4]
     gate, r_floor2, inflation, impacts = cfg[5], cfg[6], cfg[7], cfg[8] > 0
     n_window, span = int(cfg[9]), cfg[10]
@@ -413,17 +413,17 @@ def process_fixes(x, P, t_robot, times, robots, coils, offsets, z, r, order, cfg
         if n_window > 0:
             for m in range(2):
                 for c in range(4):
-                    hist[i, m, c] = hist[i, m + 1, c]
-            hist[i, 2, 0], hist[i, 2, 1] = times[k], coils[k]
-            hist[i, 2, 2], hist[i, 2, 3] = z[k, 0], z[k, 1]
-            if window[i] > 0:
-                window[i] -= 1
-                done = reacquire(x[i], P[i], t_robot[i], hist[i], offsets, cfg, span,
-                                 window_t[i])
+                    reacq[i, m, c] = reacq[i, m + 1, c]
+            reacq[i, 2, 0], reacq[i, 2, 1] = times[k], coils[k]
+            reacq[i, 2, 2], reacq[i, 2, 3] = z[k, 0], z[k, 1]
+            if reacq[i, 3, 0] > 0:
+                reacq[i, 3, 0] -= 1.0
+                done = reacquire(x[i], P[i], t_robot[i], reacq[i], offsets, cfg, span,
+                                 reacq[i, 3, 1])
                 if done >= 0:
-                    window[i] = 0
+                    reacq[i, 3, 0] = 0.0
                 if done == 1:
-                    n_reinit[i] += 1
+                    reacq[i, 3, 2] += 1.0
                     consec[i] = 0
                     rate[i] = 0.0
         dt = tk - t_robot[i]
@@ -437,9 +437,9 @@ def process_fixes(x, P, t_robot, times, robots, coils, offsets, z, r, order, cfg
         acc[k] = outcome != REJECTED
         if outcome == REJECTED:
             gated += 1
-        if outcome != ACCEPTED and n_window > 0 and window[i] == 0:
-            window[i] = n_window
-            window_t[i] = times[k]
+        if outcome != ACCEPTED and n_window > 0 and reacq[i, 3, 0] == 0:
+            reacq[i, 3, 0] = n_window
+            reacq[i, 3, 1] = times[k]
     return gated
 
 
@@ -548,12 +548,11 @@ class BatchTracker:
         self.slip_scale = np.ones(n)
         self.consecutive_rejects = np.zeros(n, int)
         self.reject_rate = np.zeros(n)  # exponential average over the last ~10 fixes
-        #: Each robot's last three fixes (t, coil, x, y), its re-acquisition window (fixes
-        #: left) and the window's start, and restarts from a coil pair (see ``reacquire_*``).
-        self.recent_fixes = np.full((n, 3, 4), np.nan)
-        self.reacquire_window = np.zeros(n, np.intp)
-        self.reacquire_start = np.zeros(n)
-        self.n_reinitialised = np.zeros(n, int)
+        #: Per robot its last three fixes (t, coil, x, y) and (fixes left in its
+        #: re-acquisition window, the window's start, restarts from a coil pair, 0): one
+        #: array, so the compiled calls take one argument for it (see ``reacquire_*``).
+        self.reacquisition = np.zeros((n, 4, 4))
+        self.reacquisition[:, :3] = np.nan
         self._orders: dict[int, tuple] = {}  # (arange(n), accept flags) by n: order_buffers
         self._kernel_cfg = self.cfg.kernel_params()
         self._impact_diag = np.diag(self.cfg.impact_covariance()).copy()
@@ -569,13 +568,13 @@ class BatchTracker:
         self.initialized[i] = True
         self.consecutive_rejects[i] = 0
         self.reject_rate[i] = 0.0
-        self.recent_fixes[i] = np.nan
-        self.reacquire_window[i] = 0
+        self.reacquisition[i, :3] = np.nan
+        self.reacquisition[i, 3, :2] = 0.0
 
-    def reacquire_state(self) -> tuple:
-        """The re-acquisition arrays :func:`process_fixes` reads and updates."""
-        return (self.recent_fixes, self.reacquire_window, self.reacquire_start,
-                self.n_reinitialised)
+    @property
+    def n_reinitialised(self) -> np.ndarray:
+        """(n,) restarts from a coil pair per robot."""
+        return self.reacquisition[:, 3, 2].astype(int)
 
     def _counters(self) -> tuple:
         return (self.n_accepted, self.n_rejected, self.n_impacts, self.consecutive_rejects,
@@ -622,7 +621,7 @@ class BatchTracker:
         process_fixes(self.x, self.P, self.t, t, i, coil, self.coil_offsets,
                       np.ascontiguousarray(z, float), np.ascontiguousarray(r, float), order,
                       self._kernel_cfg, self.slip_scale, self._impact_diag, acc,
-                      *self._counters(), *self.reacquire_state())
+                      *self._counters(), self.reacquisition)
         return acc
 
     def process_in_order(self, t: np.ndarray, i: np.ndarray, coil: np.ndarray, z: np.ndarray,
@@ -635,7 +634,7 @@ class BatchTracker:
         order, acc = self.order_buffers(len(t))
         return process_fixes(self.x, self.P, self.t, t, i, coil, self.coil_offsets, z, r,
                              order, self._kernel_cfg, self.slip_scale, self._impact_diag, acc,
-                             *self._counters(), *self.reacquire_state())
+                             *self._counters(), self.reacquisition)
 
     def order_buffers(self, nf: int) -> tuple[np.ndarray, np.ndarray]:
         """The process kernel's in-order index ``arange(nf)`` and a scratch array of ``nf``
