@@ -30,7 +30,8 @@
         <!-- Rubber tyre on a wooden floor: mu about 1.0. priority 1 beats the floor's
              friction (MuJoCo otherwise takes the element-wise max of both geoms).
              Sphere wheels: about 45% cheaper than cylinders and they roll at the ideal
-             rate (DESIGN.md section 2). condim 3: no torsional friction needed. -->
+             rate (measured on a probe model; tests/test_physics.py checks the spin
+             rate). condim 3: no torsional friction needed. -->
         <geom type="sphere" size="0.02" contype="2" conaffinity="0" condim="3" priority="1"
               friction="1.0 0.005 0.0001" group="3" mass="0.02"/>
         <!-- Small viscous loss in the gearbox; the velocity servo dominates anyway. -->
@@ -53,7 +54,7 @@
          (dyntype filterexact, dynprm = tau; integrated exactly, so it is stable at any
          timestep). gear = wheel radius (0.02 m), so ctrl is the rim speed in m/s and the
          actuator force is the rim force in N.
-         ctrlrange +-2.5 m/s: top speed of a MiroSot robot (2 to 3 m/s, DESIGN.md sec. 2).
+         ctrlrange +-2.5 m/s: top speed of a MiroSot robot (2 to 3 m/s).
          forcerange +-1.2 N per wheel: 6 m/s^2 peak acceleration for the 0.4 kg robot,
            under the no-slip limit mu m g / 2 = 1.96 N per wheel.
          kv 10 N s/m: mechanical time constant (m/2)/kv = 20 ms, a small geared DC motor.

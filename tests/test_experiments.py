@@ -137,7 +137,9 @@ def test_sim_human_quick_schema(tmp_path):
     assert len(rows) == 4
     for r in rows:
         assert r["ball_time_ally_half_s"] + r["ball_time_opponent_half_s"] <= 10.0 + 1e-6
-        assert r["ally_goals"] >= 0 and r["opponent_goals"] >= 0
+    for arm in ("learning", "baseline"):  # the summary is computed from these rows
+        goals = [r["ally_goals"] for r in rows if r["arm"] == arm]
+        assert summary["arms"][arm]["ally_goals"]["mean"] == pytest.approx(np.mean(goals))
     assert len(summary["outputs"]["figures"]) == 4
     assert summary["config"]["sensing"] == "ideal"
     assert "trend_per_game" in summary["arms"]["learning"]["ally_goals"]
