@@ -109,8 +109,8 @@ def run(args: argparse.Namespace) -> None:
 
 #: Flag reasons by what they say.
 REASONS = (("iteration limit", "not converged"), ("noise-free data not reproduced", "stalled"),
-           ("ragged", "ragged"), ("far from quadratic", "not quadratic"),
-           ("does not explain", "poor fit"), ("interval", "wide interval"),
+           ("the cost is ragged", "ragged"), ("far from quadratic", "not quadratic"),
+           ("does not explain", "poor fit"), ("95% interval +-", "wide interval"),
            ("near-null", "null direction"), ("correlation", "correlated"))
 
 
