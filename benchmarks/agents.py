@@ -8,7 +8,7 @@ Each round plays ``--seconds`` of a 3 vs 3 game through the environment, timing 
 two teams' ``act`` and ``observe`` calls (six robots: operator, attacker, defender and
 three opponents; the runner's ``team_view`` is not counted), and records the wheel
 commands. It then replays those commands from the same start on a bare ``MjData`` with
-``mj_step`` (16 substeps per 60 Hz tick) and times that. The figure is the median over
+``mj_step`` (the model's substeps per 60 Hz tick) and times that. The figure is the median over
 rounds of controller time per tick / raw physics time per tick (target <= 0.10), one line
 per opponent (``all``: every opponent variant and the scripted team).
 
