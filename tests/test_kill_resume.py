@@ -10,19 +10,28 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-ARGS = ["case2", "--quick", "--games", "18", "--no-progress"]
+ARGS = ["case2", "--quick", "--no-progress"]
 
 
-def run(out: Path, *extra: str, kill_after: float | None = None) -> int | None:
-    cmd = [sys.executable, "-m", "experiments", *ARGS, "--out", str(out), *extra]
+def run(out: Path, *extra: str, games: int = 18, kill_after: float | None = None,
+        kill_at_checkpoint: bool = False) -> int | None:
+    """Run the study; kill it after ``kill_after`` seconds, or as soon as it has written
+    a checkpoint (``kill_at_checkpoint``), or let it finish."""
+    cmd = [sys.executable, "-m", "experiments", *ARGS, "--games", str(games), "--out", str(out),
+           *extra]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    if kill_after is None:
+    if kill_after is None and not kill_at_checkpoint:
         _, err = proc.communicate(timeout=600)
         assert proc.returncode == 0, err.decode()
         return proc.returncode
-    time.sleep(kill_after)
+    if kill_at_checkpoint:
+        while proc.poll() is None and not any((out / "runs").glob("*.ckpt")):
+            time.sleep(0.02)
+    else:
+        time.sleep(kill_after)
     if proc.poll() is None:
         os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=60)
@@ -43,6 +52,27 @@ def comparable(summary: dict) -> dict:
     return summary
 
 
+def assert_same_results(whole: Path, killed: Path) -> None:
+    assert (whole / "results.csv").read_bytes() == (killed / "results.csv").read_bytes()
+    a = json.loads((whole / "summary.json").read_text())
+    b = json.loads((killed / "summary.json").read_text())
+    assert comparable(a) == comparable(b)
+
+
+def test_sigkill_after_the_first_checkpoint_then_resume_equals_one_run(tmp_path):
+    """The fast version: one SIGKILL right after the first checkpoint is on disk."""
+    whole = tmp_path / "whole"
+    run(whole, games=6)
+    killed = tmp_path / "killed"
+    rc = run(killed, games=6, kill_at_checkpoint=True)
+    assert rc == -signal.SIGKILL, "the run finished before the kill: make it longer"
+    checkpoints_are_whole(killed)
+    assert not (killed / "results.csv").exists()
+    run(killed, "--resume", games=6)
+    assert_same_results(whole, killed)
+
+
+@pytest.mark.slow
 def test_sigkill_at_random_points_then_resume_equals_one_run(tmp_path):
     whole = tmp_path / "whole"
     run(whole)
@@ -57,7 +87,4 @@ def test_sigkill_at_random_points_then_resume_equals_one_run(tmp_path):
                 checkpoints_are_whole(killed)
     run(killed, "--resume")
     assert kills >= 1, "the run finished before any kill: make it longer"
-    assert (whole / "results.csv").read_bytes() == (killed / "results.csv").read_bytes()
-    a = json.loads((whole / "summary.json").read_text())
-    b = json.loads((killed / "summary.json").read_text())
-    assert comparable(a) == comparable(b)
+    assert_same_results(whole, killed)
