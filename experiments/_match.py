@@ -4,7 +4,16 @@ Config keys: ``sensing``, ``game_seconds``, ``ally`` (team name), ``opponent`` (
 ``operator`` (the ally's :class:`OperatorStyle` fields), ``learning`` (the ally's
 :class:`LearningConfig` fields), ``dropped`` (state variables removed, per role; see
 :class:`ReducedStateTeam`), and for two operators ``operators`` (two styles), ``swap_every``
-(games) and ``opponent_operated`` (the opponent is an :class:`OperatedTeam`).
+(games) and ``opponent_operated`` (the opponent is an :class:`OperatedTeam`). ``ally`` is
+``learning``, ``baseline`` (uniform choice) or ``fixed`` (``fixed_policy``: {attacker,
+defender} Table 1 actions, :class:`FixedPolicyTeam`).
+
+``evaluation`` ({after: G, games: N}) appends N *evaluation games* to a run of G learning
+games: the learned policy frozen (no eq. (1) update, the greedy action,
+:func:`irss_mj.agents.qlearning.greedy_action`), game j seeded
+:func:`irss_mj.runs.evaluation_seed` (j), the same for every arm and run (paired) and
+apart from the learning games' seeds. Such a run's rows carry ``phase`` (``learning`` or
+``evaluation``) and the evaluation game's index ``evaluation_game``.
 """
 
 from __future__ import annotations
@@ -16,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from irss_mj.agents import (
+    ACTIONS,
     STATE_VARIABLES,
     CooperativeTeam,
     LearningConfig,
@@ -27,7 +37,7 @@ from irss_mj.agents.motion import DriveLimits
 from irss_mj.agents.qlearning import QTableFormatError
 from irss_mj.agents.state import decode, encode
 from irss_mj.match import play_match
-from irss_mj.runs import environment, prepare_env
+from irss_mj.runs import environment, evaluation_seed, prepare_env
 from irss_mj.tasks.observers import SensingConfig
 
 
@@ -71,6 +81,17 @@ class ReducedStateTeam(CooperativeTeam):
         self.dropped = {role: [i for i, (name, _) in enumerate(STATE_VARIABLES[role])
                                if name in (dropped or {}).get(role, [])]
                         for role in STATE_VARIABLES}
+        #: evaluation games: no update, the greedy action (set by :func:`play`)
+        self.frozen = False
+
+    def _update(self, role, state, action, reward, next_state) -> None:  # noqa: D102
+        if not self.frozen:
+            super()._update(role, state, action, reward, next_state)
+
+    def _select(self, role: str, state: int) -> int:  # noqa: D102 (the team's hook)
+        if self.frozen and self.learning:
+            return self.tables[role].greedy(state, self.rng)
+        return super()._select(role, state)
 
     def state_index(self, role: str, index: int) -> int:  # noqa: D102 (the team's hook)
         drop = self.dropped[role]
@@ -80,6 +101,24 @@ class ReducedStateTeam(CooperativeTeam):
         for k in drop:
             levels[k] = 0
         return encode(role, tuple(levels))
+
+
+class FixedPolicyTeam(ReducedStateTeam):
+    """The paper's team, but each role always chooses the same Table 1 action (no
+    learning: the Q-tables stay empty). The headroom control's policies."""
+
+    def __init__(self, limits: DriveLimits | None = None, attacker: str = "intercept",
+                 defender: str = "guard_the_goal", **kwargs) -> None:
+        for role, action in (("attacker", attacker), ("defender", defender)):
+            if action not in ACTIONS[role]:
+                raise ValueError(f"unknown {role} action {action!r}; Table 1: "
+                                 f"{', '.join(ACTIONS[role])}")
+        super().__init__(limits, learning=False, **kwargs)
+        self.fixed = {"attacker": ACTIONS["attacker"].index(attacker),
+                      "defender": ACTIONS["defender"].index(defender)}
+
+    def _select(self, role: str, state: int) -> int:
+        return self.fixed[role]
 
 
 def reduced_state_count(role: str, dropped: list[str]) -> int:
@@ -114,9 +153,13 @@ def setup(config: dict, seed: int) -> dict:
     limits = DriveLimits.from_geometry(env.physics.robot_geometry)
     kwargs = {"operator_style": OperatorStyle(**config.get("operator", {})),
               "learning_config": LearningConfig(**config.get("learning", {}))}
-    learning = config["ally"] == "learning"
-    ally = ReducedStateTeam(limits, learning=learning, dropped=config.get("dropped"),
-                            **kwargs)
+    if config["ally"] == "fixed":
+        fixed = config["fixed_policy"]
+        ally = FixedPolicyTeam(limits, fixed["attacker"], fixed["defender"],
+                               dropped=config.get("dropped"), **kwargs)
+    else:
+        ally = ReducedStateTeam(limits, learning=config["ally"] == "learning",
+                                dropped=config.get("dropped"), **kwargs)
     if config.get("opponent_operated"):
         opponent = OperatedTeam(limits, config["opponent"], OperatorStyle())
     else:
@@ -190,10 +233,18 @@ def restore(state: dict, data: dict, arrays: dict[str, np.ndarray]) -> None:
 
 
 def play(state: dict, config: dict, index: int, seed: int) -> dict:
-    env = env_for(config)
-    prepare_env(env, seed)
     ally, opponent = state["ally"], state["opponent"]
     row = {}
+    evaluation = config.get("evaluation")
+    if evaluation is not None:  # games after the learning ones: frozen, paired seeds
+        j = index - evaluation["after"]
+        ally.frozen = j >= 0
+        row["phase"] = "evaluation" if j >= 0 else "learning"
+        if j >= 0:
+            row["evaluation_game"] = j
+            seed = evaluation_seed(j)
+    env = env_for(config)
+    prepare_env(env, seed)
     if "operators" in config:  # two operators, swapping teams every swap_every games
         styles = [OperatorStyle(**s) for s in config["operators"]]
         k = (index // config["swap_every"]) % 2

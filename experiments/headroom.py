@@ -1,30 +1,31 @@
 """The headroom control: how much the choice of Table 1 actions can matter.
 
 The paper's team (operator + attacker + defender, its rule trees) plays with each of the 9
-fixed attacker x defender policies (always the same Table 1 action per role) and with the
-uniform choice (the baseline team), on the same (paired) seeds against one opponent. The
-spread of their goal differences bounds what a learner choosing among these actions can
-show; ``best_fixed`` is the best fixed policy. docs/agents.md fixes the settings.
+fixed attacker x defender policies (always the same Table 1 action per role,
+:class:`experiments._match.FixedPolicyTeam`) and with the uniform choice (the baseline
+team), on the same (paired) seeds against one opponent: game ``g`` of seed ``k`` is seeded
+:func:`irss_mj.runs.game_seed` (k, g) for every policy. The spread of their goal
+differences bounds what a learner choosing among these actions can show; ``best_fixed`` is
+the best fixed policy. Each (policy, seed) is one checkpointed run of
+:mod:`irss_mj.runs` (``--resume`` continues after the last finished game).
 
     python -m experiments headroom --out DIR [--games N] [--seeds K]
                                    [--opponent NAME] [--seconds S] [--quick]
 
 summary.json: ``policies`` ({name: {goal_difference, ci_low, ci_high, games}}, ``uniform``
-among them; the mean per game and its 95 % t interval) and ``best_fixed``.
+among them; the mean per game and its 95 % t interval) and ``best_fixed``, with the
+opponent, game length, sensing, seeds and games per seed actually run.
 """
 
 from __future__ import annotations
 
 import itertools
 
-import numpy as np
-from scipy import stats as st
-
-from irss_mj import tasks
-from irss_mj.agents import ACTIONS, OPPONENT_NAMES, CooperativeTeam, make_team
-from irss_mj.agents.motion import DriveLimits
-from irss_mj.match import play_match
-from irss_mj.runs import prepare_env
+from experiments import _match
+from experiments._common import fail, mean_entry, run_options
+from experiments._match import FixedPolicyTeam  # noqa: F401 (the policies' team)
+from irss_mj.agents import ACTIONS, OPPONENT_NAMES
+from irss_mj.runs import RunSpec, run_all
 
 NAME = "headroom"
 HELP = "headroom control: the 9 fixed Table 1 policies and the uniform choice, paired seeds"
@@ -33,20 +34,7 @@ QUICK = {"seeds": 1, "games": 1}
 GAME_SECONDS = 120.0  #: full games, as the learning studies play
 QUICK_SECONDS = 4.0
 SENSING = "ideal"  #: as the learning studies (case1, sim-human) play
-
-
-class FixedPolicyTeam(CooperativeTeam):
-    """The paper's team, but each role always chooses the same Table 1 action (no
-    learning: the Q-tables stay empty)."""
-
-    def __init__(self, limits: DriveLimits | None = None, attacker: str = "intercept",
-                 defender: str = "guard_the_goal", **kwargs) -> None:
-        super().__init__(limits, learning=False, **kwargs)
-        self.fixed = {"attacker": ACTIONS["attacker"].index(attacker),
-                      "defender": ACTIONS["defender"].index(defender)}
-
-    def _select(self, role: str, state: int) -> int:
-        return self.fixed[role]
+MODULE = "experiments.headroom"
 
 
 def policies() -> list[tuple[str, str | None, str | None]]:
@@ -63,19 +51,57 @@ def add_arguments(p) -> None:
                    help=f"game length (default {GAME_SECONDS:.0f} s; --quick {QUICK_SECONDS} s)")
 
 
-def interval(values: list[float], level: float = 0.95) -> tuple[float, float, float]:
-    """(mean, low, high): the mean and its t interval (the mean itself for one game)."""
-    x = np.asarray(values, dtype=float)
-    mean = float(x.mean())
-    if len(x) < 2:
-        return mean, mean, mean
-    half = float(st.t.ppf(0.5 + level / 2, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x)))
-    return mean, mean - half, mean + half
+def config_for(attacker: str | None, defender: str | None, opponent: str,
+               seconds: float) -> dict:
+    """The :mod:`experiments._match` configuration of one policy's games."""
+    config = {"sensing": SENSING, "game_seconds": seconds, "opponent": opponent,
+              "operator": {}, "learning": {}, "ally": "baseline"}
+    if attacker is not None:
+        config.update(ally="fixed", fixed_policy={"attacker": attacker, "defender": defender})
+    return config
+
+
+def make_specs(opponent: str, seconds: float, s: dict) -> list[RunSpec]:
+    return [RunSpec.in_module(MODULE, f"{name}_seed{seed}",
+                              config_for(a, d, opponent, seconds), seed, s["games"],
+                              {"policy": name, "seed": seed})
+            for name, a, d in policies() for seed in s["seed_list"]]
+
+
+# ---- the RunSpec functions: the 3 vs 3 game of experiments/_match.py, plus goal sources --
+setup = _match.setup
+state_arrays = _match.state_arrays
+restore = _match.restore
+
+
+def play(state: dict, config: dict, index: int, seed: int) -> dict:
+    """:func:`experiments._match.play`, plus the game's goal difference, the ally goals last
+    touched by an autonomous robot and the eq. (1) evaluations and drops (all 0 updates:
+    nothing learns here, but the counts say whether credit would be lost)."""
+    row = _match.play(state, config, index, seed)
+    log = state["ally"].game_log[-1]
+    row["goal_difference"] = row["ally_goals"] - row["opponent_goals"]
+    row["autonomous_ally_goals"] = sum(
+        g["team"] == "ally" and g["last_touch"] in ("attacker", "defender")
+        for g in log["goal_log"])
+    row["evaluations"] = sum(c["evaluations"] for c in log["learning"].values())
+    row["dropped"] = sum(c["dropped"] for c in log["learning"].values())
+    return row
+
+
+def summarise(rows: list[dict]) -> dict:
+    table = {name: mean_entry([r["goal_difference"] for r in rows if r["policy"] == name])
+             for name, _, _ in policies()}
+    fixed = [n for n, a, _ in policies() if a is not None]
+    best = max(fixed, key=lambda n: table[n]["goal_difference"])
+    ally = sum(r["ally_goals"] for r in rows)
+    return {"policies": table, "best_fixed": best,
+            "autonomous_share_of_ally_goals": (
+                sum(r["autonomous_ally_goals"] for r in rows) / ally if ally else None),
+            "dropped": sum(r["dropped"] for r in rows)}
 
 
 def run(args, s: dict):
-    from experiments._common import fail
-
     opponent = getattr(args, "opponent", "opponent_balanced")
     if opponent not in OPPONENT_NAMES:
         fail(f"--opponent: unknown team {opponent!r}; known: {', '.join(OPPONENT_NAMES)}")
@@ -83,40 +109,11 @@ def run(args, s: dict):
     seconds = seconds if seconds is not None else (QUICK_SECONDS if args.quick else GAME_SECONDS)
     if not seconds > 0:
         fail("--seconds must be positive")
-    seeds = [1000 * k + g for k in s["seed_list"] for g in range(s["games"])]  # paired
-    env = tasks.load("match", random=0, game_seconds=seconds, sensing=SENSING)
-    limits = DriveLimits.from_geometry(env.physics.robot_geometry)
-    rows = []
-    for name, attacker, defender in policies():
-        team = (make_team("baseline", limits) if attacker is None
-                else FixedPolicyTeam(limits, attacker, defender))
-        for seed in seeds:
-            prepare_env(env, seed)
-            result = play_match(env, team, make_team(opponent, limits), seed=seed)
-            log = team.game_log[-1]
-            goals = log["goal_log"]
-            rows.append({"policy": name, "seed": seed, "ally_goals": result.score["ally"],
-                         "opponent_goals": result.score["opponent"],
-                         "goal_difference": result.score["ally"] - result.score["opponent"],
-                         "autonomous_ally_goals": sum(
-                             g["team"] == "ally" and g["last_touch"] in ("attacker", "defender")
-                             for g in goals),
-                         "evaluations": sum(c["evaluations"] for c in log["learning"].values()),
-                         "dropped": sum(c["dropped"] for c in log["learning"].values())})
-    table = {}
-    for name, _, _ in policies():
-        diffs = [r["goal_difference"] for r in rows if r["policy"] == name]
-        mean, low, high = interval(diffs)
-        table[name] = {"goal_difference": mean, "ci_low": low, "ci_high": high,
-                       "games": len(diffs)}
-    fixed = [n for n, a, _ in policies() if a is not None]
-    best = max(fixed, key=lambda n: table[n]["goal_difference"])
-    ally = sum(r["ally_goals"] for r in rows)
-    summary = {"policies": table, "best_fixed": best, "opponent": opponent,
-               "game_seconds": seconds, "sensing": SENSING, "seeds": seeds,
-               "autonomous_share_of_ally_goals": (
-                   sum(r["autonomous_ally_goals"] for r in rows) / ally if ally else None),
-               "dropped": sum(r["dropped"] for r in rows)}
+    results = run_all(make_specs(opponent, seconds, s), args.out, **run_options(args))
+    rows = [r for rr, _, _ in results.values() for r in rr]
+    summary = {**summarise(rows), "opponent": opponent, "game_seconds": seconds,
+               "sensing": SENSING, "seeds": s["seed_list"], "games_per_seed": s["games"],
+               "timing": {"wall_seconds_games": sum(w for _, _, w in results.values())}}
     return rows, summary, []
 
 

@@ -14,23 +14,42 @@ Sensing is ``ideal`` (true state) by default: the study is about learning, and t
 physical sensing costs several times more per game; ``experiments sensing`` measures its
 effect.
 
+``--arms`` picks the arms among ``learning`` (the paper's Q-table), ``linear`` (the linear
+learner over one-hot Table 2 features with the temperature scaled to the spread of Q,
+:data:`LINEAR_LEARNING`; beyond the paper), ``baseline`` and ``fixed`` (one fixed Table 1
+policy, ``--fixed-policy ATTACKER+DEFENDER``, e.g. the headroom control's ``best_fixed``).
+``--evaluate-games N`` then plays each run's policy frozen (no update, greedy) for N more
+games on evaluation seeds shared by every arm and run and apart from the learning games'
+(:func:`irss_mj.runs.evaluation_seed`); summary.json's ``evaluation`` gives per arm the
+mean goal difference with its 95 % interval and the games run, and each arm minus the
+baseline paired by (run seed, evaluation game).
+
     python -m experiments sim-human --out outputs/sim_human --seeds 3
+    python -m experiments sim-human --out DIR --arms learning,linear,baseline,fixed \
+        --fixed-policy intercept+guard_the_goal --evaluate-games 50
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from experiments._common import run_options
+from experiments._common import fail, mean_entry, run_options
 from irss_mj import figures, runs, stats
-from irss_mj.runs import RunSpec, by_run, run_all
+from irss_mj.agents import ACTIONS
+from irss_mj.runs import RunSpec, by_run, check_disjoint_seeds, run_all
 
 NAME = "sim-human"
 HELP = "Section 4.2 (Figs. 8-11): 200 games with the simulated operator, learning vs baseline"
 DEFAULTS = {"seeds": 3, "games": 200}
 QUICK = {"seeds": 1, "games": 2}
 ARMS = ("learning", "baseline")
+#: Every arm ``--arms`` may name.
+ALL_ARMS = ("learning", "linear", "baseline", "fixed")
 MODULE = "experiments._match"
+#: The generalising arm's learner (docs/experiments.md, free choices): linear Q over
+#: one-hot Table 2 features, the temperature 0.5 relative to the spread of Q in the state
+#: (the best action e^2 = 7.4 times as likely as the worst, however small its Q are).
+LINEAR_LEARNING = {"model": "linear", "temperature_scale": "spread", "temperature": 0.5}
 
 #: (column, figure file, y label, paper figure)
 PANELS = (
@@ -48,14 +67,97 @@ def base_config(quick: bool) -> dict:
             "opponent": "opponent_balanced", "operator": {}, "learning": {}}
 
 
-def make_specs(config: dict, s: dict, arms=ARMS, extra: dict | None = None) -> list[RunSpec]:
+def make_specs(config: dict, s: dict, arms=ARMS, extra: dict | None = None,
+               evaluate_games: int = 0) -> list[RunSpec]:
+    """One run per arm and seed; with ``evaluate_games`` N > 0, each run's G = games
+    learning games are followed by N frozen evaluation games (config ``evaluation``)."""
     out = []
+    n = s["games"] + evaluate_games
     for arm in arms:
         c = {**config, "ally": arm, **((extra or {}).get(arm, {}))}
+        if evaluate_games:
+            c["evaluation"] = {"after": s["games"], "games": evaluate_games}
         for seed in s["seed_list"]:
-            out.append(RunSpec.in_module(MODULE, f"{arm}_seed{seed}", c, seed, s["games"],
+            out.append(RunSpec.in_module(MODULE, f"{arm}_seed{seed}", c, seed, n,
                                          {"arm": arm, "seed": seed}))
     return out
+
+
+def arm_extra(fixed_policy: str | None) -> dict:
+    """What each arm of :data:`ALL_ARMS` adds to the base configuration."""
+    extra = {"linear": {"ally": "learning", "learning": LINEAR_LEARNING}}
+    if fixed_policy is not None:
+        attacker, defender = fixed_policy.split("+")
+        extra["fixed"] = {"fixed_policy": {"attacker": attacker, "defender": defender}}
+    return extra
+
+
+def learning_rows(rows: list[dict]) -> list[dict]:
+    """The rows of learning games (all rows of a run without evaluation games)."""
+    return [r for r in rows if r.get("phase", "learning") == "learning"]
+
+
+def evaluation_summary(rows: list[dict], arms, seeds, n_learning: int,
+                       n_evaluation: int) -> dict:
+    """Per arm: the frozen policies' goal difference over their evaluation games (pooled
+    over runs) with its 95 % t interval; each arm minus ``baseline`` paired by (run seed,
+    evaluation game)."""
+    ev = [r for r in rows if r.get("phase") == "evaluation"]
+
+    def gd(arm):
+        return {(r["seed"], r["evaluation_game"]): r["ally_goals"] - r["opponent_goals"]
+                for r in ev if r["arm"] == arm}
+
+    out = {"learning_games_per_run": n_learning, "evaluation_games_per_run": n_evaluation,
+           "runs_per_arm": len(seeds), "policy": "frozen: no update, greedy (ties uniform)",
+           "evaluation_seeds": [runs.evaluation_seed(j) for j in range(n_evaluation)],
+           "arms": {arm: mean_entry(list(gd(arm).values())) for arm in arms}}
+    if "baseline" in arms:
+        base = gd("baseline")
+        out["minus_baseline_paired"] = {}
+        for arm in arms:
+            if arm == "baseline":
+                continue
+            own = gd(arm)
+            diffs = [own[k] - base[k] for k in sorted(own) if k in base]
+            entry = mean_entry(diffs)
+            out["minus_baseline_paired"][arm] = {
+                "difference": entry["goal_difference"], "ci_low": entry["ci_low"],
+                "ci_high": entry["ci_high"], "pairs": entry["games"]}
+    return out
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--arms", default=",".join(ARMS),
+                   help=f"comma-separated arms among {', '.join(ALL_ARMS)} "
+                        f"(default {','.join(ARMS)})")
+    p.add_argument("--fixed-policy", default=None, metavar="ATTACKER+DEFENDER",
+                   help="the fixed arm's Table 1 actions, e.g. intercept+guard_the_goal")
+    p.add_argument("--evaluate-games", type=int, default=0, metavar="N",
+                   help="after learning, N games of each run's policy frozen and greedy on "
+                        "paired evaluation seeds (default 0: none)")
+
+
+def parse_arms(args) -> tuple[tuple[str, ...], str | None, int]:
+    """``--arms``, ``--fixed-policy`` and ``--evaluate-games``, checked (exit 2)."""
+    arms = tuple(a for a in getattr(args, "arms", ",".join(ARMS)).split(",") if a)
+    unknown = [a for a in arms if a not in ALL_ARMS]
+    if unknown or not arms or len(set(arms)) != len(arms):
+        fail(f"--arms: {','.join(arms) or 'nothing'} is not a list of distinct arms among "
+             f"{', '.join(ALL_ARMS)}")
+    fixed = getattr(args, "fixed_policy", None)
+    if ("fixed" in arms) != (fixed is not None):
+        fail("--fixed-policy goes with the arm 'fixed' (and it with --fixed-policy)")
+    if fixed is not None:
+        attacker, _, defender = fixed.partition("+")
+        if attacker not in ACTIONS["attacker"] or defender not in ACTIONS["defender"]:
+            fail(f"--fixed-policy: {fixed!r} is not ATTACKER+DEFENDER of Table 1 (attacker: "
+                 f"{', '.join(ACTIONS['attacker'])}; defender: "
+                 f"{', '.join(ACTIONS['defender'])})")
+    n = getattr(args, "evaluate_games", 0)
+    if n < 0:
+        fail("--evaluate-games must be at least 0")
+    return arms, fixed, n
 
 
 def window_for(n_games: int) -> int:
@@ -117,6 +219,16 @@ def headline(rows, seeds, arms, n_games) -> dict:
         t = out["arms"]["learning"]["ally_goals"]["trend_per_game"]
         out["ally_goals_trend_per_100_games"] = {k: 100 * t[k] for k in ("slope", "low",
                                                                          "high")}
+    if "baseline" in arms and len(arms) > 2:  # every other arm against the baseline
+        base = np.array([r["ally_goals"] - r["opponent_goals"] for r in rows
+                         if r["arm"] == "baseline" and r["game"] >= late], dtype=float)
+        out["minus_baseline_goal_difference_second_half"] = {}
+        for arm in arms:
+            own = np.array([r["ally_goals"] - r["opponent_goals"] for r in rows
+                            if r["arm"] == arm and r["game"] >= late], dtype=float)
+            if arm != "baseline" and len(own) > 1 and len(base) > 1:
+                out["minus_baseline_goal_difference_second_half"][arm] = (
+                    stats.difference(own, base).as_dict())
     return out
 
 
@@ -135,15 +247,30 @@ def timing(results, rows, out_dir) -> dict:
 
 
 def run(args, s: dict):
+    arms, fixed, n_eval = parse_arms(args)
     config = base_config(args.quick)
-    specs = make_specs(config, s)
+    seeds = s["seed_list"]
+    if n_eval:
+        try:
+            check_disjoint_seeds([(k, g) for k in seeds for g in range(s["games"])], n_eval)
+        except ValueError as e:
+            fail(str(e))
+    specs = make_specs(config, s, arms, arm_extra(fixed), n_eval)
     results = run_all(specs, args.out, **run_options(args))
     rows = [r for rr, _, _ in results.values() for r in rr]
-    seeds = s["seed_list"]
-    figs = plot_panels(rows, seeds, ARMS, args.out, s["games"])
-    summary = {**headline(rows, seeds, ARMS, s["games"]),
-               "config": {**config, "games": s["games"], "arms": list(ARMS)},
-               "seeds": seeds, "timing": timing(results, rows, args.out)}
+    learned = learning_rows(rows)
+    figs = plot_panels(learned, seeds, arms, args.out, s["games"])
+    summary = {**headline(learned, seeds, arms, s["games"]),
+               "config": {**config, "games": s["games"], "arms": list(arms),
+                          "arm_config": {a: e for a, e in arm_extra(fixed).items()
+                                         if a in arms}},
+               "seeds": seeds,
+               "sizes": {"arms": list(arms), "seeds": len(seeds),
+                         "learning_games_per_run": s["games"],
+                         "evaluation_games_per_run": n_eval},
+               "timing": timing(results, rows, args.out)}
+    if n_eval:
+        summary["evaluation"] = evaluation_summary(rows, arms, seeds, s["games"], n_eval)
     return rows, summary, figs
 
 

@@ -131,6 +131,32 @@ def game_seed(seed: int, index: int) -> int:
     return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1)[0] & 0x7FFFFFFF)
 
 
+#: Tags the seeds of evaluation games: a stream apart from every run's games.
+EVALUATION_STREAM = 0x4556414C  # "EVAL"
+
+
+def evaluation_seed(index: int) -> int:
+    """The seed of evaluation game ``index`` (a frozen policy's games after learning): the
+    same for every arm and every run, so that their evaluations are paired, and drawn from
+    a stream of its own (entropy ``[EVALUATION_STREAM, index]`` spawned once), not from
+    any run's :func:`game_seed` sequence; :func:`check_disjoint_seeds` checks a study's."""
+    seq = np.random.SeedSequence([EVALUATION_STREAM, int(index)], spawn_key=(1,))
+    return int(seq.generate_state(1)[0] & 0x7FFFFFFF)
+
+
+def check_disjoint_seeds(learning: Sequence[tuple[int, int]], n_evaluation: int) -> list[int]:
+    """The first ``n_evaluation`` evaluation seeds, after checking that none is the seed of
+    a learning game ``(run seed, game index)`` in ``learning`` (ValueError naming both)."""
+    seeds = [evaluation_seed(j) for j in range(n_evaluation)]
+    played = {game_seed(s, i): (s, i) for s, i in learning}
+    for j, seed in enumerate(seeds):
+        if seed in played:
+            s, i = played[seed]
+            raise ValueError(f"evaluation game {j} would replay game {i} of the run seeded "
+                             f"{s} (seed {seed}); choose another --seed")
+    return seeds
+
+
 def _resolve(name: str) -> Callable:
     module, _, func = name.partition(":")
     return getattr(importlib.import_module(module), func)

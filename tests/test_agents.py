@@ -395,7 +395,7 @@ def test_linear_q_moves_the_updated_pair_by_eq1_and_generalises():
     assert len(q) == 1 and q.memory_bytes() > 0
 
 
-def test_linear_learning_team_plays_and_refuses_to_save(tmp_path):
+def test_linear_learning_team_plays_and_saves_its_weights(tmp_path):
     from irss_mj import tasks
     from irss_mj.match import play_match
 
@@ -404,7 +404,10 @@ def test_linear_learning_team_plays_and_refuses_to_save(tmp_path):
     play_match(env, team, agents.make_team("opponent_balanced"), seed=1)
     assert isinstance(team.tables["attacker"], qlearning.LinearQ)
     assert team.game_log[-1]["learning"]["attacker"]["dropped"] == 0
-    with pytest.raises(QTableFormatError, match="only Q-tables are saved"):
-        team.save(tmp_path / "q.npz")
+    team.save(tmp_path / "q.npz")
+    back = agents.make_team("learning", learning_config=LearningConfig(model="linear"))
+    back.load(tmp_path / "q.npz")
+    s = next(iter(team.tables["attacker"]._seen))
+    assert np.array_equal(back.tables["attacker"].values(s), team.tables["attacker"].values(s))
     with pytest.raises(ValueError, match="model must be"):
         LearningConfig(model="tiles")

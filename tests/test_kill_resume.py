@@ -10,13 +10,19 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 ARGS = ["case2", "--quick", "--games", "18", "--no-progress"]
 
 
-def run(out: Path, *extra: str, kill_after: float | None = None) -> int | None:
-    cmd = [sys.executable, "-m", "experiments", *ARGS, "--out", str(out), *extra]
+#: A linear learner's run with frozen evaluation games after its learning games.
+LINEAR_ARGS = ["sim-human", "--quick", "--arms", "linear", "--games", "5", "--evaluate-games",
+               "2", "--workers", "1", "--no-progress"]
+
+
+def run(out: Path, *extra: str, kill_after: float | None = None, args=ARGS) -> int | None:
+    cmd = [sys.executable, "-m", "experiments", *args, "--out", str(out), *extra]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     if kill_after is None:
         _, err = proc.communicate(timeout=600)
@@ -43,21 +49,36 @@ def comparable(summary: dict) -> dict:
     return summary
 
 
-def test_sigkill_at_random_points_then_resume_equals_one_run(tmp_path):
+def kill_and_resume(tmp_path: Path, args, kill_s: tuple[float, float]) -> None:
+    """One uninterrupted run, and one killed (SIGKILL) at random points and resumed until
+    it ends: the same results.csv byte for byte, the same summary."""
     whole = tmp_path / "whole"
-    run(whole)
+    run(whole, args=args)
     killed = tmp_path / "killed"
     rng = np.random.default_rng(7)
     kills = 0
     for _ in range(4):
-        rc = run(killed, "--resume", kill_after=float(rng.uniform(1.5, 5.0)))
+        rc = run(killed, "--resume", kill_after=float(rng.uniform(*kill_s)), args=args)
         if rc == -signal.SIGKILL:
             kills += 1
             if (killed / "runs").exists():
                 checkpoints_are_whole(killed)
-    run(killed, "--resume")
+    run(killed, "--resume", args=args)
     assert kills >= 1, "the run finished before any kill: make it longer"
     assert (whole / "results.csv").read_bytes() == (killed / "results.csv").read_bytes()
     a = json.loads((whole / "summary.json").read_text())
     b = json.loads((killed / "summary.json").read_text())
     assert comparable(a) == comparable(b)
+
+
+def test_sigkill_at_random_points_then_resume_equals_one_run(tmp_path):
+    kill_and_resume(tmp_path, ARGS, (1.5, 5.0))
+
+
+@pytest.mark.slow  # about 2 minutes; tests/test_learning.py resumes one in-process
+def test_a_killed_linear_run_with_evaluation_games_resumes_to_one_run(tmp_path):
+    """The linear learner's weights through SIGKILLed checkpoints, and the frozen
+    evaluation games after them."""
+    kill_and_resume(tmp_path, LINEAR_ARGS, (6.0, 20.0))
+    rows = (tmp_path / "whole" / "results.csv").read_text().splitlines()
+    assert sum(",evaluation," in r for r in rows) == 2

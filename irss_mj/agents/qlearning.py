@@ -15,7 +15,18 @@ an operator who changes style (section 3, Case 2).
 
 The table is sparse: only visited states hold a row, so its memory grows with what was
 seen, not with the 20,736 / 209,952 states of Table 2 (:meth:`QTable.memory_bytes`).
-Files: :func:`save_qtables` / :func:`load_qtables` (npz with a versioned JSON header).
+Selection is Boltzmann (softmax) over Q. ``temperature_scale="fixed"`` (the paper's
+setting, the default) divides Q by ``temperature`` in Q units; ``"spread"`` (beyond the
+paper) divides it by ``temperature`` times the spread max Q - min Q of the state, so the
+temperature is relative: scaling every Q of a state by k > 0 leaves its probabilities
+unchanged, and the best action is exp(1 / temperature) times as likely as the worst in
+every state whose Q differ, however small the learner's Q are. :func:`greedy_action` is the
+frozen policy's choice (argmax, ties drawn uniformly).
+
+Files: :func:`save_qtables` / :func:`load_qtables` (npz with a versioned JSON header and
+numeric arrays only, read with ``allow_pickle=False``), for both learners: the table's
+visited states, Q and visits; the linear learner's weights, their visits and the states
+it has updated.
 """
 
 from __future__ import annotations
@@ -43,6 +54,7 @@ from irss_mj.agents.state import (
 
 Backup = Literal["max", "min"]
 Model = Literal["table", "linear"]
+TemperatureScale = Literal["fixed", "spread"]
 
 #: Table 1 of the paper, snake_case, in the order the tables store them.
 ACTIONS: dict[str, tuple[str, ...]] = {
@@ -51,7 +63,10 @@ ACTIONS: dict[str, tuple[str, ...]] = {
 }
 
 FORMAT = "irss-mj-qtable"
-FORMAT_VERSION = 1
+#: Version 1 held Q-tables only; 2 adds ``model`` per role and the linear learner's arrays.
+#: Version 1 files (tables, the same arrays) are still read.
+FORMAT_VERSION = 2
+READ_VERSIONS = (1, 2)
 
 
 class QTableFormatError(ValueError):
@@ -64,8 +79,12 @@ class LearningConfig:
 
     gamma: discount factor. backup: ``"max"`` (default, consistent with rewards) or
     ``"min"`` (eq. (1) as printed). eta0, eta_decay, eta_min: the per-pair learning rate
-    (see the module docstring). temperature: Boltzmann temperature (Q units; Q lies in
-    [-1, 1] with the paper's fitness, so 0.2 makes a 0.2 lead worth e times the odds).
+    (see the module docstring). temperature: Boltzmann temperature; with
+    ``temperature_scale="fixed"`` in Q units (Q lies in [-1, 1] with the paper's fitness,
+    so 0.2 makes a 0.2 lead worth e times the odds), with ``"spread"`` relative to the
+    spread of Q in the state (dimensionless; the best action is exp(1 / temperature)
+    times as likely as the worst). model: ``"table"`` (the paper's sparse Q-table) or
+    ``"linear"`` (:class:`LinearQ`, beyond the paper).
     """
 
     gamma: float = 0.9
@@ -75,10 +94,14 @@ class LearningConfig:
     eta_min: float = 0.05
     temperature: float = 0.2
     model: Model = "table"
+    temperature_scale: TemperatureScale = "fixed"
 
     def __post_init__(self) -> None:
         if self.model not in ("table", "linear"):
             raise ValueError(f"model must be 'table' or 'linear', got {self.model!r}")
+        if self.temperature_scale not in ("fixed", "spread"):
+            raise ValueError("temperature_scale must be 'fixed' or 'spread', got "
+                             f"{self.temperature_scale!r}")
         if self.backup not in ("max", "min"):
             raise ValueError(f"backup must be 'max' or 'min', got {self.backup!r}")
         if not 0 <= self.gamma <= 1:
@@ -92,12 +115,41 @@ class LearningConfig:
         """eta_n(i,a) after ``visits`` earlier updates of the pair."""
         return np.maximum(self.eta_min, self.eta0 / (1.0 + np.asarray(visits)) ** self.eta_decay)
 
+    def selection_temperature(self, q: np.ndarray) -> float:
+        """The Boltzmann temperature for a state whose Q are ``q``, in Q units: the
+        configured one (``"fixed"``) or that times the spread of ``q`` (``"spread"``;
+        0 when every Q is equal, which selects uniformly)."""
+        if self.temperature_scale == "fixed":
+            return self.temperature
+        q = np.asarray(q, dtype=float)
+        return self.temperature * float(q.max() - q.min())
+
+    def probabilities(self, q: np.ndarray) -> np.ndarray:
+        """Selection probabilities of the actions of a state whose Q are ``q``."""
+        temperature = self.selection_temperature(q)
+        if temperature == 0.0:  # "spread" with all Q equal: nothing to prefer
+            return np.full(len(q), 1.0 / len(q))
+        return boltzmann_probabilities(q, temperature)
+
 
 def boltzmann_probabilities(q: np.ndarray, temperature: float) -> np.ndarray:
     """Softmax of Q / temperature: higher Q, higher probability."""
     z = np.asarray(q, dtype=float) / temperature
     e = np.exp(z - z.max())
     return e / e.sum()
+
+
+def draw(p: np.ndarray, rng: np.random.Generator) -> int:
+    """An index drawn with probabilities ``p`` (one uniform number from ``rng``)."""
+    return int(min(np.searchsorted(np.cumsum(p), rng.random(), side="right"), len(p) - 1))
+
+
+def greedy_action(q: np.ndarray, rng: np.random.Generator) -> int:
+    """The frozen policy's choice: the action of highest Q; a tie (e.g. a state never
+    updated, all zeros) is drawn uniformly among the tied actions."""
+    q = np.asarray(q, dtype=float)
+    best = np.flatnonzero(q == q.max())
+    return int(best[0]) if len(best) == 1 else int(best[rng.integers(len(best))])
 
 
 class QTable:
@@ -177,12 +229,40 @@ class QTable:
         return float(q)
 
     def probabilities(self, state: int) -> np.ndarray:
-        return boltzmann_probabilities(self.values(state), self.config.temperature)
+        return self.config.probabilities(self.values(state))
 
     def select(self, state: int, rng: np.random.Generator) -> int:
         """An action index drawn by Boltzmann selection."""
-        p = self.probabilities(state)
-        return int(min(np.searchsorted(np.cumsum(p), rng.random(), side="right"), len(p) - 1))
+        return draw(self.probabilities(state), rng)
+
+    def greedy(self, state: int, rng: np.random.Generator) -> int:
+        """The frozen policy's action in ``state`` (:func:`greedy_action`)."""
+        return greedy_action(self.values(state), rng)
+
+    # ---- file form ---------------------------------------------------------------------
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """What a file keeps: ``states`` (m,), ``q`` (m, n_actions), ``visits``."""
+        states, q, visits = self.items()
+        return {"states": states, "q": q, "visits": visits}
+
+    @classmethod
+    def from_arrays(cls, role: Role, config: LearningConfig,
+                    arrays: Mapping[str, np.ndarray]) -> QTable:
+        """The table :meth:`to_arrays` described (ValueError if they do not fit)."""
+        states, q, visits = arrays["states"], arrays["q"], arrays["visits"]
+        n_actions = len(ACTIONS[role])
+        if (states.dtype.kind not in "iu" or visits.dtype.kind not in "iu"
+                or q.dtype.kind != "f" or states.ndim != 1 or q.shape != (len(states), n_actions)
+                or visits.shape != q.shape or len(np.unique(states)) != len(states)
+                or (len(states) and (states.min() < 0
+                                     or states.max() >= state_space_size(role)))
+                or not np.all(np.isfinite(q)) or (visits < 0).any()):
+            raise ValueError("arrays are inconsistent")
+        table = cls(role, config, capacity=max(len(states), 16))
+        table._q[: len(states)] = q
+        table._visits[: len(states)] = visits
+        table._row = {int(s): i for i, s in enumerate(states)}
+        return table
 
 
 class LinearQ:
@@ -237,14 +317,44 @@ class LinearQ:
         return float(self._w[f, action].sum())
 
     def probabilities(self, state: int) -> np.ndarray:
-        return boltzmann_probabilities(self.values(state), self.config.temperature)
+        return self.config.probabilities(self.values(state))
 
     def select(self, state: int, rng: np.random.Generator) -> int:
-        p = self.probabilities(state)
-        return int(min(np.searchsorted(np.cumsum(p), rng.random(), side="right"), len(p) - 1))
+        return draw(self.probabilities(state), rng)
+
+    def greedy(self, state: int, rng: np.random.Generator) -> int:
+        """The frozen policy's action in ``state`` (:func:`greedy_action`)."""
+        return greedy_action(self.values(state), rng)
 
     def memory_bytes(self) -> int:
         return int(self._w.nbytes + self._visits.nbytes)
+
+    # ---- file form ---------------------------------------------------------------------
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """What a file keeps: ``weights`` (n_features, n_actions), their ``visits`` and the
+        ``seen`` states (sorted)."""
+        return {"weights": self._w.copy(), "visits": self._visits.copy(),
+                "seen": np.array(sorted(self._seen), dtype=np.int64)}
+
+    @classmethod
+    def from_arrays(cls, role: Role, config: LearningConfig,
+                    arrays: Mapping[str, np.ndarray]) -> LinearQ:
+        """The learner :meth:`to_arrays` described (ValueError if they do not fit)."""
+        learner = cls(role, config)
+        weights, visits, seen = arrays["weights"], arrays["visits"], arrays["seen"]
+        if weights.shape != learner._w.shape or visits.shape != learner._w.shape:
+            raise ValueError(f"arrays do not fit: weights of shape {weights.shape}, not "
+                             f"{learner._w.shape}")
+        if (weights.dtype.kind != "f" or visits.dtype.kind not in "iu"
+                or seen.dtype.kind not in "iu" or not np.all(np.isfinite(weights))
+                or (visits < 0).any() or seen.ndim != 1
+                or len(np.unique(seen)) != len(seen)
+                or (len(seen) and (seen.min() < 0 or seen.max() >= learner.n_states))):
+            raise ValueError("arrays are inconsistent")
+        learner._w[:] = weights
+        learner._visits[:] = visits
+        learner._seen = {int(s) for s in seen}
+        return learner
 
 
 def make_q(role: Role, config: LearningConfig) -> QTable | LinearQ:
@@ -257,36 +367,44 @@ def _layout(role: Role) -> list:
     return [[name, list(labels)] for name, labels in STATE_VARIABLES[role]]
 
 
-def save_qtables(path: str | os.PathLike, tables: Mapping[str, QTable],
+def _model(learner: QTable | LinearQ) -> Model:
+    if isinstance(learner, LinearQ):
+        return "linear"
+    if isinstance(learner, QTable):
+        return "table"
+    raise QTableFormatError(f"a {type(learner).__name__} is not a learner of this module")
+
+
+_LEARNERS = {"table": QTable, "linear": LinearQ}
+_NOUN = {"table": "table", "linear": "linear learner"}
+
+
+def save_qtables(path: str | os.PathLike, tables: Mapping[str, QTable | LinearQ],
                  state_config: StateConfig) -> Path:
-    """Write the tables (one per role) to ``path`` (npz), atomically."""
+    """Write the learners (one per role, tables or linear) to ``path`` (npz), atomically."""
     from irss_mj.io import write_atomic
 
-    for role, table in tables.items():
-        if not isinstance(table, QTable):
-            raise QTableFormatError(f"the {role} learner is a {type(table).__name__}; only "
-                                    "Q-tables are saved to files")
     header = {"format": FORMAT, "version": FORMAT_VERSION,
               "state_config": state_config.as_dict(), "roles": {}}
     arrays = {}
     for role, table in tables.items():
-        states, q, visits = table.items()
-        header["roles"][role] = {"actions": list(table.actions), "layout": _layout(role),
+        model = _model(table)
+        header["roles"][role] = {"model": model, "actions": list(table.actions),
+                                 "layout": _layout(role),
                                  "learning": dataclasses.asdict(table.config)}
-        arrays[f"{role}_states"], arrays[f"{role}_q"], arrays[f"{role}_visits"] = (
-            states, q, visits)
+        arrays.update({f"{role}_{k}": v for k, v in table.to_arrays().items()})
     buffer = io.BytesIO()
     np.savez_compressed(buffer, header=np.array(json.dumps(header)), **arrays)
     return write_atomic(path, buffer.getvalue())
 
 
 def load_qtables(path: str | os.PathLike, state_config: StateConfig,
-                 learning: Mapping[str, LearningConfig]) -> dict[str, QTable]:
-    """Read tables written by :func:`save_qtables` for a team with this configuration.
+                 learning: Mapping[str, LearningConfig]) -> dict[str, QTable | LinearQ]:
+    """Read learners written by :func:`save_qtables` for a team with this configuration.
 
     Raises :class:`QTableFormatError` (one line) when the file is not a Q-table file, has
-    another format version, or was learned with other roles, actions, state layout,
-    thresholds or backup than the loading team's.
+    a format version this build does not read, or was learned with other roles, actions,
+    state layout, thresholds, backup or model (table or linear) than the loading team's.
     """
     name = os.fspath(path)
     try:
@@ -299,39 +417,40 @@ def load_qtables(path: str | os.PathLike, state_config: StateConfig,
         raise QTableFormatError(f"{name}: not a readable Q-table file") from None
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise QTableFormatError(f"{name}: not an {FORMAT} file")
-    if header.get("version") != FORMAT_VERSION:
+    if header.get("version") not in READ_VERSIONS:
         raise QTableFormatError(f"{name}: format version {header.get('version')!r}, "
-                                f"this build reads version {FORMAT_VERSION}")
+                                "this build reads versions "
+                                f"{' and '.join(map(str, READ_VERSIONS))}")
     if header.get("state_config") != state_config.as_dict():
         raise QTableFormatError(f"{name}: learned with other state thresholds "
                                 f"({header.get('state_config')})")
+    roles = header.get("roles")
+    if not isinstance(roles, dict):
+        raise QTableFormatError(f"{name}: its header names no roles")
     tables = {}
     for role, config in learning.items():
-        meta = header.get("roles", {}).get(role)
-        if meta is None:
+        meta = roles.get(role)
+        if not isinstance(meta, dict):
             raise QTableFormatError(f"{name}: no table for role {role!r}")
+        model = meta.get("model", "table")  # version 1: tables only
+        noun = _NOUN.get(model, "learner")
+        if model != config.model:
+            raise QTableFormatError(f"{name}: the {role} learner is a {noun} "
+                                    f"(model {model!r}), the team's is model {config.model!r}")
         if meta.get("layout") != _layout(role) or meta.get("actions") != list(ACTIONS[role]):
-            raise QTableFormatError(f"{name}: the {role} table has another state layout "
+            raise QTableFormatError(f"{name}: the {role} {noun} has another state layout "
                                     "or action set")
-        if meta.get("learning", {}).get("backup") != config.backup:
-            raise QTableFormatError(f"{name}: the {role} table was learned with backup "
-                                    f"{meta.get('learning', {}).get('backup')!r}, "
-                                    f"not {config.backup!r}")
+        learned = meta.get("learning")
+        backup = learned.get("backup") if isinstance(learned, dict) else None
+        if backup != config.backup:
+            raise QTableFormatError(f"{name}: the {role} {noun} was learned with backup "
+                                    f"{backup!r}, not {config.backup!r}")
+        prefix = f"{role}_"
+        own = {k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)}
         try:
-            states = arrays[f"{role}_states"]
-            q, visits = arrays[f"{role}_q"], arrays[f"{role}_visits"]
+            tables[role] = _LEARNERS[model].from_arrays(role, config, own)
         except KeyError as e:
-            raise QTableFormatError(f"{name}: missing array {e}") from None
-        n_actions = len(ACTIONS[role])
-        if (states.ndim != 1 or q.shape != (len(states), n_actions)
-                or visits.shape != q.shape or len(np.unique(states)) != len(states)
-                or (len(states) and (states.min() < 0
-                                     or states.max() >= state_space_size(role)))
-                or not np.all(np.isfinite(q)) or (visits < 0).any()):
-            raise QTableFormatError(f"{name}: the {role} table's arrays are inconsistent")
-        table = QTable(role, config, capacity=max(len(states), 16))
-        table._q[: len(states)] = q
-        table._visits[: len(states)] = visits
-        table._row = {int(s): i for i, s in enumerate(states)}
-        tables[role] = table
+            raise QTableFormatError(f"{name}: missing array '{prefix}{e.args[0]}'") from None
+        except ValueError as e:
+            raise QTableFormatError(f"{name}: the {role} {noun}'s {e}") from None
     return tables
