@@ -6,7 +6,10 @@ Each variant removes variables from the attacker's and the defender's state
 3 vs 3 with the simulated operator. Plotted: the goal difference per game over the second
 half of the games (mean, 95% interval over the pooled games) against the Q-table memory,
 both the dense size of the reduced table (states x actions x 8 bytes) and the sparse table
-actually held at the end. Sensing ``ideal``.
+actually held at the end. Two more arms on the full state: ``baseline`` (uniform choice,
+no learning: the level to beat) and ``linear`` (the generalising learner of
+:data:`experiments.sim_human.LINEAR_LEARNING`, beyond the paper; its memory is its
+weights). Sensing ``ideal``.
 
     python -m experiments state-reduction --out outputs/state_reduction --seeds 2 --games 60
 """
@@ -49,6 +52,14 @@ VARIANTS: dict[str, dict[str, list[str]]] = {
 }
 
 
+#: Arms on the full state beside the variants: the team they play, the learner.
+ARMS: dict[str, dict] = {
+    "baseline": {"ally": "baseline"},
+    "linear": {"ally": "learning", "learning": sim_human.LINEAR_LEARNING},
+}
+DROPPED = {**VARIANTS, **{arm: VARIANTS["full"] for arm in ARMS}}
+
+
 def dense_bytes(dropped: dict[str, list[str]]) -> int:
     return sum(reduced_state_count(role, dropped[role]) * len(ACTIONS[role]) * 8
                for role in ACTIONS)
@@ -56,8 +67,9 @@ def dense_bytes(dropped: dict[str, list[str]]) -> int:
 
 def run(args, s: dict):
     config = sim_human.base_config(args.quick)
-    variants = list(VARIANTS) if not args.quick else ["full", "ball_only"]
-    extra = {v: {"ally": "learning", "dropped": VARIANTS[v]} for v in variants}
+    variants = [*VARIANTS, *ARMS] if not args.quick else ["full", "ball_only", "linear"]
+    extra = {v: {"ally": "learning", "dropped": DROPPED[v], **ARMS.get(v, {})}
+             for v in variants}
     specs = []
     for v in variants:
         c = {**config, **extra[v]}
@@ -78,10 +90,11 @@ def run(args, s: dict):
                          / np.sqrt(len(gd)))
             lo, hi = mean - half, mean + half
         final = [r for r in rows if r["arm"] == v and r["game"] == s["games"] - 1]
-        table[v] = {"dropped": VARIANTS[v],
-                    "states": {role: reduced_state_count(role, VARIANTS[v][role])
+        table[v] = {"dropped": DROPPED[v], "ally": extra[v]["ally"],
+                    "learning": extra[v].get("learning", {}),
+                    "states": {role: reduced_state_count(role, DROPPED[v][role])
                                for role in ACTIONS},
-                    "dense_table_bytes": dense_bytes(VARIANTS[v]),
+                    "dense_table_bytes": dense_bytes(DROPPED[v]),
                     "sparse_table_bytes_final": float(np.mean([r["q_memory_bytes"]
                                                                for r in final])),
                     "goal_difference_second_half": {"mean": mean, "low": lo, "high": hi,

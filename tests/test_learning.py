@@ -293,3 +293,91 @@ def test_evaluation_seeds_are_paired_and_apart_from_the_learning_games(monkeypat
     with pytest.raises(ValueError, match="evaluation game 7 would replay game 0 of the run "
                                          "seeded 4"):
         runs.check_disjoint_seeds([(3, 0), (4, 0)], 50)
+
+
+# ---- sim-human's arms and evaluation options -------------------------------------------------
+@pytest.mark.parametrize("argv,needle", [
+    (["--arms", "learning,tables"], "--arms: learning,tables is not a list of distinct arms"),
+    (["--arms", "baseline,baseline"], "is not a list of distinct arms"),
+    (["--arms", "fixed"], "--fixed-policy goes with the arm 'fixed'"),
+    (["--fixed-policy", "intercept+guard_the_goal"], "--fixed-policy goes with the arm"),
+    (["--arms", "fixed", "--fixed-policy", "intercept"], "is not ATTACKER+DEFENDER"),
+    (["--arms", "fixed", "--fixed-policy", "guard_the_goal+intercept"], "not ATTACKER+DEF"),
+    (["--evaluate-games", "-1"], "--evaluate-games must be at least 0"),
+])
+def test_sim_human_refuses_bad_arms_in_one_line(tmp_path, capsys, argv, needle):
+    from experiments.__main__ import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["sim-human", "--out", str(tmp_path), "--quick", "--no-progress", *argv])
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and needle in err and err.count("\n") == 1
+    assert not (tmp_path / "runs").exists()  # nothing played
+
+
+def test_arms_and_evaluation_go_into_the_runs_configuration():
+    from experiments import sim_human
+
+    s = {"seed_list": [0, 1], "games": 4}
+    extra = sim_human.arm_extra("wait_for_pass+blocking")
+    specs = sim_human.make_specs(sim_human.base_config(True), s, sim_human.ALL_ARMS, extra, 3)
+    assert len(specs) == 8 and all(sp.n_games == 7 for sp in specs)
+    assert all(sp.config["evaluation"] == {"after": 4, "games": 3} for sp in specs)
+    by_arm = {sp.labels["arm"]: sp.config for sp in specs}
+    assert by_arm["linear"]["ally"] == "learning"
+    assert LearningConfig(**by_arm["linear"]["learning"]) == LINEAR
+    assert by_arm["fixed"]["fixed_policy"] == {"attacker": "wait_for_pass",
+                                               "defender": "blocking"}
+    # without evaluation games a run's configuration is as before (no evaluation key)
+    plain = sim_human.make_specs(sim_human.base_config(True), s)
+    assert all("evaluation" not in sp.config for sp in plain)
+
+
+def check_evaluation(rows: list[dict], ev: dict) -> None:
+    """The evaluation games of a learning and a baseline run of 2 + 2 games, and their
+    summary: frozen, paired, summarised from the rows."""
+    assert ev["evaluation_seeds"] == [runs.evaluation_seed(0), runs.evaluation_seed(1)]
+    learned = [r for r in rows if r["arm"] == "learning"]
+    assert [r["phase"] for r in learned] == ["learning"] * 2 + ["evaluation"] * 2
+    assert [r["evaluation_game"] for r in learned[2:]] == [0, 1]
+    # frozen: no update, so the learner holds no new state during its evaluation games
+    assert learned[1]["q_states_attacker"] > 0
+    assert {r["q_states_attacker"] for r in learned[2:]} == {learned[1]["q_states_attacker"]}
+    gd = {(r["arm"], r["evaluation_game"]): r["ally_goals"] - r["opponent_goals"]
+          for r in rows if r["phase"] == "evaluation"}
+    for arm in ("learning", "baseline"):
+        entry = ev["arms"][arm]
+        assert entry["games"] == 2
+        assert entry["goal_difference"] == pytest.approx((gd[arm, 0] + gd[arm, 1]) / 2)
+    paired = ev["minus_baseline_paired"]["learning"]
+    assert paired["pairs"] == 2 and paired["difference"] == pytest.approx(
+        sum(gd["learning", j] - gd["baseline", j] for j in (0, 1)) / 2)
+
+
+def test_evaluation_games_are_frozen_paired_and_summarised(tmp_path):
+    from experiments import sim_human
+
+    config = {**sim_human.base_config(True), "game_seconds": 3.0}
+    s = {"seed_list": [0], "games": 2}
+    specs = sim_human.make_specs(config, s, evaluate_games=2)
+    results = runs.run_all(specs, tmp_path, workers=1, progress=False)
+    rows = [r for rr, _, _ in results.values() for r in rr]
+    check_evaluation(rows, sim_human.evaluation_summary(rows, sim_human.ARMS, [0], 2, 2))
+
+
+@pytest.mark.slow  # about a minute; the test above checks the same through the runner
+def test_sim_human_evaluate_games_on_the_command_line(tmp_path):
+    from experiments.__main__ import main
+
+    out = tmp_path / "sh"
+    assert main(["sim-human", "--out", str(out), "--quick", "--games", "2", "--no-progress",
+                 "--workers", "1", "--evaluate-games", "2"]) == 0
+    rows = runs.read_csv(out / "results.csv")
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["sizes"] == {"arms": ["learning", "baseline"], "seeds": 1,
+                                "learning_games_per_run": 2, "evaluation_games_per_run": 2}
+    check_evaluation(rows, summary["evaluation"])
+    # the learning curve and headline use the learning games only
+    learned = [r for r in rows if r["arm"] == "learning"]
+    assert summary["arms"]["learning"]["ally_goals"]["mean"] == pytest.approx(
+        np.mean([r["ally_goals"] for r in learned[:2]]))
