@@ -178,7 +178,10 @@ def _same(a, b, path="team", seen=None) -> None:
         assert a == b or (a != a and b != b), path  # NaN equals NaN here
 
 
-def test_nothing_a_team_carries_between_games_is_left_out_of_its_state():
+@pytest.mark.parametrize("learning", [
+    LearningConfig(),
+    LearningConfig(model="linear", temperature_scale="spread", temperature=0.5)])
+def test_nothing_a_team_carries_between_games_is_left_out_of_its_state(learning):
     """After a game, a team restored from :func:`team_state` and reset for the next game is
     the played team reset for it, attribute by attribute: anything a team learns or counts
     from game to game outside what team_state keeps would show here."""
@@ -188,10 +191,10 @@ def test_nothing_a_team_carries_between_games_is_left_out_of_its_state():
 
     env = tasks.load("match", random=0, game_seconds=5.0, sensing="ideal")
     limits = DriveLimits.from_geometry(env.physics.robot_geometry)
-    played = CooperativeTeam(limits)
+    played = CooperativeTeam(limits, learning_config=learning)
     play_match(env, played, make_team("opponent_balanced", limits), seed=5)
     data, arrays = team_state(played)
-    restored = CooperativeTeam(limits)
+    restored = CooperativeTeam(limits, learning_config=learning)
     restore_team(restored, json.loads(json.dumps(data)), arrays)
     for team in (played, restored):
         team.reset(3, seed=11)
