@@ -24,6 +24,7 @@ import itertools
 from experiments import _match
 from experiments._common import fail, mean_entry, run_options
 from experiments._match import FixedPolicyTeam  # noqa: F401 (the policies' team)
+from irss_mj import runs
 from irss_mj.agents import ACTIONS, OPPONENT_NAMES
 from irss_mj.runs import RunSpec, run_all
 
@@ -93,7 +94,7 @@ def summarise(rows: list[dict]) -> dict:
     table = {name: mean_entry([r["goal_difference"] for r in rows if r["policy"] == name])
              for name, _, _ in policies()}
     fixed = [n for n, a, _ in policies() if a is not None]
-    best = max(fixed, key=lambda n: table[n]["goal_difference"])
+    best = max(fixed, key=lambda n: table[n]["goal_difference"])  # a tie: the first listed
     ally = sum(r["ally_goals"] for r in rows)
     return {"policies": table, "best_fixed": best,
             "autonomous_share_of_ally_goals": (
@@ -113,7 +114,7 @@ def run(args, s: dict):
     rows = [r for rr, _, _ in results.values() for r in rr]
     summary = {**summarise(rows), "opponent": opponent, "game_seconds": seconds,
                "sensing": SENSING, "seeds": s["seed_list"], "games_per_seed": s["games"],
-               "timing": {"wall_seconds_games": sum(w for _, _, w in results.values())}}
+               "timing": runs.timing(args.out, list(results))}
     return rows, summary, []
 
 
