@@ -71,3 +71,27 @@ def test_a_state_that_diverged_in_the_last_substep_is_caught_in_the_same_control
     ts = env.step(np.full((6, 2), 0.5))
     assert np.isfinite(ts.observation["robot_pose"]).all()
     assert sum(env.task.stats.incidents.values()) == 1
+
+
+@pytest.mark.parametrize("wheel_speed", [1e4, 1e5])  # rad/s
+def test_a_restart_stops_the_wheels_of_a_tipped_robot(wheel_speed):
+    """A robot on its side whose wheels spin wildly: the restart places it at rest, wheels
+    included, so play goes on after one incident. When the kickoff stopped only the free
+    joint, the wheels kept their speed and threw the placed robot again at once: at
+    1e5 rad/s 13 more incidents in the 0.65 s left, the first on consecutive control
+    ticks; at 1e4 rad/s one more, 0.1 s later."""
+    env = tasks.load("match", random=0, game_seconds=1.0)
+    ts = env.reset()
+    p = env.physics
+    steps = 0
+    while not ts.last():
+        if steps == 20:
+            p.inject_fault("tipped", robot=1)
+            wheels = [p.model.joint(f"{p.layout.names[1]}/wheel_{side}").dofadr[0]
+                      for side in ("left", "right")]
+            p.data.qvel[wheels] = [wheel_speed, -wheel_speed]
+        ts = env.step(np.full((6, 2), 0.5))
+        steps += 1
+    stats = env.task.stats
+    assert sum(stats.incidents.values()) == 1, stats.incident_log
+    assert env.physics.robot_uprightness().min() > 0.9

@@ -90,6 +90,32 @@ def test_ball_hitting_the_post_side_is_no_goal():
     assert sum(env.task.stats.goals.values()) == 0
 
 
+def test_a_placed_robot_is_at_rest_wheels_and_motors_included():
+    """A kickoff places every robot at rest: after full-speed driving, every dof velocity
+    (the free joint and both wheels) and every wheel motor's filtered command is zero, so
+    with the motors off each robot stays where it was put (wheels left spinning from full
+    -speed spins turned every placed robot by 15 mrad in the first control step)."""
+    env = tasks.load("match", random=0)
+    env.reset()
+    p = env.physics
+    for _ in range(30):
+        env.step(np.tile([2.5, -2.5], (6, 1)))  # full-speed spins
+    lay = p.layout
+    assert lay.robot_dofs.shape == (6, 8)  # free joint (6) + two wheels
+    wheels = lay.robot_dofs[:, 6:]
+    assert np.abs(p.data.qvel[wheels]).min() > 10.0  # rad/s: spinning
+    assert np.abs(p.data.act[lay.wheel_act]).min() > 1.0  # filtered commands, m/s
+    env.task.kickoff(p, "ally")
+    assert not p.data.qvel[lay.robot_dofs].any()
+    assert not p.data.act[lay.wheel_act].any()
+    placed = p.robot_pose()
+    ball = p.ball_position()
+    p.step(int(round(env.control_timestep() / p.model.opt.timestep)))  # motors off
+    moved = p.robot_pose() - placed
+    assert np.abs(moved[:, :2]).max() < 1e-4 and np.abs(moved[:, 2]).max() < 1e-3
+    assert np.linalg.norm(p.ball_position() - ball) < 1e-4
+
+
 def test_goal_rule_geometry():
     r = FIELD.ball_radius_m
     assert FIELD.goal_scored(np.array([0.75 + r + 1e-4, 0.0])) == "ally"

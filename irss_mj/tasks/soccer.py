@@ -74,6 +74,10 @@ class _Layout:
     ctrl: np.ndarray  # (n, 2) actuator index of each wheel, left then right
     ball_qpos: int
     ball_qvel: int
+    #: (n, k) qvel indices of every dof of each robot: its free joint and its wheels
+    robot_dofs: np.ndarray
+    #: (n, 2) act indices of each robot's wheel motors (their command filters)
+    wheel_act: np.ndarray
 
     @functools.cached_property
     def pose_qpos(self) -> np.ndarray:
@@ -113,10 +117,20 @@ class _Layout:
         ctrl = np.array([[model.actuator(f"{n}/wheel_{side}").id for side in ("left", "right")]
                          for n in names], dtype=int).reshape(-1, 2)
         ball = model.joint("ball")
+        dofs = np.array([[d for j in range(model.njnt) if model.joint(j).name.startswith(f"{n}/")
+                          for d in range(model.jnt_dofadr[j], model.jnt_dofadr[j]
+                                         + _JOINT_DOFS[int(model.jnt_type[j])])]
+                         for n in names], dtype=int)
         return cls(tuple(names), n_ally,
                    np.array([j.qposadr[0] for j in joints], dtype=int),
                    np.array([j.dofadr[0] for j in joints], dtype=int),
-                   ctrl, int(ball.qposadr[0]), int(ball.dofadr[0]))
+                   ctrl, int(ball.qposadr[0]), int(ball.dofadr[0]), dofs,
+                   model.actuator_actadr[ctrl])
+
+
+#: Degrees of freedom of each MuJoCo joint type (free, ball, slide, hinge).
+_JOINT_DOFS = {int(mujoco.mjtJoint.mjJNT_FREE): 6, int(mujoco.mjtJoint.mjJNT_BALL): 3,
+               int(mujoco.mjtJoint.mjJNT_SLIDE): 1, int(mujoco.mjtJoint.mjJNT_HINGE): 1}
 
 
 _physics_seconds = 0.0
@@ -204,15 +218,19 @@ class Physics(dm_mujoco.Physics):
         return 1.0 - 2.0 * (x * x + y * y)
 
     def set_robot_poses(self, poses: np.ndarray) -> None:
-        """Place every robot at (x, y, heading), at rest, and recompute derived state."""
+        """Place every robot at (x, y, heading), at rest: every dof still (the free joint
+        and the wheels: a wheel left spinning drives the placed robot off) and the wheel
+        motors' command filters at zero."""
         poses = np.asarray(poses, dtype=float).reshape(self.n_robots, 3)
-        a, d = self.layout.root_qpos, self.layout.root_qvel
+        lay = self.layout
+        a = lay.root_qpos
         q = self.data.qpos
         q[a], q[a + 1], q[a + 2] = poses[:, 0], poses[:, 1], 0.0
         q[a + 3], q[a + 4], q[a + 5] = np.cos(poses[:, 2] / 2), 0.0, 0.0
         q[a + 6] = np.sin(poses[:, 2] / 2)
-        for k in range(6):
-            self.data.qvel[d + k] = 0.0
+        self.data.qvel[lay.robot_dofs] = 0.0
+        if self.model.na:
+            self.data.act[lay.wheel_act[lay.wheel_act >= 0]] = 0.0
 
     # ---- ball --------------------------------------------------------------------------
     def ball_position(self) -> np.ndarray:
