@@ -82,6 +82,8 @@ LEVERS: dict[str, Callable[[mujoco.MjSpec], None]] = {
     "dense": _option(jacobian=mujoco.mjtJacobian.mjJAC_DENSE),
     "cg": _option(solver=mujoco.mjtSolver.mjSOL_CG),
     "pgs": _option(solver=mujoco.mjtSolver.mjSOL_PGS),
+    "euler": _option(integrator=mujoco.mjtIntegrator.mjINT_EULER),
+    "implicitfast": _option(integrator=mujoco.mjtIntegrator.mjINT_IMPLICITFAST),
     "iter10": _option(iterations=10, ls_iterations=5),
     "iter4": _option(iterations=4, ls_iterations=4),
     "tol1e-7": _option(tolerance=1e-7),

@@ -23,14 +23,15 @@ from irss_mj.scene import SceneConfig, build_spec
 SETTLE_S = 0.25
 #: How far above the floor the stand holds the robot (m): its wheels touch nothing.
 STAND_HEIGHT_M = 0.05
-#: The stand scene steps this many times per match physics step, with the Euler
-#: integrator.  A free wheel's servo settles in I / (kv r^2) = 1.3 ms, about one match
+#: The stand scene's own physics step (s), with the Euler integrator, whatever the match's
+#: timestep.  A free wheel's servo settles in I / (kv r^2) = 1.3 ms, about one match
 #: step; at that step ``implicitfast`` switches between two very different updates as the
 #: motor enters and leaves its force limit (MuJoCo drops a clamped actuator's velocity
 #: derivative), so the rollout jumps with the parameters (measured: the finite-difference
-#: Jacobian of the armature changed 6x with the step).  At 1/8 of the step, Euler resolves
-#: the servo (dt / tau = 0.1) and the rollout is smooth.
-STAND_SUBSTEPS = 8
+#: Jacobian of the armature changed 6x with the step).  At 1/7680 s Euler resolves the
+#: servo (dt / tau = 0.1) and the rollout is smooth; the stand logs at 960 Hz
+#: (``sysid/record.py``), 8 steps a sample.
+STAND_TIMESTEP_S = 1.0 / 7680.0
 
 
 def sysid_spec(overrides: Mapping[str, float] | None = None, stand: bool = False
@@ -44,7 +45,7 @@ def sysid_spec(overrides: Mapping[str, float] | None = None, stand: bool = False
         body = root.parent
         spec.delete(root)
         body.pos = [body.pos[0], body.pos[1], body.pos[2] + STAND_HEIGHT_M]
-        spec.option.timestep /= STAND_SUBSTEPS
+        spec.option.timestep = STAND_TIMESTEP_S
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
         # Nothing touches anything on the stand: the parked robot and the ball stay where
         # they are without contacts or gravity (a wheel spinning about its own centre of
