@@ -10,6 +10,7 @@ from irss_mj.identification import recording
 from irss_mj.identification.diagnostics import flag_nonlinear
 from irss_mj.identification.fitting import remaining_decrease
 from irss_mj.identification.recording import RecordingError
+from irss_mj.identification.scenes import STAND_TIMESTEP_S
 from sysid.__main__ import main
 from sysid.record import record
 
@@ -149,6 +150,41 @@ def test_stand_wheel_obeys_the_motor_law():
     w_ss = 0.5 * kv * r / (kv * r * r + d)
     assert float(data.qvel[dof]) == pytest.approx(w_ss, rel=1e-6)
     assert w_ss < 0.5 / r * (1 - 1e-3)  # the loss is visible: 0.25 % below the command
+
+
+def test_the_stand_measures_the_match_models_wheel():
+    """The stand runs at its own step (Euler, ``STAND_TIMESTEP_S``) whatever the match's;
+    the wheel it measures is the match model's: the same robot stepped at the match's
+    timestep and integrator spins up at the same rate while the motor is at its force
+    limit and settles at the same speed under the servo, so parameters fitted on the
+    stand are those of the match's wheel."""
+    import mujoco
+
+    fine = ident.sysid_spec(stand=True)
+    match = ident.sysid_spec(stand=True)
+    floor = ident.sysid_spec().option
+    match.option.timestep, match.option.integrator = floor.timestep, floor.integrator
+    assert fine.option.timestep == STAND_TIMESTEP_S < floor.timestep / 4
+
+    def wheel_law(spec):
+        model = spec.compile()
+        data = mujoco.MjData(model)
+        act, dof = model.actuator("ally0/wheel_left"), model.joint("ally0/wheel_left").dofadr[0]
+        data.ctrl[act.id] = 2.0  # saturates
+        speeds, times = [], []
+        for t_s in (0.010, 0.020):  # saturated all along: still spinning up
+            while data.time < t_s - 1e-9:
+                mujoco.mj_step(model, data)
+            assert data.actuator_force[act.id] == pytest.approx(float(act.forcerange[1]))
+            speeds.append(float(data.qvel[dof]))
+            times.append(data.time)
+        data.ctrl[act.id] = 0.5
+        mujoco.mj_step(model, data, int(round(0.5 / model.opt.timestep)))
+        return (speeds[1] - speeds[0]) / (times[1] - times[0]), float(data.qvel[dof])
+
+    (slope_f, steady_f), (slope_m, steady_m) = wheel_law(fine), wheel_law(match)
+    assert slope_m == pytest.approx(slope_f, rel=1e-3)  # (F r - d w) / I between 10 and 20 ms
+    assert steady_m == pytest.approx(steady_f, rel=1e-6)  # kv r u / (kv r^2 + d)
 
 
 def test_forward_model_reproduces_stand_and_encoder_recordings():
