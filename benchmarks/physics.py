@@ -9,7 +9,11 @@ The first variant is the reference of the criteria that compare against one (the
 ball-robot bounce, the robot's push into the wall): put ``dt960`` first to judge others
 against 1/960 s (alone, a variant is its own reference). ``--play`` adds 2 minutes of random
 3 vs 3 play per variant (about 30 s each); ``--cost`` the ms of bare ``mj_step`` per
-simulated second of recorded 3 vs 3 play (profile_step.interleaved_cost).
+simulated second of recorded 3 vs 3 play (profile_step.interleaved_cost);
+``--wheel-response`` how far each variant's robot, spinning on the floor under sysid's
+saturating ``spin_0.6`` command (sysid/record.py), turns from the same robot stepped at
+1/7680 s with Euler (the converged response): the integration error of the wheel motors
+that a match model carries into parameters fitted on it.
 """
 
 from __future__ import annotations
@@ -17,11 +21,23 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import sys
 from collections.abc import Callable
+from pathlib import Path
 
-from profile_step import interleaved_cost, recorded_play, scene_variant, variant_model
+import mujoco
+import numpy as np
+from profile_step import (
+    apply_variant,
+    interleaved_cost,
+    recorded_play,
+    scene_variant,
+    variant_model,
+)
 
 from irss_mj import probes
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository's sysid/
 
 # Pass criteria, written before the timestep sweep was run (docs/physics.md). Each takes
 # the probe and the reference variant's probe of the same name.
@@ -82,12 +98,54 @@ def measure(variant: str, play: bool
         return single, bounces, (probes.random_play() if play else None)
 
 
+#: The converged reference of :func:`wheel_response_error`: the stand's step and integrator.
+FINE_TIMESTEP_S = 1.0 / 7680.0
+
+
+def spin_headings(variant: str, experiment: str = "spin_0.6") -> tuple[np.ndarray, np.ndarray]:
+    """Heading (rad, unwrapped) of the sysid scene's measured robot at every 60 Hz sample
+    of a wheels experiment of ``sysid/record.py``, for the variant (``fine``: 1/7680 s,
+    Euler) and the sample times."""
+    from irss_mj import identification as ident
+    from sysid.record import wheel_experiments
+
+    design = next(e for e in wheel_experiments() if e["name"] == experiment)
+    spec = ident.sysid_spec()
+    if variant == "fine":
+        spec.option.timestep = FINE_TIMESTEP_S
+        spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    else:
+        apply_variant(spec, variant)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_setState(model, data, ident.settled_state(model, design["robots"],
+                                                        design["ball"]),
+                       mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    idx = ident.SceneIndex.of(model)
+    qa = idx.robots["ally0"][0]
+    heading = []
+    for k, t in enumerate(design["time"][1:]):
+        data.ctrl[list(idx.ctrl)] = design["control"][k]
+        while data.time < t - 1e-9:
+            mujoco.mj_step(model, data)
+        heading.append(float(ident.yaw(data.qpos[qa + 3:qa + 7])))
+    return np.unwrap(heading), design["time"][1:]
+
+
+def wheel_response_error(variants: list[str]) -> dict[str, float]:
+    """Largest heading difference (mrad) of each variant's ``spin_0.6`` from the fine one."""
+    fine, _ = spin_headings("fine")
+    return {v: float(1e3 * np.abs(spin_headings(v)[0] - fine).max()) for v in variants}
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--variants", default="base")
     parser.add_argument("--play", action="store_true", help="2 minutes of random play each")
     parser.add_argument("--cost", action="store_true", help="raw cost of each, interleaved")
     parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--wheel-response", action="store_true",
+                        help="heading error of a saturating spin against 1/7680 s")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     variants = args.variants.split(",")
@@ -105,6 +163,7 @@ def main(argv=None) -> None:
         games = recorded_play(8.0, (0, 1, 2))
         cost = {k: c["ms_per_sim_s"] for k, c in interleaved_cost(
             {v: variant_model(v) for v in variants}, games, args.rounds).items()}
+    wheel = wheel_response_error(variants) if args.wheel_response else {}
     rows = {}
     for v in variants:
         found, bounces, play = results[v]
@@ -117,6 +176,8 @@ def main(argv=None) -> None:
             rows[v]["random_play"] = dataclasses.asdict(play) | {"stable": play.stable}
         if v in cost:
             rows[v]["ms_per_sim_s"] = cost[v]
+        if v in wheel:
+            rows[v]["spin_heading_error_mrad"] = wheel[v]
     if args.json:
         print(json.dumps(rows, indent=1))
         return
@@ -140,6 +201,9 @@ def main(argv=None) -> None:
                   f"{rp['min_uprightness']:.3f}, ball lift {1e3 * rp['max_ball_lift_m']:.2f} mm, "
                   f"ball out {rp['ball_left_field']}, robot out {rp['robot_left_field']}, "
                   f"warnings {rp['new_warnings']}  {'pass' if rp['stable'] else 'FAIL'}")
+        if v in wheel:
+            print(f"  spin_0.6 on the floor: heading within {wheel[v]:.1f} mrad of 1/7680 s "
+                  "Euler's (no criterion)")
 
 
 if __name__ == "__main__":
