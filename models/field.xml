@@ -23,10 +23,14 @@
        second. At 1/720 s the rolling deceleration is within 0.3 % of (5/7) g mu_roll / r at
        0.3 to 2 m/s, one ball-wall impact returns 0.79 to 0.84 of its speed wherever in a
        step the 10 ms contact begins (1/960 s: 0.79 to 0.83) and one ball-robot impact 0.49
-       to 0.60 (0.50 to 0.58), with the same means. 1/480 s (0.58 x the cost) passes the
-       physics probes with a wider bounce spread (wall 0.77 to 0.89, robot 0.46 to 0.64) but
-       not tests/test_sysid.py's six-parameter stand fit (noise-free: wheel.kv stalls 1 %
-       off; noisy: robot.mass's cost turns ragged); 1/360 s puts wall bounces past 0.9 and
+       to 0.60 (0.50 to 0.58), with the same means. 1/480 s (0.50 to 0.60 x the cost)
+       passes the physics probes with a wider bounce spread (wall 0.77 to 0.89, robot 0.46
+       to 0.64) but not tests/test_sysid.py's six-parameter stand fit (noise-free: wheel.kv
+       stalls 1 % off; noisy: robot.mass's cost turns ragged): implicitfast drops a motor's
+       velocity derivative while it is at its force limit, so the floor spins' rollout jumps
+       as the step where a motor leaves the limit moves with the parameters. Euler (no such
+       derivative) fits at 1/480 s but returns balls off robots 4 to 5 % slower than 1/960 s
+       (criterion 3 %). 1/360 s puts wall bounces past 0.9 and
        tips a robot in random play; 1/240 s returns balls off robots faster than they came.
        implicitfast + Newton: the cheapest stable choice measured (CG, PGS, sparse Jacobians
        cost more; fewer iterations tip a robot pushed into a wall). Elliptic cones:
