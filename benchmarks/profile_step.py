@@ -84,6 +84,7 @@ LEVERS: dict[str, Callable[[mujoco.MjSpec], None]] = {
     "pgs": _option(solver=mujoco.mjtSolver.mjSOL_PGS),
     "euler": _option(integrator=mujoco.mjtIntegrator.mjINT_EULER),
     "implicitfast": _option(integrator=mujoco.mjtIntegrator.mjINT_IMPLICITFAST),
+    "rk4": _option(integrator=mujoco.mjtIntegrator.mjINT_RK4),
     "iter10": _option(iterations=10, ls_iterations=5),
     "iter4": _option(iterations=4, ls_iterations=4),
     "tol1e-7": _option(tolerance=1e-7),
