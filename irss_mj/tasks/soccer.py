@@ -219,8 +219,8 @@ class Physics(dm_mujoco.Physics):
 
     def set_robot_poses(self, poses: np.ndarray) -> None:
         """Place every robot at (x, y, heading), at rest: every dof still (the free joint
-        and the wheels: a wheel left spinning drives the placed robot off) and the wheel
-        motors' command filters at zero."""
+        and the wheels: wheels left spinning move the placed robot, or throw it over
+        again after a restart) and the wheel motors' command filters at zero."""
         poses = np.asarray(poses, dtype=float).reshape(self.n_robots, 3)
         lay = self.layout
         a = lay.root_qpos
