@@ -161,21 +161,28 @@ def test_tracking_in_pushing_play_with_radio_drops():
 
 
 def test_a_ram_that_spins_a_robot_does_not_lose_its_track():
-    """Seeded scripted play (seed 2, 3.2 s): without the re-initialisation from coil pairs,
-    robot 3 is rammed at t = 2.84 s, its turn rate jumps from +0.7 to -19 rad/s within one
-    tick, the single-coil fixes turn its filter the wrong way (+25 rad/s) and it is off by
-    over 90 deg until the sensor drops and restarts the track. With it (the default) no
-    robot's heading error reaches 20 deg and no track is lost (the sensed game differs
-    from then on: the teams see other poses)."""
+    """Seeded scripted play (3.2 s; seed 15, the first of seeds 0-89 in which a ram makes
+    the filter without re-initialisation lose a track): the ram turns a robot within one
+    tick, the single-coil fixes turn its filter the wrong way and it is off by over 90 deg
+    until the sensor drops and restarts the track. With re-initialisation from coil pairs
+    (the default) no track is lost: no restart, and the error, which no filter can avoid
+    for the tick in which the unobserved impact happens, stays far from a lost track's
+    (under 45 deg) and is back under 5 deg within 3 ticks (50 ms; the re-initialisation
+    window is 4 fixes within 20 ms). The sensed game differs from the impact on (the teams
+    see other poses)."""
     from irss_mj.sensing import TrackerConfig
 
-    _, head_off, _, off = play_tracked("scripted", "scripted", seed=2, seconds=3.2,
+    _, head_off, _, off = play_tracked("scripted", "scripted", seed=15, seconds=3.2,
                                        tracker=TrackerConfig(reacquire_fixes=0),
                                        timestep_s=SCENARIO_TIMESTEP_S)
-    assert np.abs(head_off[:, 3]).max() > 90.0 and off.n_restarts >= 1
-    _, head, _, sensor = play_tracked("scripted", "scripted", seed=2, seconds=3.2,
+    assert np.abs(head_off).max() > 90.0 and off.n_restarts >= 1
+    _, head, _, sensor = play_tracked("scripted", "scripted", seed=15, seconds=3.2,
                                       timestep_s=SCENARIO_TIMESTEP_S)
-    assert np.abs(head).max() < 20.0
+    err = np.abs(head)
+    assert err.max() < 45.0
+    for robot in range(err.shape[1]):
+        for tick in np.nonzero(err[:, robot] > 5.0)[0]:
+            assert (err[tick + 1:tick + 4, robot] < 5.0).any(), (robot, tick)
     assert sensor.n_restarts == 0 and sensor.tracker.n_reinitialised.sum() >= 1
 
 
