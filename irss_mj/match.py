@@ -124,7 +124,8 @@ class Game:
         """One control step: ``action`` (default: :meth:`act`), then :meth:`observe`."""
         self.timestep = ts = self.env.step(self.act() if action is None else action)
         self.steps += 1
-        self.views = {team: team_view(ts.observation, team, self.n_ally) for team in TEAMS}
+        o, n = ts.observation, self.n_ally
+        self.views = {"ally": team_view(o, "ally", n), "opponent": team_view(o, "opponent", n)}
         self.observe()
         return ts
 

@@ -76,6 +76,8 @@ class MagneticPoseSensor:
         self.n_lost = 0  # slots with no usable fix (radio loss, fit failure, off the grid)
         self.n_restarts = 0
         self._cache: tuple | None = None  # ((t, tracker version), x, P) of the last estimate
+        #: the estimate track_interval's kernel writes, (x, P), reused every interval
+        self._interval_estimate = (np.empty_like(self.tracker.x), np.empty_like(self.tracker.P))
 
     def _make_calibration(self, rng: np.random.Generator) -> Calibration:
         fe = self.frontend
@@ -174,7 +176,8 @@ class MagneticPoseSensor:
     def track_interval(self, t0: float, t1: float, p0: np.ndarray, v0: np.ndarray,
                        p1: np.ndarray, v1: np.ndarray, coil_offsets: np.ndarray) -> np.ndarray:
         """Measure every slot of the physics interval [t0, t1) and return the filter states
-        (n_robots, 5) at ``t1`` (read-only; NaN-free but stale for robots not tracked).
+        (n_robots, 5) at ``t1`` (read-only, and valid until the next call: the next interval
+        writes into the same array; NaN-free but stale for robots not tracked).
 
         The robots' true poses ``p`` (n, 3) and velocities ``v`` (n, 3: vx, vy, turn rate)
         at both ends give the coil centres at the slot times (cubic Hermite, see
@@ -198,7 +201,7 @@ class MagneticPoseSensor:
         trk = self.tracker
         self._cache = None
         order, acc = trk.order_buffers(n)
-        xo, po = np.empty_like(trk.x), np.empty_like(trk.P)
+        xo, po = self._interval_estimate
         status = interval_track(
             k0, fe.slot_s, fe.n_robots, t0, t1, p0, v0, p1, v1, coil_offsets, noise, drop,
             fe.drop_prob, self._stuck, trk.initialized, *self.table.kernel_args, times, ri,

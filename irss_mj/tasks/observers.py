@@ -30,7 +30,8 @@ SENSING_MODES = ("physical", "ideal")
 def _observed_motion(x, tracked, pose, velocity, pose_out, velocity_out):
     """Poses (n, 3) and field-frame velocities (vx, vy, turn rate) from filter states
     ``x`` (n, 5); a robot not ``tracked`` (or with a non-finite state) keeps ``pose``,
-    ``velocity``."""
+    ``velocity``. ``pose_out`` may be ``pose`` and ``velocity_out`` ``velocity`` (each
+    row is read before it is written)."""
     for i in range(x.shape[0]):
         if tracked[i] and math.isfinite(x[i, 0]):
             th, v = x[i, 2], x[i, 3]
@@ -105,11 +106,14 @@ class Observer:
         self.ball_position = physics.ball_position()
         self.ball_velocity = np.zeros(2)
         self._start = None
+        #: the step's start state, read into the same arrays every step (only
+        #: :meth:`end_step` reads them, within the step)
+        self._start_buffers = (np.empty_like(pose), np.empty_like(pose), np.empty(4))
 
     def begin_step(self, physics) -> None:
         if self.ideal:
             return
-        _, pose, velocity, _ = physics.snapshot()
+        _, pose, velocity, _ = physics.snapshot(self._start_buffers)
         self._start = (float(physics.data.time), pose, velocity)
 
     def end_step(self, physics, pose: np.ndarray | None = None,
@@ -126,9 +130,10 @@ class Observer:
         p1 = physics.robot_pose() if pose is None else pose
         v1 = physics.robot_velocity() if velocity is None else velocity  # world vx, vy, turn
         x = self.sensor.track_interval(t0, t1, p0, v0, p1, v1, self.coil_offsets)
-        # A robot whose track is (re)starting keeps its last estimate.
-        self.robot_pose, self.robot_velocity = observed_motion(
-            x, self.sensor.tracker.initialized, self.robot_pose, self.robot_velocity)
+        # A robot whose track is (re)starting keeps its last estimate (updated in place:
+        # the task's observation copies these arrays).
+        _observed_motion(x, self.sensor.tracker.initialized, self.robot_pose,
+                         self.robot_velocity, self.robot_pose, self.robot_velocity)
         self.ball_position, self.ball_velocity = self.camera.observe(
             physics.ball_position() if ball is None else ball)
 

@@ -169,13 +169,20 @@ class Physics(dm_mujoco.Physics):
                          f.half_width + m, f.half_length + m, self.FAULT_TOP_M,
                          self.FAULT_ROBOT_Z_M, self.FAULT_TILT, mujoco.mjMAXVAL])
 
-    def snapshot(self) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    def snapshot(self, out: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                 ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
         """``(status, pose, velocity, ball)`` in one compiled read of the state: robot
         poses and velocities as :meth:`robot_pose` and :meth:`robot_velocity`, the ball's
-        (x, y, vx, vy) (4,), and the quick fault test (``_kernel.STATE_*``)."""
+        (x, y, vx, vy) (4,), and the quick fault test (``_kernel.STATE_*``).
+
+        ``out``: ``(pose, velocity, ball)`` arrays to fill instead of new ones (the step
+        path's own buffers: three allocations less per read)."""
         lay = self.layout
-        n = len(lay.root_qpos)
-        pose, velocity, ball = np.empty((n, 3)), np.empty((n, 3)), np.empty(4)
+        if out is None:
+            n = len(lay.root_qpos)
+            pose, velocity, ball = np.empty((n, 3)), np.empty((n, 3)), np.empty(4)
+        else:
+            pose, velocity, ball = out
         d = self._d
         status = _kernel.snapshot(d.qpos, d.qvel, lay.root_qpos, lay.root_qvel, lay.ball_qpos,
                                   lay.ball_qvel, self._state_limits, pose, velocity, ball)
@@ -462,6 +469,10 @@ class Soccer(control.Task):
         self._last_touch: int | None = None
         self._shot_counted = True
         self.control_step = 0
+        #: the state after_step reads, into the same arrays every step (get_observation
+        #: copies what it hands out)
+        self._end_buffers = (np.empty((self.n_robots, 3)), np.empty((self.n_robots, 3)),
+                             np.empty(4))
         if self.observer is None:  # built once: the sensor's calibration is a power-up step
             self.observer = Observer(physics, self.sensing, seed=int(self.random.randint(2**31)))
         self.kickoff(physics, TEAMS[int(self.random.randint(2))])
@@ -530,7 +541,7 @@ class Soccer(control.Task):
     def after_step(self, physics: Physics) -> None:
         dt = CONTROL_TIMESTEP_S
         self._reward = 0.0
-        status, pose, velocity, ball_state = physics.snapshot()
+        status, pose, velocity, ball_state = physics.snapshot(self._end_buffers)
         fault = self.check_faults(physics, status)
         if fault is not None:
             self.recover(physics, *fault)
