@@ -1,0 +1,213 @@
+"""The full match against raw physics of the same play, and where the rest of a tick goes.
+
+    python benchmarks/match_overhead.py [--ticks 300] [--rounds 5] [--seed 0] [--parts]
+                                        [--json] [--against COMMIT [--here COMMIT]]
+
+The full match (:class:`irss_mj.match.Game`: physical sensing, tracking, the learning team
+against the balanced opponent) plays ``--ticks`` control steps per round after a warm-up
+of 60 (the sensor's tables and the kernels' first calls); its wheel commands are then
+replayed from the round's start state on a bare ``MjData`` with ``mj_step`` (the model's
+substeps per tick). Both are timed in this thread's CPU time, so the time the process
+waits for a core on a shared machine is left out. ``full_over_raw`` is raw time / full
+time (the rate ratio of ``irss-mj bench``, but over the same play instead of random
+commands), the median over rounds.
+
+``--parts`` plays one more stretch with the step path's methods wrapped and prints each
+one's own CPU time per simulated second (wrapping adds about a microsecond per call).
+
+``--against COMMIT`` runs this file once per round in a fresh process for each tree (the
+working tree or ``--here COMMIT``'s, and ``COMMIT``'s, exported as benchmarks/agents.py
+does), alternating, and prints both trees' medians and their ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+CONTROL_HZ = 60
+
+
+def _game(seed: int):
+    from irss_mj import tasks
+    from irss_mj.agents import make_team
+    from irss_mj.match import Game
+
+    env = tasks.load("match", random=seed, game_seconds=1e6, sensing="physical")
+    game = Game(env, make_team("learning"), make_team("opponent_balanced"), seed)
+    game.reset()
+    game.play(60)
+    return env, game
+
+
+def rounds(ticks: int, n_rounds: int, seed: int) -> dict:
+    """Per round: CPU us per tick of the full match and of bare ``mj_step`` replaying its
+    commands; medians and the median ratio."""
+    env, game = _game(seed)
+    p = env.physics
+    m, ctrl = p.model.ptr, p.layout.ctrl
+    n_sub = int(round(env.control_timestep() / p.timestep()))
+    full, raw = [], []
+    for _ in range(n_rounds):
+        start = mujoco.MjData(m)
+        mujoco.mj_copyData(start, m, p.data.ptr)
+        commands = np.zeros((ticks, *ctrl.shape))
+        t = time.thread_time()
+        for k in range(ticks):
+            game.step()
+            commands[k] = p.data.ctrl[ctrl]
+        full.append(time.thread_time() - t)
+        t = time.thread_time()
+        for u in commands:
+            start.ctrl[ctrl] = u
+            mujoco.mj_step(m, start, n_sub)
+        raw.append(time.thread_time() - t)
+    return {"ticks": ticks, "rounds": n_rounds,
+            "full_us": 1e6 * statistics.median(full) / ticks,
+            "raw_us": 1e6 * statistics.median(raw) / ticks,
+            "full_over_raw": statistics.median(r / f for r, f in zip(raw, full, strict=True))}
+
+
+def parts(ticks: int, seed: int) -> dict[str, float]:
+    """Each wrapped method's own CPU ms per simulated second (its callees' wrapped time
+    taken out) over ``ticks`` steps of the full match; ``rest``: the unwrapped remainder."""
+    from irss_mj import field
+    from irss_mj import match as match_module
+
+    env, game = _game(seed)
+    task, physics = env.task, env.physics
+    observer = task.observer
+    own: dict[str, float] = {}
+    stack = [0.0]
+    patched = []
+
+    def wrap(obj, name: str, label: str) -> None:
+        original = getattr(obj, name)
+        own[label] = 0.0
+
+        def wrapper(*args, **kwargs):
+            stack.append(0.0)
+            start = time.thread_time()
+            try:
+                return original(*args, **kwargs)
+            finally:
+                elapsed = time.thread_time() - start
+                own[label] += elapsed - stack.pop()
+                stack[-1] += elapsed
+
+        patched.append((obj, name, original, name in vars(obj)))
+        setattr(obj, name, wrapper)
+
+    wrap(mujoco, "mj_step", "mj_step")
+    wrap(physics, "step", "Physics.step (warning checks, timing)")
+    wrap(physics, "snapshot", "Physics.snapshot (state reads)")
+    wrap(physics, "set_wheel_commands", "Physics.set_wheel_commands")
+    wrap(task, "before_step", "Soccer.before_step (rest)")
+    wrap(task, "after_step", "Soccer.after_step (rest: faults, ball half, stuck clock)")
+    wrap(task, "_update_possession", "Soccer._update_possession (possession, passes, shots)")
+    wrap(field.FieldGeometry, "goal_scored", "FieldGeometry.goal_scored")
+    wrap(task, "get_observation", "Soccer.get_observation")
+    wrap(env, "step", "SoccerEnvironment.step (rest)")
+    wrap(observer, "begin_step", "Observer.begin_step (rest)")
+    wrap(observer, "end_step", "Observer.end_step (rest)")
+    wrap(observer.sensor, "track_interval", "MagneticPoseSensor.track_interval")
+    wrap(observer.camera, "observe", "BallCamera.observe")
+    wrap(match_module, "team_view", "team_view (both teams)")
+    wrap(game.ally, "act", "learning team act")
+    wrap(game.opponent, "act", "opponent act")
+    wrap(game, "observe", "Game.observe (teams' observe)")
+    start = time.thread_time()
+    try:
+        game.play(ticks)
+    finally:
+        total = time.thread_time() - start
+        for obj, name, original, had in reversed(patched):
+            if had:  # a module's or class's own attribute
+                setattr(obj, name, original)
+            else:  # a method reached through the class: drop the instance's wrapper
+                delattr(obj, name)
+    sim_s = ticks / CONTROL_HZ
+    out = {k: 1e3 * v / sim_s for k, v in own.items()}
+    out["rest (Game.step, act and play loops)"] = 1e3 * (total - sum(own.values())) / sim_s
+    out["whole"] = 1e3 * total / sim_s
+    return out
+
+
+def compare(commit: str, ticks: int, n_rounds: int, seed: int,
+            here_commit: str | None = None) -> dict:
+    """Both trees' medians, one fresh process per tree and round, alternating."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from agents import _export  # the exported trees are shared with benchmarks/agents.py
+
+    here = Path(__file__).resolve().parent.parent
+    trees = {"base": _export(here, commit),
+             "here": here if here_commit is None else _export(here, here_commit)}
+    runs: dict[str, list[dict]] = {name: [] for name in trees}
+    for _ in range(n_rounds):
+        for name, tree in trees.items():
+            out = subprocess.run(
+                [sys.executable, str(Path(__file__).resolve()), "--ticks", str(ticks),
+                 "--rounds", "1", "--seed", str(seed), "--json"],
+                env=dict(os.environ, PYTHONPATH=str(tree)), cwd=tree, check=True,
+                capture_output=True, text=True).stdout
+            runs[name].append(json.loads(out.strip().splitlines()[-1]))
+    result = {"commit": commit, "here": here_commit or "working tree", "rounds": n_rounds,
+              "ticks": ticks}
+    for key in ("full_us", "raw_us", "full_over_raw"):
+        base = statistics.median(r[key] for r in runs["base"])
+        now = statistics.median(r[key] for r in runs["here"])
+        result[key] = {"base": base, "here": now, "ratio": now / base}
+    return result
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--ticks", type=int, default=300, help="control steps per round")
+    parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--parts", action="store_true")
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--against", metavar="COMMIT")
+    parser.add_argument("--here", metavar="COMMIT")
+    args = parser.parse_args(argv)
+    if args.ticks < 1 or args.rounds < 1:
+        parser.error("--ticks and --rounds must be at least 1")
+    if args.against:
+        result = compare(args.against, args.ticks, args.rounds, args.seed, args.here)
+        if args.json:
+            print(json.dumps(result))
+            return
+        for key, label in (("full_us", "full match, CPU us per tick"),
+                           ("raw_us", "raw mj_step of the same play, CPU us per tick"),
+                           ("full_over_raw", "full / raw (rate)")):
+            r = result[key]
+            print(f"{label}: {r['base']:.3f} at {args.against}, {r['here']:.3f} at "
+                  f"{result['here']} (ratio {r['ratio']:.3f}, median of {args.rounds} "
+                  "interleaved rounds)")
+        return
+    result = rounds(args.ticks, args.rounds, args.seed)
+    if args.parts:
+        result["parts_ms_per_sim_s"] = parts(args.ticks, args.seed)
+    if args.json:
+        print(json.dumps(result))
+        return
+    print(f"full match {result['full_us']:.0f} CPU us per tick, raw mj_step of the same "
+          f"play {result['raw_us']:.0f}: full / raw {result['full_over_raw']:.3f} (median "
+          f"of {args.rounds} rounds of {args.ticks} ticks)")
+    if args.parts:
+        print("own CPU ms per simulated second:")
+        for k, v in sorted(result["parts_ms_per_sim_s"].items(), key=lambda kv: -kv[1]):
+            print(f"  {k:58s} {v:7.2f}")
+
+
+if __name__ == "__main__":
+    main()
