@@ -201,6 +201,9 @@ class SimulatedOperator:
         self._seen = None
         self._state = record(dtype=OPERATOR_STATE, **OPERATOR_STATE_FIELDS)
         self._state_flat = flat(self._state)
+        #: the draw counters as plain array views of the record's fields (a field looked
+        #: up by name from Python costs about a microsecond; these are read every tick)
+        self._next_draw = (self._state["next_normal"], self._state["next_uniform"])
         self._grace_robot, self._grace_left_s = -1, 0.0
         self._packed = None
         self.intent = "chase"  #: what it is doing: chase, dribble, shoot or pass
@@ -252,13 +255,13 @@ class SimulatedOperator:
             seen = self._seen = (np.empty((cap, *own.shape)), np.empty((cap, *own.shape)),
                                  np.empty((cap, *other.shape)), np.empty((cap, 2)))
             self._state["head"] = self._state["count"] = 0
-        state = self._state
-        if state["next_normal"][0] >= len(self._normals):
+        next_normal, next_uniform = self._next_draw
+        if next_normal[0] >= len(self._normals):
             self._normals = self._noise_rng.standard_normal(BLOCK)
-            state["next_normal"] = 0
-        if state["next_uniform"][0] >= len(self._uniforms):
+            next_normal[0] = 0
+        if next_uniform[0] >= len(self._uniforms):
             self._uniforms = self._choice_rng.random(BLOCK)
-            state["next_uniform"] = 0
+            next_uniform[0] = 0
         out = np.empty(2)
         code = operator_tick(own, own_velocity, other, ball[:2], self.robot, *seen,
                              self._state_flat, self._normals, self._uniforms, self._packed[1],
