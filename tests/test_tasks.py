@@ -252,3 +252,36 @@ def test_ideal_observation_is_the_state_after_the_step():
         np.testing.assert_array_equal(o["ball_position"], p.ball_position())
         np.testing.assert_array_equal(o["ball_velocity"], p.ball_velocity())
     assert env.task.stats.goals["ally"] == 1 and env.task.stats.free_balls >= 1
+
+
+@pytest.mark.parametrize("sensing", ["ideal", "physical"])
+def test_an_observation_keeps_its_values_after_later_steps(sensing):
+    """The step path reads the state and the sensed estimates into the same arrays every
+    step; what an observation hands out must stay as it was when later steps run."""
+    env = tasks.load("match", random=0, sensing=sensing)
+    env.reset()
+    rng = np.random.default_rng(2)
+    kept = []
+    for _ in range(20):
+        ts = env.step(rng.uniform(-1.0, 1.0, (6, 2)))
+        kept.append((ts.observation, {k: np.array(v, copy=True)
+                                      for k, v in ts.observation.items()}))
+    for observation, values in kept:
+        for key, value in values.items():
+            np.testing.assert_array_equal(observation[key], value)
+    first, last = kept[0][1], kept[-1][1]
+    assert not np.array_equal(first["robot_pose"], last["robot_pose"])  # play moved
+
+
+def test_snapshot_into_given_arrays_reads_the_same_state():
+    env = tasks.load("match", random=0, sensing="ideal")
+    env.reset()
+    env.step(np.full((6, 2), 0.5))
+    p = env.physics
+    out = (np.full((6, 3), np.nan), np.full((6, 3), np.nan), np.full(4, np.nan))
+    status, *fresh = p.snapshot()
+    filled_status, *filled = p.snapshot(out)
+    assert filled_status == status
+    for a, b, given in zip(filled, fresh, out, strict=True):
+        assert a is given
+        np.testing.assert_array_equal(a, b)
