@@ -17,7 +17,7 @@ from irss_mj.sensing import FrontEnd, MagneticPoseSensor
 from irss_mj.sensing.camera import BallCamera, BallCameraConfig
 from irss_mj.sensing.sensor import hermite_coils
 from irss_mj.tasks import _kernel as tk
-from irss_mj.tasks.observers import observed_motion
+from irss_mj.tasks.observers import _observed_motion, observed_motion
 
 pytestmark = pytest.mark.kernel
 
@@ -200,6 +200,11 @@ def test_observed_motion_reads_the_filter_states():
     np.testing.assert_allclose(vel[new], np.c_[x[new, 3] * np.cos(x[new, 2]),
                                                x[new, 3] * np.sin(x[new, 2]), x[new, 4]],
                                atol=1e-15)
+    # in place (the observer's own arrays): the same numbers
+    in_pose, in_vel = prev_pose.copy(), prev_vel.copy()
+    _observed_motion(x, tracked, in_pose, in_vel, in_pose, in_vel)
+    np.testing.assert_array_equal(in_pose, pose)
+    np.testing.assert_array_equal(in_vel, vel)
 
 
 def test_ball_camera_block_noise_equals_one_draw_per_frame():
