@@ -11,6 +11,10 @@ alike and the ratios hold even when absolute rates drift:
   ball camera), a learning team (simulated operator + Q-learning attacker and defender)
   against the pre-programmed opponent.
 
+Each round also replays the full match's own wheel commands on a bare ``MjData`` from its
+kickoff state (:func:`replay_rate`): ``full_over_raw_same_play`` compares the full match
+with raw physics of its own play, whose contacts differ from the random commands'.
+
 Inside the full match (:class:`irss_mj.match.Game`, the loop every front end drives) the
 sensor's whole interval and the six controllers (both teams' ``act`` and ``observe``,
 their views excluded) are timed and reported per simulated second. The sensor makes an
@@ -87,13 +91,19 @@ def env_rate(env, actions: np.ndarray, n_sub: int) -> float:
 class FullMatch:
     """The full match (:class:`irss_mj.match.Game`) as a resumable loop: ``run(steps)``
     plays on and accumulates the wall seconds of the whole and of its parts (the sensor's
-    intervals, the two teams' ``act`` and ``observe``)."""
+    intervals, the two teams' ``act`` and ``observe``). ``start`` is the state after the
+    kickoff and ``commands`` the wheel commands of every step played (as clipped into
+    ``ctrl``), for :func:`replay_rate`."""
 
     def __init__(self, env, ally, opponent, seed: int) -> None:
         from irss_mj.match import Game
 
         self.game = Game(env, ally, opponent, seed)
         self.game.reset()
+        p = env.physics
+        self.start = mujoco.MjData(p.model.ptr)
+        mujoco.mj_copyData(self.start, p.model.ptr, p.data.ptr)
+        self.commands: list[np.ndarray] = []
         self.wall = 0.0
         self.steps = 0
         self.fixes, self.controllers = [0.0], [0.0]  # sensor interval, both teams
@@ -101,13 +111,41 @@ class FullMatch:
     def run(self, steps: int) -> None:
         game = self.game
         sensor = game.task.observer.sensor
+        physics = game.env.physics
+        set_wheels, ctrl, commands = physics.set_wheel_commands, physics.layout.ctrl, \
+            self.commands
+        data = physics.data.ptr
+
+        def recording(c):  # about a microsecond per step, inside the timing
+            set_wheels(c)
+            commands.append(data.ctrl[ctrl])
+
+        physics.set_wheel_commands = recording
         # the sensor's whole interval (slots, coil fixes, filters, estimate) into ``fixes``
-        with _timed(sensor, "track_interval", self.fixes), \
-                _timed(game, "act", self.controllers), _timed(game, "observe", self.controllers):
-            start = time.perf_counter()
-            game.play(steps)
-            self.wall += time.perf_counter() - start
+        try:
+            with _timed(sensor, "track_interval", self.fixes), \
+                    _timed(game, "act", self.controllers), \
+                    _timed(game, "observe", self.controllers):
+                start = time.perf_counter()
+                game.play(steps)
+                self.wall += time.perf_counter() - start
+        finally:
+            del physics.set_wheel_commands
         self.steps += steps
+
+
+def replay_rate(env, loop: FullMatch, n_sub: int) -> float:
+    """Physics steps per second of bare ``mj_step`` replaying ``loop``'s commands from its
+    kickoff state: raw physics of (nearly) the same play as the full match (a goal's
+    kickoff is not replayed; the ball and robots play on instead). It steps ``loop.start``
+    on: once per loop."""
+    m, d = env.physics.model.ptr, loop.start
+    ctrl = env.physics.layout.ctrl
+    start = time.perf_counter()
+    for u in loop.commands:
+        d.ctrl[ctrl] = u
+        mujoco.mj_step(m, d, n_sub)
+    return len(loop.commands) * n_sub / (time.perf_counter() - start)
 
 
 def record_intervals(env, ally, opponent, seed: int, steps: int) -> list[tuple]:
@@ -181,6 +219,8 @@ class BenchResult:
     full_steps_per_s: float
     env_over_raw: float
     full_over_raw: float
+    #: the full match against bare ``mj_step`` of its own commands (:func:`replay_rate`)
+    full_over_raw_same_play: float
     raw_realtime_factor: float
     full_realtime_factor: float
     sensing_ms_per_sim_s: float
@@ -200,6 +240,8 @@ class BenchResult:
             "of raw  (target >= 0.9)",
             f"  full match         {self.full_steps_per_s:9.0f} steps/s  x{self.full_over_raw:.3f} "
             f"of raw  (target >= 0.7)  RTF {self.full_realtime_factor:.1f}",
+            f"  full match / raw mj_step of its own commands   x"
+            f"{self.full_over_raw_same_play:.3f}",
             "  per simulated second of the full match:",
             f"    raw physics      {self.physics_ms_per_sim_s:7.1f} ms",
             f"    sensing (fixes)  {self.sensing_ms_per_sim_s:7.1f} ms  "
@@ -229,7 +271,7 @@ def run(rounds: int = 5, seconds: float = 2.0, render: bool = True, seed: int = 
     ally, opponent = make_team("learning"), make_team("opponent_balanced")
     warm = FullMatch(full, ally, opponent, seed)
     warm.run(30)  # builds the sensor's tables and compiles its kernels outside the timing
-    raw, env, whole, parts = [], [], [], []
+    raw, env, whole, parts, same = [], [], [], [], []
     chunk = 30  # control steps: the three loops alternate every half simulated second
     for r in tqdm(range(rounds), desc="bench", disable=not progress):
         actions = held_commands(steps, ideal.physics.n_robots, seed=seed + r)
@@ -256,6 +298,7 @@ def run(rounds: int = 5, seconds: float = 2.0, render: bool = True, seed: int = 
         raw.append(steps * n_sub / t_raw)
         env.append(steps * n_sub / t_env)
         whole.append(steps * n_sub / loop.wall)
+        same.append(whole[-1] / replay_rate(full, loop, n_sub))
         parts.append({"sensor_s": loop.fixes[0], "controllers_s": loop.controllers[0]})
     sim_s = steps * ideal.control_timestep()
     share = tracking_share(full.task.observer.sensor,
@@ -276,6 +319,7 @@ def run(rounds: int = 5, seconds: float = 2.0, render: bool = True, seed: int = 
         full_steps_per_s=statistics.median(whole),
         env_over_raw=statistics.median(e / r for e, r in zip(env, raw, strict=True)),
         full_over_raw=statistics.median(f / r for f, r in zip(whole, raw, strict=True)),
+        full_over_raw_same_play=statistics.median(same),
         raw_realtime_factor=raw_med * timestep,
         full_realtime_factor=statistics.median(whole) * timestep,
         sensing_ms_per_sim_s=per_sim_s("fixes_s"), tracking_ms_per_sim_s=per_sim_s("tracking_s"),

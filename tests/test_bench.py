@@ -40,6 +40,8 @@ def test_the_timed_full_match_is_the_game_itself():
         assert 0 < loop.controllers[0] < loop.wall and 0 < loop.fixes[0] < loop.wall
         assert not {"act", "observe"} & set(vars(loop.game))
         assert "track_interval" not in vars(env.task.observer.sensor)
+        assert "set_wheel_commands" not in vars(env.physics)
+        assert len(loop.commands) == loop.steps
         return env.physics.data.qpos.copy(), env.task.stats.as_dict()
 
     env = tasks.load("match", random=5, game_seconds=1e6)
@@ -50,6 +52,19 @@ def test_the_timed_full_match_is_the_game_itself():
     for qpos, stats in (game_state([45]), game_state([30, 15])):
         np.testing.assert_array_equal(qpos, env.physics.data.qpos)
         assert stats == env.task.stats.as_dict()
+
+
+def test_the_raw_reference_replays_the_full_match_s_own_play():
+    """``replay_rate``'s bare ``mj_step`` over the recorded commands from the kickoff state
+    retraces the full match's states exactly (no goal in these steps)."""
+    env = tasks.load("match", random=3, game_seconds=1e6)
+    loop = bench.FullMatch(env, make_team("learning"), make_team("opponent_balanced"), 3)
+    loop.run(20)
+    loop.run(20)
+    assert sum(env.task.stats.goals.values()) == 0 and env.task.stats.free_balls == 0
+    n_sub = int(round(env.control_timestep() / env.physics.timestep()))
+    assert bench.replay_rate(env, loop, n_sub) > 0
+    np.testing.assert_array_equal(loop.start.qpos, env.physics.data.qpos)
 
 
 def test_bench_rejects_zero_rounds(capsys):
