@@ -1,6 +1,7 @@
 """System identification: recording format, recovery of known parameters, flags, CLI."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +14,8 @@ from irss_mj.identification.recording import RecordingError
 from irss_mj.identification.scenes import STAND_TIMESTEP_S
 from sysid.__main__ import main
 from sysid.record import record
+
+ROOT = Path(__file__).resolve().parents[1]
 
 WHEELS = {"wheel.kv": 12.0, "robot.mass": 0.45}  # truth: 20% and 12.5% off nominal
 WHEEL_RUNS = ["step_0.1", "spin_0.3", "spin_0.6"]
@@ -48,6 +51,29 @@ def test_params_json_lists_both_groups(capsys):
                  "ball.wall_damping", "ball.robot_damping"):
         row = table[name]
         assert row["min"] <= row["nominal"] <= row["max"] and row["unit"] is not None
+
+
+def test_help_and_params_import_no_fitting_code():
+    """``python -m sysid --help`` imports no simulation code and ``params`` only the scene
+    (the fitting stack, mujoco.sysid and scipy, loads with ``fit``/``record``/``validate``);
+    the package's public names all resolve."""
+    import subprocess
+    import sys
+
+    heavy = ("mujoco.sysid", "scipy", "irss_mj.identification.fitting")
+    probe = ("import sys, contextlib, io\nfrom sysid.__main__ import main\n"
+             "with contextlib.redirect_stdout(io.StringIO()):\n"
+             "    try: main({argv!r})\n"
+             "    except SystemExit: pass\n"
+             f"print([m for m in {heavy!r} + ('mujoco',) if m in sys.modules])")
+    for argv, loaded in ((["--help"], []), (["params"], ["mujoco"])):
+        out = subprocess.run([sys.executable, "-c", probe.format(argv=argv)], cwd=ROOT,
+                             capture_output=True, text=True, check=True).stdout
+        assert out.strip() == repr(loaded), (argv, out)
+    for name in ident.__all__:
+        getattr(ident, name)
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        ident.nope  # noqa: B018
 
 
 def test_recording_round_trip(tmp_path):

@@ -16,34 +16,52 @@ The command line is the top-level ``sysid`` package (``python -m sysid``); docs/
 describes both.
 """
 
-from irss_mj.identification import recording
-from irss_mj.identification.diagnostics import ParameterResult
-from irss_mj.identification.fitting import FitResult, fit, gentle
-from irss_mj.identification.forward import (
-    CHANNEL_WIDTH,
-    channels,
-    initial_state,
-    measured_of,
-    predicted_of,
-    sigmas,
-    simulate,
-)
-from irss_mj.identification.problem import Problem, quiet
-from irss_mj.identification.recording import (
-    MEASURED_ROBOT,
-    RecordedSequence,
-    Recording,
-    RecordingError,
-)
-from irss_mj.identification.scenes import (
-    SceneIndex,
-    settled_state,
-    sysid_spec,
-    with_ball,
-    wrap,
-    yaw,
-)
-from irss_mj.identification.validation import fit_nuisance, predictions, rmse
+#: Public name -> the module that defines it; imported on first use (PEP 562), so that
+#: ``python -m sysid params`` does not pay for mujoco.sysid and scipy.
+_WHERE = {
+    "CHANNEL_WIDTH": "forward",
+    "FitResult": "fitting",
+    "MEASURED_ROBOT": "recording",
+    "ParameterResult": "diagnostics",
+    "Problem": "problem",
+    "RecordedSequence": "recording",
+    "Recording": "recording",
+    "RecordingError": "recording",
+    "SceneIndex": "scenes",
+    "channels": "forward",
+    "fit": "fitting",
+    "fit_nuisance": "validation",
+    "gentle": "fitting",
+    "initial_state": "forward",
+    "measured_of": "forward",
+    "predicted_of": "forward",
+    "predictions": "validation",
+    "quiet": "problem",
+    "rmse": "validation",
+    "settled_state": "scenes",
+    "sigmas": "forward",
+    "simulate": "forward",
+    "sysid_spec": "scenes",
+    "with_ball": "scenes",
+    "wrap": "scenes",
+    "yaw": "scenes",
+}
+_MODULES = ("recording", "scenes", "forward", "problem", "fitting", "diagnostics",
+            "validation")
+
+
+def __getattr__(name: str):
+    import importlib
+
+    if name in _MODULES:
+        return importlib.import_module(f"irss_mj.identification.{name}")
+    if name in _WHERE:
+        value = getattr(importlib.import_module(f"irss_mj.identification.{_WHERE[name]}"),
+                        name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'irss_mj.identification' has no attribute {name!r}")
+
 
 __all__ = [
     "CHANNEL_WIDTH", "MEASURED_ROBOT", "FitResult", "ParameterResult", "Problem",
