@@ -40,7 +40,7 @@ from irss_mj.agents.motion import (
     DriveLimits,
     RecoveryConfig,
     StuckRecovery,
-    drive_toward,
+    drive_to_face,
     recover,
 )
 from irss_mj.agents.observation import TeamObservation
@@ -63,7 +63,10 @@ from irss_mj.agents.skills import (
     SKILLS,
     SkillConfig,
     goal_aim,
+    meeting_point,
     push_target,
+    redirect_face,
+    rolls_in,
     skill_aim,
 )
 from irss_mj.agents.state import StateConfig, attacker_state, defender_state, segment_clear
@@ -74,8 +77,10 @@ ROLE_NONE, ROLE_ATTACKER, ROLE_DEFENDER = -1, 0, 1
 #: :data:`~irss_mj.agents.skills.SKILLS`, -1: a learned action), Table 2 state, then
 #: whether each of the role's three actions meets its completion condition's geometry.
 K_ROLE, K_FRONT, K_SKILL, K_STATE, K_DONE = 0, 1, 2, 3, 4
-#: :func:`team_sense` float outputs per robot: (x, y, pace) of the skill, then of each action.
+#: :func:`team_sense` float outputs per robot: (x, y, pace, face heading) of the skill,
+#: then of each action; a face heading of ``NO_FACE`` (beyond pi): none to turn to.
 SLOT_SKILL = 0
+NO_FACE = 4.0
 
 
 def team_parts(rules: RuleConfig, state: StateConfig, skills: SkillConfig,
@@ -84,20 +89,27 @@ def team_parts(rules: RuleConfig, state: StateConfig, skills: SkillConfig,
     """The parts of the team's record (:data:`TEAM`): its configs by name, the field, the
     shot's aim, the cosine of the front angle and the drive."""
     gx, gy = goal_aim(geometry).tolist()
-    return {"field": field_fields(geometry), "goal": {"x": gx, "y": gy}, "rules": rules,
-            "front_cos": math.cos(math.radians(rules.front_half_angle_deg)), "state": state,
+    # the shot's aim; a ball is in when its centre is one radius past the line inside
+    # the mouth (irss_mj/field.py)
+    goal = {"x": gx, "y": gy, "line_x": geometry.half_length + geometry.ball_radius_m,
+            "mouth_m": geometry.half_goal_width - geometry.ball_radius_m}
+    return {"field": field_fields(geometry), "goal": goal, "rules": rules,
+            "front_cos": math.cos(math.radians(rules.front_half_angle_deg)),
+            "redirect_min_turn_rad": math.radians(rules.redirect_min_turn_deg), "state": state,
             "skills": skills, "actions": actions, "drive": limits.drive(),
             "recovery": recovery}
 
 
 @jit
-def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, params, out_i,
-               out_f):
+def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, receiving,
+               params, out_i, out_f):
     """One tick of the paper's team but its learning: situation, roles, rule trees, Table 2
     state and every Table 1 action's target.
 
-    ``roles`` (n,): each robot's role last tick (``ROLE_*``). Fills, per robot, ``out_i``
-    (n, 7) at ``K_*`` and ``out_f`` (n, 4, 3): the skill's and the three actions' drive
+    ``roles`` (n,): each robot's role last tick (``ROLE_*``); ``receiving`` (n,): 1 for a
+    robot receiving a pass (or striking the ball it received) last tick, updated here.
+    Fills, per robot, ``out_i``
+    (n, 7) at ``K_*`` and ``out_f`` (n, 4, 4): the skill's and the three actions' drive
     targets and paces. The operated robot ``human`` gets ``ROLE_NONE``. ``params``: the
     team's record (:meth:`CooperativeTeam.params`).
     """
@@ -124,7 +136,9 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, para
     a0 = a1 = -1
     for i in range(n):
         out_i[i, K_ROLE] = ROLE_NONE
-        if i != human:
+        if i == human:
+            receiving[i] = 0
+        else:
             if a0 < 0:
                 a0 = i
             else:
@@ -160,29 +174,60 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, para
         out_i[i, K_FRONT] = 1 if front else 0
         skill = -1
         qx = qy = 0.0
-        if front:  # Figs. 4 and 5
+        face = NO_FACE
+        coming = False
+        v2 = bvx * bvx + bvy * bvy
+        if attacker and v2 > c.rules.receive_min_speed ** 2:  # a pass coming to it
+            t = -(rx * bvx + ry * bvy) / v2
+            qx, qy = bx + bvx * t, by + bvy * t
+            coming = (0.0 < t <= c.rules.receive_horizon_s
+                      and math.hypot(qx - x, qy - y) < c.rules.receive_lane_m)
+            if coming:  # turn it at the goal off a face where its path passes
+                speed = math.sqrt(v2)
+                ux, uy = gx - qx, gy - qy
+                n_u = max(math.hypot(ux, uy), 1e-9)
+                mx_, my_, turn = redirect_face(bvx / speed, bvy / speed, ux / n_u, uy / n_u,
+                                               c.skills.ball_robot_restitution)
+                if turn >= c.redirect_min_turn_rad:  # the spot square off the path
+                    face = math.atan2(my_, mx_)  # from the robot: the ball meets the
+                    cf = c.skills.face_contact_m  # face's centre upstream of its foot
+                    back = cf * (mx_ * bvx + my_ * bvy) / speed
+                    qx += back * bvx / speed - cf * mx_
+                    qy += back * bvy / speed - cf * my_
+                    skill = RECEIVE
+        if attacker and not coming and rolls_in(bx, by, bvx, bvy,
+                                                c.skills.ball_deceleration_mps2,
+                                                c.goal.line_x, c.goal.mouth_m):
+            skill = RECEIVE  # a ball rolling into the goal is left alone: stand
+            qx, qy, face = x, y, th
+        elif skill >= 0:
+            pass  # a ball still rolling at its face is not yet at its feet
+        elif front:  # Figs. 4 and 5
             if attacker:  # shoot if the path is clear, else pass to R_t
                 skill = SHOOT if segment_clear(bx, by, gx, gy, other, width) else PASS
             else:  # pass to R_t ahead with an open lane, else clear
                 human_ahead = hx > bx and segment_clear(bx, by, hx, hy, other, width)
                 skill = PASS if human_ahead else CLEAR
-        elif attacker:  # a ball coming to it (a pass): meet it goal-side of its path
-            v2 = bvx * bvx + bvy * bvy
-            t = -(rx * bvx + ry * bvy) / v2 if v2 > c.rules.receive_min_speed ** 2 else -1.0
-            if 0.0 < t <= c.rules.receive_horizon_s:
-                qx, qy = bx + bvx * t, by + bvy * t
-                if math.hypot(qx - x, qy - y) < c.rules.receive_lane_m:
-                    skill = RECEIVE
+        elif coming or (attacker and receiving[i] == 1 and
+                        v2 > c.rules.receive_min_speed ** 2):  # strike it on its way
+            qx, qy, tm = meeting_point(x, y, bx, by, bvx, bvy, gx, gy,
+                                       c.actions.speed.intercept, c)
+            if coming or tm >= 0.0:
+                qx, qy = push_target(x, y, qx, qy, gx, gy, c.skills.standoff_m,
+                                     c.skills.through_m)
+                skill = RECEIVE
         out_i[i, K_SKILL] = skill
-        if skill == RECEIVE:  # stand off the meeting point, away from the goal: the ball
-            ux, uy = gx - qx, gy - qy  # then arrives at the face that shoots (a one-timer)
-            k = c.skills.standoff_m / max(math.hypot(ux, uy), 1e-9)
-            out_f[i, SLOT_SKILL, 0], out_f[i, SLOT_SKILL, 1] = qx - k * ux, qy - k * uy
+        receiving[i] = 1 if skill == RECEIVE or (receiving[i] == 1 and front) else 0
+        for k in range(4):
+            out_f[i, k, 3] = NO_FACE
+        if skill == RECEIVE:  # a one-timer: a face in its path, or a strike on its way
+            out_f[i, SLOT_SKILL, 0], out_f[i, SLOT_SKILL, 1] = qx, qy
             out_f[i, SLOT_SKILL, 2] = c.actions.speed.intercept
-        elif skill >= 0:  # push the ball where it will be (as intercept does): a moving
-            # ball, such as a pass just received, is struck on its way (a one-timer)
-            lead = min(d / 2.0, c.actions.intercept_lead_s)
-            pbx, pby = bx + bvx * lead, by + bvy * lead
+            out_f[i, SLOT_SKILL, 3] = face
+        elif skill >= 0:  # push the ball where the robot can meet it (a moving ball,
+            # such as a pass just received, is struck on its way: a one-timer)
+            ax, ay, speed = skill_aim(skill, bx, by, hx, hy, hvx, hvy, c)
+            pbx, pby, _ = meeting_point(x, y, bx, by, bvx, bvy, ax, ay, speed, c)
             ax, ay, speed = skill_aim(skill, pbx, pby, hx, hy, hvx, hvy, c)
             tx, ty = push_target(x, y, pbx, pby, ax, ay, c.skills.standoff_m,
                                  c.skills.through_m)
@@ -228,10 +273,12 @@ def team_drive(own, velocity, targets, slot, human, human_wheels, recovery_state
             out[i, 0], out[i, 1] = human_wheels[0], human_wheels[1]
         else:
             k = slot[i]
-            out[i, 0], out[i, 1] = drive_toward(own[i, 0], own[i, 1], own[i, 2],
-                                                targets[i, k, 0], targets[i, k, 1],
-                                                targets[i, k, 2], d.max_wheel_speed,
-                                                d.half_track_gain, d.slow_radius_m)
+            out[i, 0], out[i, 1] = drive_to_face(own[i, 0], own[i, 1], own[i, 2],
+                                                 targets[i, k, 0], targets[i, k, 1],
+                                                 targets[i, k, 3], targets[i, k, 2],
+                                                 d.max_wheel_speed, d.half_track_gain,
+                                                 d.slow_radius_m, c.rules.face_arrive_m
+                                                 if targets[i, k, 3] < NO_FACE else -1.0)
     recover(own, velocity, out, recovery_state.view(RECOVERY_STATE), c.recovery)
 
 
@@ -248,6 +295,10 @@ class RuleConfig:
     receive_min_speed: float = 0.3
     receive_lane_m: float = 0.15
     receive_horizon_s: float = 1.5
+    #: a pass coming to it that must turn at least this much to go at the goal is turned
+    #: off a still face (a redirect); less, and the face would be near grazing: struck
+    redirect_min_turn_deg: float = 5.0
+    face_arrive_m: float = 0.02  #: at the redirect spot within this: turn the face
 
 
 #: the schema of the team's record (its configs' defaults fix the names and types)
@@ -339,8 +390,9 @@ class CooperativeTeam:
         self._packed_from = (self.rules, self.state_config, self.skills, self.actions,
                              self.limits)
         self._roles = np.full(n_robots, ROLE_NONE, dtype=np.int64)
+        self._receiving = np.zeros(n_robots, dtype=np.int64)
         self._sense_i = np.zeros((n_robots, K_DONE + 3), dtype=np.int64)
-        self._sense_f = np.zeros((n_robots, 4, 3))
+        self._sense_f = np.zeros((n_robots, 4, 4))
         self._slot = np.zeros(n_robots, dtype=np.int64)
         self.time_s = 0.0
         self._log = {"started": {r: [0] * len(a) for r, a in ACTIONS.items()},
@@ -378,7 +430,8 @@ class CooperativeTeam:
             human_wheels = self.operator.act(own, obs.other_pose, ball)
         if n > 1:
             team_sense(own, obs.own_velocity, obs.other_pose, ball, obs.ball_velocity, human,
-                       self._roles, self._params, self._sense_i, self._sense_f)
+                       self._roles, self._receiving, self._params, self._sense_i,
+                       self._sense_f)
             for i in range(n):
                 if i != human:
                     self._slot[i] = self._decide(i)

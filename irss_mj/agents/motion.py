@@ -100,6 +100,18 @@ def drive_toward(x, y, th, tx, ty, speed, vmax, half_track_gain, slow_radius_m):
     return limit_pair(v - half_track_gain * e, v + half_track_gain * e, vmax)
 
 
+@jit
+def drive_to_face(x, y, th, tx, ty, face, speed, vmax, half_track_gain, slow_radius_m,
+                  arrive_m):
+    """(left, right): :func:`drive_toward` (tx, ty); within ``arrive_m`` of it, turn in
+    place until a face points along ``face`` (rad; a cube has four, so the nearest one
+    turns, at most 45 degrees)."""
+    if math.hypot(tx - x, ty - y) > arrive_m:
+        return drive_toward(x, y, th, tx, ty, speed, vmax, half_track_gain, slow_radius_m)
+    e = (face - th + 0.25 * _PI) % _HALF_PI - 0.25 * _PI
+    return limit_pair(-half_track_gain * e, half_track_gain * e, vmax)
+
+
 def go_to_point(pose: np.ndarray, target: np.ndarray, limits: DriveLimits,
                 speed: float | np.ndarray = 2.0, turn_gain: float = TURN_GAIN,
                 slow_radius_m: float = SLOW_RADIUS_M) -> np.ndarray:

@@ -9,7 +9,9 @@
 Beyond these three rules (our extensions, named as such in docs/agents.md): the pass
 leads the teammate (:func:`irss_mj.agents.skills.lead_point`, from its velocity as seen),
 and after a pass the operator leaves the robot it passed to under autonomous control for
-``pass_grace_s`` (it selects another robot meanwhile), so that robot can receive and shoot.
+``pass_grace_s`` (it selects another robot meanwhile), so that robot can receive and shoot;
+meanwhile it lets go of the stick of the robot that passed (strike and release:
+``release_after_pass``), so the ball rolls free instead of being pushed and chased.
 
 Operators differ (:class:`OperatorStyle`): skill (stick precision and pace), reaction
 delay (it acts on what it saw ``reaction_s`` ago), aggression (shoots from farther,
@@ -38,9 +40,9 @@ from irss_mj.field import FIELD, FieldGeometry
 
 #: pre-drawn random numbers per block (the operator draws one normal per tick)
 BLOCK = 1024
-#: the operator's intents, by code
-INTENTS = ("chase", "pass", "shoot", "dribble")
-CHASE, PASS, SHOOT, DRIBBLE = range(4)
+#: the operator's intents, by code (release: the stick let go after a pass, our extension)
+INTENTS = ("chase", "pass", "shoot", "dribble", "release")
+CHASE, PASS, SHOOT, DRIBBLE, RELEASE = range(5)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,6 +67,13 @@ class OperatorStyle:
     #: after a pass, the robot passed to stays autonomous this long (our extension: about
     #: the pass's travel time over 0.3-0.6 m plus a shot's start)
     pass_grace_s: float = 1.0
+    #: strike and release (our extension): during the grace time the passer's stick is
+    #: neutral (its robot stops), so the ball rolls free to the receiver
+    release_after_pass: bool = True
+    #: ... and the pass itself is a strike: once lined up it drives through for this long,
+    #: then lets go: the push law's standoff plus its drive through (0.075 + 0.15 m) from
+    #: rest at the robot's 5 m/s^2 (SkillConfig.robot_accel_mps2)
+    pass_strike_s: float = 0.3
 
     def __post_init__(self) -> None:
         for name in ("skill", "aggression", "pass_bias"):
@@ -75,10 +84,10 @@ class OperatorStyle:
 
 
 def operator_parts(style: OperatorStyle, skills: SkillConfig, limits: DriveLimits,
-                   geometry: FieldGeometry) -> dict:
+                   geometry: FieldGeometry, control_dt: float = 1 / 60) -> dict:
     """The parts of the operator's record (:data:`OPERATOR`)."""
     return {"style": style, "skills": skills, "field": field_fields(geometry),
-            "drive": limits.drive(), "dead_zone": DEAD_ZONE}
+            "drive": limits.drive(), "dead_zone": DEAD_ZONE, "control_dt": control_dt}
 
 
 #: the schemas of the operator's record and of its state (ring buffer, possession, the
@@ -86,7 +95,7 @@ def operator_parts(style: OperatorStyle, skills: SkillConfig, limits: DriveLimit
 OPERATOR = record_dtype(**operator_parts(OperatorStyle(), SkillConfig(), DriveLimits(), FIELD))
 OPERATOR_STATE_FIELDS = {"head": 0, "count": 0, "had_ball": 0, "pass_intent": 0,
                          "aim_noise": 0.0, "next_normal": 0, "next_uniform": 0,
-                         "pass_mate": -1}
+                         "pass_mate": -1, "hold": 0, "strike_ticks": 0}
 OPERATOR_STATE = record_dtype(**OPERATOR_STATE_FIELDS)
 
 
@@ -100,7 +109,8 @@ def operator_tick(own, own_velocity, other, ball, robot, seen_own, seen_own_velo
     the oldest, ``reaction_s`` ago. ``state[0]``: the ring's head and fill, whether it held
     the ball last tick, the pass intent of this possession, the stick's AR(1) aim error,
     the next pre-drawn ``normals`` and ``uniforms`` (the caller refills them) and the
-    teammate of the last pass (``pass_mate``).
+    teammate of the last pass (``pass_mate``) and ``hold`` (1: it has just passed with
+    this robot and lets the stick go, :data:`RELEASE`, unless the ball is back at it).
     ``params[0]``: the style, skills, field and drive (:meth:`SimulatedOperator.params`).
     """
     c, s = params.view(OPERATOR)[0], state.view(OPERATOR_STATE)[0]
@@ -126,6 +136,9 @@ def operator_tick(own, own_velocity, other, ball, robot, seen_own, seen_own_velo
         s.pass_intent = 1 if uniforms[s.next_uniform] < st.pass_bias else 0
         s.next_uniform += 1
     s.had_ball = 1 if has_ball else 0
+    if s.hold == 1 and not has_ball:  # strike and release: the pass rolls free
+        out[0] = out[1] = 0.0
+        return RELEASE
     through = c.skills.through_m
     ax, ay = gx, gy
     if not has_ball:
@@ -142,8 +155,9 @@ def operator_tick(own, own_velocity, other, ball, robot, seen_own, seen_own_velo
         if mate >= 0 and (s.pass_intent == 1 or not clear):
             intent, speed = PASS, c.skills.pass_speed
             sk = c.skills
+            pace = sk.strike_ball_speed_mps if st.release_after_pass else sk.pass_speed
             ax, ay = lead_point(bx, by, mine[mate, 0], mine[mate, 1], mine_v[mate, 0],
-                                mine_v[mate, 1], sk.pass_speed, sk.ball_deceleration_mps2,
+                                mine_v[mate, 1], pace, sk.ball_deceleration_mps2,
                                 sk.lead_horizon_s)
             s.pass_mate = mate
         elif math.hypot(gx - bx, gy - by) < 0.35 + 0.4 * aggression:
@@ -152,6 +166,18 @@ def operator_tick(own, own_velocity, other, ball, robot, seen_own, seen_own_velo
             intent, speed = DRIBBLE, c.skills.dribble_speed + 0.6 * aggression
             through = 0.5 * c.skills.through_m
     tx, ty = push_target(x, y, bx, by, ax, ay, c.skills.standoff_m, through)
+    if intent == PASS and st.release_after_pass:  # a strike, then the stick let go
+        lined_up = (tx - bx) * (ax - bx) + (ty - by) * (ay - by) > 0
+        if lined_up or s.strike_ticks > 0:
+            s.strike_ticks += 1
+        struck = s.strike_ticks * c.control_dt
+        if struck >= st.pass_strike_s + st.pass_grace_s:  # missed: line up again
+            s.strike_ticks = 0
+        elif struck >= st.pass_strike_s:
+            out[0] = out[1] = 0.0
+            return RELEASE
+    else:
+        s.strike_ticks = 0
     # press the kick button once lined up for a shot (push point past the ball)
     kick = intent == SHOOT and (tx - bx) * (ax - bx) + (ty - by) * (ay - by) > 0
     # the stick a person gives: toward the target, easing off within 12 cm, with the
@@ -202,8 +228,9 @@ class SimulatedOperator:
         self._state = record(dtype=OPERATOR_STATE, **OPERATOR_STATE_FIELDS)
         self._state_flat = flat(self._state)
         self._grace_robot, self._grace_left_s = -1, 0.0
+        self._passer = -1  #: the robot that made the last pass
         self._packed = None
-        self.intent = "chase"  #: what it is doing: chase, dribble, shoot or pass
+        self.intent = "chase"  #: what it is doing: chase, dribble, shoot, pass or release
 
     # ---- selection ---------------------------------------------------------------------
     def select(self, ball_distance) -> int:
@@ -211,10 +238,12 @@ class SimulatedOperator:
         it has just passed to is not taken while its grace time runs."""
         st = self.style
         self._grace_left_s = max(self._grace_left_s - self.dt, 0.0)
-        if (self.intent == "pass" and 0 <= self.robot < len(ball_distance)
+        if (self.intent in ("pass", "release") and self._grace_left_s <= 0
+                and 0 <= self.robot < len(ball_distance)
                 and ball_distance[self.robot] >= st.has_ball_m):  # the pass is away
             self._grace_robot = int(self._state["pass_mate"][0])
             self._grace_left_s = st.pass_grace_s
+            self._passer = self.robot
         spare = self._grace_robot if self._grace_left_s > 0 else -1
         nearest = min((i for i in range(len(ball_distance)) if i != spare),
                       key=ball_distance.__getitem__, default=self.robot)
@@ -230,13 +259,16 @@ class SimulatedOperator:
                 self._challenger = -1
         else:
             self._challenger = -1
+        self._state["hold"] = int(st.release_after_pass and self._grace_left_s > 0
+                                  and self.robot == self._passer)
         return self.robot
 
     # ---- play --------------------------------------------------------------------------
     def params(self) -> np.ndarray:
         """The record of :func:`operator_tick`: style, skills, field and drive by name."""
         return flat(record(dtype=OPERATOR, **operator_parts(self.style, self.skills,
-                                                            self.limits, self.field)))
+                                                            self.limits, self.field,
+                                                            self.dt)))
 
     def act(self, own: np.ndarray, other: np.ndarray, ball: np.ndarray,
             own_velocity: np.ndarray | None = None) -> np.ndarray:

@@ -19,7 +19,8 @@ import numpy as np
 from irss_mj._jit import jit
 from irss_mj.field import FIELD, FieldGeometry
 
-__all__ = ["SKILLS", "SkillConfig", "goal_aim", "lead_point", "push_target", "push_targets",
+__all__ = ["SKILLS", "SkillConfig", "goal_aim", "lead_point", "meeting_point", "push_target",
+           "push_targets", "reach_time", "redirect_face", "rolling_position", "rolls_in",
            "skill_aim"]
 
 #: the rule trees' skills by code (Figs. 4 and 5; -1 in a tick's output: none); receive
@@ -43,6 +44,18 @@ class SkillConfig:
     #: rolling deceleration (models/field.xml: (5/7) g mu_roll / r = 0.33 m/s^2) ...
     ball_deceleration_mps2: float = 0.33
     lead_horizon_s: float = 1.5  #: ... for at most this long (the pass study's window)
+    #: the ball's pace leaving the operator's strike and release (0.84-0.96 m/s measured
+    #: just after the release in six traced passes): its lead pass reckons with it
+    strike_ball_speed_mps: float = 0.9
+    #: a robot from rest covers D in sqrt(2 D / a) (measured on the model: 0.10 m in
+    #: 0.20 s, 0.24 m in 0.30 s, 0.43 m in 0.40 s at a 2.2 m/s command): the meeting point
+    robot_accel_mps2: float = 5.0
+    #: a still face returns this much of a ball's speed across it (models/field.xml's
+    #: ball-robot contact, e = 0.50) and keeps the speed along it: the redirect's face
+    ball_robot_restitution: float = 0.5
+    #: ball centre to robot centre when the ball touches a face: half the 7.5 cm cube
+    #: plus the ball's radius (21.35 mm)
+    face_contact_m: float = 0.059
 
 
 @jit
@@ -114,6 +127,90 @@ def lead_point(bx, by, rx, ry, rvx, rvy, ball_speed, deceleration, horizon_s):
         else:
             t = mid
     return rx + rvx * t, ry + rvy * t
+
+
+@jit
+def rolling_position(bx, by, bvx, bvy, t, deceleration):
+    """Where a ball at (bx, by) rolling at (bvx, bvy) is after t seconds: straight on,
+    slowing at ``deceleration`` (m/s^2) until it stops."""
+    speed = math.hypot(bvx, bvy)
+    if speed < 1e-9:
+        return bx, by
+    s = min(t, speed / deceleration)
+    roll = (speed * s - 0.5 * deceleration * s * s) / speed
+    return bx + bvx * roll, by + bvy * roll
+
+
+@jit
+def reach_time(distance, accel, pace):
+    """Seconds a robot from rest takes to cover ``distance`` (m): accelerating at
+    ``accel`` (m/s^2) up to ``pace`` (m/s), then at that pace."""
+    if distance <= 0.5 * pace * pace / accel:
+        return math.sqrt(2.0 * distance / accel)
+    return distance / pace + 0.5 * pace / accel
+
+
+@jit
+def meeting_point(x, y, bx, by, bvx, bvy, ax, ay, pace, c):
+    """(x, y, t) of the rolling ball (:func:`rolling_position`) at the first time t, in
+    20 ms steps up to ``c.rules.receive_horizon_s``, at which a robot at (x, y) can stand
+    at its strike spot (``c.skills.standoff_m`` behind the ball on the line to the aim
+    (ax, ay)), moving at up to ``pace`` (:func:`reach_time`); never: the ball then, t = -1.
+    A ball at rest is its own meeting point (t = 0)."""
+    sk = c.skills
+    if bvx * bvx + bvy * bvy < 1e-12:
+        return bx, by, 0.0
+    horizon = c.rules.receive_horizon_s
+    steps = int(horizon / 0.02 + 0.5)
+    px, py = bx, by
+    for k in range(steps + 1):
+        t = 0.02 * k
+        px, py = rolling_position(bx, by, bvx, bvy, t, sk.ball_deceleration_mps2)
+        ux, uy = ax - px, ay - py
+        n = max(math.hypot(ux, uy), 1e-9)
+        d = math.hypot(px - sk.standoff_m * ux / n - x, py - sk.standoff_m * uy / n - y)
+        if reach_time(d, sk.robot_accel_mps2, pace) <= t:
+            return px, py, t
+    return px, py, -1.0
+
+
+@jit
+def rolls_in(bx, by, bvx, bvy, deceleration, line_x, mouth_m):
+    """Whether a ball at (bx, by) rolling at (bvx, bvy), slowing at ``deceleration``, gets
+    wholly past the goal line (its centre to ``line_x``) within ``mouth_m`` of the goal's
+    axis before it stops: a goal on its way (no wall or robot in between is checked)."""
+    if bvx <= 0.0 or bx >= line_x:
+        return False
+    speed = math.hypot(bvx, bvy)
+    path = (line_x - bx) * speed / bvx  # along the path to the line
+    return (speed * speed / (2.0 * deceleration) >= path
+            and abs(by + bvy / bvx * (line_x - bx)) < mouth_m)
+
+
+@jit
+def redirect_face(dx, dy, nx, ny, restitution):
+    """(mx, my, theta): the outward normal of a still face that sends a ball rolling along
+    the unit (dx, dy) off along the unit (nx, ny), and the turn theta (rad) between them.
+
+    The ball keeps its speed along the face and returns ``restitution`` of it across, so
+    its incidence phi from the normal solves phi + atan(tan(phi) / e) = pi - theta
+    (bisection; the left side grows from 0 to pi); the normal is -d turned by phi toward n.
+    """
+    cos_t = min(max(dx * nx + dy * ny, -1.0), 1.0)
+    theta = math.acos(cos_t)
+    goal = math.pi - theta
+    lo, hi = 0.0, 0.5 * math.pi
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        if mid + math.atan(math.tan(mid) / restitution) < goal:
+            lo = mid
+        else:
+            hi = mid
+    phi = 0.5 * (lo + hi)
+    if dx * ny - dy * nx > 0.0:  # n lies clockwise of -d: turn -d clockwise
+        phi = -phi
+    co, si = math.cos(phi), math.sin(phi)
+    return -(co * dx - si * dy), -(si * dx + co * dy), theta
 
 
 @jit
