@@ -67,6 +67,91 @@ def lead_point(ball, receiver, velocity, ball_speed, deceleration, horizon_s):
     return receiver + velocity * hi
 
 
+# ---- the rolling ball and the reception (our extensions) --------------------------------
+def rolling_position(ball, velocity, t, deceleration):
+    """The ball after t seconds: straight on, its speed falling by ``deceleration`` per
+    second until it stops (covering v s - a s^2 / 2, s = min(t, v / a))."""
+    ball, v = np.asarray(ball, dtype=float)[:2], np.asarray(velocity, dtype=float)[:2]
+    speed = np.linalg.norm(v)
+    if speed == 0:
+        return ball.copy()
+    s = min(t, speed / deceleration)
+    return ball + v / speed * (speed * s - deceleration * s * s / 2)
+
+
+def reach_time(distance, accel, pace):
+    """Time to cover ``distance`` from rest: uniform acceleration until ``pace`` (reached
+    after pace / accel s, having covered pace^2 / (2 accel)), then uniform motion."""
+    t_pace = pace / accel
+    covered = pace * t_pace / 2
+    if distance <= covered:
+        return math.sqrt(2 * distance / accel)
+    return t_pace + (distance - covered) / pace
+
+
+def meeting_point(robot, ball, velocity, aim, pace, skills, horizon_s):
+    """((x, y), t): the ball's position at the first 20 ms step t (0 to the horizon) at
+    which the robot, from rest at ``pace``, can reach the spot ``standoff`` behind it on
+    its line to ``aim``; ((x, y) at the horizon, -1) if none; (ball, 0) for a still ball."""
+    ball = np.asarray(ball, dtype=float)[:2]
+    if np.linalg.norm(velocity) == 0:
+        return ball.copy(), 0.0
+    t = 0.0
+    for k in range(int(round(horizon_s / 0.02)) + 1):
+        t = 0.02 * k
+        p = rolling_position(ball, velocity, t, skills.ball_deceleration_mps2)
+        u = (np.asarray(aim, dtype=float) - p) / np.linalg.norm(np.asarray(aim) - p)
+        spot = p - skills.standoff_m * u
+        if reach_time(np.linalg.norm(spot - robot[:2]), skills.robot_accel_mps2, pace) <= t:
+            return p, t
+    return rolling_position(ball, velocity, t, skills.ball_deceleration_mps2), -1.0
+
+
+def bounce(direction, normal, restitution):
+    """A ball's direction of motion after meeting a still face with outward ``normal``:
+    the part along the face kept, the part across reversed and scaled by the restitution."""
+    d, m = np.asarray(direction, dtype=float), np.asarray(normal, dtype=float)
+    return d - (1 + restitution) * (d @ m) * m
+
+
+def redirect_face(direction, goal_direction, restitution):
+    """(normal, theta): the outward normal of the still face that bounces a ball moving
+    along ``direction`` off along ``goal_direction`` (found by root-finding the bounced
+    direction's angle to the goal over the face's angle, facing the ball), and theta, the
+    angle between the two directions."""
+    from scipy.optimize import brentq
+
+    d = np.asarray(direction, dtype=float)
+    n = np.asarray(goal_direction, dtype=float)
+    theta = math.acos(float(np.clip(d @ n, -1, 1)))
+    back = math.atan2(-d[1], -d[0])
+    side = 1.0 if (-d[0]) * n[1] - (-d[1]) * n[0] >= 0 else -1.0
+
+    def miss(phi):  # signed angle from the goal direction to the bounced ball
+        m = np.array([math.cos(back + side * phi), math.sin(back + side * phi)])
+        out = bounce(d, m, restitution)
+        return math.atan2(n[0] * out[1] - n[1] * out[0], n @ out)
+
+    if theta < 1e-9:
+        phi = math.pi / 2
+    else:
+        phi = brentq(miss, 1e-9, math.pi / 2 - 1e-9, xtol=1e-13)
+    return np.array([math.cos(back + side * phi), math.sin(back + side * phi)]), theta
+
+
+def rolls_in(ball, velocity, deceleration, geometry=FIELD):
+    """Whether the ball, rolling straight on and slowing, stops beyond the point where its
+    centre is one radius past the attacked goal line inside the mouth (a goal)."""
+    ball, v = np.asarray(ball, dtype=float)[:2], np.asarray(velocity, dtype=float)[:2]
+    line = geometry.half_length + geometry.ball_radius_m
+    if v[0] <= 0 or ball[0] >= line:
+        return False
+    crossing = ball + v * (line - ball[0]) / v[0]
+    stops_after = np.linalg.norm(v) ** 2 / (2 * deceleration)
+    return bool(stops_after >= np.linalg.norm(crossing - ball)
+                and abs(crossing[1]) < geometry.half_goal_width - geometry.ball_radius_m)
+
+
 # ---- motion ------------------------------------------------------------------------------
 def wheels(v, omega, track_width_m, vmax):
     """Unicycle (v, omega) to rim speeds, both scaled by one factor within ``vmax``."""
@@ -88,6 +173,17 @@ def go_to_point(pose, target, speed, track_width_m=0.055, vmax=2.5, turn_gain=12
     v = direction * speed * min(np.linalg.norm(d) / slow_radius_m, 1.0) * max(math.cos(error), 0)
     return (wheels(v, turn_gain * error, track_width_m, vmax),
             "forward" if direction > 0 else "backward")
+
+
+def drive_to_face(pose, target, face, speed, arrive_m, track_width_m=0.055, vmax=2.5,
+                  turn_gain=12.0):
+    """((left, right), branch): "drive" toward ``target`` as :func:`go_to_point`; within
+    ``arrive_m`` of it "turn" in place, by the least turn that brings one of the cube's four
+    faces to point along ``face``."""
+    if np.linalg.norm(np.asarray(target) - pose[:2]) > arrive_m:
+        return go_to_point(pose, target, speed, track_width_m, vmax, turn_gain)[0], "drive"
+    error = min((float(wrap(face + k * np.pi / 2 - pose[2])) for k in range(4)), key=abs)
+    return wheels(0.0, turn_gain * error, track_width_m, vmax), "turn"
 
 
 def teleop(pose, stick, kick=False, track_width_m=0.055, vmax=2.5, turn_gain=12.0,
@@ -261,26 +357,90 @@ def ball_in_front(me, ball, rules):
         math.radians(rules.front_half_angle_deg)) * d * np.linalg.norm(to_goal))
 
 
-def rule_tree(role, me, human_xy, other, ball, rules, clear_width_m, ball_velocity=(0, 0)):
-    """The skill the tree picks ("shoot", "pass", "clear", "receive"), or "not in front".
+def rule_tree(role, me, human_xy, other, ball, rules, clear_width_m, ball_velocity=(0, 0),
+              skills=None, receiving=False):
+    """The skill the tree picks, or "not in front".
 
-    Attacker (Fig. 4): the ball at its feet (within the front distance, any side): shoot
-    when the way to the goal is clear, else pass to R_t; otherwise, a ball moving faster
-    than the receive speed whose path passes within the receive lane of it within the
-    receive horizon: receive (our extension). Defender (Fig. 5): the ball in front (close
-    and within the front angle of the way to the goal): R_t ahead of the ball with an open
-    lane: pass; else clear.
+    Attacker: a pass coming to it (faster than the receive speed, its straight path
+    passing within the receive lane of it within the receive horizon) that must turn at
+    least the redirect's least turn to go at the goal: "redirect" (our extension); else a
+    ball rolling into the goal whose path does not come to it: "leave"; else Fig. 4: the
+    ball at its feet (within the front distance, any side): "shoot" when the way to the
+    goal is clear, else "pass" to R_t; else a pass coming to it, or a ball it was
+    receiving still moving faster than the receive speed that it can meet within the
+    horizon: "strike" it on its way (our extension). Defender (Fig. 5): the ball in front
+    (close and within the front angle of the way to the goal): R_t ahead of the ball with
+    an open lane: "pass"; else "clear".
     """
     if role == "attacker":
-        if np.linalg.norm(ball - me[:2]) >= rules.front_distance_m:
-            return "receive" if receive_point(me, ball, ball_velocity, rules) is not None \
-                else "not in front"
-        return "shoot" if path_clear(ball, GOAL, other[:, :2], clear_width_m) else "pass"
+        v = np.asarray(ball_velocity, dtype=float)
+        fast = np.linalg.norm(v) > rules.receive_min_speed
+        point = receive_point(me, ball, v, rules)
+        if point is not None:
+            _, theta = redirect_face(v / np.linalg.norm(v), unit(GOAL - point),
+                                     skills.ball_robot_restitution)
+            if theta >= math.radians(rules.redirect_min_turn_deg):
+                return "redirect"
+        elif rolls_in(ball, v, skills.ball_deceleration_mps2):
+            return "leave"
+        if np.linalg.norm(ball - me[:2]) < rules.front_distance_m:
+            return "shoot" if path_clear(ball, GOAL, other[:, :2], clear_width_m) else "pass"
+        if point is not None:
+            return "strike"
+        if receiving and fast:
+            _, t = meeting_point(me, ball, v, GOAL, 2.2, skills, rules.receive_horizon_s)
+            if t >= 0:
+                return "strike"
+        return "not in front"
     if not ball_in_front(me, ball, rules):
         return "not in front"
     lane_to_human = human_xy[0] > ball[0] and path_clear(ball, human_xy, other[:, :2],
                                                          clear_width_m)
     return "pass" if lane_to_human else "clear"
+
+
+def unit(v):
+    v = np.asarray(v, dtype=float)
+    return v / np.linalg.norm(v)
+
+
+def skill_drive(skill, me, human, human_velocity, ball, ball_velocity, rules, skills,
+                intercept_pace=2.2, geometry=FIELD):
+    """(x, y, pace, face) the robot drives to for a rule-tree skill (face None: no face to
+    turn). redirect: square off the ball's path from the robot, the face's centre where the
+    ball meets it; leave: where it stands, the face it has; strike: pushing its meeting
+    point at the goal; shoot, pass, clear: pushing the meeting point toward the skill's
+    aim (the pass leading R_t from that point, the clearance to the wing on its side)."""
+    ball, v = np.asarray(ball, dtype=float)[:2], np.asarray(ball_velocity, dtype=float)[:2]
+    if skill == "redirect":
+        d = unit(v)
+        foot = ball + d * ((me[:2] - ball) @ d)  # the path's point nearest the robot
+        m, _ = redirect_face(d, unit(GOAL - foot), skills.ball_robot_restitution)
+        contact = foot + skills.face_contact_m * (m @ d) * d  # centre square off the path
+        return (*(contact - skills.face_contact_m * m), intercept_pace,
+                math.atan2(m[1], m[0]))
+    if skill == "leave":
+        return me[0], me[1], intercept_pace, me[2]
+    if skill == "strike":
+        p, _ = meeting_point(me, ball, v, GOAL, intercept_pace, skills,
+                             rules.receive_horizon_s)
+        return (*push_target(me, p, GOAL, skills.standoff_m, skills.through_m)[0],
+                intercept_pace, None)
+
+    def aim_of(at):
+        if skill == "shoot":
+            return GOAL, skills.shoot_speed
+        if skill == "pass":
+            return lead_point(at, human, human_velocity, skills.pass_speed,
+                              skills.ball_deceleration_mps2, skills.lead_horizon_s), \
+                skills.pass_speed
+        wing = skills.clear_wing_y_m if at[1] >= 0 else -skills.clear_wing_y_m
+        return np.array([geometry.half_length, wing]), skills.clear_speed
+
+    aim, pace = aim_of(ball)
+    p, _ = meeting_point(me, ball, v, aim, pace, skills, rules.receive_horizon_s)
+    aim, pace = aim_of(p)
+    return (*push_target(me, p, aim, skills.standoff_m, skills.through_m)[0], pace, None)
 
 
 def receive_point(me, ball, ball_velocity, rules):

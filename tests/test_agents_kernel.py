@@ -23,16 +23,27 @@ from irss_mj.agents.cooperative import (
     K_ROLE,
     K_SKILL,
     K_STATE,
+    NO_FACE,
     ROLE_ATTACKER,
     ROLE_DEFENDER,
     ROLE_NONE,
     CooperativeTeam,
     team_sense,
 )
-from irss_mj.agents.motion import StuckRecovery, drive_toward, go_to_point
+from irss_mj.agents.motion import StuckRecovery, drive_to_face, drive_toward, go_to_point
 from irss_mj.agents.observation import TeamObservation, team_view
 from irss_mj.agents.operator import INTENTS, OperatorStyle, SimulatedOperator
-from irss_mj.agents.skills import SKILLS, lead_point, push_target, push_targets
+from irss_mj.agents.skills import (
+    SKILLS,
+    lead_point,
+    meeting_point,
+    push_target,
+    push_targets,
+    reach_time,
+    redirect_face,
+    rolling_position,
+    rolls_in,
+)
 from irss_mj.agents.teleop import stick_to_wheels, teleop_to_wheels
 
 pytestmark = pytest.mark.kernel
@@ -53,11 +64,13 @@ def random_situations(n, seed=0):
         yield own, other, ball, rng.normal(0, 0.5, 2), int(rng.integers(3))
 
 
-def sense(team, own, other, ball, ball_v, human, roles, own_v=None):
+def sense(team, own, other, ball, ball_v, human, roles, own_v=None, receiving=None):
     out_i = np.zeros((3, K_DONE + 3), dtype=np.int64)
-    out_f = np.zeros((3, 4, 3))
+    out_f = np.zeros((3, 4, 4))
     own_v = np.zeros((3, 3)) if own_v is None else own_v
-    team_sense(own, own_v, other, ball, ball_v, human, roles, team.params(), out_i, out_f)
+    receiving = np.zeros(3, dtype=np.int64) if receiving is None else receiving
+    team_sense(own, own_v, other, ball, ball_v, human, roles, receiving, team.params(),
+               out_i, out_f)
     return out_i, out_f
 
 
@@ -94,7 +107,8 @@ def test_team_sense_equals_the_reference_states_targets_and_completion(team):
             seen[role].add(levels)
             for j, name in enumerate(agents.ACTIONS[role]):
                 target, pace = ref.action_target(role, name, i, s, actions)
-                np.testing.assert_allclose(out_f[i, 1 + j], [*target, pace], atol=1e-12)
+                np.testing.assert_allclose(out_f[i, 1 + j, :3], [*target, pace], atol=1e-12)
+                assert out_f[i, 1 + j, 3] == NO_FACE
                 done = ref.action_complete(name, i, s, target, actions.min_duration_s,
                                            actions)
                 assert out_i[i, K_DONE + j] == int(done)
@@ -127,13 +141,14 @@ def on_the_ball(own, i, ball, rng):
 
 
 def test_team_sense_rule_trees_equal_figures_4_and_5(team):
-    """Every branch of both trees is reached and agrees with the readable trees; the
-    skills' drive targets equal the reference's (the pass leading R_t)."""
+    """Every branch of both trees (and of the attacker's reception) is reached and agrees
+    with the readable trees; the skills' drive targets, paces and faces equal the
+    reference's (the pass leading R_t, every push on the ball's meeting point)."""
     roles = np.full(3, ROLE_NONE, dtype=np.int64)
     rng = np.random.default_rng(7)
     counts = Counter()
     sk, rules = team.skills, team.rules
-    for own, other, ball, ball_v, human in random_situations(500, seed=1):
+    for own, other, ball, ball_v, human in random_situations(700, seed=1):
         if rng.random() < 0.6:
             on_the_ball(own, (human + 1 + int(rng.integers(2))) % 3, ball, rng)
         if rng.random() < 0.4:  # the operated robot ahead of the ball
@@ -142,33 +157,44 @@ def test_team_sense_rule_trees_equal_figures_4_and_5(team):
             i = (human + 1 + int(rng.integers(2))) % 3
             aim = own[i, :2] + rng.normal(0, 0.08, 2)
             ball_v = (aim - ball) / max(np.linalg.norm(aim - ball), 1e-9) * rng.uniform(0.2, 2)
+        elif rng.random() < 0.15:  # a ball rolling at the attacked goal's mouth
+            ball = rng.uniform([0.2, -0.4], [0.6, 0.4])
+            aim = np.array([ref.GOAL[0], rng.uniform(-0.25, 0.25)])
+            ball_v = (aim - ball) / np.linalg.norm(aim - ball) * rng.uniform(0.2, 1.5)
         own_v = np.c_[rng.normal(0, 0.3, (3, 2)), np.zeros(3)]
-        out_i, out_f = sense(team, own, other, ball, ball_v, human, roles, own_v)
+        receiving = rng.integers(0, 2, 3)
+        was = receiving.copy()
+        out_i, out_f = sense(team, own, other, ball, ball_v, human, roles, own_v, receiving)
+        assert receiving[human] == 0
         for i in range(3):
             if i == human:
                 continue
             role = "attacker" if out_i[i, K_ROLE] == ROLE_ATTACKER else "defender"
             expected = ref.rule_tree(role, own[i], own[human, :2], other, ball, rules,
-                                     team.state_config.clear_width_m, ball_v)
+                                     team.state_config.clear_width_m, ball_v, sk,
+                                     bool(was[i]))
             code = out_i[i, K_SKILL]
-            assert (SKILLS[code] if code >= 0 else "not in front") == expected
-            assert out_i[i, K_FRONT] == int(expected not in ("not in front", "receive"))
+            got = SKILLS[code] if code >= 0 else "not in front"
+            assert got == ("receive" if expected in ("redirect", "leave", "strike")
+                           else expected), (got, expected)
+            near = np.linalg.norm(ball - own[i, :2]) < rules.front_distance_m
+            assert out_i[i, K_FRONT] == int(near and (role == "attacker" or ref.ball_in_front(
+                own[i], ball, rules)))
+            # receiving: on while receiving, or while striking a ball it was receiving
+            assert receiving[i] == int(got == "receive" or (bool(was[i]) and near and
+                                                            role == "attacker"))
             counts[role, expected] += 1
-            if expected == "pass":  # the ball where it will be, as intercept's
-                ahead = ball + ball_v * min(np.linalg.norm(ball - own[i, :2]) / 2.0,
-                                            team.actions.intercept_lead_s)
-                aim = ref.lead_point(ahead, own[human], own_v[human], sk.pass_speed,
-                                     sk.ball_deceleration_mps2, sk.lead_horizon_s)
-                target, _ = ref.push_target(own[i], ahead, aim, sk.standoff_m, sk.through_m)
-                np.testing.assert_allclose(out_f[i, 0, :2], target, atol=1e-4)  # 0.1 mm
-                assert out_f[i, 0, 2] == sk.pass_speed
-            elif expected == "receive":
-                point = ref.receive_point(own[i], ball, ball_v, rules)
-                u = (ref.GOAL - point) / np.linalg.norm(ref.GOAL - point)
-                np.testing.assert_allclose(out_f[i, 0, :2], point - sk.standoff_m * u,
-                                           atol=1e-12)
+            if expected != "not in front":
+                x, y, pace, face = ref.skill_drive(expected, own[i], own[human, :2],
+                                                   own_v[human, :2], ball, ball_v, rules, sk)
+                np.testing.assert_allclose(out_f[i, 0, :3], [x, y, pace], atol=1e-6)
+                if face is None:
+                    assert out_f[i, 0, 3] == NO_FACE
+                else:
+                    assert abs(ref.wrap(out_f[i, 0, 3] - face)) < 1e-9
     assert set(counts) == {("attacker", "shoot"), ("attacker", "pass"),
-                           ("attacker", "receive"), ("attacker", "not in front"),
+                           ("attacker", "redirect"), ("attacker", "strike"),
+                           ("attacker", "leave"), ("attacker", "not in front"),
                            ("defender", "pass"), ("defender", "clear"),
                            ("defender", "not in front")}, counts
     assert min(counts.values()) >= 5, counts
@@ -191,6 +217,97 @@ def test_lead_point_equals_the_reference_on_reached_and_short_passes():
     assert lead_point(0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 1.4, 0.33, 1.5) == (0.5, 0.0)
     x, y = lead_point(0.0, 0.0, 0.5, 0.0, 0.0, 0.5, 1.4, 0.33, 1.5)
     assert x == 0.5 and 0.15 < y < 0.3
+
+
+def test_rolling_ball_and_reach_time_equal_the_reference():
+    rng = np.random.default_rng(21)
+    counts = Counter()
+    for _ in range(200):
+        ball, v = rng.uniform(-0.6, 0.6, 2), rng.normal(0, 0.8, 2)
+        t = rng.uniform(0, 6)
+        np.testing.assert_allclose(rolling_position(*ball, *v, t, 0.33),
+                                   ref.rolling_position(ball, v, t, 0.33), atol=1e-12)
+        counts["stopped" if t > np.linalg.norm(v) / 0.33 else "rolling"] += 1
+        d = rng.uniform(0, 1.0)
+        assert reach_time(d, 5.0, 2.2) == pytest.approx(ref.reach_time(d, 5.0, 2.2), abs=1e-12)
+        counts["at pace" if d > 2.2**2 / 10 else "speeding up"] += 1
+    assert min(counts.values()) >= 20, counts
+    assert rolling_position(0.1, 0.2, 0.0, 0.0, 1.0, 0.33) == (0.1, 0.2)
+    # a ball at 1 m/s stops after 1 / (2 x 0.33) m; a robot covers 0.1 m in 0.2 s
+    assert rolling_position(0.0, 0.0, 1.0, 0.0, 9.0, 0.33)[0] == pytest.approx(1 / 0.66)
+    assert reach_time(0.1, 5.0, 2.2) == pytest.approx(0.2)
+
+
+def test_meeting_point_equals_the_reference_met_never_and_still(team):
+    rng = np.random.default_rng(22)
+    counts = Counter()
+    sk, horizon = team.skills, team.rules.receive_horizon_s
+    c = team.params().view(agents.cooperative.TEAM)[0]
+    for _ in range(150):
+        robot, ball = rng.uniform(-0.6, 0.6, 2), rng.uniform(-0.6, 0.6, 2)
+        v = rng.normal(0, 1.0, 2) if rng.random() < 0.9 else np.zeros(2)
+        aim, pace = rng.uniform(-0.8, 0.8, 2), rng.uniform(0.5, 2.5)
+        (ex, ey), et = ref.meeting_point(robot, ball, v, aim, pace, sk, horizon)
+        gx, gy, gt = meeting_point(*robot, *ball, *v, *aim, pace, c)
+        np.testing.assert_allclose([gx, gy, gt], [ex, ey, et], atol=1e-9)
+        counts["still" if not v.any() else ("never" if et < 0 else "met")] += 1
+    assert min(counts.values()) >= 5, counts
+
+
+def test_redirect_face_bounces_the_ball_at_the_goal_as_the_reference():
+    """The face's normal equals the root-found one, faces the ball, and the bounce law
+    (speed along the face kept, e of it across) sends the ball along the wanted line."""
+    rng = np.random.default_rng(23)
+    e = agents.cooperative.SkillConfig().ball_robot_restitution
+    turns = []
+    for _ in range(200):
+        d, n = (np.array([math.cos(a), math.sin(a)]) for a in rng.uniform(-np.pi, np.pi, 2))
+        mx, my, theta = redirect_face(*d, *n, e)
+        m_ref, theta_ref = ref.redirect_face(d, n, e)
+        assert theta == pytest.approx(theta_ref, abs=1e-12)
+        if theta < 1e-6 or theta > np.pi - 1e-3:
+            continue  # no turn, or straight back: every normal works or one is exact
+        np.testing.assert_allclose([mx, my], m_ref, atol=1e-9)
+        assert d @ [mx, my] < 0  # it faces the ball
+        out = ref.bounce(d, [mx, my], e)
+        assert out @ n == pytest.approx(np.linalg.norm(out), rel=1e-9)
+        turns.append(theta)
+    assert min(turns) < 0.3 and max(turns) > 2.8  # from near grazing to near head-on
+
+
+def test_rolls_in_equals_the_reference_in_wide_short_and_away(team):
+    rng = np.random.default_rng(24)
+    goal = team.params().view(agents.cooperative.TEAM)[0].goal
+    counts = Counter()
+    for _ in range(300):
+        ball = rng.uniform([-0.2, -0.5], [0.74, 0.5])
+        aim = np.array([0.8, rng.uniform(-0.4, 0.4)])
+        v = (aim - ball) / np.linalg.norm(aim - ball) * rng.uniform(0.05, 1.5)
+        if rng.random() < 0.15:
+            v = -v
+        expected = ref.rolls_in(ball, v, 0.33)
+        assert rolls_in(*ball, *v, 0.33, goal.line_x, goal.mouth_m) == expected
+        crossing = ball[1] + v[1] / v[0] * (goal.line_x - ball[0]) if v[0] > 0 else None
+        counts["in" if expected else "away" if v[0] <= 0 else
+               "wide" if abs(crossing) >= goal.mouth_m else "short"] += 1
+    assert min(counts.values()) >= 10, counts
+
+
+def test_drive_to_face_drives_then_turns_a_face_as_the_reference():
+    rng = np.random.default_rng(25)
+    lim = agents.DriveLimits()
+    d = lim.drive()
+    counts = Counter()
+    for _ in range(200):
+        pose = np.r_[rng.uniform(-0.6, 0.6, 2), rng.uniform(-np.pi, np.pi)]
+        target = pose[:2] + rng.normal(0, rng.choice([0.01, 0.3]), 2)
+        face, speed = rng.uniform(-np.pi, np.pi), rng.uniform(0.5, 2.5)
+        expected, branch = ref.drive_to_face(pose, target, face, speed, 0.02)
+        got = drive_to_face(*pose, *target, face, speed, d["max_wheel_speed"],
+                            d["half_track_gain"], d["slow_radius_m"], 0.02)
+        np.testing.assert_allclose(got, expected, atol=1e-12)
+        counts[branch] += 1
+    assert min(counts.values()) >= 30, counts
 
 
 def test_team_sense_without_opponents_marks_the_attacked_goal(team):

@@ -217,7 +217,8 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
                                      c.skills.through_m)
                 skill = RECEIVE
         out_i[i, K_SKILL] = skill
-        receiving[i] = 1 if skill == RECEIVE or (receiving[i] == 1 and front) else 0
+        receiving[i] = 1 if skill == RECEIVE or (attacker and receiving[i] == 1 and front) \
+            else 0
         for k in range(4):
             out_f[i, k, 3] = NO_FACE
         if skill == RECEIVE:  # a one-timer: a face in its path, or a strike on its way
