@@ -4,9 +4,11 @@ import json
 
 import numpy as np
 import pytest
+import reference_agents as ref
 
 from irss_mj import agents, tasks
 from irss_mj.agents.operator import OperatorStyle, SimulatedOperator
+from irss_mj.agents.skills import SkillConfig
 from irss_mj.agents.teleop import teleop_to_wheels
 from irss_mj.match import play_match
 
@@ -103,9 +105,53 @@ def test_operator_leaves_the_robot_it_passed_to_alone_for_its_grace_time():
     assert set(taken[first:]) == {1}
 
 
+def test_operator_pass_is_a_strike_then_a_release():
+    """Extension: lined up, the operator drives through the ball for pass_strike_s, then
+    lets the stick go (its robot stops); once the ball is away it holds for the grace
+    time, then plays again; a ball that never left is lined up for again."""
+    style = OperatorStyle(reaction_s=0.0, skill=1.0, pass_grace_s=0.5)
+    op = SimulatedOperator(style)
+    op.reset(np.random.default_rng(0))
+    own = np.array([[0.0, 0.0, 0.0], [0.4, 0.1, 0.0]])
+    blocker = np.array([[0.4, 0.0, 0.0]])  # the path to the goal is blocked: pass
+    ball = np.array([0.06, 0.0])
+    strike = round(style.pass_strike_s / op.dt)
+    seen = []
+    for _ in range(strike + 3):
+        op.select(np.hypot(*(own[:, :2] - ball).T))
+        wheels = op.act(own, blocker, ball)
+        seen.append((op.intent, wheels))
+    assert all(i == "pass" and abs(w).max() > 0.5 for i, w in seen[:strike - 1])
+    assert all(i == "release" and not w.any() for i, w in seen[strike:])
+    # the ball away: held for the grace time (robot 1 spared), then it chases again
+    ball = np.array([0.3, 0.4])
+    held = []
+    for _ in range(round(style.pass_grace_s / op.dt) + 5):
+        op.select(np.hypot(*(own[:, :2] - ball).T))
+        wheels = op.act(own, blocker, ball)
+        held.append(op.intent == "release" and not wheels.any())
+    grace = round(style.pass_grace_s / op.dt)
+    assert all(held[:grace - 1]) and not any(held[grace + 1:])
+    assert op.intent == "chase" and op.robot == 0
+    # a strike that never moved the ball: after the strike and the grace it lines up anew
+    op.reset(np.random.default_rng(0))
+    ball = np.array([0.06, 0.0])
+    intents = []
+    for _ in range(strike + grace + 5):
+        op.select(np.hypot(*(own[:, :2] - ball).T))
+        op.act(own, blocker, ball)
+        intents.append(op.intent)
+    assert intents[strike] == "release" and intents[-1] == "pass"
+
+
 def test_operator_pass_leads_a_moving_teammate():
-    """Extension: the pass aims where the teammate will be (its velocity as seen)."""
-    def first_pass_wheels(mate_velocity):
+    """Extension: the pass aims where the teammate will be (its velocity as seen; the ball
+    leaving the strike at its pace): the robot drives toward the push law's point for that
+    aim (the readable forms in tests/reference_agents.py), straight through for a still
+    teammate ahead, round to the far side of the ball for one moving across."""
+    sk = SkillConfig()
+
+    def first_pass(mate_velocity):
         op = SimulatedOperator(OperatorStyle(reaction_s=0.0, skill=1.0))
         op.reset(np.random.default_rng(0))
         own = np.array([[0.0, 0.0, 0.0], [0.4, 0.0, 0.0], [-0.5, 0.3, 0.0]])
@@ -115,10 +161,19 @@ def test_operator_pass_leads_a_moving_teammate():
         velocity[1, :2] = mate_velocity
         wheels = op.act(own, np.array([[0.3, -0.05, 0.0]]), ball, velocity)
         assert op.intent == "pass"
-        return wheels
-    still, moving_left = first_pass_wheels([0.0, 0.0]), first_pass_wheels([0.0, 0.5])
-    # the same robot and ball: leading a mate moving to +y turns the robot to +y (left)
-    assert (moving_left[1] - moving_left[0]) > (still[1] - still[0]) + 0.05
+        aim = ref.lead_point(ball, own[1, :2], velocity[1, :2], sk.strike_ball_speed_mps,
+                             sk.ball_deceleration_mps2, sk.lead_horizon_s)
+        target, branch = ref.push_target(own[0], ball, aim, sk.standoff_m, sk.through_m)
+        return wheels, target, branch
+
+    wheels, target, branch = first_pass([0.0, 0.0])
+    assert branch == "through" and target[1] == pytest.approx(0.0, abs=1e-12)
+    assert wheels[0] == pytest.approx(wheels[1])  # straight at it
+    for vy in (0.5, -0.5):
+        wheels, target, branch = first_pass([0.0, vy])
+        assert branch == "behind" and np.sign(target[1]) == -np.sign(vy)
+        # it turns toward that point (heading 0: + y is a left turn, right wheel faster)
+        assert np.sign(wheels[1] - wheels[0]) == np.sign(target[1])
 
 
 def test_style_schedule_changes_the_operator_between_games():

@@ -238,8 +238,9 @@ class SimulatedOperator:
         it has just passed to is not taken while its grace time runs."""
         st = self.style
         self._grace_left_s = max(self._grace_left_s - self.dt, 0.0)
-        if (self.intent in ("pass", "release") and self._grace_left_s <= 0
-                and 0 <= self.robot < len(ball_distance)
+        passing = self.intent == "pass" or (  # or the strike's release, not the hold
+            self.intent == "release" and self._state["hold"][0] == 0)
+        if (passing and self._grace_left_s <= 0 and 0 <= self.robot < len(ball_distance)
                 and ball_distance[self.robot] >= st.has_ball_m):  # the pass is away
             self._grace_robot = int(self._state["pass_mate"][0])
             self._grace_left_s = st.pass_grace_s
