@@ -7,8 +7,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from irss_mj.io import write_json
 
 
@@ -26,22 +24,11 @@ def fail(message: str):
     raise SystemExit(2)
 
 
-def interval(values, level: float = 0.95) -> tuple[float, float, float]:
-    """(mean, low, high): the mean of ``values`` and its Student t interval (the mean
-    itself for one value)."""
-    from scipy import stats as st
-
-    x = np.asarray(values, dtype=float)
-    mean = float(x.mean())
-    if len(x) < 2:
-        return mean, mean, mean
-    half = float(st.t.ppf(0.5 + level / 2, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x)))
-    return mean, mean - half, mean + half
-
-
 def mean_entry(values) -> dict:
     """``{goal_difference, ci_low, ci_high, games}`` of per-game goal differences."""
-    mean, low, high = interval(values)
+    from irss_mj.stats import mean_interval
+
+    mean, low, high = mean_interval(values)
     return {"goal_difference": mean, "ci_low": low, "ci_high": high, "games": len(values)}
 
 

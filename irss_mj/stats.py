@@ -34,6 +34,18 @@ def moving_average(y: np.ndarray, window: int) -> np.ndarray:
     return out
 
 
+def mean_interval(values, level: float = 0.95) -> tuple[float, float, float]:
+    """(mean, low, high): the mean of ``values`` and its Student t interval (the mean
+    itself for one value)."""
+    x = np.asarray(values, dtype=float)
+    mean = float(x.mean())
+    if len(x) < 2:
+        return mean, mean, mean
+    half = float(_scipy_stats().t.ppf(0.5 + level / 2, len(x) - 1) * x.std(ddof=1)
+                 / np.sqrt(len(x)))
+    return mean, mean - half, mean + half
+
+
 def mean_band(runs: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mean over axis 0 (seeds) and the ``level`` confidence band of the mean (t over seeds).
 

@@ -392,7 +392,7 @@ def test_headroom_quick_reports_every_policy_with_intervals(tmp_path):
 def test_headroom_interval_is_the_t_interval_of_the_mean():
     from scipy.stats import ttest_1samp
 
-    from experiments._common import interval
+    from irss_mj.stats import mean_interval as interval
 
     games = [1, -2, 0, 3, 1, -1, 2]
     mean, low, high = interval(games)
