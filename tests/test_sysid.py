@@ -345,6 +345,23 @@ def test_noise_free_ball_far_from_nominal_recovered_by_the_staged_start():
         assert abs(p.value / truth[name] - 1) < 0.01, (name, p.value)
 
 
+@pytest.mark.slow  # ~100 s: two Gauss-Newton runs more than a smooth fit
+def test_noise_free_sliding_coasts_reproduced_across_the_hop_kinks():
+    """Issue 22: a ball launched sliding hops on the floor at the match's physics step and
+    the hops land in one step or the next, so the cost jumps. With both frictions 1.3 x
+    nominal, Gauss-Newton stopped at sliding friction -2.6 % (cost 32, residual RMS 0.37 x
+    the floor), flagged "noise-free data not reproduced". A coarse-step Gauss-Newton
+    along the cost's envelope and restarts around it (``fitting.cross_kinks``) reproduce
+    the data: every value within 1 % and identifiable."""
+    truth = {"ball.rolling_friction": 1.3e-3, "ball.sliding_friction": 0.39}
+    rec = record("ball", truth, noise=0.0, names=["coast_sliding_0.8", "coast_sliding_1.5"])
+    result = ident.fit([rec], list(truth))
+    for name, p in result.parameters.items():
+        assert abs(p.value / truth[name] - 1) < 0.01, (name, p.value)
+        assert p.identifiable, (name, p.reason)
+    assert result.residual_variance <= 1e-6
+
+
 @pytest.mark.slow  # ~40 s
 def test_noisy_bounce_fit_on_a_ragged_cost_is_not_reported_as_precise():
     """With 0.5 mm noise a neighbouring tooth of the saw-tooth fits as well: the value

@@ -139,9 +139,7 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
             say(f"{stamp()} Gauss-Newton on {len(stage.sequences)} sequences: cost "
                 f"{2 * opt_result.cost:.4g} ({opt_result.nfev} evaluations, "
                 f"{'converged' if opt_result.converged else 'not converged'})")
-        with quiet():
-            res, _, _ = prob.residual_fn(opt_params.as_vector(), opt_params.copy())
-        cost = float(sum((np.asarray(r) ** 2).sum() for r in res))
+        cost, res = evaluate(prob, opt_params)
         return cost, opt_params, opt_result, res
 
     if bounces:
@@ -165,6 +163,8 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
                 other = gauss_newton(best_x[:k])
                 if other[0] < best[0]:
                     best, best_cost = other, global_cost
+    if prob.kind == "ball" and not at_noise_floor(prob, best[0], len(x0)):
+        best = cross_kinks(prob, best, max_iters, seed, say, stamp)
     cost, opt_params, opt_result, res = best
     x = opt_params.as_vector()
 
@@ -198,6 +198,88 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
     wall = time.perf_counter() - t0
     return FitResult(prob.kind, results, corr, cost0, best_cost, cost, wall, prob,
                      opt_params, opt_result, s2)
+
+
+def evaluate(prob: Problem, pd: sysid.ParameterDict) -> tuple[float, list[np.ndarray]]:
+    """The cost (sum of squared normalised residuals) at ``pd`` and the residuals."""
+    with quiet():
+        res, _, _ = prob.residual_fn(pd.as_vector(), pd.copy())
+    return float(sum((np.asarray(r) ** 2).sum() for r in res)), res
+
+
+#: Crossing the kinks of a ball fit's cost (:func:`cross_kinks`): the coarse
+#: finite-difference step (on the scaled decision variables, 30 x :data:`FD_STEP`), how
+#: many restarts are drawn around the point it reaches, and how many rounds it runs at most.
+COARSE_FD_STEP = 3e-2
+RESTART_SAMPLES = 32
+KINK_ROUNDS = 5
+
+
+def cross_kinks(prob: Problem, best: tuple, max_iters: int, seed: int,
+                say: Callable[[str], None], stamp: Callable[[], str]) -> tuple:
+    """Carry a ball fit that stopped short of the noise floor across the kinks of its cost.
+
+    A ball that slips (launched without spin, or after a bounce) hops on the floor at the
+    match's physics step (up to 2 mm at 1.5 m/s: an artefact of the step, 0.19 mm at a
+    quarter of it) and the hops land in one physics step or the next, so the cost is
+    piecewise smooth with jumps (measured: 13.6 / 2.2 / 139 at sliding friction -0.1 % / 0 /
+    +0.1 % on ``coast_sliding_1.5``; 32 to 1040 a hundredth of the way from a stall to
+    the truth) and Gauss-Newton, whose finite differences see one piece, stops at a
+    piece's edge (0.6 % to 2.6 % from the truth, noise-free).  Each round:
+
+    1. Gauss-Newton with finite-difference steps of :data:`COARSE_FD_STEP`, which straddle
+       many pieces and so follow the cost's envelope (a stall at -2.6 % went to -0.13 %);
+    2. :data:`RESTART_SAMPLES` points drawn around it from the envelope's covariance,
+       (J^T J)^-1 of its coarse central-difference Jacobian (one standard error of the
+       declared noise, or of the floor for noise-free data), scored in one batch;
+       Gauss-Newton from the best one (even when it costs more than the coarse point: it
+       starts afresh, with a Jacobian of its own piece) lands in the piece of the
+       optimum (noise-free, two sliding coasts at 1.3 x nominal: the data reproduced
+       from the best of 64 draws at 0.5, 1 and 2 x that spread).
+
+    Step 2 runs up to :data:`KINK_ROUNDS` times (fresh draws each) until the fit reaches
+    the noise floor.  ``best`` is ``(cost, parameters, optimiser result, residuals)``;
+    returned improved, or as given when nothing lowers the cost."""
+    rng = np.random.default_rng(seed)
+    lo, hi = prob.params.get_bounds()
+    cost, opt_params, _, _ = best
+    start = opt_params.copy()
+    start.move_off_bounds()
+    coarse, coarse_result = solve(start, prob.residual_fn, max_iters, prob.noise_free,
+                                  diff_step=COARSE_FD_STEP)
+    coarse_cost, coarse_res = evaluate(prob, coarse)
+    say(f"{stamp()} coarse Gauss-Newton (step {COARSE_FD_STEP:g}): cost {coarse_cost:.4g} "
+        f"({coarse_result.nfev} evaluations; from {cost:.4g})")
+    if coarse_cost < cost:
+        best = (coarse_cost, coarse, coarse_result, coarse_res)
+    x = coarse.as_vector()
+    jac = central_jacobian(prob, coarse, COARSE_FD_STEP * np.maximum(np.abs(x), 1.0))
+    cov = np.linalg.pinv(jac.T @ jac)
+    w, v = np.linalg.eigh((cov + cov.T) / 2)
+    root = v * np.sqrt(np.clip(w, 0.0, None))
+    for _ in range(KINK_ROUNDS):
+        if at_noise_floor(prob, best[0], len(x)):
+            break
+        cand = x[:, None] + root @ rng.standard_normal((len(x), RESTART_SAMPLES))
+        cand = np.clip(cand, lo[:, None], hi[:, None])
+        scores = np.concatenate([np.atleast_1d(prob.cost(cand[:, a:a + SEARCH_BATCH]))
+                                 for a in range(0, cand.shape[1], SEARCH_BATCH)])
+        pick = int(np.argmin(scores))
+        start = prob.params.copy()
+        start.update_from_vector(cand[:, pick])
+        start.move_off_bounds()
+        pd, result = solve(start, prob.residual_fn, max_iters, prob.noise_free)
+        new_cost, res = evaluate(prob, pd)
+        say(f"{stamp()} restart from the best of {RESTART_SAMPLES} draws (cost "
+            f"{scores[pick]:.4g}): Gauss-Newton to {new_cost:.4g} ({result.nfev} "
+            f"evaluations; best so far {best[0]:.4g})")
+        if new_cost < best[0]:
+            best = (new_cost, pd, result, res)
+    return best
+
+
+#: Points scored per batched evaluation (bounds the rollouts' memory).
+SEARCH_BATCH = 64
 
 
 def at_noise_floor(prob: Problem, cost: float, n_variables: int) -> bool:
@@ -254,7 +336,8 @@ def remaining_decrease(jac: np.ndarray, residuals: np.ndarray,
 
 
 def solve(start: sysid.ParameterDict, residual_fn: Callable, max_iters: int,
-          exact: bool = False) -> tuple[sysid.ParameterDict, object]:
+          exact: bool = False, diff_step: float = FD_STEP
+          ) -> tuple[sysid.ParameterDict, object]:
     """The toolbox's Gauss-Newton (:data:`OPTIMIZER`) from ``start`` for at most
     ``max_iters`` evaluations, and whether it converged: scipy's own step, gradient or
     cost-change test fired, or one more full step would gain less than
@@ -262,7 +345,8 @@ def solve(start: sysid.ParameterDict, residual_fn: Callable, max_iters: int,
     (residual variance at most :data:`NOISE_FREE_RESIDUAL` of the floor; the run stops
     there).  Scipy's relative tests never fire on a noise-free fit (the cost keeps halving
     towards round-off), so such a fit used to run to its limit and be reported
-    unconverged.  The result carries ``converged`` and ``remaining_decrease``."""
+    unconverged.  ``diff_step`` is the finite-difference step (:func:`cross_kinks` uses a
+    coarse one).  The result carries ``converged`` and ``remaining_decrease``."""
 
     def reproduced(intermediate_result) -> None:  # scipy's callback: this name is its API
         r = np.asarray(intermediate_result.fun, float)
@@ -271,7 +355,8 @@ def solve(start: sysid.ParameterDict, residual_fn: Callable, max_iters: int,
 
     with quiet():
         pd, result = sysid.optimize(start, residual_fn, verbose=False, max_iters=max_iters,
-                                    callback=reproduced if exact else None, **OPTIMIZER)
+                                    callback=reproduced if exact else None,
+                                    **{**OPTIMIZER, "diff_step": diff_step})
     r = np.asarray(result.fun, float)
     s2 = float(r @ r) / max(r.size - len(result.x), 1)
     free = np.asarray(result.active_mask) == 0
