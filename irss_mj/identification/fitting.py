@@ -241,8 +241,8 @@ def cross_kinks(prob: Problem, best: tuple, max_iters: int, seed: int,
     the noise floor.  ``best`` is ``(cost, parameters, optimiser result, residuals)``;
     returned improved, or as given when nothing lowers the cost."""
     rng = np.random.default_rng(seed)
-    lo, hi = prob.params.get_bounds()
     cost, opt_params, _, _ = best
+    lo, hi = opt_params.get_bounds()  # of the free decision variables (frozen ones held)
     start = opt_params.copy()
     start.move_off_bounds()
     coarse, coarse_result = solve(start, prob.residual_fn, max_iters, prob.noise_free,
@@ -262,10 +262,10 @@ def cross_kinks(prob: Problem, best: tuple, max_iters: int, seed: int,
             break
         cand = x[:, None] + root @ rng.standard_normal((len(x), RESTART_SAMPLES))
         cand = np.clip(cand, lo[:, None], hi[:, None])
-        scores = np.concatenate([np.atleast_1d(prob.cost(cand[:, a:a + SEARCH_BATCH]))
+        scores = np.concatenate([_costs(prob, opt_params, cand[:, a:a + SEARCH_BATCH])
                                  for a in range(0, cand.shape[1], SEARCH_BATCH)])
         pick = int(np.argmin(scores))
-        start = prob.params.copy()
+        start = opt_params.copy()
         start.update_from_vector(cand[:, pick])
         start.move_off_bounds()
         pd, result = solve(start, prob.residual_fn, max_iters, prob.noise_free)
@@ -280,6 +280,13 @@ def cross_kinks(prob: Problem, best: tuple, max_iters: int, seed: int,
 
 #: Points scored per batched evaluation (bounds the rollouts' memory).
 SEARCH_BATCH = 64
+
+
+def _costs(prob: Problem, template: sysid.ParameterDict, xs: np.ndarray) -> np.ndarray:
+    """Costs at the columns of ``xs``: decision vectors of ``template``'s free variables."""
+    with quiet():
+        res, _, _ = prob.residual_fn(xs, template.copy())
+    return np.atleast_1d(sum((np.asarray(r) ** 2).sum(axis=0) for r in res))
 
 
 def at_noise_floor(prob: Problem, cost: float, n_variables: int) -> bool:
@@ -405,6 +412,12 @@ def ball_start_staged(prob: Problem, x0: np.ndarray, max_iters: int, global_samp
         contact = [n for n in prob.names if n not in rolling]
         pd, result = solve(_holding(pd, contact), prob.residual_fn, max_iters,
                            prob.noise_free)
+        cost, _ = evaluate(prob, pd)
+        if not at_noise_floor(prob, cost, len(pd.as_vector())):
+            # a ball launched sliding hops, and the free-roll cost has the kinks too
+            cost, pd, result, _ = cross_kinks(prob, (cost, pd, result, None), max_iters,
+                                              seed, say, stamp)
+            result.cost = cost / 2
     finally:
         prob.free_roll_only = False
     say(f"{stamp()} free roll: {', '.join(rolling) or 'launches only'} and launches: cost "
