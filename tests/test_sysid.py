@@ -325,15 +325,17 @@ def test_noise_free_ball_robot_restitution_recovered_from_the_free_roll_start():
     assert p.identifiable and p.ci_low <= 100.0 <= p.ci_high
 
 
-@pytest.mark.slow  # ~4 min: the default ball experiments, fitted with the defaults
+@pytest.mark.slow  # ~5 min: the default ball experiments, fitted with the defaults
 def test_noise_free_ball_far_from_nominal_recovered_by_the_staged_start():
     """Issue 22: with every ball parameter 1.3 x nominal the fit stalled (sliding friction
     -66 %, wall damping +77 %). A ball launched sliding decelerates at mu g while it slips,
     so the first-guess launch (a line through the first samples) is ~15 cm/s slow, and the
     global search, scoring its points with it, chose a sliding friction of 0.4 x nominal.
     Fitting the frictions with the launches on the free roll first, then the restitution
-    with them held, recovers every parameter within 1 % (measured: -0.6 % sliding, under
-    0.3 % the others). The fast equivalent is the robot-restitution test above."""
+    with them held, recovered every parameter within 1 % (-0.6 % sliding) but flagged:
+    the sliding ball's hops leave kinks in the cost (the free roll stopped at cost 2545).
+    Crossing them (``fitting.cross_kinks``) reproduces the data (measured: every value
+    within 0.0003 %). The fast equivalent is the robot-restitution test above."""
     from irss_mj import params
 
     spec = ident.sysid_spec()
@@ -343,6 +345,7 @@ def test_noise_free_ball_far_from_nominal_recovered_by_the_staged_start():
     result = ident.fit([rec])
     for name, p in result.parameters.items():
         assert abs(p.value / truth[name] - 1) < 0.01, (name, p.value)
+        assert p.identifiable, (name, p.reason)
 
 
 @pytest.mark.slow  # ~100 s: two Gauss-Newton runs more than a smooth fit

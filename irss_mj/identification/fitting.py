@@ -396,7 +396,9 @@ def ball_start_staged(prob: Problem, x0: np.ndarray, max_iters: int, global_samp
 
     1. the parameters that act on the free roll (rolling and sliding friction) and every
        launch, fitted to the samples before each ball's first contact with anything but
-       the floor (no contact: smooth) from the nominal values;
+       the floor (no contact, but the hops of a ball launched sliding leave kinks, which
+       :func:`cross_kinks` crosses when this fit stops short of the noise floor) from the
+       nominal values;
     2. with those held, the contact parameters (restitution): the bounce now starts in the
        same step for every restitution, so this cost is smooth too; a global search over
        them first (cheap: launches are right), then Gauss-Newton.
