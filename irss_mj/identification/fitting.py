@@ -85,7 +85,8 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
     there are both gentle and hard ones), then on all of them, from the nominal values;
     when that does not fit the data to the noise, again from the best of a coarse global
     search, and the lower cost wins.  Ball fits with bounces: the staged start of
-    :func:`ball_start_staged`, then Gauss-Newton on everything.  ``max_iters`` bounds the
+    :func:`ball_start_staged`, then Gauss-Newton on everything.  A fit still short of the
+    noise floor then crosses the kinks of its cost (:func:`cross_kinks`).  ``max_iters`` bounds the
     function evaluations of each Gauss-Newton run (:func:`solve`).
 
     A parameter the recordings do not excite at all (no sensitivity at the nominal model,
@@ -163,7 +164,7 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
                 other = gauss_newton(best_x[:k])
                 if other[0] < best[0]:
                     best, best_cost = other, global_cost
-    if prob.kind == "ball" and not at_noise_floor(prob, best[0], len(x0)):
+    if not at_noise_floor(prob, best[0], len(x0)):
         best = cross_kinks(prob, best, max_iters, seed, say, stamp)
     cost, opt_params, opt_result, res = best
     x = opt_params.as_vector()
@@ -217,7 +218,7 @@ KINK_ROUNDS = 5
 
 def cross_kinks(prob: Problem, best: tuple, max_iters: int, seed: int,
                 say: Callable[[str], None], stamp: Callable[[], str]) -> tuple:
-    """Carry a ball fit that stopped short of the noise floor across the kinks of its cost.
+    """Carry a fit that stopped short of the noise floor across the kinks of its cost.
 
     A ball that slips (launched without spin, or after a bounce) hops on the floor at the
     match's physics step (up to 2 mm at 1.5 m/s: an artefact of the step, 0.19 mm at a
@@ -225,7 +226,10 @@ def cross_kinks(prob: Problem, best: tuple, max_iters: int, seed: int,
     piecewise smooth with jumps (measured: 13.6 / 2.2 / 139 at sliding friction -0.1 % / 0 /
     +0.1 % on ``coast_sliding_1.5``; 32 to 1040 a hundredth of the way from a stall to
     the truth) and Gauss-Newton, whose finite differences see one piece, stops at a
-    piece's edge (0.6 % to 2.6 % from the truth, noise-free).  Each round:
+    piece's edge (0.6 % to 2.6 % from the truth, noise-free).  Wheel fits stop short too,
+    in the valley where gain, damping and armature trade off or where a caster's touch
+    comes and goes between physics steps (a box draw: kv -2.9 %, cost 1064, reproduced
+    from there).  So:
 
     1. Gauss-Newton with finite-difference steps of :data:`COARSE_FD_STEP`, which straddle
        many pieces and so follow the cost's envelope (a stall at -2.6 % went to -0.13 %);
