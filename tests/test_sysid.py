@@ -364,7 +364,7 @@ def test_noise_free_sliding_coast_reproduced_across_the_hop_kinks():
     assert result.residual_variance <= 1e-6
 
 
-@pytest.mark.slow  # 17 to 100 s (machine load): two coasts, both stop short first
+@pytest.mark.slow  # 17 to 100 s, with the machine's load
 def test_noise_free_sliding_coasts_reproduced_across_the_hop_kinks():
     """Issue 22: a ball launched sliding hops on the floor at the match's physics step and
     the hops land in one step or the next, so the cost jumps. With both frictions 1.3 x
