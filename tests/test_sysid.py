@@ -387,15 +387,17 @@ def test_noise_free_ball_robot_restitution_recovered_from_the_free_roll_start():
     assert p.identifiable and p.ci_low <= 100.0 <= p.ci_high
 
 
-@pytest.mark.slow  # ~4 min: the default ball experiments, fitted with the defaults
+@pytest.mark.slow  # ~5 min: the default ball experiments, fitted with the defaults
 def test_noise_free_ball_far_from_nominal_recovered_by_the_staged_start():
     """Issue 22: with every ball parameter 1.3 x nominal the fit stalled (sliding friction
     -66 %, wall damping +77 %). A ball launched sliding decelerates at mu g while it slips,
     so the first-guess launch (a line through the first samples) is ~15 cm/s slow, and the
     global search, scoring its points with it, chose a sliding friction of 0.4 x nominal.
     Fitting the frictions with the launches on the free roll first, then the restitution
-    with them held, recovers every parameter within 1 % (measured: -0.6 % sliding, under
-    0.3 % the others). The fast equivalent is the robot-restitution test above."""
+    with them held, recovered every parameter within 1 % (-0.6 % sliding) but flagged:
+    the sliding ball's hops leave kinks in the cost (the free roll stopped at cost 2545).
+    Crossing them (``fitting.cross_kinks``) reproduces the data (measured: every value
+    within 0.0003 %). The fast equivalent is the robot-restitution test above."""
     from irss_mj import params
 
     spec = ident.sysid_spec()
@@ -405,6 +407,40 @@ def test_noise_free_ball_far_from_nominal_recovered_by_the_staged_start():
     result = ident.fit([rec])
     for name, p in result.parameters.items():
         assert abs(p.value / truth[name] - 1) < 0.01, (name, p.value)
+        assert p.identifiable, (name, p.reason)
+
+
+def test_noise_free_sliding_coast_reproduced_across_the_hop_kinks():
+    """A ball launched sliding hops at the match's physics step, so the cost has kinks:
+    on one sliding coast with both frictions 1.15 x nominal the free-roll Gauss-Newton
+    stops at cost 16.8. Crossing the kinks (``fitting.cross_kinks``) reproduces the data
+    (~30 s on the loaded 2-core machine; the fast equivalent of the test below)."""
+    truth = {"ball.rolling_friction": 1.15e-3, "ball.sliding_friction": 0.345}
+    rec = record("ball", truth, noise=0.0, names=["coast_sliding_0.8"])
+    said = []
+    result = ident.fit([rec], list(truth), progress=said.append)
+    assert any("coarse Gauss-Newton" in m for m in said)  # it did stop short first
+    for name, p in result.parameters.items():
+        assert abs(p.value / truth[name] - 1) < 0.01, (name, p.value)
+        assert p.identifiable, (name, p.reason)
+    assert result.residual_variance <= 1e-6
+
+
+@pytest.mark.slow  # 17 to 100 s, with the machine's load
+def test_noise_free_sliding_coasts_reproduced_across_the_hop_kinks():
+    """Issue 22: a ball launched sliding hops on the floor at the match's physics step and
+    the hops land in one step or the next, so the cost jumps. With both frictions 1.3 x
+    nominal, Gauss-Newton stopped at sliding friction -2.6 % (cost 32, residual RMS 0.37 x
+    the floor), flagged "noise-free data not reproduced". A coarse-step Gauss-Newton
+    along the cost's envelope and restarts around it (``fitting.cross_kinks``) reproduce
+    the data: every value within 1 % and identifiable."""
+    truth = {"ball.rolling_friction": 1.3e-3, "ball.sliding_friction": 0.39}
+    rec = record("ball", truth, noise=0.0, names=["coast_sliding_0.8", "coast_sliding_1.5"])
+    result = ident.fit([rec], list(truth))
+    for name, p in result.parameters.items():
+        assert abs(p.value / truth[name] - 1) < 0.01, (name, p.value)
+        assert p.identifiable, (name, p.reason)
+    assert result.residual_variance <= 1e-6
 
 
 @pytest.mark.slow  # ~40 s
