@@ -48,8 +48,8 @@ demo: $(STAMP) sysdeps
 # compiled functions are the only implementation, so their uncompiled run is the check
 # that the code numba compiles means what it says.
 test: $(STAMP) sysdeps
-	$(PY) -m pytest -q -n auto --dist loadfile --durations=15
-	NUMBA_DISABLE_JIT=1 $(PY) -m pytest -q -n auto --dist loadfile -m 'kernel and not slow'
+	$(PY) -m pytest -q -n auto --dist worksteal --durations=15
+	NUMBA_DISABLE_JIT=1 $(PY) -m pytest -q -n auto --dist worksteal -m 'kernel and not slow'
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

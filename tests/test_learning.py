@@ -183,6 +183,7 @@ def test_a_linear_team_restored_from_its_checkpoint_state_equals_the_team():
         restore_team(CooperativeTeam(), data, arrays)  # a table team refuses it
 
 
+@pytest.mark.slow  # 33 s; fast: the linear round trip above and the table's resumed run
 def test_a_resumed_linear_3v3_run_equals_one_run(tmp_path):
     """Stopped after one game and resumed from its checkpoint, a linear learning run gives
     the rows of the uninterrupted run and the same weights at the end."""
