@@ -145,35 +145,50 @@ def _export(repo: Path, commit: str) -> Path:
     return into
 
 
-def compare(commit: str, rounds: int, seconds: float, ally: str, opponent: str,
-            here_commit: str | None = None, warmup: int = 1, clock: str = "cpu") -> dict:
-    """Median per-tick costs of this tree (or ``here_commit``'s) and ``commit``'s, one
-    process per tree and round, alternating. Each process runs this file (the same
-    timing and warm-up for both trees) with the tree's package first on the path."""
-    here = Path(__file__).resolve().parent.parent
-    trees = {"base": _export(here, commit),
-             "here": here if here_commit is None else _export(here, here_commit)}
+def alternate(script: Path, args: list[str], commit: str, here_commit: str | None,
+              rounds: int) -> dict[str, list[dict]]:
+    """Run ``script args`` once per round in a fresh process for each tree, alternating
+    (``base``: ``commit``'s exported tree; ``here``: the working tree or ``here_commit``'s),
+    with the tree's package first on the path; each run's last stdout line, parsed as
+    JSON, per tree. The benchmarks that compare trees share it (and the exported trees)."""
+    repo = Path(__file__).resolve().parent.parent
+    trees = {"base": _export(repo, commit),
+             "here": repo if here_commit is None else _export(repo, here_commit)}
     runs: dict[str, list[dict]] = {name: [] for name in trees}
     for _ in range(rounds):
         for name, tree in trees.items():
-            env = dict(os.environ, PYTHONPATH=str(tree))
-            out = subprocess.run(
-                [sys.executable, str(Path(__file__).resolve()), "--rounds", "1",
-                 "--warmup", str(warmup), "--clock", clock, "--seconds", str(seconds),
-                 "--ally", ally,
-                 "--opponent", opponent, "--json"],
-                env=env, check=True, capture_output=True, text=True, cwd=tree).stdout
+            out = subprocess.run([sys.executable, str(Path(script).resolve()), *args],
+                                 env=dict(os.environ, PYTHONPATH=str(tree)), cwd=tree,
+                                 check=True, capture_output=True, text=True).stdout
             runs[name].append(json.loads(out.strip().splitlines()[-1]))
-    result = {"commit": commit, "rounds": rounds, "seconds": seconds, "warmup": warmup,
-              "clock": clock}
-    keys = ["ally_us", "opponent_us", "raw_us"]
-    if warmup:
-        keys += ["first_ally_us", "first_opponent_us"]
+    return runs
+
+
+def medians(runs: dict[str, list[dict]], keys) -> dict[str, dict]:
+    """{key: {base, here, ratio}}: each tree's median of ``key`` over its runs."""
+    result = {}
     for key in keys:
         base = statistics.median(r[key] for r in runs["base"])
         now = statistics.median(r[key] for r in runs["here"])
         result[key] = {"base": base, "here": now, "ratio": now / base}
     return result
+
+
+def compare(commit: str, rounds: int, seconds: float, ally: str, opponent: str,
+            here_commit: str | None = None, warmup: int = 1, clock: str = "cpu") -> dict:
+    """Median per-tick costs of this tree (or ``here_commit``'s) and ``commit``'s, one
+    process per tree and round, alternating. Each process runs this file (the same
+    timing and warm-up for both trees) with the tree's package first on the path."""
+    runs = alternate(Path(__file__), ["--rounds", "1", "--warmup", str(warmup), "--clock",
+                                      clock, "--seconds", str(seconds), "--ally", ally,
+                                      "--opponent", opponent, "--json"],
+                     commit, here_commit, rounds)
+    result = {"commit": commit, "rounds": rounds, "seconds": seconds, "warmup": warmup,
+              "clock": clock}
+    keys = ["ally_us", "opponent_us", "raw_us"]
+    if warmup:
+        keys += ["first_ally_us", "first_opponent_us"]
+    return result | medians(runs, keys)
 
 
 def main(argv=None) -> list[dict]:

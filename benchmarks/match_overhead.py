@@ -24,9 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -146,27 +144,13 @@ def compare(commit: str, ticks: int, n_rounds: int, seed: int,
             here_commit: str | None = None) -> dict:
     """Both trees' medians, one fresh process per tree and round, alternating."""
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from agents import _export  # the exported trees are shared with benchmarks/agents.py
+    from agents import alternate, medians  # shared with benchmarks/agents.py
 
-    here = Path(__file__).resolve().parent.parent
-    trees = {"base": _export(here, commit),
-             "here": here if here_commit is None else _export(here, here_commit)}
-    runs: dict[str, list[dict]] = {name: [] for name in trees}
-    for _ in range(n_rounds):
-        for name, tree in trees.items():
-            out = subprocess.run(
-                [sys.executable, str(Path(__file__).resolve()), "--ticks", str(ticks),
-                 "--rounds", "1", "--seed", str(seed), "--json"],
-                env=dict(os.environ, PYTHONPATH=str(tree)), cwd=tree, check=True,
-                capture_output=True, text=True).stdout
-            runs[name].append(json.loads(out.strip().splitlines()[-1]))
+    runs = alternate(Path(__file__), ["--ticks", str(ticks), "--rounds", "1", "--seed",
+                                      str(seed), "--json"], commit, here_commit, n_rounds)
     result = {"commit": commit, "here": here_commit or "working tree", "rounds": n_rounds,
               "ticks": ticks}
-    for key in ("full_us", "raw_us", "full_over_raw"):
-        base = statistics.median(r[key] for r in runs["base"])
-        now = statistics.median(r[key] for r in runs["here"])
-        result[key] = {"base": base, "here": now, "ratio": now / base}
-    return result
+    return result | medians(runs, ("full_us", "raw_us", "full_over_raw"))
 
 
 def main(argv=None) -> None:

@@ -21,9 +21,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -110,26 +107,16 @@ def main(argv=None) -> None:
     if not args.against:
         parser.error("--against COMMIT is required")
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from agents import _export  # the exported trees are shared with benchmarks/agents.py
+    from agents import alternate, medians  # shared with benchmarks/agents.py
 
-    here = Path(__file__).resolve().parent.parent
-    path = here / RECORDING
+    path = Path(__file__).resolve().parent.parent / RECORDING
     record(path, args.seconds)
-    trees = {"base": _export(here, args.against),
-             "here": here if args.here is None else _export(here, args.here)}
-    runs: dict[str, list[dict]] = {name: [] for name in trees}
-    for _ in range(args.rounds):
-        for name, tree in trees.items():
-            out = subprocess.run(
-                [sys.executable, str(Path(__file__).resolve()), "--replay", str(path),
-                 "--passes", str(args.passes)],
-                env=dict(os.environ, PYTHONPATH=str(tree)), cwd=tree, check=True,
-                capture_output=True, text=True).stdout
-            runs[name].append(json.loads(out.strip().splitlines()[-1]))
+    runs = alternate(Path(__file__), ["--replay", str(path), "--passes", str(args.passes)],
+                     args.against, args.here, args.rounds)
     label = args.here or "the working tree"
+    med = medians(runs, ("ally_us", "opponent_us"))
     for key, team in (("ally_us", "learning"), ("opponent_us", "opponent_balanced")):
-        base = statistics.median(r[key] for r in runs["base"])
-        now = statistics.median(r[key] for r in runs["here"])
+        base, now = med[key]["base"], med[key]["here"]
         spread = sorted(h[key] / b[key] for h, b in zip(runs["here"], runs["base"],
                                                           strict=True))
         print(f"{team}: {base:.1f} us (CPU) per tick at {args.against}, {now:.1f} us at "

@@ -152,7 +152,33 @@ def greedy_action(q: np.ndarray, rng: np.random.Generator) -> int:
     return int(best[0]) if len(best) == 1 else int(best[rng.integers(len(best))])
 
 
-class QTable:
+class _ActionValues:
+    """What a learner derives from its ``values(state)`` (Q of each action): the backup's
+    J(j), Boltzmann selection and the frozen greedy choice; shared by both models."""
+
+    config: LearningConfig
+
+    def values(self, state: int) -> np.ndarray:
+        raise NotImplementedError
+
+    def expected(self, state: int) -> float:
+        """J_n(j): max_b Q_n(j, b) (``backup="max"``) or min_b (``"min"``, as printed)."""
+        q = self.values(state)
+        return float(q.max() if self.config.backup == "max" else q.min())
+
+    def probabilities(self, state: int) -> np.ndarray:
+        return self.config.probabilities(self.values(state))
+
+    def select(self, state: int, rng: np.random.Generator) -> int:
+        """An action index drawn by Boltzmann selection."""
+        return draw(self.probabilities(state), rng)
+
+    def greedy(self, state: int, rng: np.random.Generator) -> int:
+        """The frozen policy's action in ``state`` (:func:`greedy_action`)."""
+        return greedy_action(self.values(state), rng)
+
+
+class QTable(_ActionValues):
     """Sparse Q(i, a) for one role: rows only for visited states."""
 
     def __init__(self, role: Role, config: LearningConfig | None = None,
@@ -208,11 +234,6 @@ class QTable:
         return int(arrays + index)
 
     # ---- learning ----------------------------------------------------------------------
-    def expected(self, state: int) -> float:
-        """J_n(j): max_b Q_n(j, b) (``backup="max"``) or min_b (``"min"``, as printed)."""
-        q = self.values(state)
-        return float(q.max() if self.config.backup == "max" else q.min())
-
     def update(self, state: int, action: int, reward: float,
                next_state: int | None) -> float:
         """Eq. (1) for the pair (state, action); ``next_state=None`` is terminal (J = 0).
@@ -227,17 +248,6 @@ class QTable:
         self._q[r, action] = q
         self._visits[r, action] += 1
         return float(q)
-
-    def probabilities(self, state: int) -> np.ndarray:
-        return self.config.probabilities(self.values(state))
-
-    def select(self, state: int, rng: np.random.Generator) -> int:
-        """An action index drawn by Boltzmann selection."""
-        return draw(self.probabilities(state), rng)
-
-    def greedy(self, state: int, rng: np.random.Generator) -> int:
-        """The frozen policy's action in ``state`` (:func:`greedy_action`)."""
-        return greedy_action(self.values(state), rng)
 
     # ---- file form ---------------------------------------------------------------------
     def to_arrays(self) -> dict[str, np.ndarray]:
@@ -265,7 +275,7 @@ class QTable:
         return table
 
 
-class LinearQ:
+class LinearQ(_ActionValues):
     """Q(i, a) = sum over Table 2 variables v of w[v, level_v(i), a] (one-hot features).
 
     Beyond the paper (its section 4.4 asks for fewer state variables and a changed
@@ -300,10 +310,6 @@ class LinearQ:
     def values(self, state: int) -> np.ndarray:
         return self._w[self._features(state)].sum(axis=0)
 
-    def expected(self, state: int) -> float:
-        q = self.values(state)
-        return float(q.max() if self.config.backup == "max" else q.min())
-
     def update(self, state: int, action: int, reward: float,
                next_state: int | None) -> float:
         c = self.config
@@ -315,16 +321,6 @@ class LinearQ:
         self._visits[f, action] += 1
         self._seen.add(int(state))
         return float(self._w[f, action].sum())
-
-    def probabilities(self, state: int) -> np.ndarray:
-        return self.config.probabilities(self.values(state))
-
-    def select(self, state: int, rng: np.random.Generator) -> int:
-        return draw(self.probabilities(state), rng)
-
-    def greedy(self, state: int, rng: np.random.Generator) -> int:
-        """The frozen policy's action in ``state`` (:func:`greedy_action`)."""
-        return greedy_action(self.values(state), rng)
 
     def memory_bytes(self) -> int:
         return int(self._w.nbytes + self._visits.nbytes)
