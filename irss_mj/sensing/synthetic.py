@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
+from .._jit import jit
 from .tracking import wrap_angle
 
 __all__ = ["DriveLog", "Trajectory", "coil_positions", "drive", "random_trajectory"]
@@ -24,12 +26,20 @@ class Trajectory:
     t: np.ndarray
     state: np.ndarray
 
+    @cached_property
+    def _columns(self) -> np.ndarray:
+        """The state's columns, contiguous, theta unwrapped (5, T): computed once, since
+        :meth:`at` is called at every slot of a drive (unwrapping per call made a 4 s
+        drive cost 14 s)."""
+        cols = np.ascontiguousarray(self.state.T)
+        cols[2] = np.unwrap(cols[2])
+        return cols
+
     def at(self, t: np.ndarray) -> np.ndarray:
         """States (N, 5) at times ``t`` by linear interpolation (theta unwrapped first)."""
         t = np.asarray(t, float)
-        th = np.unwrap(self.state[:, 2])
-        cols = [np.interp(t, self.t, self.state[:, k]) for k in range(5)]
-        cols[2] = wrap_angle(np.interp(t, self.t, th))
+        cols = [np.interp(t, self.t, c) for c in self._columns]
+        cols[2] = wrap_angle(cols[2])
         return np.stack(cols, axis=-1)
 
 
@@ -61,23 +71,48 @@ def random_trajectory(
     px, py, th = rng.uniform(-bx, bx), rng.uniform(-by, by), rng.uniform(-np.pi, np.pi)
     tx, ty = rng.uniform(-bx, bx), rng.uniform(-by, by)
     phase = rng.uniform(0, 2 * np.pi)
-    om = 0.0
-    for k in range(n):  # plain floats: ~1 us per step
-        wall = min(0.70 - abs(px), 0.60 - abs(py))
-        v = v_min + (v_max - v_min) * 0.5 * (1 - math.cos(2 * math.pi * t[k] / period_v + phase))
-        v *= min(max(wall / 0.25, 0.3), 1.0)
-        if math.hypot(tx - px, ty - py) < 0.12:
+    pose = np.array([px, py, th, 0.0])  # x, y, theta, omega
+    params = np.array([dt, v_min, v_max, omega_max, tau_omega, period_v, skid_s, phase])
+    k, fresh = 0, False
+    while k < n:  # compiled between waypoints; the generator draws each new one in order
+        k = _integrate(st, pose, k, fresh, tx, ty, params)
+        if k < n:
             tx, ty = rng.uniform(-bx, bx), rng.uniform(-by, by)
+            fresh = True
+    return Trajectory(t, st)
+
+
+@jit
+def _integrate(st: np.ndarray, pose: np.ndarray, k: int, fresh: bool, tx: float, ty: float,
+               params: np.ndarray) -> int:
+    """Rows ``k`` on of ``st`` from ``pose`` (updated in place) toward the waypoint
+    (``tx``, ``ty``); returns the step at which it comes within 12 cm (that row not yet
+    written: the caller draws the next waypoint) or ``len(st)``.  A ``fresh`` waypoint,
+    drawn at step ``k``, is not tested at that step (one test per step: a waypoint drawn
+    within 12 cm is steered to for one step, then replaced)."""
+    dt, v_min, v_max, omega_max, tau_omega, period_v, skid_s, phase = params
+    px, py, th, om = pose[0], pose[1], pose[2], pose[3]
+    n = st.shape[0]
+    while k < n:
+        wall = min(0.70 - abs(px), 0.60 - abs(py))
+        v = v_min + (v_max - v_min) * 0.5 * (1 - math.cos(2 * math.pi * (k * dt) / period_v
+                                                           + phase))
+        v *= min(max(wall / 0.25, 0.3), 1.0)
+        if math.hypot(tx - px, ty - py) < 0.12 and not fresh:
+            break
+        fresh = False
         err = (math.atan2(ty - py, tx - px) - th + math.pi) % (2 * math.pi) - math.pi
         om_cmd = min(max(8.0 * err, -omega_max), omega_max)
         om += (om_cmd - om) * dt / tau_omega
-        st[k] = (px, py, th, v, om)
+        st[k, 0], st[k, 1], st[k, 2], st[k, 3], st[k, 4] = px, py, th, v, om
         phi = th + 0.5 * om * dt
         slide = skid_s * v * om * dt
         px += v * math.cos(phi) * dt + slide * math.sin(phi)
         py += v * math.sin(phi) * dt - slide * math.cos(phi)
         th = (th + om * dt + math.pi) % (2 * math.pi) - math.pi
-    return Trajectory(t, st)
+        k += 1
+    pose[0], pose[1], pose[2], pose[3] = px, py, th, om
+    return k
 
 
 def coil_positions(state: np.ndarray, coil_offsets: np.ndarray, coil: np.ndarray) -> np.ndarray:
