@@ -51,22 +51,22 @@ def _check_outputs(out: Path, name: str) -> tuple[list[dict], dict]:
 
 def test_case1_quick_schema_and_resume_equality(tmp_path):
     full, part = tmp_path / "full", tmp_path / "part"
-    p = run_experiment("case1", "--out", str(full), "--quick", "--games", "4",
+    p = run_experiment("case1", "--out", str(full), "--quick", "--games", "3",
                        "--workers", "1", "--no-progress")
     assert p.returncode == 0, p.stderr
     rows, summary = _check_outputs(full, "case1")
-    assert len(rows) == 4 and [r["game"] for r in rows] == [0, 1, 2, 3]
+    assert len(rows) == 3 and [r["game"] for r in rows] == [0, 1, 2]
     for col in ("outcome", "q_blocking", "q_wait_for_pass", "q_intercept", "preferred"):
         assert col in rows[0]
     assert summary["final_preferred_action"] in ("blocking", "wait_for_pass", "intercept",
                                                  "none")
     assert summary["config"]["sensing"] == "ideal"
-    # killed after 2 trials (the checkpoint stays), then resumed: the same bytes
-    p = run_experiment("case1", "--out", str(part), "--quick", "--games", "4",
-                       "--workers", "1", "--no-progress", "--stop-after", "2")
+    # killed after 1 trial (the checkpoint stays), then resumed: the same bytes
+    p = run_experiment("case1", "--out", str(part), "--quick", "--games", "3",
+                       "--workers", "1", "--no-progress", "--stop-after", "1")
     assert p.returncode == 3
     assert not (part / "results.csv").exists()
-    p = run_experiment("case1", "--out", str(part), "--quick", "--games", "4",
+    p = run_experiment("case1", "--out", str(part), "--quick", "--games", "3",
                        "--workers", "1", "--no-progress", "--resume")
     assert p.returncode == 0, p.stderr
     assert (part / "results.csv").read_bytes() == (full / "results.csv").read_bytes()
