@@ -83,7 +83,8 @@ def run_draw(group: str, data: str, draw: int) -> dict:
             "fit_s": result.wall_s, "record_s": record_s,
             "cost": {"initial": result.cost_initial, "final": result.cost_final},
             "residual_variance": result.residual_variance,
-            "converged": bool(opt.converged), "evaluations": int(opt.nfev)}
+            "converged": bool(opt.converged), "evaluations": int(opt.nfev),
+            "kinks_crossed": list(result.kinks_crossed)}
 
 
 def path_of(out: Path, group: str, data: str, draw: int) -> Path:

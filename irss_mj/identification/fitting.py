@@ -55,6 +55,9 @@ class FitResult:
     #: Residual variance in units of the declared noise: about 1 when the model explains
     #: the data down to the noise; well above 1 means a poor fit (or a wrong noise_m).
     residual_variance: float = float("nan")
+    #: Where the fit went on to :func:`cross_kinks` (:func:`crossing_can_help`):
+    #: ``"free roll"`` (the staged ball start's first stage) and/or ``"final"``.
+    kinks_crossed: tuple[str, ...] = ()
 
     @property
     def fits_to_noise(self) -> bool:
@@ -85,9 +88,11 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
     there are both gentle and hard ones), then on all of them, from the nominal values;
     when that does not fit the data to the noise, again from the best of a coarse global
     search, and the lower cost wins.  Ball fits with bounces: the staged start of
-    :func:`ball_start_staged`, then Gauss-Newton on everything.  A fit still short of the
-    noise floor then crosses the kinks of its cost (:func:`cross_kinks`).  ``max_iters`` bounds the
-    function evaluations of each Gauss-Newton run (:func:`solve`).
+    :func:`ball_start_staged`, then Gauss-Newton on everything.  A fit still short of a
+    reachable noise floor (noise-free or declared noise) whose Gauss-Newton did not run out
+    of its budget then crosses the kinks of its cost (:func:`crossing_can_help`,
+    :func:`cross_kinks`).  ``max_iters`` bounds the function evaluations of each
+    Gauss-Newton run (:func:`solve`).
 
     A parameter the recordings do not excite at all (no sensitivity at the nominal model,
     e.g. the tyres' friction when the wheels never slip) is held at its nominal value and
@@ -143,8 +148,10 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
         cost, res = evaluate(prob, opt_params)
         return cost, opt_params, opt_result, res
 
+    crossed: list[str] = []
     if bounces:
-        x_staged = ball_start_staged(prob, x0, max_iters, global_samples, seed, say, stamp)
+        x_staged = ball_start_staged(prob, x0, max_iters, global_samples, seed, say, stamp,
+                                     crossed)
         best_cost = float(prob.cost(x_staged))
         best = gauss_newton(x_staged)
     else:
@@ -164,7 +171,8 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
                 other = gauss_newton(best_x[:k])
                 if other[0] < best[0]:
                     best, best_cost = other, global_cost
-    if not at_noise_floor(prob, best[0], len(x0)):
+    if crossing_can_help(prob, best[0], len(x0), best[2]):
+        crossed.append("final")
         best = cross_kinks(prob, best, max_iters, seed, say, stamp)
     cost, opt_params, opt_result, res = best
     x = opt_params.as_vector()
@@ -198,7 +206,7 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
         results = {n: results[n] for n in all_names}
     wall = time.perf_counter() - t0
     return FitResult(prob.kind, results, corr, cost0, best_cost, cost, wall, prob,
-                     opt_params, opt_result, s2)
+                     opt_params, opt_result, s2, tuple(crossed))
 
 
 def evaluate(prob: Problem, pd: sysid.ParameterDict) -> tuple[float, list[np.ndarray]]:
@@ -208,12 +216,14 @@ def evaluate(prob: Problem, pd: sysid.ParameterDict) -> tuple[float, list[np.nda
     return float(sum((np.asarray(r) ** 2).sum() for r in res)), res
 
 
-#: Crossing the kinks of a ball fit's cost (:func:`cross_kinks`): the coarse
-#: finite-difference step (on the scaled decision variables, 30 x :data:`FD_STEP`), how
-#: many restarts are drawn around the point it reaches, and how many rounds it runs at most.
+#: Crossing the kinks of a fit's cost (:func:`cross_kinks`): the coarse finite-difference
+#: step (on the scaled decision variables, 30 x :data:`FD_STEP`), how many restarts are
+#: drawn around the point it reaches, and the spread of each round's draws in envelope
+#: standard errors (one round each, at most :data:`KINK_ROUNDS`).
 COARSE_FD_STEP = 3e-2
 RESTART_SAMPLES = 32
-KINK_ROUNDS = 5
+RESTART_SPREADS = (1.0, 1.0, 1.0, 1.0, 1.0)
+KINK_ROUNDS = len(RESTART_SPREADS)
 
 
 def cross_kinks(prob: Problem, best: tuple, max_iters: int, seed: int,
@@ -261,10 +271,10 @@ def cross_kinks(prob: Problem, best: tuple, max_iters: int, seed: int,
     cov = np.linalg.pinv(jac.T @ jac)
     w, v = np.linalg.eigh((cov + cov.T) / 2)
     root = v * np.sqrt(np.clip(w, 0.0, None))
-    for _ in range(KINK_ROUNDS):
+    for spread in RESTART_SPREADS:
         if at_noise_floor(prob, best[0], len(x)):
             break
-        cand = x[:, None] + root @ rng.standard_normal((len(x), RESTART_SAMPLES))
+        cand = x[:, None] + spread * root @ rng.standard_normal((len(x), RESTART_SAMPLES))
         cand = np.clip(cand, lo[:, None], hi[:, None])
         scores = np.concatenate([_costs(prob, opt_params, cand[:, a:a + SEARCH_BATCH])
                                  for a in range(0, cand.shape[1], SEARCH_BATCH)])
@@ -291,6 +301,19 @@ def _costs(prob: Problem, template: sysid.ParameterDict, xs: np.ndarray) -> np.n
     with quiet():
         res, _, _ = prob.residual_fn(xs, template.copy())
     return np.atleast_1d(sum((np.asarray(r) ** 2).sum(axis=0) for r in res))
+
+
+def crossing_can_help(prob: Problem, cost: float, n_variables: int, result) -> bool:
+    """Whether :func:`cross_kinks` may carry a fit further: the noise floor is reachable
+    (noise-free data, or every channel's noise declared: with undeclared noise, e.g. the
+    magnetic sensor's, the floor is unknown and the fit never stands at it), the fit
+    stands short of it, and its last Gauss-Newton run stopped for a reason other than its
+    evaluation budget (scipy's status 0).  A fit that ran out of ``max_iters`` is reported
+    as such and the user raises ``max_iters``; crossing kinks there only spends another
+    budget's worth of evaluations on a fit that is flagged anyway."""
+    return (prob.noise_declared  # noise-free data declare noise 0
+            and not at_noise_floor(prob, cost, n_variables)
+            and int(getattr(result, "status", 1)) != 0)
 
 
 def at_noise_floor(prob: Problem, cost: float, n_variables: int) -> bool:
@@ -386,8 +409,8 @@ def _holding(pd: sysid.ParameterDict, names: Sequence[str]) -> sysid.ParameterDi
 
 
 def ball_start_staged(prob: Problem, x0: np.ndarray, max_iters: int, global_samples: int,
-                      seed: int, say: Callable[[str], None], stamp: Callable[[], str]
-                      ) -> np.ndarray:
+                      seed: int, say: Callable[[str], None], stamp: Callable[[], str],
+                      crossed: list[str] | None = None) -> np.ndarray:
     """A start for ball problems with bounces (full decision vector), in two smooth fits.
 
     A bounce starts in the physics step where the ball first touches, so the rollout's
@@ -406,6 +429,8 @@ def ball_start_staged(prob: Problem, x0: np.ndarray, max_iters: int, global_samp
     2. with those held, the contact parameters (restitution): the bounce now starts in the
        same step for every restitution, so this cost is smooth too; a global search over
        them first (cheap: launches are right), then Gauss-Newton.
+
+    ``crossed`` (a list) gets ``"free roll"`` appended when stage 1 crossed the kinks.
     """
     k = len(prob.names)
     pd = prob.params.copy()
@@ -419,7 +444,9 @@ def ball_start_staged(prob: Problem, x0: np.ndarray, max_iters: int, global_samp
         pd, result = solve(_holding(pd, contact), prob.residual_fn, max_iters,
                            prob.noise_free)
         cost, _ = evaluate(prob, pd)
-        if not at_noise_floor(prob, cost, len(pd.as_vector())):
+        if crossing_can_help(prob, cost, len(pd.as_vector()), result):
+            if crossed is not None:
+                crossed.append("free roll")
             # a ball launched sliding hops, and the free-roll cost has the kinks too
             cost, pd, result, _ = cross_kinks(prob, (cost, pd, result, None), max_iters,
                                               seed, say, stamp)
