@@ -1,7 +1,7 @@
 """Recovery of random truths over the plausible box by the system identification.
 
     python benchmarks/sysid_recovery.py run [--groups wheels,ball] [--draws 10]
-           [--data noise-free,ideal,magnetic] [--out outputs/sysid_recovery]
+           [--data noise-free,ideal,magnetic] [--out outputs/sysid_recovery] [--progress]
     python benchmarks/sysid_recovery.py summary [--out outputs/sysid_recovery]
 
 Each draw sets every parameter of the group independently to nominal x U, log-uniform in
@@ -61,13 +61,15 @@ def truth_of(group: str, draw: int) -> dict[str, float]:
     return out
 
 
-def run_draw(group: str, data: str, draw: int) -> dict:
-    """Record and fit one draw; the per-parameter outcome and the costs."""
+def run_draw(group: str, data: str, draw: int, progress=None) -> dict:
+    """Record and fit one draw; the per-parameter outcome and the costs.  ``progress``
+    gets the fit's progress lines."""
     truth = truth_of(group, draw)
     t0 = time.perf_counter()
     rec = record(group, truth, seed=1000 + draw, **DATA[data])
     record_s = time.perf_counter() - t0
-    result = ident.fit([rec], global_samples=GLOBAL_SAMPLES, max_iters=MAX_ITERS)
+    result = ident.fit([rec], global_samples=GLOBAL_SAMPLES, max_iters=MAX_ITERS,
+                       progress=progress)
     params = {}
     for name, p in result.parameters.items():
         params[name] = {
@@ -99,7 +101,10 @@ def run(args: argparse.Namespace) -> None:
         path = path_of(out, group, data, draw)
         if path.exists():
             continue
-        row = run_draw(group, data, draw)
+        say = ((lambda m, g=group, d=data, i=draw: print(f"  {g} {d} {i}: {m}",
+                                                          file=sys.stderr, flush=True))
+               if args.progress else None)
+        row = run_draw(group, data, draw, say)
         write_json(path, row)
         excited = [p for p in row["parameters"].values() if p["excited"]]
         print(f"{group:6s} {data:10s} draw {draw:3d}: worst error "
@@ -157,6 +162,8 @@ def main() -> None:
             p.add_argument("--groups", default=",".join(GROUPS))
             p.add_argument("--data", default=",".join(DATA))
             p.add_argument("--draws", type=int, default=10)
+            p.add_argument("--progress", action="store_true",
+                           help="print each fit's progress on stderr")
     args = parser.parse_args()
     if args.command == "run":
         args.groups = [g for g in re.split(r"[, ]+", args.groups) if g]

@@ -322,7 +322,10 @@ def test_magnetically_sensed_wheels_within_10_percent():
         assert abs(err) < 0.10, (name, err)
 
 
-@pytest.mark.parametrize(("noise", "seed", "tolerance"), [(0.0, 0, 0.01), (5e-4, 3, 0.05)])
+@pytest.mark.parametrize(("noise", "seed", "tolerance"), [
+    (0.0, 0, 0.01),
+    # ~30 s (fresh clone, 2 cores): the fast twin is the stand-alone fit below
+    pytest.param(5e-4, 3, 0.05, marks=pytest.mark.slow)])
 def test_all_six_wheel_parameters_with_the_stand(noise, seed, tolerance):
     """Stand runs (wheels spinning free, encoders) pin gain, lag, damping and armature
     without the robot's mass; floor runs then the mass. The tyres' friction is never
@@ -337,6 +340,23 @@ def test_all_six_wheel_parameters_with_the_stand(noise, seed, tolerance):
         assert abs(errors[name]) < tolerance, (name, errors[name])
         assert p.ci_low <= SIX[name] <= p.ci_high, (name, p.ci_low, p.ci_high)
     assert not result.parameters["wheel.friction"].identifiable
+    assert result.fits_to_noise
+
+
+def test_stand_alone_pins_gain_lag_damping_and_armature_with_noise():
+    """The fast twin of the noisy case above, on the stand runs alone: there the robot's
+    mass drops out and the four wheel parameters are pinned by the spin-up against the
+    force limit, the settling, the lag and the steady speed: within 5 % with 0.5 mm and
+    1 mrad of noise, each interval holding the truth."""
+    four = ["wheel.kv", "wheel.tau", "wheel.damping", "wheel.armature"]
+    rec = record("wheels", SIX, noise=5e-4, seed=3, names=STAND_RUNS)
+    result = ident.fit([rec], four, global_samples=0)
+    errors = recovery(result, SIX)
+    for name in four:
+        p = result.parameters[name]
+        assert p.identifiable, (name, p.reason)
+        assert abs(errors[name]) < 0.05, (name, errors[name])
+        assert p.ci_low <= SIX[name] <= p.ci_high, (name, p.ci_low, p.ci_high)
     assert result.fits_to_noise
 
 
