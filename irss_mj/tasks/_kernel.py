@@ -80,18 +80,26 @@ def set_wheels(ctrl, index, commands, vmax):
             ctrl[index[i, j]] = c
 
 
-@jit
-def save_warnings(warnings, before):
-    """``before[:] = warnings`` (MuJoCo's warning counters before a step)."""
-    for k in range(warnings.shape[0]):
-        before[k] = warnings[k]
+#: Returned by :func:`step_state` after a step whose MuJoCo warning counters grew.
+STATE_WARNED = -1
 
 
 @jit
-def new_warnings(warnings, before, new):
-    """Mark in ``new`` the warnings whose counters grew; True when any did."""
+def step_state(after, warnings, before, new, qpos, qvel, roots, vroots, ball_q, ball_v,
+               limits, pose, velocity, ball):
+    """The state at one end of a physics step, in the one compiled call made there.
+
+    Before the step (``after`` 0): ``before[:] = warnings`` (MuJoCo's warning counters)
+    and :func:`snapshot` into ``pose``, ``velocity``, ``ball``; returns its status. After
+    it (``after`` 1): marks in ``new`` the counters that grew and returns STATE_WARNED when
+    any did (MuJoCo has then reset the state), else the snapshot's status.
+    """
     grew = False
     for k in range(warnings.shape[0]):
-        new[k] = warnings[k] > before[k]
-        grew = grew or new[k]
-    return grew
+        if after:
+            new[k] = warnings[k] > before[k]
+            grew = grew or new[k]
+        else:
+            before[k] = warnings[k]
+    status = snapshot(qpos, qvel, roots, vroots, ball_q, ball_v, limits, pose, velocity, ball)
+    return STATE_WARNED if grew else status

@@ -90,7 +90,7 @@ class Observer:
                                          seed=int(rng.integers(2**31)))
         self.coil_offsets = frontend.coil_offsets  # (2, 3) body frame, left then right
         self.camera = BallCamera(config.camera, frame_s=1 / 60, seed=int(rng.integers(2**31)))
-        self._start = None
+        self._start = False
 
     # ---- called by the task ------------------------------------------------------------
     def reset(self, physics) -> None:
@@ -105,16 +105,12 @@ class Observer:
         self.robot_velocity = np.zeros_like(pose)
         self.ball_position = physics.ball_position()
         self.ball_velocity = np.zeros(2)
-        self._start = None
-        #: the step's start state, read into the same arrays every step (only
-        #: :meth:`end_step` reads them, within the step)
-        self._start_buffers = (np.empty_like(pose), np.empty_like(pose), np.empty(4))
+        self._start = False
 
     def begin_step(self, physics) -> None:
-        if self.ideal:
-            return
-        _, pose, velocity, _ = physics.snapshot(self._start_buffers)
-        self._start = (float(physics.data.time), pose, velocity)
+        """A control step starts: :meth:`end_step` measures it from the state that
+        ``physics.step`` reads at its start (``step_start``, ``step_start_time``)."""
+        self._start = True
 
     def end_step(self, physics, pose: np.ndarray | None = None,
                  velocity: np.ndarray | None = None, ball: np.ndarray | None = None) -> None:
@@ -123,9 +119,10 @@ class Observer:
         ``pose``, ``velocity``, ``ball``: the true robot poses, velocities and ball position
         now, where the caller has them (else read from ``physics``).
         """
-        if self.ideal or self._start is None:
+        if self.ideal or not self._start:
             return
-        t0, p0, v0 = self._start
+        t0 = physics.step_start_time
+        p0, v0, _ = physics.step_start
         t1 = float(physics.data.time)
         p1 = physics.robot_pose() if pose is None else pose
         v1 = physics.robot_velocity() if velocity is None else velocity  # world vx, vy, turn

@@ -229,6 +229,7 @@ class Physics(dm_mujoco.Physics):
         and the wheels: wheels left spinning move the placed robot, or throw it over
         again after a restart) and the wheel motors' command filters at zero."""
         poses = np.asarray(poses, dtype=float).reshape(self.n_robots, 3)
+        self.step_end_status = None
         lay = self.layout
         a = lay.root_qpos
         q = self.data.qpos
@@ -257,6 +258,7 @@ class Physics(dm_mujoco.Physics):
                  rolling: bool = True) -> None:
         """Place the ball on the floor at ``xy`` with planar ``velocity`` (rolling by default)."""
         b, bv = self.layout.ball_qpos, self.layout.ball_qvel
+        self.step_end_status = None
         r = self.field.ball_radius_m
         self.data.qpos[b:b + 7] = [xy[0], xy[1], r, 1.0, 0.0, 0.0, 0.0]
         vx, vy = (0.0, 0.0) if velocity is None else (float(velocity[0]), float(velocity[1]))
@@ -282,19 +284,45 @@ class Physics(dm_mujoco.Physics):
     #: ``mj_step2`` while the task and controllers run.
     legacy_step = False
 
+    #: The state at the start and at the end of the last :meth:`step`: ``(pose,
+    #: velocity, ball)`` as :meth:`snapshot` fills them (overwritten by the next step; the
+    #: task's ``after_step`` and the observer read them within the control step), and the
+    #: time at the start.
+    step_start: tuple[np.ndarray, np.ndarray, np.ndarray]
+    step_end: tuple[np.ndarray, np.ndarray, np.ndarray]
+    step_start_time: float = 0.0
+    #: :meth:`snapshot`'s status of ``step_end``; None once the state may have changed
+    #: since (a placement, :meth:`fresh_step_end`'s caller consumed it).
+    step_end_status: int | None = None
+
     def step(self, nstep: int = 1) -> None:
         """dm_control's step, but a diverged simulation is flagged instead of raised, so
         the game can restart (MuJoCo has already reset the state when it warns).
 
         The same MuJoCo calls and warning check as ``dm_control.mujoco.Physics.step``,
         without its context manager and wrappers (they cost as much as a physics substep).
+        The warning counters are saved and compared in the same compiled call
+        (:func:`_kernel.step_state`) that reads the state at each end into
+        :attr:`step_start` and :attr:`step_end`: one call on each side of ``mj_step``,
+        whose 12 substeps leave the caches cold for everything after them.
         The time spent is added to :func:`physics_seconds`.
         """
         global _physics_seconds
         start = time.perf_counter()
         m, d = self._m, self._d
-        t_start = d.time
-        _kernel.save_warnings(self._warnings, self._warnings_before)
+        lay = self.layout
+        self.step_start_time = t_start = d.time
+        try:
+            buffers = self._step_buffers
+        except AttributeError:
+            n = len(lay.root_qpos)
+            buffers = self._step_buffers = tuple(
+                (np.empty((n, 3)), np.empty((n, 3)), np.empty(4)) for _ in range(2))
+            self.step_start, self.step_end = buffers
+        args = (self._warnings, self._warnings_before, self._new_warnings, d.qpos, d.qvel,
+                lay.root_qpos, lay.root_qvel, lay.ball_qpos, lay.ball_qvel,
+                self._state_limits)
+        _kernel.step_state(0, *args, *buffers[0])
         if not self.legacy_step:
             mujoco.mj_step(m, d, nstep)
         else:
@@ -306,7 +334,9 @@ class Physics(dm_mujoco.Physics):
                 mujoco.mj_step(m, d, nstep)
             mujoco.mj_step1(m, d)
         _physics_seconds += time.perf_counter() - start
-        if _kernel.new_warnings(self._warnings, self._warnings_before, self._new_warnings):
+        status = _kernel.step_state(1, *args, *buffers[1])
+        self.step_end_status = None
+        if status == _kernel.STATE_WARNED:
             names = ", ".join(np.compress(self._new_warnings,
                                           list(mujoco.mjtWarning.__members__)))
             message = f"Physics state is invalid. Warning(s) raised: {names}"
@@ -316,18 +346,32 @@ class Physics(dm_mujoco.Physics):
                 self.fault = message
                 d.time = t_start + nstep * m.opt.timestep  # MuJoCo's reset zeroed the clock
                 return
+            status = self.snapshot(buffers[1])[0]
         # MuJoCo resets an unstable state itself; the warning counters only show it when
         # they grow, which a second reset (counters restart at zero) can hide. The clock
         # running backwards gives every reset away.
         if d.time < t_start:
             self.fault = "MuJoCo reset an unstable simulation"
             d.time = t_start + nstep * m.opt.timestep
+            return
+        self.step_end_status = status
+
+    def fresh_step_end(self) -> tuple[int, np.ndarray, np.ndarray, np.ndarray] | None:
+        """``(status, pose, velocity, ball)`` of :attr:`step_end` if nothing has changed
+        the state since the last step (and nobody took it yet), else None; taking it
+        marks it used."""
+        status = self.step_end_status
+        if status is None:
+            return None
+        self.step_end_status = None
+        return (status, *self.step_end)
 
     def inject_fault(self, kind: str, robot: int = 0) -> None:
         """Break the state on purpose (for tests and soak runs): ``non_finite``,
         ``left_field``, ``tipped`` or ``physics_error``."""
         a = self.layout.root_qpos[robot]
         d = self.layout.root_qvel[robot]
+        self.step_end_status = None
         if kind == "non_finite":
             self.data.ptr.qvel[d] = np.nan
         elif kind == "physics_error":
@@ -559,7 +603,9 @@ class Soccer(control.Task):
     def after_step(self, physics: Physics) -> None:
         dt = CONTROL_TIMESTEP_S
         self._reward = 0.0
-        status, pose, velocity, ball_state = physics.snapshot(self._end_buffers)
+        end = physics.fresh_step_end()  # read with the step's warning check
+        status, pose, velocity, ball_state = (physics.snapshot(self._end_buffers)
+                                              if end is None else end)
         fault = self.check_faults(physics, status)
         if fault is not None:
             self.recover(physics, *fault)
