@@ -8,10 +8,11 @@ alpha-beta filter for the ball's velocity.
 
 from __future__ import annotations
 
-import collections
 import dataclasses
 
 import numpy as np
+
+from irss_mj._jit import jit
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,11 +41,39 @@ class BallCameraConfig:
             raise ValueError("alpha must be in (0, 1] and beta in [0, 2)")
 
 
+@jit
+def camera_frame(x, y, noise, index, queue, state, frame_s, alpha, beta, z_out, v_out):
+    """One camera frame of the ball at ``(x, y)``: the frame's pixel noise ``noise[index[0]]``
+    added, the measurement queued ``queue.shape[0]`` frames (a ring whose oldest entry is
+    ``queue[index[1]]``), the delivered one fed to the alpha-beta filter ``state`` (x, y,
+    vx, vy). Writes the delivered position into ``z_out`` and the filtered velocity into
+    ``v_out``; advances ``index``."""
+    k = index[0]
+    mx, my = x + noise[k, 0], y + noise[k, 1]
+    index[0] = k + 1
+    n = queue.shape[0]
+    if n > 0:
+        h = index[1]
+        zx, zy = queue[h, 0], queue[h, 1]
+        queue[h, 0], queue[h, 1] = mx, my
+        index[1] = h + 1 if h + 1 < n else 0
+    else:
+        zx, zy = mx, my
+    px, py = state[0] + state[2] * frame_s, state[1] + state[3] * frame_s  # predicted
+    rx, ry = zx - px, zy - py
+    gain = beta / frame_s
+    state[0], state[1] = px + alpha * rx, py + alpha * ry
+    state[2], state[3] = state[2] + gain * rx, state[3] + gain * ry
+    z_out[0], z_out[1] = zx, zy
+    v_out[0], v_out[1] = state[2], state[3]
+
+
 class BallCamera:
     """Measures the ball once per control frame; returns (position, velocity) estimates.
 
-    Runs in Python floats (two coordinates: numpy's per-call cost would dominate) and
-    draws its pixel noise in blocks, which gives the same numbers as one draw per frame.
+    One compiled call per frame (:func:`camera_frame`, which the task's observer also calls
+    inside its own per-step kernel); the pixel noise is drawn in blocks, which gives the
+    same numbers as one draw per frame.
     """
 
     _BLOCK = 256  # frames of noise drawn at a time
@@ -54,44 +83,44 @@ class BallCamera:
         self.config = config or BallCameraConfig()
         self.frame_s = float(frame_s)
         self.rng = np.random.default_rng(seed)
-        self._noise: list[list[float]] = []
-        self._next = 0
+        #: the noise block, and [next frame's row in it, oldest queue entry]
+        self.noise = np.empty((0, 2))
+        self.index = np.zeros(2, np.int64)
+        self.queue = np.empty((self.config.latency_frames, 2))
+        self.state = np.zeros(4)  #: the filter: x, y, vx, vy
         self.reset(np.zeros(2))
 
     @property
     def position(self) -> np.ndarray:
         """The filter's position estimate (m), (2,)."""
-        return np.array(self._position)
+        return self.state[:2].copy()
 
     @property
     def velocity(self) -> np.ndarray:
         """The filter's velocity estimate (m/s), (2,)."""
-        return np.array(self._velocity)
+        return self.state[2:].copy()
 
     def reset(self, xy: np.ndarray, velocity: np.ndarray | None = None) -> None:
         """Start (or restart, e.g. at a kickoff) with the ball known at ``xy``."""
         x, y = (float(v) for v in np.asarray(xy, dtype=float).reshape(2))
         v = (0.0, 0.0) if velocity is None else tuple(
             float(u) for u in np.asarray(velocity, dtype=float).reshape(2))
-        self._queue = collections.deque([(x, y)] * self.config.latency_frames)
-        self._position = (x, y)
-        self._velocity = v
+        self.queue[:] = (x, y)
+        self.index[1] = 0
+        self.state[:] = (x, y, *v)
+
+    def ready(self) -> None:
+        """Draw the next block of pixel noise when this one is used up (before a frame)."""
+        if self.index[0] == len(self.noise):
+            self.noise = self.rng.normal(0.0, self.config.noise_m, (self._BLOCK, 2))
+            self.index[0] = 0
 
     def observe(self, true_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Take this frame's image of the ball at ``true_xy``; return the delivered
         (delayed, noisy) position and the filtered velocity."""
         c = self.config
-        if self._next == len(self._noise):
-            self._noise = self.rng.normal(0.0, c.noise_m, (self._BLOCK, 2)).tolist()
-            self._next = 0
-        nx, ny = self._noise[self._next]
-        self._next += 1
-        self._queue.append((float(true_xy[0]) + nx, float(true_xy[1]) + ny))
-        zx, zy = self._queue.popleft()
-        (px, py), (vx, vy) = self._position, self._velocity
-        px, py = px + vx * self.frame_s, py + vy * self.frame_s  # predicted
-        rx, ry = zx - px, zy - py
-        gain = c.beta / self.frame_s
-        self._position = (px + c.alpha * rx, py + c.alpha * ry)
-        self._velocity = (vx + gain * rx, vy + gain * ry)
-        return np.array((zx, zy)), np.array(self._velocity)
+        self.ready()
+        z, v = np.empty(2), np.empty(2)
+        camera_frame(float(true_xy[0]), float(true_xy[1]), self.noise, self.index,
+                     self.queue, self.state, self.frame_s, c.alpha, c.beta, z, v)
+        return z, v

@@ -21,7 +21,7 @@ import numpy as np
 
 from irss_mj._jit import jit
 from irss_mj.sensing import FrontEnd, MagneticPoseSensor, TrackerConfig
-from irss_mj.sensing.camera import BallCamera, BallCameraConfig
+from irss_mj.sensing.camera import BallCamera, BallCameraConfig, camera_frame
 
 SENSING_MODES = ("physical", "ideal")
 
@@ -43,6 +43,17 @@ def _observed_motion(x, tracked, pose, velocity, pose_out, velocity_out):
             for a in range(3):
                 pose_out[i, a] = pose[i, a]
                 velocity_out[i, a] = velocity[i, a]
+
+
+@jit
+def _observe(x, tracked, pose, velocity, bx, by, noise, index, queue, state, frame_s, alpha,
+             beta, ball_position, ball_velocity):
+    """The observer's end of a control step in one compiled call: the robots' observed
+    motion from the filter states (:func:`_observed_motion`, in place) and the ball
+    camera's frame of the ball at ``(bx, by)`` (:func:`camera_frame`)."""
+    _observed_motion(x, tracked, pose, velocity, pose, velocity)
+    camera_frame(bx, by, noise, index, queue, state, frame_s, alpha, beta, ball_position,
+                 ball_velocity)
 
 
 def observed_motion(x: np.ndarray, tracked: np.ndarray, pose: np.ndarray,
@@ -90,6 +101,7 @@ class Observer:
                                          seed=int(rng.integers(2**31)))
         self.coil_offsets = frontend.coil_offsets  # (2, 3) body frame, left then right
         self.camera = BallCamera(config.camera, frame_s=1 / 60, seed=int(rng.integers(2**31)))
+        self._alpha, self._beta = self.camera.config.alpha, self.camera.config.beta
         self._start = False
 
     # ---- called by the task ------------------------------------------------------------
@@ -127,12 +139,15 @@ class Observer:
         p1 = physics.robot_pose() if pose is None else pose
         v1 = physics.robot_velocity() if velocity is None else velocity  # world vx, vy, turn
         x = self.sensor.track_interval(t0, t1, p0, v0, p1, v1, self.coil_offsets)
-        # A robot whose track is (re)starting keeps its last estimate (updated in place:
-        # the task's observation copies these arrays).
-        _observed_motion(x, self.sensor.tracker.initialized, self.robot_pose,
-                         self.robot_velocity, self.robot_pose, self.robot_velocity)
-        self.ball_position, self.ball_velocity = self.camera.observe(
-            physics.ball_position() if ball is None else ball)
+        b = physics.ball_position() if ball is None else ball
+        cam = self.camera
+        cam.ready()
+        # A robot whose track is (re)starting keeps its last estimate (every estimate is
+        # updated in place: the task's observation copies these arrays).
+        _observe(x, self.sensor.tracker.initialized, self.robot_pose, self.robot_velocity,
+                 float(b[0]), float(b[1]), cam.noise, cam.index, cam.queue, cam.state,
+                 cam.frame_s, self._alpha, self._beta, self.ball_position,
+                 self.ball_velocity)
 
     @property
     def counters(self) -> dict:
