@@ -5,10 +5,11 @@
 
 The full match (:class:`irss_mj.match.Game`: physical sensing, tracking, the learning team
 against the balanced opponent) plays ``--ticks`` control steps per round after a warm-up
-of 60 (the sensor's tables and the kernels' first calls); its wheel commands are then
-replayed from the round's start state on a bare ``MjData`` with ``mj_step`` (the model's
-substeps per tick). Both are timed in this thread's CPU time, so the time the process
-waits for a core on a shared machine is left out. ``full_over_raw`` is raw time / full
+of 60 (the sensor's tables and the kernels' first calls), alternating every half
+simulated second with bare ``mj_step`` (the model's substeps per tick) replaying that
+half second's wheel commands from its start state on a bare ``MjData``. Both are timed
+in this thread's CPU time, so the time the process waits for a core on a shared machine
+is left out. ``full_over_raw`` is raw time / full
 time (the rate ratio of ``irss-mj bench``, but over the same play instead of random
 commands), the median over rounds.
 
@@ -47,28 +48,39 @@ def _game(seed: int):
     return env, game
 
 
-def rounds(ticks: int, n_rounds: int, seed: int) -> dict:
+def rounds(ticks: int, n_rounds: int, seed: int, chunk: int = 30) -> dict:
     """Per round: CPU us per tick of the full match and of bare ``mj_step`` replaying its
-    commands; medians and the median ratio."""
+    commands; medians and the median ratio.
+
+    A round alternates the two every ``chunk`` ticks (half a simulated second): the full
+    match plays ``chunk`` ticks, then a bare ``MjData`` copied from the state at the
+    chunk's start replays their wheel commands, so both meet the same contacts (a goal's
+    kickoff inside a chunk is not replayed) and a change of the machine's load within a
+    round hits both alike."""
     env, game = _game(seed)
     p = env.physics
     m, ctrl = p.model.ptr, p.layout.ctrl
     n_sub = int(round(env.control_timestep() / p.timestep()))
+    start = mujoco.MjData(m)
+    commands = np.zeros((chunk, *ctrl.shape))
     full, raw = [], []
     for _ in range(n_rounds):
-        start = mujoco.MjData(m)
-        mujoco.mj_copyData(start, m, p.data.ptr)
-        commands = np.zeros((ticks, *ctrl.shape))
-        t = time.thread_time()
-        for k in range(ticks):
-            game.step()
-            commands[k] = p.data.ctrl[ctrl]
-        full.append(time.thread_time() - t)
-        t = time.thread_time()
-        for u in commands:
-            start.ctrl[ctrl] = u
-            mujoco.mj_step(m, start, n_sub)
-        raw.append(time.thread_time() - t)
+        t_full = t_raw = 0.0
+        for c in range(0, ticks, chunk):
+            n = min(chunk, ticks - c)
+            mujoco.mj_copyData(start, m, p.data.ptr)
+            t = time.thread_time()
+            for k in range(n):
+                game.step()
+                commands[k] = p.data.ctrl[ctrl]
+            t_full += time.thread_time() - t
+            t = time.thread_time()
+            for u in commands[:n]:
+                start.ctrl[ctrl] = u
+                mujoco.mj_step(m, start, n_sub)
+            t_raw += time.thread_time() - t
+        full.append(t_full)
+        raw.append(t_raw)
     return {"ticks": ticks, "rounds": n_rounds,
             "full_us": 1e6 * statistics.median(full) / ticks,
             "raw_us": 1e6 * statistics.median(raw) / ticks,
