@@ -13,6 +13,10 @@ is left out. ``full_over_raw`` is raw time / full
 time (the rate ratio of ``irss-mj bench``, but over the same play instead of random
 commands), the median over rounds.
 
+``--layers`` also replays each half second on the environment alone (no controllers)
+with ideal and with physical sensing: the task's rules and the dm_control step, then the
+sensing, then the controllers and their views, as layers of the cost over raw.
+
 ``--parts`` plays one more stretch with the step path's methods wrapped and prints each
 one's own CPU time per simulated second (wrapping adds about a microsecond per call).
 
@@ -48,7 +52,17 @@ def _game(seed: int):
     return env, game
 
 
-def rounds(ticks: int, n_rounds: int, seed: int, chunk: int = 30) -> dict:
+def _layer(seed: int, sensing: str):
+    """The environment alone (no controllers) with ``sensing``, for ``--layers``."""
+    from irss_mj import tasks
+
+    env = tasks.load("match", random=seed, game_seconds=1e6, sensing=sensing)
+    env.reset()
+    return env
+
+
+def rounds(ticks: int, n_rounds: int, seed: int, chunk: int = 30,
+           layers: bool = False) -> dict:
     """Per round: CPU us per tick of the full match and of bare ``mj_step`` replaying its
     commands; medians and the median ratio.
 
@@ -56,8 +70,15 @@ def rounds(ticks: int, n_rounds: int, seed: int, chunk: int = 30) -> dict:
     match plays ``chunk`` ticks, then a bare ``MjData`` copied from the state at the
     chunk's start replays their wheel commands, so both meet the same contacts (a goal's
     kickoff inside a chunk is not replayed) and a change of the machine's load within a
-    round hits both alike."""
+    round hits both alike.
+
+    ``layers``: the environment alone with ideal sensing (the task's rules and the
+    dm_control step) and with physical sensing (and the sensing) replay each chunk's
+    commands from its start state too: the layers of the full match's cost over raw.
+    """
     env, game = _game(seed)
+    envs = {s: _layer(seed, s) for s in ("ideal", "physical")} if layers else {}
+    spent: dict[str, list[float]] = {s: [] for s in envs}
     p = env.physics
     m, ctrl = p.model.ptr, p.layout.ctrl
     n_sub = int(round(env.control_timestep() / p.timestep()))
@@ -66,6 +87,7 @@ def rounds(ticks: int, n_rounds: int, seed: int, chunk: int = 30) -> dict:
     full, raw = [], []
     for _ in range(n_rounds):
         t_full = t_raw = 0.0
+        layer_s = dict.fromkeys(envs, 0.0)
         for c in range(0, ticks, chunk):
             n = min(chunk, ticks - c)
             mujoco.mj_copyData(start, m, p.data.ptr)
@@ -79,12 +101,27 @@ def rounds(ticks: int, n_rounds: int, seed: int, chunk: int = 30) -> dict:
                 start.ctrl[ctrl] = u
                 mujoco.mj_step(m, start, n_sub)
             t_raw += time.thread_time() - t
+            for sensing, e in envs.items():
+                ep = e.physics
+                mujoco.mj_copyData(ep.data.ptr, m, p.data.ptr)
+                e.task.observer.reset(ep)
+                t = time.thread_time()
+                for u in commands[:n]:
+                    e.step(u)
+                layer_s[sensing] += time.thread_time() - t
         full.append(t_full)
         raw.append(t_raw)
-    return {"ticks": ticks, "rounds": n_rounds,
-            "full_us": 1e6 * statistics.median(full) / ticks,
-            "raw_us": 1e6 * statistics.median(raw) / ticks,
-            "full_over_raw": statistics.median(r / f for r, f in zip(raw, full, strict=True))}
+        for sensing in envs:
+            spent[sensing].append(layer_s[sensing])
+    out = {"ticks": ticks, "rounds": n_rounds,
+           "full_us": 1e6 * statistics.median(full) / ticks,
+           "raw_us": 1e6 * statistics.median(raw) / ticks,
+           "full_over_raw": statistics.median(r / f for r, f in zip(raw, full, strict=True))}
+    for sensing, times in spent.items():
+        out[f"{sensing}_env_us"] = 1e6 * statistics.median(times) / ticks
+        out[f"{sensing}_env_over_raw"] = statistics.median(
+            r / e for r, e in zip(raw, times, strict=True))
+    return out
 
 
 def parts(ticks: int, seed: int) -> dict[str, float]:
@@ -171,6 +208,8 @@ def main(argv=None) -> None:
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--parts", action="store_true")
+    parser.add_argument("--layers", action="store_true",
+                        help="also the environment alone, ideal and physical sensing")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--against", metavar="COMMIT")
     parser.add_argument("--here", metavar="COMMIT")
@@ -190,7 +229,7 @@ def main(argv=None) -> None:
                   f"{result['here']} (ratio {r['ratio']:.3f}, median of {args.rounds} "
                   "interleaved rounds)")
         return
-    result = rounds(args.ticks, args.rounds, args.seed)
+    result = rounds(args.ticks, args.rounds, args.seed, layers=args.layers)
     if args.parts:
         result["parts_ms_per_sim_s"] = parts(args.ticks, args.seed)
     if args.json:
@@ -199,6 +238,9 @@ def main(argv=None) -> None:
     print(f"full match {result['full_us']:.0f} CPU us per tick, raw mj_step of the same "
           f"play {result['raw_us']:.0f}: full / raw {result['full_over_raw']:.3f} (median "
           f"of {args.rounds} rounds of {args.ticks} ticks)")
+    for sensing in ("ideal", "physical") if args.layers else ():
+        print(f"environment alone, {sensing} sensing: {result[sensing + '_env_us']:.0f} CPU "
+              f"us per tick, raw / it {result[sensing + '_env_over_raw']:.3f}")
     if args.parts:
         print("own CPU ms per simulated second:")
         for k, v in sorted(result["parts_ms_per_sim_s"].items(), key=lambda kv: -kv[1]):
