@@ -270,3 +270,19 @@ def test_plain_mj_step_plays_the_legacy_steps_game_and_the_clock_counts_it():
     for a, b in zip(*states, strict=True):
         np.testing.assert_array_equal(a, b)
     assert tasks.load("match", random=0).physics.legacy_step is False
+
+
+@pytest.mark.parametrize("drop_prob", [0.0, 0.05])
+def test_sensor_interval_draws_are_one_draw_per_interval(drop_prob):
+    """The interval's normals (drawn ahead in blocks without radio drops) are the numbers
+    of one draw per interval from the sensor's generator, in the order normals, drops."""
+    import copy
+
+    s = MagneticPoseSensor(FrontEnd(n_robots=2, drop_prob=drop_prob), seed=4)
+    s.NORMAL_BLOCK = 50  # several refills, each leaving part of an interval behind
+    reference = copy.deepcopy(s.rng)
+    for n in [16, 17, 16, 17, 17] * 12:
+        noise, drop, *_ = s._draws(n)
+        np.testing.assert_array_equal(noise, reference.standard_normal((n, 2)))
+        if drop_prob > 0:
+            np.testing.assert_array_equal(drop, reference.random(n))

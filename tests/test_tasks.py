@@ -311,3 +311,29 @@ def test_snapshot_into_given_arrays_reads_the_same_state():
     for a, b, given in zip(filled, fresh, out, strict=True):
         assert a is given
         np.testing.assert_array_equal(a, b)
+
+
+def test_step_reads_the_state_at_both_ends_and_hands_the_end_out_once():
+    """``Physics.step`` reads the state before and after ``mj_step`` (with its warning
+    check); the end is handed to the task once, and not after a placement."""
+    env = tasks.load("match", random=0, sensing="ideal")
+    env.reset()
+    env.step(np.full((6, 2), 0.5))
+    p = env.physics
+    status0, *before = p.snapshot()
+    t0 = float(p.data.time)
+    p.set_wheel_commands(np.full((6, 2), -0.8))
+    p.step(12)
+    assert p.step_start_time == t0 and p.data.time > t0
+    for a, b in zip(p.step_start, before, strict=True):
+        np.testing.assert_array_equal(a, b)
+    status1, *after = p.snapshot()
+    assert not np.array_equal(after[0], before[0])  # the robots moved
+    end = p.fresh_step_end()
+    assert end[0] == status1
+    for a, b in zip(end[1:], after, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert p.fresh_step_end() is None  # taken
+    p.step(12)
+    p.set_ball(np.zeros(2))
+    assert p.fresh_step_end() is None  # the state changed since the step

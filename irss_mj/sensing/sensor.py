@@ -71,6 +71,7 @@ class MagneticPoseSensor:
             self.tracker.slip_scale[r] = 0.0  # one coil left: the plain unicycle
         self.max_consecutive_rejects = max_consecutive_rejects
         self._buffers: dict[int, tuple] = {}  # track_interval's arrays by slot count
+        self._normals, self._normal_next = np.empty((0, 2)), 0  # drawn ahead (_draws)
         self._recent = np.full((fe.n_robots, 3, 4), np.nan)  # last fixes (t, coil, x, y)
         self.n_slots = 0
         self.n_lost = 0  # slots with no usable fix (radio loss, fit failure, off the grid)
@@ -220,20 +221,37 @@ class MagneticPoseSensor:
         self._cache = ((float(t1), trk.version), xo, po)
         return xo
 
+    #: Slots (rows of two standard normals) :meth:`_draws` takes at a time from the
+    #: sensor's generator when no radio-drop draw interleaves with them (``drop_prob`` 0).
+    NORMAL_BLOCK = 4096
+
     def _draws(self, n: int) -> tuple:
         """The interval buffers for ``n`` slots (reused: nothing keeps a reference past the
-        call), with the interval's standard normals and radio-drop uniforms drawn (the
-        draws of :meth:`measure_fixes`, in its order)."""
+        call), with the interval's standard normals (n, 2) and radio-drop uniforms drawn
+        (the draws of :meth:`measure_fixes`, in its order).
+
+        Without radio drops the normals are the interval's rows of a block of
+        :attr:`NORMAL_BLOCK` rows drawn ahead: numpy's normal stream does not depend on
+        how it is cut, so these are the numbers of one draw per interval, without a call
+        into the generator (cold after each physics step) every control step. (A sensor
+        driven by :meth:`step` between intervals then draws after the block.)"""
         buffers = self._buffers.get(n)
         if buffers is None:
             buffers = self._buffers[n] = (
                 np.empty((n, 2)), np.empty(n), np.empty(n), np.empty((n, 2)),
                 np.empty((n, 2, 2)), np.empty(n, np.intp), np.empty(n, np.intp),
                 np.empty(n, bool))
-        self.rng.standard_normal(out=buffers[0])
         if self.frontend.drop_prob > 0:
+            self.rng.standard_normal(out=buffers[0])
             self.rng.random(out=buffers[1])
-        return buffers
+            return buffers
+        pool, i = self._normals, self._normal_next
+        if i + n > len(pool):
+            pool = self._normals = np.concatenate(
+                (pool[i:], self.rng.standard_normal((max(self.NORMAL_BLOCK, n), 2))))
+            i = 0
+        self._normal_next = i + n
+        return (pool[i:i + n], *buffers[1:])  # the interval's rows of the block
 
     def interval_fixes(self, t0: float, t1: float, p0: np.ndarray, v0: np.ndarray,
                        p1: np.ndarray, v1: np.ndarray, coil_offsets: np.ndarray) -> tuple:
