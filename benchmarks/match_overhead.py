@@ -129,6 +129,7 @@ def parts(ticks: int, seed: int) -> dict[str, float]:
     taken out) over ``ticks`` steps of the full match; ``rest``: the unwrapped remainder."""
     from irss_mj import field
     from irss_mj import match as match_module
+    from irss_mj.tasks import observers
 
     env, game = _game(seed)
     task, physics = env.task, env.physics
@@ -155,7 +156,7 @@ def parts(ticks: int, seed: int) -> dict[str, float]:
         setattr(obj, name, wrapper)
 
     wrap(mujoco, "mj_step", "mj_step")
-    wrap(physics, "step", "Physics.step (warning checks, timing)")
+    wrap(physics, "step", "Physics.step (warning checks, state reads, timing)")
     wrap(physics, "snapshot", "Physics.snapshot (state reads)")
     wrap(physics, "set_wheel_commands", "Physics.set_wheel_commands")
     wrap(task, "before_step", "Soccer.before_step (rest)")
@@ -167,7 +168,7 @@ def parts(ticks: int, seed: int) -> dict[str, float]:
     wrap(observer, "begin_step", "Observer.begin_step (rest)")
     wrap(observer, "end_step", "Observer.end_step (rest)")
     wrap(observer.sensor, "track_interval", "MagneticPoseSensor.track_interval")
-    wrap(observer.camera, "observe", "BallCamera.observe")
+    wrap(observers, "_observe", "observed motion and ball camera (one kernel)")
     wrap(match_module, "team_view", "team_view (both teams)")
     wrap(game.ally, "act", "learning team act")
     wrap(game.opponent, "act", "opponent act")
