@@ -286,3 +286,27 @@ def test_sensor_interval_draws_are_one_draw_per_interval(drop_prob):
         np.testing.assert_array_equal(noise, reference.standard_normal((n, 2)))
         if drop_prob > 0:
             np.testing.assert_array_equal(drop, reference.random(n))
+
+
+def test_step_state_saves_and_compares_the_warning_counters(env):
+    """Before a step ``step_state`` copies the counters and returns the snapshot's status;
+    after it, it marks the counters that grew (numpy's ``>``) and returns STATE_WARNED
+    when any did."""
+    p = env.physics
+    lay = p.layout
+    d = p.data.ptr
+    rng = np.random.default_rng(2)
+    bufs = (np.empty((6, 3)), np.empty((6, 3)), np.empty(4))
+    for k in range(20):
+        warnings = rng.integers(0, 4, 8).astype(p._warnings.dtype)
+        before, new = np.full(8, -1, warnings.dtype), np.zeros(8, bool)
+        args = (d.qpos, d.qvel, lay.root_qpos, lay.root_qvel, lay.ball_qpos, lay.ball_qvel,
+                p._state_limits, *bufs)
+        assert tk.step_state(0, warnings, before, new, *args) == p.snapshot()[0]
+        np.testing.assert_array_equal(before, warnings)
+        grown = (warnings + (rng.random(8) < (0.3 if k % 2 else 0.0))).astype(warnings.dtype)
+        status = tk.step_state(1, grown, before, new, *args)
+        np.testing.assert_array_equal(new, grown > warnings)
+        assert (status == tk.STATE_WARNED) == bool((grown > warnings).any())
+        if k % 2 == 0:
+            assert status == p.snapshot()[0]
