@@ -204,10 +204,11 @@ def test_corrupt_or_mismatched_file_is_one_clear_error(tmp_path, damage, needle)
 
 # ---- actions, roles, rule trees ----------------------------------------------------------
 
-def _obs(own, other, ball, ball_v=(0.0, 0.0)):
+def _obs(own, other, ball, ball_v=(0.0, 0.0), contact=-2):
     own, other = np.asarray(own, float), np.asarray(other, float)
     return TeamObservation("ally", own, np.zeros_like(own), other, np.zeros_like(other),
-                           np.asarray(ball, float), np.asarray(ball_v, float), (0, 0), 60.0)
+                           np.asarray(ball, float), np.asarray(ball_v, float), (0, 0), 60.0,
+                           contact)
 
 
 def test_action_names_are_snake_case_table_1():
@@ -294,7 +295,7 @@ def test_operator_takeover_ends_the_action_with_an_update():
     counts = team._log["learning"]["defender"]
     assert counts["evaluations"] == 1 and counts["ended"]["completed"] == 1
     assert r.last is not None and r.last[0] == "defender"  # a goal now would credit it
-    team.observe(_obs(own, opp, ball), 1.0)
+    team.observe(_obs(own, opp, ball, contact=2), 1.0)
     assert team._log["credited"] >= 1
     assert team._log["goal_log"] == [{"time_s": pytest.approx(2 / 60, abs=1e-4), "team": "ally",
                                       "last_touch": "operator"}]
@@ -313,20 +314,29 @@ def test_role_change_ends_the_action_with_an_update():
     assert log["defender"]["ended"]["role_change"] == 1
 
 
-def test_goal_log_names_the_last_toucher():
+def test_goal_log_names_the_last_toucher_by_contact_with_its_role_at_the_touch():
+    """The goal log follows the observation's contact (not who is near the ball), with the
+    role the robot had on the tick that commanded the step of the touch."""
     team = CooperativeTeam()
     team.reset(3, seed=0)
     team.operator.robot = 0
     team.operator.style = agents.OperatorStyle(switch_hold_s=10.0)
     own = [[-0.5, 0.3, 0], [0.5, 0.0, 0], [-0.5, -0.3, 0]]
-    team.act(_obs(own, [[0.0, -0.5, 0]], [0.55, 0.0]))  # the attacker touches it
-    team.observe(_obs(own, [[0.0, -0.5, 0]], [0.55, 0.0]), 1.0)
-    team.act(_obs(own, [[0.0, -0.5, 0]], [0.1, 0.1]))  # nobody in reach after kickoff
-    team.observe(_obs(own, [[0.0, -0.5, 0]], [0.1, 0.1]), -1.0)
-    team.act(_obs(own, [[0.0, -0.5, 0]], [0.0, -0.45]))  # an opponent touches it
-    team.observe(_obs(own, [[0.0, -0.5, 0]], [0.0, -0.45]), -1.0)
+    opp = [[0.55, 0.05, 0]]  # an opponent nearer the ball than the attacker
+    team.act(_obs(own, opp, [0.56, 0.0]))
+    assert team.robots[1].role == "attacker"
+    team.observe(_obs(own, opp, [0.56, 0.0], contact=1), 0.0)  # the attacker touched it
+    team.act(_obs(own, opp, [0.6, 0.0]))
+    team.observe(_obs(own, opp, [0.7, 0.0]), 1.0)  # rolled in untouched: the attacker's
+    team.act(_obs(own, opp, [0.1, 0.1]))  # nobody touches it after the kickoff
+    team.observe(_obs(own, opp, [0.1, 0.1]), -1.0)
+    team.act(_obs(own, opp, [0.0, -0.45]))
+    team.observe(_obs(own, opp, [0.0, -0.45], contact=-1), -1.0)  # an opponent's touch
+    team.act(_obs(own, opp, [-0.45, 0.3]))
+    team.observe(_obs(own, opp, [-0.45, 0.3], contact=0), 1.0)  # the operated robot's
     assert [(g["team"], g["last_touch"]) for g in team._log["goal_log"]] == [
-        ("ally", "attacker"), ("opponent", "none"), ("opponent", "opponent")]
+        ("ally", "attacker"), ("opponent", "none"), ("opponent", "opponent"),
+        ("ally", "operator")]
 
 
 @pytest.mark.parametrize("role,action", [

@@ -248,21 +248,6 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
 
 
 @jit
-def toucher(own, other, bx, by, reach_m):
-    """Index of the own robot nearest the ball within ``reach_m`` (first of equals), -1
-    when an opponent is nearer, -2 when nobody is in reach."""
-    best, who = reach_m, -2
-    for i in range(own.shape[0]):
-        d = math.hypot(own[i, 0] - bx, own[i, 1] - by)
-        if d < best:
-            best, who = d, i
-    for k in range(other.shape[0]):
-        if math.hypot(other[k, 0] - bx, other[k, 1] - by) < best:
-            return -1
-    return who
-
-
-@jit
 def team_drive(own, velocity, targets, slot, human, human_wheels, recovery_state, params,
                out):
     """Wheel commands ``out`` (n, 2): each autonomous robot toward ``targets[i, slot[i]]``,
@@ -325,7 +310,9 @@ class _Robot:
 #: goal's fitness; the others g = 0 and the bootstrap of the state reached).
 ENDINGS = ("completed", "time_limit", "ball_at_feet", "takeover", "role_change", "goal",
            "game_end")
-#: Who touched the ball last before a goal, in the team's goal log.
+#: Who touched the ball last before a goal, in the team's goal log: the robot last in
+#: contact with the ball (the simulator's contacts, :attr:`TeamObservation.ball_contact`)
+#: with its role when it touched it.
 TOUCHERS = ("operator", "attacker", "defender", "opponent", "none")
 
 
@@ -402,6 +389,7 @@ class CooperativeTeam:
                      "skills": dict.fromkeys(SKILLS, 0), "credited": 0,
                      "goal_log": []}
         self._last_touch = "none"
+        self._human = -1
 
     def act(self, obs: TeamObservation) -> np.ndarray:
         own, ball = obs.own_pose, obs.ball_position
@@ -440,10 +428,16 @@ class CooperativeTeam:
         team_drive(own, obs.own_velocity, self._sense_f, self._slot, human,
                    np.asarray(human_wheels, dtype=float), self.recovery.state_flat,
                    self._params, out)
-        self._note_touch(own, obs.other_pose, bx, by, human)
+        self._human = human
         return out
 
     def observe(self, obs: TeamObservation, reward: float) -> None:
+        who = obs.ball_contact  # in contact during the step just played
+        if who >= 0:  # with the roles of the tick that commanded the step
+            self._last_touch = ("operator" if who == self._human
+                                else self.robots[who].role or "none")
+        elif who == -1:
+            self._last_touch = "opponent"
         if not reward:
             return
         other_team = "opponent" if obs.team == "ally" else "ally"
@@ -484,15 +478,6 @@ class CooperativeTeam:
                 or action == "wait_for_pass" and d < self.actions.receive_radius_m):
             return "completed"
         return "takeover"
-
-    def _note_touch(self, own, other, bx: float, by: float, human: int) -> None:
-        """The robot in reach of the ball (nearest, within the possession radius) touches
-        it: its role now, or the opponent."""
-        who = toucher(own, other, bx, by, self.actions.possession_m)
-        if who >= 0:
-            self._last_touch = "operator" if who == human else self.robots[who].role
-        elif who == -1:
-            self._last_touch = "opponent"
 
     def params(self) -> np.ndarray:
         """The team's record for :func:`team_sense` and :func:`team_drive`, as the float

@@ -33,6 +33,10 @@ class TeamObservation(NamedTuple):
     ball_velocity: np.ndarray  #: (2,)
     score: tuple[int, int]  #: (own, other)
     time_left: float  #: seconds left in the game
+    #: the team's robot last in contact with the ball during the step (its index), -1: an
+    #: opponent, -2: none (the task's ``ball_contact``: an instrument for goal logs that
+    #: decisions do not read)
+    ball_contact: int = -2
 
 
 @jit
@@ -63,11 +67,15 @@ def team_view(observation: Mapping[str, np.ndarray], team: Team, n_ally: int) ->
     t = observation["time_left"]
     time_left = float(t[0]) if isinstance(t, np.ndarray) and t.shape == (1,) else float(
         np.ravel(t)[0])
+    c = observation.get("ball_contact")
+    toucher = -1 if c is None else int(np.ravel(c)[0])
     if team == "ally":
+        contact = -2 if toucher < 0 else toucher if toucher < n_ally else -1
         return TeamObservation(team, pose[:n_ally], vel[:n_ally], pose[n_ally:], vel[n_ally:],
-                               ball, ball_v, score, time_left)
+                               ball, ball_v, score, time_left, contact)
+    contact = -2 if toucher < 0 else toucher - n_ally if toucher >= n_ally else -1
     turned = np.empty_like(pose), np.empty_like(vel), np.empty(2), np.empty(2)
     turn_view(pose, vel, ball, ball_v, *turned)
     pose, vel, ball, ball_v = turned
     return TeamObservation(team, pose[n_ally:], vel[n_ally:], pose[:n_ally], vel[:n_ally],
-                           ball, ball_v, (score[1], score[0]), time_left)
+                           ball, ball_v, (score[1], score[0]), time_left, contact)

@@ -95,3 +95,66 @@ def new_warnings(warnings, before, new):
         new[k] = warnings[k] > before[k]
         grew = grew or new[k]
     return grew
+
+
+#: :func:`ball_touch` state (an int64 array): the last robot in contact with the ball
+#: (-1: none since the record was cleared), the robots in contact at the last substep
+#: read (a bit mask), the last robot in contact during the current control step (-1: none).
+TOUCH_LAST, TOUCH_MASK, TOUCH_STEP = 0, 1, 2
+
+
+@jit
+def ball_touch(geom, ball_geom, geom_robot, state):
+    """Update the ball's last-touch ``state`` (``TOUCH_*``) from one substep's MuJoCo
+    contacts ``geom`` (ncon, 2), ``geom_robot`` (ngeom,) mapping each geom to its robot's
+    index (-1: not a robot's).
+
+    A robot that comes into contact (not in contact at the substep read before) becomes
+    the last toucher (the highest index of several coming at once); while the last
+    toucher stays in contact with others it stays the last; when it has left and others
+    remain, the lowest index of them is.
+    """
+    mask = 0
+    for k in range(geom.shape[0]):
+        a, b = geom[k, 0], geom[k, 1]
+        r = -1
+        if a == ball_geom:
+            r = geom_robot[b]
+        elif b == ball_geom:
+            r = geom_robot[a]
+        if r >= 0:
+            mask |= 1 << r
+    if mask == 0:
+        state[TOUCH_MASK] = 0
+        return
+    new = mask & ~state[TOUCH_MASK]
+    last = state[TOUCH_LAST]
+    if new != 0:
+        r = 0
+        while (new >> (r + 1)) != 0:  # the highest bit
+            r += 1
+        last = r
+    elif last < 0 or (mask >> last) & 1 == 0:
+        r = 0
+        while (mask >> r) & 1 == 0:  # the lowest bit
+            r += 1
+        last = r
+    state[TOUCH_LAST] = last
+    state[TOUCH_STEP] = last
+    state[TOUCH_MASK] = mask
+
+
+@jit
+def touch_possible(qpos, qvel, roots, vroots, ball_q, ball_v, reach_m, vmax, dt):
+    """Whether any robot can touch the ball within ``dt``: its centre within ``reach_m``
+    (the farthest centre distance of a contact) plus twice the distance the two can close
+    in ``dt`` (the ball at its speed, the robot at the larger of its speed and ``vmax``)."""
+    bx, by = qpos[ball_q], qpos[ball_q + 1]
+    ball_speed = math.hypot(qvel[ball_v], qvel[ball_v + 1])
+    for i in range(roots.shape[0]):
+        a, d = roots[i], vroots[i]
+        speed = max(math.hypot(qvel[d], qvel[d + 1]), vmax)
+        if math.hypot(qpos[a] - bx, qpos[a + 1] - by) <= reach_m + 2.0 * (
+                ball_speed + speed) * dt:
+            return True
+    return False

@@ -282,6 +282,39 @@ class Physics(dm_mujoco.Physics):
     #: ``mj_step2`` while the task and controllers run.
     legacy_step = False
 
+    # ---- the ball's last touch -------------------------------------------------------
+    #: Set by the task before each step: read the ball's contacts after every substep
+    #: (:func:`_kernel.touch_possible`: some robot may touch the ball in this step).
+    watch_ball: bool = False
+
+    @functools.cached_property
+    def ball_touch_map(self) -> tuple[int, np.ndarray]:
+        """The ball's geom id and (ngeom,) the robot index of every geom (-1: not a
+        robot's: field, walls, the ball)."""
+        m = self.model.ptr
+        owner = np.full(m.ngeom, -1, dtype=np.int64)
+        prefixes = [n + "/" for n in self.layout.names]
+        for g in range(m.ngeom):
+            name = m.body(int(m.body_rootid[m.geom_bodyid[g]])).name
+            for i, p in enumerate(prefixes):
+                if name.startswith(p):
+                    owner[g] = i
+        return int(m.geom("ball").id), owner
+
+    @functools.cached_property
+    def ball_touch(self) -> np.ndarray:
+        """The ball's last-touch record (``_kernel.TOUCH_*``), updated from MuJoCo's
+        contacts (``data.contact``) in :meth:`step` while :attr:`watch_ball` is set."""
+        return np.array([-1, 0, -1], dtype=np.int64)
+
+    def _read_ball_contacts(self) -> None:
+        d = self._d
+        if d.ncon:
+            ball_geom, owner = self.ball_touch_map
+            _kernel.ball_touch(d.contact.geom, ball_geom, owner, self.ball_touch)
+        else:
+            self.ball_touch[_kernel.TOUCH_MASK] = 0
+
     def step(self, nstep: int = 1) -> None:
         """dm_control's step, but a diverged simulation is flagged instead of raised, so
         the game can restart (MuJoCo has already reset the state when it warns).
@@ -296,7 +329,13 @@ class Physics(dm_mujoco.Physics):
         t_start = d.time
         _kernel.save_warnings(self._warnings, self._warnings_before)
         if not self.legacy_step:
-            mujoco.mj_step(m, d, nstep)
+            if self.watch_ball:  # the contacts of every substep (as at its start)
+                for _ in range(nstep):
+                    mujoco.mj_step(m, d, 1)
+                    self._read_ball_contacts()
+            else:
+                self.ball_touch[_kernel.TOUCH_MASK] = 0
+                mujoco.mj_step(m, d, nstep)
         else:
             if m.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4:
                 mujoco.mj_step2(m, d)  # mj_step1 of this state ran at the end of the last step
@@ -305,6 +344,7 @@ class Physics(dm_mujoco.Physics):
             else:
                 mujoco.mj_step(m, d, nstep)
             mujoco.mj_step1(m, d)
+            self._read_ball_contacts()  # the contacts of the state reached only
         _physics_seconds += time.perf_counter() - start
         if _kernel.new_warnings(self._warnings, self._warnings_before, self._new_warnings):
             names = ", ".join(np.compress(self._new_warnings,
@@ -368,6 +408,9 @@ class GameStats:
         default_factory=lambda: dict.fromkeys(INCIDENT_KINDS, 0))
     incident_log: list[tuple[float, str, str]] = dataclasses.field(default_factory=list)
     goal_times: list[tuple[float, str]] = dataclasses.field(default_factory=list)
+    #: Per goal (as goal_times): the robot last in contact with the ball (MuJoCo's
+    #: contacts) since the last kickoff, or "none".
+    goal_last_touch: list[str] = dataclasses.field(default_factory=list)
 
     def as_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -454,6 +497,9 @@ class Soccer(control.Task):
         placed[:, :2] += self.random.uniform(-1, 1, size=(self.n_robots, 2)) * self.kickoff_jitter_m
         physics.set_robot_poses(placed)
         physics.set_ball(np.zeros(2))
+        touch = physics.ball_touch  # a kickoff clears the last touch (not this step's)
+        touch[_kernel.TOUCH_LAST], touch[_kernel.TOUCH_MASK] = -1, 0
+        self._last_touch = None
         physics.data.ctrl[:] = 0.0
         physics.forward()
         self._pose_at = None
@@ -487,6 +533,12 @@ class Soccer(control.Task):
         self._last_touch: int | None = None
         self._shot_counted = True
         self.control_step = 0
+        g = physics.robot_geometry
+        #: :func:`_kernel.touch_possible`'s reach: the ball's radius plus the chassis'
+        #: half diagonal (the farthest centre distance of a contact), the wheels'
+        #: rim-speed limit, the control step
+        self._touch_reach = (physics.field.ball_radius_m + g.half_size_m * math.sqrt(2.0),
+                             g.max_wheel_speed, CONTROL_TIMESTEP_S)
         #: the state after_step reads, into the same arrays every step (get_observation
         #: copies what it hands out)
         self._end_buffers = (np.empty((self.n_robots, 3)), np.empty((self.n_robots, 3)),
@@ -503,6 +555,11 @@ class Soccer(control.Task):
     def before_step(self, action, physics: Physics) -> None:
         self.control_step += 1  # the step about to be played
         physics.set_wheel_commands(action)
+        physics.ball_touch[_kernel.TOUCH_STEP] = -1
+        lay, d = physics.layout, physics._d
+        physics.watch_ball = _kernel.touch_possible(
+            d.qpos, d.qvel, lay.root_qpos, lay.root_qvel, lay.ball_qpos, lay.ball_qvel,
+            *self._touch_reach)
         self.observer.begin_step(physics)
 
     def check_faults(self, physics: Physics, status: int | None = None
@@ -569,6 +626,8 @@ class Soccer(control.Task):
         if scorer is not None:
             self.stats.goals[scorer] += 1
             self.stats.goal_times.append((self.game_time_s, scorer))
+            last = int(physics.ball_touch[_kernel.TOUCH_LAST])
+            self.stats.goal_last_touch.append(self.names[last] if last >= 0 else "none")
             self._reward = 1.0 if scorer == "ally" else -1.0
             self.kickoff(physics, other_team(scorer))
             return
@@ -594,17 +653,21 @@ class Soccer(control.Task):
         team = "ally" if nearest < n_ally else "opponent"
         in_reach = dist[nearest] < self.possession_radius_m
         self.stats.possession[team if in_reach else "none"] += dt
-        if not in_reach:
+        # touches from the simulator's contacts (Physics.ball_touch)
+        touch = physics.ball_touch
+        if touch[_kernel.TOUCH_STEP] < 0:
             self._count_shot(physics, ball, ball_velocity)
             return
+        last = int(touch[_kernel.TOUCH_LAST])
         # A touch: a pass when the previous toucher was a different robot of the same team.
-        if self._last_touch is not None and self._last_touch != nearest:
+        if self._last_touch is not None and self._last_touch != last:
             prev_team = "ally" if self._last_touch < n_ally else "opponent"
-            if prev_team == team:
-                self.stats.passes[team] += 1
-        if self._last_touch != nearest:
+            if prev_team == ("ally" if last < n_ally else "opponent"):
+                self.stats.passes[prev_team] += 1
             self._shot_counted = False
-        self._last_touch = nearest
+        elif self._last_touch is None:
+            self._shot_counted = False
+        self._last_touch = last
 
     def _count_shot(self, physics: Physics, ball: tuple[float, float],
                     ball_velocity: tuple[float, float]) -> None:
@@ -646,6 +709,9 @@ class Soccer(control.Task):
         obs["score"] = np.array([self.stats.goals["ally"], self.stats.goals["opponent"]],
                                 dtype=np.float64)
         obs["time_left"] = np.array([max(self.game_steps - self.control_step, 0) / CONTROL_HZ])
+        #: the last robot in contact with the ball during the step (-1: none), for the
+        #: teams' goal logs (an instrument, not a sensor: decisions do not read it)
+        obs["ball_contact"] = np.array([float(physics.ball_touch[_kernel.TOUCH_STEP])])
         return obs
 
     def get_reward(self, physics: Physics) -> float:
