@@ -101,7 +101,7 @@ def test_a_ball_deflected_by_a_second_robot_is_that_robot_s_touch():
     others = [(0.557, -0.045, along)] + FAR[1:]
     env = _placed((0.05, 0.0, 0.0), (0.05 + 0.0375 + 0.0214 + 0.002, 0.0), (0.0, 0.0),
                   (0.42, 0.055, 0.0), others)
-    p, task = env.physics, env.task
+    p = env.physics
     drive = np.zeros((6, 2))
     drive[0] = 1.5
     contacts, proximity, heading = [], [], []
