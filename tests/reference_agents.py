@@ -16,6 +16,8 @@ import numpy as np
 from irss_mj.field import FIELD
 
 GOAL = np.array([FIELD.half_length + 0.05, 0.0])  # where shots aim
+ROUND_STEP_DEG = 60.0  # the autonomous robots' way round a ball (docs/agents.md)
+CLEARANCE_M = 0.09  # ... and how far from it their drive to a spot passes
 
 
 def wrap(a):
@@ -23,10 +25,14 @@ def wrap(a):
 
 
 # ---- skills ------------------------------------------------------------------------------
-def push_target(robot, ball, aim, standoff_m=0.075, through_m=0.15):
+def push_target(robot, ball, aim, standoff_m=0.075, through_m=0.15, round_step_deg=None):
     """((x, y), branch) of pushing ``ball`` toward ``aim`` from ``robot`` (x, y): behind
     the ball on the aim line ("behind"), through it once aligned ("through"), round it from
-    the wrong side ("around")."""
+    the wrong side ("around"). With ``round_step_deg`` (the autonomous robots) the way
+    round is the circle of 1.2 standoffs about the ball: the point that many degrees
+    further round on the robot's side (half as many from inside the circle), or the
+    tangent point if farther ("arc"), or the strike spot once that is within that turn
+    ("arc end")."""
     robot, ball, aim = (np.asarray(v, dtype=float)[:2] for v in (robot, ball, aim))
     u = aim - ball
     u = u / max(np.linalg.norm(u), 1e-9)
@@ -35,10 +41,76 @@ def push_target(robot, ball, aim, standoff_m=0.075, through_m=0.15):
     along, across = rel @ u, rel @ normal
     if along < -0.02 and abs(across) < 0.025:
         return ball + through_m * u, "through"
+    if along > -0.03 and round_step_deg:
+        radius = 1.2 * standoff_m
+        # complex numbers: the robot's bearing from the ball, turned toward -u on its side
+        z, spot = complex(*rel), complex(*-u)
+        ccw = across >= 0
+        left = math.degrees(np.angle(spot / z)) % 360.0 if ccw else \
+            math.degrees(np.angle(z / spot)) % 360.0
+        turn = round_step_deg
+        if abs(z) > radius:
+            turn = max(turn, math.degrees(math.acos(radius / abs(z))))
+        else:
+            turn = turn / 2
+        if left <= turn:
+            return ball - standoff_m * u, "arc end"
+        w = z / abs(z) * radius * complex(math.cos(math.radians(turn)),
+                                          math.sin(math.radians(turn)) * (1 if ccw else -1))
+        return ball + np.array([w.real, w.imag]), "arc"
     if along > -0.03:
         side = 1.0 if across >= 0 else -1.0
         return ball - 0.5 * standoff_m * u + side * 1.2 * standoff_m * normal, "around"
+    if round_step_deg:
+        spot = ball - standoff_m * u
+        way = detour(robot, spot, ball, 1.2 * standoff_m)
+        return way, "behind" if np.array_equal(way, spot) else "behind, round"
     return ball - standoff_m * u, "behind"
+
+
+def detour(robot, target, ball, clearance_m):
+    """(x, y) a robot drives to for ``target`` without touching ``ball``: the target, or,
+    when the ball lies between them closer than ``clearance_m`` to the straight way, the
+    point that far from the ball square off the way on the side away from the ball."""
+    robot, target, ball = (np.asarray(v, dtype=float)[:2] for v in (robot, target, ball))
+    way = target - robot
+    if way @ way < 1e-12:
+        return target
+    t = (ball - robot) @ way / (way @ way)
+    foot = robot + t * way
+    miss = foot - ball  # from the ball to the way
+    if not 0 < t < 1 or np.linalg.norm(miss) >= clearance_m:
+        return target
+    normal = np.array([-way[1], way[0]]) / np.linalg.norm(way)
+    side = normal if miss @ normal >= 0 else -normal  # the ball on the way: to its left
+    return ball + clearance_m * side
+
+
+def own_line_aim(ball, aim, standoff_m, geometry=FIELD):
+    """((x, y), branch): the aim of a push ("aim"); when its strike spot would lie behind
+    the own goal line, with the ball within a standoff of the mouth, the spot 1.5
+    standoffs in front of it to stand at ("hold"), farther out along the line to the wall
+    on the ball's side ("along the line")."""
+    ball, aim = np.asarray(ball, dtype=float)[:2], np.asarray(aim, dtype=float)[:2]
+    spot = ball - standoff_m * (aim - ball) / max(np.linalg.norm(aim - ball), 1e-9)
+    if spot[0] >= -geometry.half_length:
+        return aim, "aim"
+    if abs(ball[1]) < geometry.half_goal_width + standoff_m:
+        return ball + [1.5 * standoff_m, 0.0], "hold"
+    return np.array([ball[0], geometry.half_width if ball[1] >= 0 else
+                     -geometry.half_width]), "along the line"
+
+
+def push_or_hold(me, ball, aim, standoff_m, through_m, clearance_m, geometry=FIELD,
+                 stay_clear_of=None):
+    """The autonomous robots' drive for a push of ``ball`` toward ``aim``: the push
+    (round the ball on the circle), or, where :func:`own_line_aim` holds, its spot
+    reached without touching the ball at ``stay_clear_of`` (default ``ball``)."""
+    target, branch = own_line_aim(ball, aim, standoff_m, geometry)
+    if branch == "hold":
+        return detour(me, target, ball if stay_clear_of is None else stay_clear_of,
+                      clearance_m)
+    return push_target(me, ball, target, standoff_m, through_m, ROUND_STEP_DEG)[0]
 
 
 def lead_point(ball, receiver, velocity, ball_speed, deceleration, horizon_s):
@@ -313,7 +385,8 @@ def action_target(role, action, robot, s, config, geometry=FIELD):
         lead = min(np.linalg.norm(s.ball - me) / 2.0, config.intercept_lead_s)
         ahead = np.clip(s.ball + s.ball_velocity * lead, [-hl, -geometry.half_width],
                         [hl, geometry.half_width])
-        return tuple(push_target(me, ahead, GOAL)[0]), pace
+        return tuple(push_or_hold(me, ahead, GOAL, 0.075, 0.15, CLEARANCE_M, geometry,
+                                  s.ball)), pace
     if action == "blocking":
         if role == "attacker":
             start, goal = np.asarray(s.human_marker), s.own[s.human, :2]
@@ -424,8 +497,8 @@ def skill_drive(skill, me, human, human_velocity, ball, ball_velocity, rules, sk
     if skill == "strike":
         p, _ = meeting_point(me, ball, v, GOAL, intercept_pace, skills,
                              rules.receive_horizon_s)
-        return (*push_target(me, p, GOAL, skills.standoff_m, skills.through_m)[0],
-                intercept_pace, None)
+        return (*push_or_hold(me, p, GOAL, skills.standoff_m, skills.through_m,
+                              skills.ball_clearance_m, geometry, ball), intercept_pace, None)
 
     def aim_of(at):
         if skill == "shoot":
@@ -440,7 +513,8 @@ def skill_drive(skill, me, human, human_velocity, ball, ball_velocity, rules, sk
     aim, pace = aim_of(ball)
     p, _ = meeting_point(me, ball, v, aim, pace, skills, rules.receive_horizon_s)
     aim, pace = aim_of(p)
-    return (*push_target(me, p, aim, skills.standoff_m, skills.through_m)[0], pace, None)
+    return (*push_or_hold(me, p, aim, skills.standoff_m, skills.through_m,
+                          skills.ball_clearance_m, geometry, ball), pace, None)
 
 
 def receive_point(me, ball, ball_velocity, rules):

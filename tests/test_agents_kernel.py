@@ -35,8 +35,11 @@ from irss_mj.agents.observation import TeamObservation, team_view
 from irss_mj.agents.operator import INTENTS, OperatorStyle, SimulatedOperator
 from irss_mj.agents.skills import (
     SKILLS,
+    SkillConfig,
+    detour,
     lead_point,
     meeting_point,
+    own_line_aim,
     push_target,
     push_targets,
     reach_time,
@@ -45,6 +48,7 @@ from irss_mj.agents.skills import (
     rolls_in,
 )
 from irss_mj.agents.teleop import stick_to_wheels, teleop_to_wheels
+from irss_mj.field import FIELD
 
 pytestmark = pytest.mark.kernel
 
@@ -107,7 +111,9 @@ def test_team_sense_equals_the_reference_states_targets_and_completion(team):
             seen[role].add(levels)
             for j, name in enumerate(agents.ACTIONS[role]):
                 target, pace = ref.action_target(role, name, i, s, actions)
-                np.testing.assert_allclose(out_f[i, 1 + j, :3], [*target, pace], atol=1e-12)
+                drive = target if name == "intercept" else ref.detour(
+                    own[i], target, ball, team.skills.ball_clearance_m)
+                np.testing.assert_allclose(out_f[i, 1 + j, :3], [*drive, pace], atol=1e-12)
                 assert out_f[i, 1 + j, 3] == NO_FACE
                 done = ref.action_complete(name, i, s, target, actions.min_duration_s,
                                            actions)
@@ -322,6 +328,57 @@ def test_team_sense_without_opponents_marks_the_attacked_goal(team):
 
 
 # ---- scalar laws against the readable forms, every branch --------------------------------
+def test_the_way_round_the_ball_equals_the_reference_on_every_branch():
+    """push_target with the autonomous robots' round step: on the circle round the ball
+    (from inside, on it, from farther out), to the strike spot at the end of the arc or
+    round the ball from behind, through once aligned."""
+    rng = np.random.default_rng(12)
+    counts = Counter()
+    step = SkillConfig().round_step_deg
+    cases = []
+    for _ in range(400):
+        ball, aim = rng.uniform(-0.5, 0.5, 2), rng.uniform(-0.8, 0.8, 2)
+        cases.append((ball + rng.uniform(0.03, 0.4) * np.array(
+            [math.cos(a := rng.uniform(-math.pi, math.pi)), math.sin(a)]), ball, aim))
+    for _ in range(20):  # hand-placed: 1.5 cm out (overlapping: the only place the arc
+        # ends short of the "behind" test), within half a step of the strike spot
+        ball, aim = rng.uniform(-0.5, 0.5, 2), rng.uniform(-0.8, 0.8, 2)
+        back = math.atan2(*(ball - aim)[::-1]) + math.radians(rng.uniform(-25, 25))
+        cases.append((ball + 0.015 * np.array([math.cos(back), math.sin(back)]), ball, aim))
+    for robot, ball, aim in cases:
+        expected, branch = ref.push_target(robot, ball, aim, 0.075, 0.15, step)
+        got = push_target(*robot, *ball, *aim, 0.075, 0.15, math.radians(step))
+        np.testing.assert_allclose(got, expected, atol=1e-12)
+        counts[branch] += 1
+        if branch == "arc":  # a waypoint on the circle, never nearer the ball
+            assert np.linalg.norm(np.asarray(got) - ball) == pytest.approx(0.09)
+    assert min(counts[b] for b in ("through", "behind", "behind, round", "arc",
+                                   "arc end")) >= 10, counts
+
+
+def test_detour_and_the_own_line_aim_equal_the_reference_on_every_branch():
+    rng = np.random.default_rng(13)
+    ways, aims = Counter(), Counter()
+    for _ in range(300):
+        robot, ball = rng.uniform(-0.5, 0.5, 2), rng.uniform(-0.5, 0.5, 2)
+        target = ball + (ball - robot) * rng.uniform(-0.5, 1.5) + rng.normal(0, 0.12, 2)
+        got = detour(*robot, *target, *ball, 0.09)
+        expected = ref.detour(robot, target, ball, 0.09)
+        np.testing.assert_allclose(got, expected, atol=1e-12)
+        ways["round" if not np.allclose(expected, target) else "straight"] += 1
+    for _ in range(300):
+        ball = np.array([rng.uniform(-0.75, -0.55), rng.uniform(-0.6, 0.6)])
+        aim = np.array([rng.uniform(-0.2, 0.8), rng.uniform(-0.6, 0.6)])
+        x, y, hold = own_line_aim(*ball, *aim, 0.075, FIELD.half_length, FIELD.half_width,
+                                  FIELD.half_goal_width + 0.075)
+        expected, branch = ref.own_line_aim(ball, aim, 0.075)
+        np.testing.assert_allclose([x, y], expected, atol=1e-12)
+        assert hold == (branch == "hold")
+        aims[branch] += 1
+    assert min(ways.values()) >= 30 and len(ways) == 2, ways
+    assert min(aims[b] for b in ("aim", "hold", "along the line")) >= 20, aims
+
+
 def test_push_target_equals_the_reference_on_every_branch():
     rng = np.random.default_rng(11)
     counts = Counter()

@@ -34,7 +34,13 @@ from collections.abc import Sequence
 import numpy as np
 
 from irss_mj._jit import jit
-from irss_mj.agents.actions import ROLE_ACTIONS, ActionConfig, action_reached, action_target
+from irss_mj.agents.actions import (
+    INTERCEPT,
+    ROLE_ACTIONS,
+    ActionConfig,
+    action_reached,
+    action_target,
+)
 from irss_mj.agents.motion import (
     RECOVERY_STATE,
     DriveLimits,
@@ -62,8 +68,10 @@ from irss_mj.agents.skills import (
     SHOOT,
     SKILLS,
     SkillConfig,
+    detour,
     goal_aim,
     meeting_point,
+    own_line_aim,
     push_target,
     redirect_face,
     rolls_in,
@@ -158,6 +166,8 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
         out_i[a0, K_ROLE] = ROLE_ATTACKER if first else ROLE_DEFENDER
         out_i[a1, K_ROLE] = ROLE_DEFENDER if first else ROLE_ATTACKER
     width = c.state.clear_width_m
+    round_step = c.skills.round_step_deg * math.pi / 180.0
+    mouth = c.field.half_goal_width + c.skills.standoff_m  # own_line_aim's mouth band
     for i in range(n):
         role = out_i[i, K_ROLE]
         if role == ROLE_NONE:
@@ -213,8 +223,13 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
             qx, qy, tm = meeting_point(x, y, bx, by, bvx, bvy, gx, gy,
                                        c.actions.speed.intercept, c)
             if coming or tm >= 0.0:
-                qx, qy = push_target(x, y, qx, qy, gx, gy, c.skills.standoff_m,
-                                     c.skills.through_m)
+                ax, ay, hold = own_line_aim(qx, qy, gx, gy, c.skills.standoff_m,
+                                            c.field.half_length, c.field.half_width, mouth)
+                if hold:
+                    qx, qy = detour(x, y, ax, ay, bx, by, c.skills.ball_clearance_m)
+                else:
+                    qx, qy = push_target(x, y, qx, qy, ax, ay, c.skills.standoff_m,
+                                         c.skills.through_m, round_step)
                 skill = RECEIVE
         out_i[i, K_SKILL] = skill
         receiving[i] = 1 if skill == RECEIVE or (attacker and receiving[i] == 1 and front) \
@@ -230,8 +245,13 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
             ax, ay, speed = skill_aim(skill, bx, by, hx, hy, hvx, hvy, c)
             pbx, pby, _ = meeting_point(x, y, bx, by, bvx, bvy, ax, ay, speed, c)
             ax, ay, speed = skill_aim(skill, pbx, pby, hx, hy, hvx, hvy, c)
-            tx, ty = push_target(x, y, pbx, pby, ax, ay, c.skills.standoff_m,
-                                 c.skills.through_m)
+            ax, ay, hold = own_line_aim(pbx, pby, ax, ay, c.skills.standoff_m,
+                                        c.field.half_length, c.field.half_width, mouth)
+            if hold:
+                tx, ty = detour(x, y, ax, ay, bx, by, c.skills.ball_clearance_m)
+            else:
+                tx, ty = push_target(x, y, pbx, pby, ax, ay, c.skills.standoff_m,
+                                     c.skills.through_m, round_step)
             out_f[i, SLOT_SKILL, 0], out_f[i, SLOT_SKILL, 1] = tx, ty
             out_f[i, SLOT_SKILL, 2] = speed
         if attacker:
@@ -243,8 +263,10 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
             action = ROLE_ACTIONS[0 if attacker else 1, k]
             tx, ty, pace = action_target(action, attacker, x, y, bx, by, bvx, bvy, hx, hy,
                                          mx, my, ox, oy, c)
-            out_f[i, 1 + k, 0], out_f[i, 1 + k, 1], out_f[i, 1 + k, 2] = tx, ty, pace
             out_i[i, K_DONE + k] = 1 if action_reached(action, x, y, bx, by, tx, ty, c) else 0
+            if action != INTERCEPT:  # a spot, not a push: drive round the ball
+                tx, ty = detour(x, y, tx, ty, bx, by, c.skills.ball_clearance_m)
+            out_f[i, 1 + k, 0], out_f[i, 1 + k, 1], out_f[i, 1 + k, 2] = tx, ty, pace
 
 
 @jit

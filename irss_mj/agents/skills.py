@@ -19,7 +19,8 @@ import numpy as np
 from irss_mj._jit import jit
 from irss_mj.field import FIELD, FieldGeometry
 
-__all__ = ["SKILLS", "SkillConfig", "goal_aim", "lead_point", "meeting_point", "push_target",
+__all__ = ["SKILLS", "SkillConfig", "detour", "goal_aim", "lead_point", "meeting_point",
+           "own_line_aim", "push_target",
            "push_targets", "reach_time", "redirect_face", "rolling_position", "rolls_in",
            "skill_aim"]
 
@@ -56,16 +57,52 @@ class SkillConfig:
     #: ball centre to robot centre when the ball touches a face: half the 7.5 cm cube
     #: plus the ball's radius (21.35 mm)
     face_contact_m: float = 0.059
+    #: the autonomous robots' way round a ball they are on the wrong side of
+    #: (:func:`push_target` with ``round_step_rad``): waypoints on the circle of
+    #: 1.2 x ``standoff_m`` (9 cm: wider than a corner contact, 7.4 cm) about the ball, this
+    #: far round at a time (the chord between two then clears the ball by 7.8 cm)
+    round_step_deg: float = 60.0
+    #: their drive to a spot that is not a push passes the ball at least this far from
+    #: its centre (:func:`detour`): the same 9 cm circle
+    ball_clearance_m: float = 0.09
 
 
 @jit
-def push_target(x, y, bx, by, ax, ay, standoff_m=0.075, through_m=0.15):
+def detour(x, y, tx, ty, bx, by, clearance_m):
+    """Where a robot at (x, y) bound for (tx, ty) drives so as not to touch the ball at
+    (bx, by): the target itself unless the ball lies between them within
+    ``clearance_m`` of the straight way; then the point ``clearance_m`` from the ball's
+    centre, square off the way, on the side away from the ball."""
+    dx, dy = tx - x, ty - y
+    length2 = dx * dx + dy * dy
+    if length2 < 1e-12:
+        return tx, ty
+    t = ((bx - x) * dx + (by - y) * dy) / length2
+    if t <= 0.0 or t >= 1.0:
+        return tx, ty
+    length = math.sqrt(length2)
+    nx, ny = -dy / length, dx / length  # left of the way
+    offset = (bx - x) * nx + (by - y) * ny  # the ball's, left of the way
+    if abs(offset) >= clearance_m:
+        return tx, ty
+    side = -1.0 if offset > 0.0 else 1.0
+    return bx + side * clearance_m * nx, by + side * clearance_m * ny
+
+
+@jit
+def push_target(x, y, bx, by, ax, ay, standoff_m=0.075, through_m=0.15, round_step_rad=0.0):
     """Where a robot at (x, y) drives to push the ball (bx, by) toward (ax, ay).
 
     Behind the ball on the aim-ball line: go there first; once behind and aligned (more
     than 2 cm behind, within 2.5 cm of the line) drive ``through_m`` past the ball. A
     robot on the wrong side circles round the ball on the side it is instead of pushing
-    it the wrong way.
+    it the wrong way: with ``round_step_rad`` 0 toward a point beside the ball (1.2
+    standoffs out, half a standoff behind), whose straight way can clip the ball; with
+    ``round_step_rad`` > 0 (the autonomous robots) along the circle of 1.2 standoffs
+    about the ball, ``round_step_rad`` at a time (from farther out, the circle's tangent
+    point, if that is farther round; from inside, half a step), and to the strike spot
+    once that is within the step; their way to the strike spot from behind goes round
+    the ball on that circle (:func:`detour`) where the straight way would pass nearer.
     """
     ux, uy = ax - bx, ay - by
     n = max(math.hypot(ux, uy), 1e-9)
@@ -75,11 +112,48 @@ def push_target(x, y, bx, by, ax, ay, standoff_m=0.075, through_m=0.15):
     across = ry * ux - rx * uy
     if along < -0.02 and abs(across) < 0.025:
         return bx + through_m * ux, by + through_m * uy
+    if along > -0.03 and round_step_rad > 0.0:  # round on the circle, on its side
+        side = 1.0 if across >= 0 else -1.0
+        radius = 1.2 * standoff_m
+        at = math.atan2(ry, rx)
+        left = (side * (math.atan2(-uy, -ux) - at)) % (2.0 * math.pi)  # to the strike spot
+        step = round_step_rad
+        d = math.hypot(rx, ry)
+        if d > radius:
+            step = max(step, math.acos(radius / d))
+        else:  # inside: out to the circle half a step round (away from the ball at once)
+            step *= 0.5
+        if left > step:
+            at += side * step
+            return bx + radius * math.cos(at), by + radius * math.sin(at)
+        return bx - standoff_m * ux, by - standoff_m * uy
     if along > -0.03:  # on the wrong side: round the ball on the side it is
         lateral = 1.2 * standoff_m * (1.0 if across >= 0 else -1.0)
         k = -0.5 * standoff_m
         return bx + k * ux - lateral * uy, by + k * uy + lateral * ux
+    if round_step_rad > 0.0:  # to the strike spot, not past the ball's side
+        return detour(x, y, bx - standoff_m * ux, by - standoff_m * uy, bx, by,
+                      1.2 * standoff_m)
     return bx - standoff_m * ux, by - standoff_m * uy
+
+
+@jit
+def own_line_aim(bx, by, ax, ay, standoff_m, half_length, half_width, mouth_m):
+    """(x, y, hold): the aim (ax, ay) of a push of the ball at (bx, by), hold 0; unless
+    its strike spot (``standoff_m`` behind the ball on the aim line) lies behind the own
+    goal line (x < -``half_length``), where the robot would have to stand in its own goal
+    to push it so and would come at it from the side instead. Then, with the ball within
+    ``mouth_m`` of the goal's axis (where such a touch can score), hold 1: the spot to
+    stand at, 1.5 standoffs in front of the ball (outside the way-round circle: the robot
+    blocks the field side and leaves the ball); farther out, along the goal line to the
+    wall on the ball's side (y = +-``half_width``), hold 0."""
+    ux, uy = ax - bx, ay - by
+    n = max(math.hypot(ux, uy), 1e-9)
+    if bx - standoff_m * ux / n >= -half_length:
+        return ax, ay, 0
+    if abs(by) < mouth_m:
+        return bx + 1.5 * standoff_m, by, 1
+    return bx, half_width if by >= 0.0 else -half_width, 0
 
 
 def push_targets(pose: np.ndarray, ball: np.ndarray, aim: np.ndarray,
