@@ -6,7 +6,9 @@ saves them there after the match (a corrupt or mismatched file: one line, exit 2
 ``--sensing ideal|physical`` picks the observation (default physical: the magnetic pose
 system). For a learning ally, ``--json`` also reports the game's ``learning`` counts
 ({role: {evaluations, dropped, states, ended}}) and ``goal_log`` ([{time_s, team,
-last_touch}]) from :class:`irss_mj.agents.cooperative.CooperativeTeam`.
+last_touch}]: last_touch is the robot last in contact with the ball, from the simulator's
+contacts, by its role at the touch) from :class:`irss_mj.agents.cooperative.CooperativeTeam`;
+every match also reports ``goal_last_touch`` (that robot's name per goal, the task's).
 """
 
 from __future__ import annotations
