@@ -34,7 +34,13 @@ from collections.abc import Sequence
 import numpy as np
 
 from irss_mj._jit import jit
-from irss_mj.agents.actions import ROLE_ACTIONS, ActionConfig, action_reached, action_target
+from irss_mj.agents.actions import (
+    INTERCEPT,
+    ROLE_ACTIONS,
+    ActionConfig,
+    action_reached,
+    action_target,
+)
 from irss_mj.agents.motion import (
     RECOVERY_STATE,
     DriveLimits,
@@ -62,8 +68,10 @@ from irss_mj.agents.skills import (
     SHOOT,
     SKILLS,
     SkillConfig,
+    detour,
     goal_aim,
     meeting_point,
+    own_line_aim,
     push_target,
     redirect_face,
     rolls_in,
@@ -158,6 +166,8 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
         out_i[a0, K_ROLE] = ROLE_ATTACKER if first else ROLE_DEFENDER
         out_i[a1, K_ROLE] = ROLE_DEFENDER if first else ROLE_ATTACKER
     width = c.state.clear_width_m
+    round_step = c.skills.round_step_deg * math.pi / 180.0
+    mouth = c.field.half_goal_width + c.skills.standoff_m  # own_line_aim's mouth band
     for i in range(n):
         role = out_i[i, K_ROLE]
         if role == ROLE_NONE:
@@ -213,8 +223,13 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
             qx, qy, tm = meeting_point(x, y, bx, by, bvx, bvy, gx, gy,
                                        c.actions.speed.intercept, c)
             if coming or tm >= 0.0:
-                qx, qy = push_target(x, y, qx, qy, gx, gy, c.skills.standoff_m,
-                                     c.skills.through_m)
+                ax, ay, hold = own_line_aim(qx, qy, gx, gy, c.skills.standoff_m,
+                                            c.field.half_length, c.field.half_width, mouth)
+                if hold:
+                    qx, qy = detour(x, y, ax, ay, bx, by, c.skills.ball_clearance_m)
+                else:
+                    qx, qy = push_target(x, y, qx, qy, ax, ay, c.skills.standoff_m,
+                                         c.skills.through_m, round_step)
                 skill = RECEIVE
         out_i[i, K_SKILL] = skill
         receiving[i] = 1 if skill == RECEIVE or (attacker and receiving[i] == 1 and front) \
@@ -230,8 +245,13 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
             ax, ay, speed = skill_aim(skill, bx, by, hx, hy, hvx, hvy, c)
             pbx, pby, _ = meeting_point(x, y, bx, by, bvx, bvy, ax, ay, speed, c)
             ax, ay, speed = skill_aim(skill, pbx, pby, hx, hy, hvx, hvy, c)
-            tx, ty = push_target(x, y, pbx, pby, ax, ay, c.skills.standoff_m,
-                                 c.skills.through_m)
+            ax, ay, hold = own_line_aim(pbx, pby, ax, ay, c.skills.standoff_m,
+                                        c.field.half_length, c.field.half_width, mouth)
+            if hold:
+                tx, ty = detour(x, y, ax, ay, bx, by, c.skills.ball_clearance_m)
+            else:
+                tx, ty = push_target(x, y, pbx, pby, ax, ay, c.skills.standoff_m,
+                                     c.skills.through_m, round_step)
             out_f[i, SLOT_SKILL, 0], out_f[i, SLOT_SKILL, 1] = tx, ty
             out_f[i, SLOT_SKILL, 2] = speed
         if attacker:
@@ -243,23 +263,10 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
             action = ROLE_ACTIONS[0 if attacker else 1, k]
             tx, ty, pace = action_target(action, attacker, x, y, bx, by, bvx, bvy, hx, hy,
                                          mx, my, ox, oy, c)
-            out_f[i, 1 + k, 0], out_f[i, 1 + k, 1], out_f[i, 1 + k, 2] = tx, ty, pace
             out_i[i, K_DONE + k] = 1 if action_reached(action, x, y, bx, by, tx, ty, c) else 0
-
-
-@jit
-def toucher(own, other, bx, by, reach_m):
-    """Index of the own robot nearest the ball within ``reach_m`` (first of equals), -1
-    when an opponent is nearer, -2 when nobody is in reach."""
-    best, who = reach_m, -2
-    for i in range(own.shape[0]):
-        d = math.hypot(own[i, 0] - bx, own[i, 1] - by)
-        if d < best:
-            best, who = d, i
-    for k in range(other.shape[0]):
-        if math.hypot(other[k, 0] - bx, other[k, 1] - by) < best:
-            return -1
-    return who
+            if action != INTERCEPT:  # a spot, not a push: drive round the ball
+                tx, ty = detour(x, y, tx, ty, bx, by, c.skills.ball_clearance_m)
+            out_f[i, 1 + k, 0], out_f[i, 1 + k, 1], out_f[i, 1 + k, 2] = tx, ty, pace
 
 
 @jit
@@ -325,7 +332,9 @@ class _Robot:
 #: goal's fitness; the others g = 0 and the bootstrap of the state reached).
 ENDINGS = ("completed", "time_limit", "ball_at_feet", "takeover", "role_change", "goal",
            "game_end")
-#: Who touched the ball last before a goal, in the team's goal log.
+#: Who touched the ball last before a goal, in the team's goal log: the robot last in
+#: contact with the ball (the simulator's contacts, :attr:`TeamObservation.ball_contact`)
+#: with its role when it touched it.
 TOUCHERS = ("operator", "attacker", "defender", "opponent", "none")
 
 
@@ -402,6 +411,7 @@ class CooperativeTeam:
                      "skills": dict.fromkeys(SKILLS, 0), "credited": 0,
                      "goal_log": []}
         self._last_touch = "none"
+        self._human = -1
 
     def act(self, obs: TeamObservation) -> np.ndarray:
         own, ball = obs.own_pose, obs.ball_position
@@ -440,10 +450,16 @@ class CooperativeTeam:
         team_drive(own, obs.own_velocity, self._sense_f, self._slot, human,
                    np.asarray(human_wheels, dtype=float), self.recovery.state_flat,
                    self._params, out)
-        self._note_touch(own, obs.other_pose, bx, by, human)
+        self._human = human
         return out
 
     def observe(self, obs: TeamObservation, reward: float) -> None:
+        who = obs.ball_contact  # in contact during the step just played
+        if who >= 0:  # with the roles of the tick that commanded the step
+            self._last_touch = ("operator" if who == self._human
+                                else self.robots[who].role or "none")
+        elif who == -1:
+            self._last_touch = "opponent"
         if not reward:
             return
         other_team = "opponent" if obs.team == "ally" else "ally"
@@ -484,15 +500,6 @@ class CooperativeTeam:
                 or action == "wait_for_pass" and d < self.actions.receive_radius_m):
             return "completed"
         return "takeover"
-
-    def _note_touch(self, own, other, bx: float, by: float, human: int) -> None:
-        """The robot in reach of the ball (nearest, within the possession radius) touches
-        it: its role now, or the opponent."""
-        who = toucher(own, other, bx, by, self.actions.possession_m)
-        if who >= 0:
-            self._last_touch = "operator" if who == human else self.robots[who].role
-        elif who == -1:
-            self._last_touch = "opponent"
 
     def params(self) -> np.ndarray:
         """The team's record for :func:`team_sense` and :func:`team_drive`, as the float
