@@ -103,14 +103,20 @@ def own_line_aim(ball, aim, standoff_m, geometry=FIELD):
 
 def push_or_hold(me, ball, aim, standoff_m, through_m, clearance_m, geometry=FIELD,
                  stay_clear_of=None):
-    """The autonomous robots' drive for a push of ``ball`` toward ``aim``: the push
-    (round the ball on the circle), or, where :func:`own_line_aim` holds, its spot
-    reached without touching the ball at ``stay_clear_of`` (default ``ball``)."""
+    """The autonomous robots' drive for a push of ``ball`` (the meeting point) toward
+    ``aim``: the push (round the ball on the circle), or, where :func:`own_line_aim`
+    holds, its spot reached without touching the ball at ``stay_clear_of`` (the ball now;
+    default ``ball``). A push of a ball met elsewhere than where it is now, by a robot not
+    at least 3 cm behind the ball now on its aim line, goes round the ball now too."""
+    now = np.asarray(ball if stay_clear_of is None else stay_clear_of, dtype=float)[:2]
     target, branch = own_line_aim(ball, aim, standoff_m, geometry)
     if branch == "hold":
-        return detour(me, target, ball if stay_clear_of is None else stay_clear_of,
-                      clearance_m)
-    return push_target(me, ball, target, standoff_m, through_m, ROUND_STEP_DEG)[0]
+        return detour(me, target, now, clearance_m)
+    way = push_target(me, ball, target, standoff_m, through_m, ROUND_STEP_DEG)[0]
+    moving = np.linalg.norm(np.asarray(ball, dtype=float)[:2] - now) > 1e-6
+    if moving and (np.asarray(me, dtype=float)[:2] - now) @ unit(target - now) >= -0.03:
+        return detour(me, way, now, clearance_m)
+    return way
 
 
 def lead_point(ball, receiver, velocity, ball_speed, deceleration, horizon_s):
@@ -439,7 +445,8 @@ def rule_tree(role, me, human_xy, other, ball, rules, clear_width_m, ball_veloci
     least the redirect's least turn to go at the goal: "redirect" (our extension); else a
     ball rolling into the goal whose path does not come to it: "leave"; else Fig. 4: the
     ball at its feet (within the front distance, any side): "shoot" when the way to the
-    goal is clear, else "pass" to R_t; else a pass coming to it, or a ball it was
+    goal is clear, else "pass" to R_t when R_t is ahead of the ball (nearer the attacked
+    goal line; our extension), else "clear"; else a pass coming to it, or a ball it was
     receiving still moving faster than the receive speed that it can meet within the
     horizon: "strike" it on its way (our extension). Defender (Fig. 5): the ball in front
     (close and within the front angle of the way to the goal): R_t ahead of the ball with
@@ -457,7 +464,9 @@ def rule_tree(role, me, human_xy, other, ball, rules, clear_width_m, ball_veloci
         elif rolls_in(ball, v, skills.ball_deceleration_mps2):
             return "leave"
         if np.linalg.norm(ball - me[:2]) < rules.front_distance_m:
-            return "shoot" if path_clear(ball, GOAL, other[:, :2], clear_width_m) else "pass"
+            if path_clear(ball, GOAL, other[:, :2], clear_width_m):
+                return "shoot"
+            return "pass" if human_xy[0] > ball[0] else "clear"
         if point is not None:
             return "strike"
         if receiving and fast:

@@ -198,7 +198,7 @@ def test_team_sense_rule_trees_equal_figures_4_and_5(team):
                     assert out_f[i, 0, 3] == NO_FACE
                 else:
                     assert abs(ref.wrap(out_f[i, 0, 3] - face)) < 1e-9
-    assert set(counts) == {("attacker", "shoot"), ("attacker", "pass"),
+    assert set(counts) == {("attacker", "shoot"), ("attacker", "pass"), ("attacker", "clear"),
                            ("attacker", "redirect"), ("attacker", "strike"),
                            ("attacker", "leave"), ("attacker", "not in front"),
                            ("defender", "pass"), ("defender", "clear"),

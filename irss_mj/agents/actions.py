@@ -34,7 +34,7 @@ import numpy as np
 
 from irss_mj._jit import jit
 from irss_mj.agents.qlearning import ACTIONS
-from irss_mj.agents.skills import detour, own_line_aim, push_target
+from irss_mj.agents.skills import detour, own_line_aim, push_moving
 
 #: Table 1 actions by code, and each role's actions (in :data:`ACTIONS`' order) as codes.
 BLOCKING, WAIT_FOR_PASS, INTERCEPT, GUARD_THE_GOAL = range(4)
@@ -92,8 +92,9 @@ def action_target(action, attacker, x, y, bx, by, bvx, bvy, hx, hy, mx, my, ox, 
         if hold:
             tx, ty = detour(x, y, ax, ay, bx, by, c.skills.ball_clearance_m)
         else:
-            tx, ty = push_target(x, y, px, py, ax, ay, 0.075, 0.15,
-                                 c.skills.round_step_deg * math.pi / 180.0)
+            tx, ty = push_moving(x, y, bx, by, px, py, ax, ay, 0.075, 0.15,
+                                 c.skills.round_step_deg * math.pi / 180.0,
+                                 c.skills.ball_clearance_m)
         return tx, ty, ac.speed.intercept
     if action == BLOCKING:
         if attacker:  # O_t on its way to R_t

@@ -72,7 +72,7 @@ from irss_mj.agents.skills import (
     goal_aim,
     meeting_point,
     own_line_aim,
-    push_target,
+    push_moving,
     redirect_face,
     rolls_in,
     skill_aim,
@@ -213,8 +213,13 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
         elif skill >= 0:
             pass  # a ball still rolling at its face is not yet at its feet
         elif front:  # Figs. 4 and 5
-            if attacker:  # shoot if the path is clear, else pass to R_t
-                skill = SHOOT if segment_clear(bx, by, gx, gy, other, width) else PASS
+            if attacker:  # shoot if the path is clear, else pass to R_t ahead (our
+                # extension: R_t behind the ball would be a pass toward the own goal),
+                # else clear
+                if segment_clear(bx, by, gx, gy, other, width):
+                    skill = SHOOT
+                else:
+                    skill = PASS if hx > bx else CLEAR
             else:  # pass to R_t ahead with an open lane, else clear
                 human_ahead = hx > bx and segment_clear(bx, by, hx, hy, other, width)
                 skill = PASS if human_ahead else CLEAR
@@ -228,8 +233,9 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
                 if hold:
                     qx, qy = detour(x, y, ax, ay, bx, by, c.skills.ball_clearance_m)
                 else:
-                    qx, qy = push_target(x, y, qx, qy, ax, ay, c.skills.standoff_m,
-                                         c.skills.through_m, round_step)
+                    qx, qy = push_moving(x, y, bx, by, qx, qy, ax, ay,
+                                         c.skills.standoff_m, c.skills.through_m,
+                                         round_step, c.skills.ball_clearance_m)
                 skill = RECEIVE
         out_i[i, K_SKILL] = skill
         receiving[i] = 1 if skill == RECEIVE or (attacker and receiving[i] == 1 and front) \
@@ -250,8 +256,9 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
             if hold:
                 tx, ty = detour(x, y, ax, ay, bx, by, c.skills.ball_clearance_m)
             else:
-                tx, ty = push_target(x, y, pbx, pby, ax, ay, c.skills.standoff_m,
-                                     c.skills.through_m, round_step)
+                tx, ty = push_moving(x, y, bx, by, pbx, pby, ax, ay,
+                                     c.skills.standoff_m, c.skills.through_m, round_step,
+                                     c.skills.ball_clearance_m)
             out_f[i, SLOT_SKILL, 0], out_f[i, SLOT_SKILL, 1] = tx, ty
             out_f[i, SLOT_SKILL, 2] = speed
         if attacker:

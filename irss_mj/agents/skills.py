@@ -20,7 +20,7 @@ from irss_mj._jit import jit
 from irss_mj.field import FIELD, FieldGeometry
 
 __all__ = ["SKILLS", "SkillConfig", "detour", "goal_aim", "lead_point", "meeting_point",
-           "own_line_aim", "push_target",
+           "own_line_aim", "push_moving", "push_target",
            "push_targets", "reach_time", "redirect_face", "rolling_position", "rolls_in",
            "skill_aim"]
 
@@ -135,6 +135,26 @@ def push_target(x, y, bx, by, ax, ay, standoff_m=0.075, through_m=0.15, round_st
         return detour(x, y, bx - standoff_m * ux, by - standoff_m * uy, bx, by,
                       1.2 * standoff_m)
     return bx - standoff_m * ux, by - standoff_m * uy
+
+
+@jit
+def push_moving(x, y, bx, by, px, py, ax, ay, standoff_m, through_m, round_step_rad,
+                clearance_m):
+    """Where a robot at (x, y) drives to push a ball now at (bx, by), met at (px, py)
+    (:func:`meeting_point`), toward (ax, ay): :func:`push_target` round the meeting point,
+    and, for a moving ball (the two differ) with the robot not behind the present ball on
+    its aim line (less than 3 cm behind it: push_target's wrong side), that way taken
+    round the present ball (:func:`detour`, ``clearance_m``): a robot on the field side of
+    a ball rolling toward its goal does not drive through it to the strike spot behind
+    where it will be."""
+    tx, ty = push_target(x, y, px, py, ax, ay, standoff_m, through_m, round_step_rad)
+    if (px - bx) ** 2 + (py - by) ** 2 < 1e-12:
+        return tx, ty
+    ux, uy = ax - bx, ay - by
+    n = max(math.hypot(ux, uy), 1e-9)
+    if (x - bx) * ux / n + (y - by) * uy / n < -0.03:  # behind the ball now: the push
+        return tx, ty
+    return detour(x, y, tx, ty, bx, by, clearance_m)
 
 
 @jit
