@@ -107,7 +107,8 @@ def push_or_hold(me, ball, aim, standoff_m, through_m, clearance_m, geometry=FIE
     ``aim``: the push (round the ball on the circle), or, where :func:`own_line_aim`
     holds, its spot reached without touching the ball at ``stay_clear_of`` (the ball now;
     default ``ball``). A push of a ball met elsewhere than where it is now, by a robot not
-    at least 3 cm behind the ball now on its aim line, goes round the ball now too."""
+    at least 3 cm behind the ball now on its aim line, whose way passes the ball now
+    within ``clearance_m``, goes round the ball now on the circle instead."""
     now = np.asarray(ball if stay_clear_of is None else stay_clear_of, dtype=float)[:2]
     target, branch = own_line_aim(ball, aim, standoff_m, geometry)
     if branch == "hold":
@@ -115,7 +116,8 @@ def push_or_hold(me, ball, aim, standoff_m, through_m, clearance_m, geometry=FIE
     way = push_target(me, ball, target, standoff_m, through_m, ROUND_STEP_DEG)[0]
     moving = np.linalg.norm(np.asarray(ball, dtype=float)[:2] - now) > 1e-6
     if moving and (np.asarray(me, dtype=float)[:2] - now) @ unit(target - now) >= -0.03:
-        return detour(me, way, now, clearance_m)
+        if not np.array_equal(detour(me, way, now, clearance_m), way):
+            return push_target(me, now, target, standoff_m, through_m, ROUND_STEP_DEG)[0]
     return way
 
 

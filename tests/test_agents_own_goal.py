@@ -7,10 +7,11 @@ import math
 
 import numpy as np
 import pytest
+import reference_agents as ref
 
 from irss_mj import tasks
 from irss_mj.agents import CooperativeTeam, OperatorStyle, team_view
-from irss_mj.agents.cooperative import K_ROLE, ROLE_DEFENDER, SLOT_SKILL
+from irss_mj.agents.cooperative import K_ROLE, ROLE_ATTACKER, ROLE_DEFENDER, SLOT_SKILL
 from irss_mj.agents.motion import DriveLimits
 from irss_mj.agents.observation import TeamObservation
 from irss_mj.agents.qlearning import ACTIONS
@@ -85,3 +86,58 @@ def test_the_defender_s_way_to_its_spot_goes_round_the_ball(action):
     target = team._sense_f[2, 1 + ACTIONS["defender"].index(action), :2]
     assert _segment_distance(own[2][:2], target, ball) > 0.074
     assert np.linalg.norm(target - ball) == pytest.approx(0.09)
+
+
+def _team_on(own, other, ball, ball_velocity):
+    team = CooperativeTeam()
+    team.reset(3, seed=0)
+    team.operator.robot = 0
+    team.operator.style = OperatorStyle(switch_hold_s=10.0)
+    own, other = np.asarray(own, float), np.asarray(other, float)
+    team.act(TeamObservation("ally", own, np.zeros_like(own), other, np.zeros_like(other),
+                             np.asarray(ball, float), np.asarray(ball_velocity, float),
+                             (0, 0), 60.0))
+    assert team._sense_i[1, K_ROLE] == ROLE_ATTACKER
+    return team
+
+
+@pytest.mark.parametrize("attacker_y", [0.0, 0.03])
+def test_a_ball_rolling_toward_the_own_goal_is_not_driven_through(attacker_y):
+    """The attacker 10 cm on the field side of a ball rolling at 1.1 m/s toward its own
+    goal, the ball at its feet: the push planned on the meeting point alone (where the
+    ball will be, behind it) drives through the ball now; the shot's and the intercept's
+    commanded ways pass the ball now outside a corner contact (7.4 cm)."""
+    me = np.array([0.0, attacker_y, 0.0])
+    ball, velocity = np.array([-0.1, 0.0]), np.array([-1.1, 0.0])
+    team = _team_on([[0.5, 0.4, 0.0], me, [-0.6, 0.4, 0.0]],
+                    [[0.6, -0.4, 0.0], [0.6, 0.5, 0.0]], ball, velocity)
+    assert team.robots[1].skill == "shoot"
+    meet, t = ref.meeting_point(me, ball, velocity, ref.GOAL, team.skills.shoot_speed,
+                                team.skills, team.rules.receive_horizon_s)
+    assert t > 0
+    old_way = ref.push_target(me, meet, ref.GOAL, 0.075, 0.15, ref.ROUND_STEP_DEG)[0]
+    assert _segment_distance(me[:2], old_way, ball) < 0.059  # through the ball now
+    for slot in (SLOT_SKILL, 1 + ACTIONS["attacker"].index("intercept")):
+        target = team._sense_f[1, slot, :2]
+        assert _segment_distance(me[:2], target, ball) > 0.074, slot
+        assert np.linalg.norm(target - ball) == pytest.approx(1.2 * 0.075)
+
+
+@pytest.mark.parametrize("operator_x", [-0.55, 0.0])
+def test_fig_4_passes_only_to_an_operator_ahead_of_the_ball(operator_x):
+    """The attacker with the ball at its feet and the way to the goal blocked: Fig. 4
+    passes to R_t; with R_t behind the ball (toward the own goal) it clears instead (our
+    extension), and its push then goes toward the other half, not toward its goal."""
+    ball = np.array([-0.3, 0.1])
+    me = [-0.38, 0.1, 0.0]
+    team = _team_on([[operator_x, 0.3, 0.0], me, [-0.6, -0.3, 0.0]],
+                    [[-0.1, 0.08, 0.0], [0.6, -0.5, 0.0]], ball, [0.0, 0.0])
+    if operator_x > ball[0]:
+        assert team.robots[1].skill == "pass"
+    else:
+        assert team.robots[1].skill == "clear"
+        target = team._sense_f[1, SLOT_SKILL, :2]  # its strike spot, a standoff behind
+        assert np.linalg.norm(target - ball) == pytest.approx(0.075)
+        push = (ball - target) / 0.075  # the way the ball will go
+        wing = np.array([FIELD.half_length, 0.45]) - ball
+        assert push @ wing / np.linalg.norm(wing) == pytest.approx(1.0)

@@ -141,12 +141,13 @@ def push_target(x, y, bx, by, ax, ay, standoff_m=0.075, through_m=0.15, round_st
 def push_moving(x, y, bx, by, px, py, ax, ay, standoff_m, through_m, round_step_rad,
                 clearance_m):
     """Where a robot at (x, y) drives to push a ball now at (bx, by), met at (px, py)
-    (:func:`meeting_point`), toward (ax, ay): :func:`push_target` round the meeting point,
-    and, for a moving ball (the two differ) with the robot not behind the present ball on
-    its aim line (less than 3 cm behind it: push_target's wrong side), that way taken
-    round the present ball (:func:`detour`, ``clearance_m``): a robot on the field side of
-    a ball rolling toward its goal does not drive through it to the strike spot behind
-    where it will be."""
+    (:func:`meeting_point`), toward (ax, ay): :func:`push_target` round the meeting point;
+    but for a moving ball (the two differ), with the robot not behind the present ball on
+    its aim line (less than 3 cm behind it: push_target's wrong side) and that way passing
+    the present ball within ``clearance_m`` (:func:`detour`), the way round the present
+    ball on push_target's circle instead: a robot on the field side of a ball rolling
+    toward its goal does not drive through it to the strike spot behind where it will
+    be."""
     tx, ty = push_target(x, y, px, py, ax, ay, standoff_m, through_m, round_step_rad)
     if (px - bx) ** 2 + (py - by) ** 2 < 1e-12:
         return tx, ty
@@ -154,7 +155,10 @@ def push_moving(x, y, bx, by, px, py, ax, ay, standoff_m, through_m, round_step_
     n = max(math.hypot(ux, uy), 1e-9)
     if (x - bx) * ux / n + (y - by) * uy / n < -0.03:  # behind the ball now: the push
         return tx, ty
-    return detour(x, y, tx, ty, bx, by, clearance_m)
+    dx, dy = detour(x, y, tx, ty, bx, by, clearance_m)
+    if dx == tx and dy == ty:  # the way passes the present ball wide
+        return tx, ty
+    return push_target(x, y, bx, by, ax, ay, standoff_m, through_m, round_step_rad)
 
 
 @jit
