@@ -240,7 +240,8 @@ def test_role_hysteresis_keeps_the_attacker_on_a_near_tie():
 
 
 def test_attacker_with_the_ball_shoots_when_clear_and_else_passes_to_the_operator():
-    """Fig. 4 as printed: never a learned action with the ball at its feet."""
+    """Fig. 4: never a learned action with the ball at its feet; the pass goes to an R_t
+    ahead of the ball only, else the attacker clears (our extension, docs/agents.md)."""
     team = CooperativeTeam()
     team.reset(3, seed=0)
     ball = [0.35, 0.0]
@@ -252,8 +253,11 @@ def test_attacker_with_the_ball_shoots_when_clear_and_else_passes_to_the_operato
     assert attacker.role == "attacker" and attacker.skill == "shoot"
     blocked = [[0.55, 0.0, 0]]  # on the ball-goal line; R_t (x = 0.2) behind the ball
     team.act(_obs(own, blocked, ball))
+    assert attacker.skill == "clear"
+    ahead = [[0.5, 0.35, 0], [0.28, 0.0, 0], [-0.5, 0, 0]]  # R_t (x = 0.5) ahead of it
+    team.act(_obs(ahead, blocked, ball))
     assert attacker.skill == "pass"
-    behind = [[0.2, 0.35, 0], [0.40, 0.0, 0], [-0.5, 0, 0]]  # the ball behind the attacker
+    behind = [[0.5, 0.35, 0], [0.40, 0.0, 0], [-0.5, 0, 0]]  # the ball behind the attacker
     team.act(_obs(behind, blocked, ball))
     assert attacker.skill == "pass" and attacker.action < 0
     assert sum(team._log["started"]["attacker"]) == 0
