@@ -40,6 +40,7 @@ from irss_mj.agents.skills import (
     lead_point,
     meeting_point,
     own_line_aim,
+    push_or_hold,
     push_target,
     push_targets,
     reach_time,
@@ -377,6 +378,28 @@ def test_detour_and_the_own_line_aim_equal_the_reference_on_every_branch():
         aims[branch] += 1
     assert min(ways.values()) >= 30 and len(ways) == 2, ways
     assert min(aims[b] for b in ("aim", "hold", "along the line")) >= 20, aims
+
+
+def test_push_or_hold_equals_the_reference_on_every_branch():
+    """The autonomous robots' push: the push where the strike spot is on the field, the
+    way round the present ball to the hold spot in the goal mouth, the push along the
+    line farther out."""
+    rng = np.random.default_rng(14)
+    counts = Counter()
+    step = SkillConfig().round_step_deg
+    for _ in range(300):
+        met = np.array([rng.uniform(-0.75, -0.4), rng.uniform(-0.5, 0.5)])
+        now = met + rng.normal(0, 0.04, 2)  # the ball where it is, the push meets it later
+        robot = now + rng.uniform(0.05, 0.4) * np.array(
+            [math.cos(a := rng.uniform(-math.pi, math.pi)), math.sin(a)])
+        aim = np.array([rng.uniform(-0.2, 0.8), rng.uniform(-0.6, 0.6)])
+        got = push_or_hold(*robot, *met, *aim, *now, 0.075, 0.15, math.radians(step),
+                           FIELD.half_length, FIELD.half_width, FIELD.half_goal_width + 0.075,
+                           0.09)
+        expected = ref.push_or_hold(robot, met, aim, 0.075, 0.15, 0.09, stay_clear_of=now)
+        np.testing.assert_allclose(got, expected, atol=1e-12)
+        counts[ref.own_line_aim(met, aim, 0.075)[1]] += 1
+    assert min(counts[b] for b in ("aim", "hold", "along the line")) >= 20, counts
 
 
 def test_push_target_equals_the_reference_on_every_branch():

@@ -34,7 +34,7 @@ import numpy as np
 
 from irss_mj._jit import jit
 from irss_mj.agents.qlearning import ACTIONS
-from irss_mj.agents.skills import detour, own_line_aim, push_target
+from irss_mj.agents.skills import push_or_hold
 
 #: Table 1 actions by code, and each role's actions (in :data:`ACTIONS`' order) as codes.
 BLOCKING, WAIT_FOR_PASS, INTERCEPT, GUARD_THE_GOAL = range(4)
@@ -87,13 +87,10 @@ def action_target(action, attacker, x, y, bx, by, bvx, bvy, hx, hy, mx, my, ox, 
         lead = min(math.hypot(bx - x, by - y) / 2.0, ac.intercept_lead_s)
         px = min(max(bx + bvx * lead, -hl), hl)
         py = min(max(by + bvy * lead, -c.field.half_width), c.field.half_width)
-        ax, ay, hold = own_line_aim(px, py, hl + 0.05, 0.0, 0.075, hl, c.field.half_width,
-                                    c.field.half_goal_width + 0.075)
-        if hold:
-            tx, ty = detour(x, y, ax, ay, bx, by, c.skills.ball_clearance_m)
-        else:
-            tx, ty = push_target(x, y, px, py, ax, ay, 0.075, 0.15,
-                                 c.skills.round_step_deg * math.pi / 180.0)
+        tx, ty = push_or_hold(x, y, px, py, hl + 0.05, 0.0, bx, by, 0.075, 0.15,
+                              c.skills.round_step_deg * math.pi / 180.0, hl,
+                              c.field.half_width, c.field.half_goal_width + 0.075,
+                              c.skills.ball_clearance_m)
         return tx, ty, ac.speed.intercept
     if action == BLOCKING:
         if attacker:  # O_t on its way to R_t

@@ -71,8 +71,7 @@ from irss_mj.agents.skills import (
     detour,
     goal_aim,
     meeting_point,
-    own_line_aim,
-    push_target,
+    push_or_hold,
     redirect_face,
     rolls_in,
     skill_aim,
@@ -223,13 +222,9 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
             qx, qy, tm = meeting_point(x, y, bx, by, bvx, bvy, gx, gy,
                                        c.actions.speed.intercept, c)
             if coming or tm >= 0.0:
-                ax, ay, hold = own_line_aim(qx, qy, gx, gy, c.skills.standoff_m,
-                                            c.field.half_length, c.field.half_width, mouth)
-                if hold:
-                    qx, qy = detour(x, y, ax, ay, bx, by, c.skills.ball_clearance_m)
-                else:
-                    qx, qy = push_target(x, y, qx, qy, ax, ay, c.skills.standoff_m,
-                                         c.skills.through_m, round_step)
+                qx, qy = push_or_hold(x, y, qx, qy, gx, gy, bx, by, c.skills.standoff_m,
+                                      c.skills.through_m, round_step, c.field.half_length,
+                                      c.field.half_width, mouth, c.skills.ball_clearance_m)
                 skill = RECEIVE
         out_i[i, K_SKILL] = skill
         receiving[i] = 1 if skill == RECEIVE or (attacker and receiving[i] == 1 and front) \
@@ -245,13 +240,9 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
             ax, ay, speed = skill_aim(skill, bx, by, hx, hy, hvx, hvy, c)
             pbx, pby, _ = meeting_point(x, y, bx, by, bvx, bvy, ax, ay, speed, c)
             ax, ay, speed = skill_aim(skill, pbx, pby, hx, hy, hvx, hvy, c)
-            ax, ay, hold = own_line_aim(pbx, pby, ax, ay, c.skills.standoff_m,
-                                        c.field.half_length, c.field.half_width, mouth)
-            if hold:
-                tx, ty = detour(x, y, ax, ay, bx, by, c.skills.ball_clearance_m)
-            else:
-                tx, ty = push_target(x, y, pbx, pby, ax, ay, c.skills.standoff_m,
-                                     c.skills.through_m, round_step)
+            tx, ty = push_or_hold(x, y, pbx, pby, ax, ay, bx, by, c.skills.standoff_m,
+                                  c.skills.through_m, round_step, c.field.half_length,
+                                  c.field.half_width, mouth, c.skills.ball_clearance_m)
             out_f[i, SLOT_SKILL, 0], out_f[i, SLOT_SKILL, 1] = tx, ty
             out_f[i, SLOT_SKILL, 2] = speed
         if attacker:

@@ -20,7 +20,7 @@ from irss_mj._jit import jit
 from irss_mj.field import FIELD, FieldGeometry
 
 __all__ = ["SKILLS", "SkillConfig", "detour", "goal_aim", "lead_point", "meeting_point",
-           "own_line_aim", "push_target",
+           "own_line_aim", "push_or_hold", "push_target",
            "push_targets", "reach_time", "redirect_face", "rolling_position", "rolls_in",
            "skill_aim"]
 
@@ -154,6 +154,19 @@ def own_line_aim(bx, by, ax, ay, standoff_m, half_length, half_width, mouth_m):
     if abs(by) < mouth_m:
         return bx + 1.5 * standoff_m, by, 1
     return bx, half_width if by >= 0.0 else -half_width, 0
+
+
+@jit
+def push_or_hold(x, y, px, py, ax, ay, bx, by, standoff_m, through_m, round_step_rad,
+                 half_length, half_width, mouth_m, clearance_m):
+    """Where an autonomous robot at (x, y) drives to push the ball, met at (px, py),
+    toward (ax, ay): :func:`push_target` with the aim of :func:`own_line_aim`, unless that
+    holds; then its spot, reached by the :func:`detour` round the ball where it is now
+    (bx, by)."""
+    ax, ay, hold = own_line_aim(px, py, ax, ay, standoff_m, half_length, half_width, mouth_m)
+    if hold:
+        return detour(x, y, ax, ay, bx, by, clearance_m)
+    return push_target(x, y, px, py, ax, ay, standoff_m, through_m, round_step_rad)
 
 
 def push_targets(pose: np.ndarray, ball: np.ndarray, aim: np.ndarray,
