@@ -218,12 +218,11 @@ def evaluate(prob: Problem, pd: sysid.ParameterDict) -> tuple[float, list[np.nda
 
 #: Crossing the kinks of a fit's cost (:func:`cross_kinks`): the coarse finite-difference
 #: step (on the scaled decision variables, 30 x :data:`FD_STEP`), how many restarts are
-#: drawn around the point it reaches, and the spread of each round's draws in envelope
-#: standard errors (one round each, at most :data:`KINK_ROUNDS`).
+#: drawn around the point it reaches (from its envelope covariance), and how many
+#: rounds it runs at most.
 COARSE_FD_STEP = 3e-2
 RESTART_SAMPLES = 32
-RESTART_SPREADS = (1.0, 1.0, 1.0, 1.0, 1.0)
-KINK_ROUNDS = len(RESTART_SPREADS)
+KINK_ROUNDS = 5
 
 
 def cross_kinks(prob: Problem, best: tuple, max_iters: int, seed: int,
@@ -271,10 +270,10 @@ def cross_kinks(prob: Problem, best: tuple, max_iters: int, seed: int,
     cov = np.linalg.pinv(jac.T @ jac)
     w, v = np.linalg.eigh((cov + cov.T) / 2)
     root = v * np.sqrt(np.clip(w, 0.0, None))
-    for spread in RESTART_SPREADS:
+    for _ in range(KINK_ROUNDS):
         if at_noise_floor(prob, best[0], len(x)):
             break
-        cand = x[:, None] + spread * root @ rng.standard_normal((len(x), RESTART_SAMPLES))
+        cand = x[:, None] + root @ rng.standard_normal((len(x), RESTART_SAMPLES))
         cand = np.clip(cand, lo[:, None], hi[:, None])
         scores = np.concatenate([_costs(prob, opt_params, cand[:, a:a + SEARCH_BATCH])
                                  for a in range(0, cand.shape[1], SEARCH_BATCH)])
