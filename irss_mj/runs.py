@@ -295,7 +295,8 @@ def decode_checkpoint(data: bytes, name: str = "checkpoint") -> Checkpoint:
     try:
         return _checkpoint_from(header, memoryview(body)[start + header_len + 1:])
     except (KeyError, TypeError, ValueError, IndexError) as e:
-        raise bad(f"not a valid run checkpoint ({type(e).__name__}: {e})") from None
+        detail = " ".join(str(e).split())  # one line, whatever the file's values hold
+        raise bad(f"not a valid run checkpoint ({type(e).__name__}: {detail})") from None
 
 
 def _checkpoint_from(header: Any, blob: memoryview) -> Checkpoint:
@@ -330,7 +331,7 @@ def _checkpoint_from(header: Any, blob: memoryview) -> Checkpoint:
     wall, physics = arrays.pop("wall_s"), arrays.pop("physics_s")
     if not (wall.ndim == physics.ndim == 1 and games == len(rows) == len(wall)
             == len(physics)):
-        raise ValueError(f"{len(rows)} rows and {len(wall)} timings for {games} games")
+        raise ValueError(f"{len(rows)} rows and {len(wall)} timings for {games!r} games")
     state, key, fingerprint = header["state"], header["key"], header["fingerprint"]
     if not isinstance(state, dict):
         raise TypeError("the state's JSON part is not a mapping")

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from experiments._match import restore_team, team_state
@@ -283,6 +283,7 @@ def _parts(blob: bytes) -> tuple[dict, bytes]:
 
 @FUZZ
 @given(st.sampled_from(["arrays", "rows", "games", "key"]), JSON)
+@example("games", "\n")  # found by the fuzzing: a value's newline once reached the message
 def test_a_sealed_checkpoint_with_one_header_field_replaced_is_refused_or_read(field, value):
     """Past the digest a crafted file is judged by its structure: an array table or game
     count that does not fit is refused; rows and key are refused or read as written."""
