@@ -7,8 +7,8 @@ Each tick (section 3.1, Figs. 4 and 5):
   defender (re-evaluated every tick, with ``role_margin_m`` of hysteresis);
 * each autonomous robot runs its rule tree. Ball in front (close, and between the robot
   and the goal it attacks):
-  attacker - path to the goal clear: shoot; else R_t in front (nearer the attacked goal
-  than the ball) and the lane to it clear: pass to R_t; else a learned action.
+  attacker - a way into the goal clear (its centre, or a side the keeper leaves open:
+  :func:`~irss_mj.agents.skills.shot_aim`, our extension): shoot; else pass to R_t.
   defender - R_t in front with a clear lane: pass to R_t; else kick the ball clear.
   Otherwise: a Table 1 action chosen by Boltzmann selection on Q (``learning=True``) or
   uniformly (``learning=False``: the non-learning baseline), kept until its completion
@@ -74,6 +74,7 @@ from irss_mj.agents.skills import (
     push_or_hold,
     redirect_face,
     rolls_in,
+    shot_aim,
     skill_aim,
 )
 from irss_mj.agents.state import StateConfig, attacker_state, defender_state, segment_clear
@@ -167,6 +168,7 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
     width = c.state.clear_width_m
     round_step = c.skills.round_step_deg * math.pi / 180.0
     mouth = c.field.half_goal_width + c.skills.standoff_m  # own_line_aim's mouth band
+    side_y = c.skills.shot_side_y_m
     for i in range(n):
         role = out_i[i, K_ROLE]
         if role == ROLE_NONE:
@@ -183,6 +185,7 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
         out_i[i, K_FRONT] = 1 if front else 0
         skill = -1
         qx = qy = 0.0
+        shot_y = gy  # the attacker's shot: at the open side (shot_aim)
         face = NO_FACE
         coming = False
         v2 = bvx * bvx + bvy * bvy
@@ -191,9 +194,10 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
             qx, qy = bx + bvx * t, by + bvy * t
             coming = (0.0 < t <= c.rules.receive_horizon_s
                       and math.hypot(qx - x, qy - y) < c.rules.receive_lane_m)
-            if coming:  # turn it at the goal off a face where its path passes
+            if coming:  # turn it at the goal's open side off a face where its path passes
                 speed = math.sqrt(v2)
-                ux, uy = gx - qx, gy - qy
+                sy, _ = shot_aim(qx, qy, other, gx, gy, side_y, width)
+                ux, uy = gx - qx, sy - qy
                 n_u = max(math.hypot(ux, uy), 1e-9)
                 mx_, my_, turn = redirect_face(bvx / speed, bvy / speed, ux / n_u, uy / n_u,
                                                c.skills.ball_robot_restitution)
@@ -212,17 +216,19 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
         elif skill >= 0:
             pass  # a ball still rolling at its face is not yet at its feet
         elif front:  # Figs. 4 and 5
-            if attacker:  # shoot if the path is clear, else pass to R_t
-                skill = SHOOT if segment_clear(bx, by, gx, gy, other, width) else PASS
+            if attacker:  # shoot if a way into the goal is clear, else pass to R_t
+                shot_y, open_shot = shot_aim(bx, by, other, gx, gy, side_y, width)
+                skill = SHOOT if open_shot else PASS
             else:  # pass to R_t ahead with an open lane, else clear
                 human_ahead = hx > bx and segment_clear(bx, by, hx, hy, other, width)
                 skill = PASS if human_ahead else CLEAR
         elif coming or (attacker and receiving[i] == 1 and
                         v2 > c.rules.receive_min_speed ** 2):  # strike it on its way
-            qx, qy, tm = meeting_point(x, y, bx, by, bvx, bvy, gx, gy,
+            shot_y, _ = shot_aim(bx, by, other, gx, gy, side_y, width)
+            qx, qy, tm = meeting_point(x, y, bx, by, bvx, bvy, gx, shot_y,
                                        c.actions.speed.intercept, c)
             if coming or tm >= 0.0:
-                qx, qy = push_or_hold(x, y, qx, qy, gx, gy, bx, by, c.skills.standoff_m,
+                qx, qy = push_or_hold(x, y, qx, qy, gx, shot_y, bx, by, c.skills.standoff_m,
                                       c.skills.through_m, round_step, c.field.half_length,
                                       c.field.half_width, mouth, c.skills.ball_clearance_m)
                 skill = RECEIVE
@@ -238,8 +244,12 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
         elif skill >= 0:  # push the ball where the robot can meet it (a moving ball,
             # such as a pass just received, is struck on its way: a one-timer)
             ax, ay, speed = skill_aim(skill, bx, by, hx, hy, hvx, hvy, c)
+            if skill == SHOOT:
+                ay = shot_y
             pbx, pby, _ = meeting_point(x, y, bx, by, bvx, bvy, ax, ay, speed, c)
             ax, ay, speed = skill_aim(skill, pbx, pby, hx, hy, hvx, hvy, c)
+            if skill == SHOOT:
+                ay = shot_y
             tx, ty = push_or_hold(x, y, pbx, pby, ax, ay, bx, by, c.skills.standoff_m,
                                   c.skills.through_m, round_step, c.field.half_length,
                                   c.field.half_width, mouth, c.skills.ball_clearance_m)
