@@ -70,13 +70,15 @@ def random_situations(n, seed=0):
         yield own, other, ball, rng.normal(0, 0.5, 2), int(rng.integers(3))
 
 
-def sense(team, own, other, ball, ball_v, human, roles, own_v=None, receiving=None):
+def sense(team, own, other, ball, ball_v, human, roles, own_v=None, receiving=None,
+          shooting=None):
     out_i = np.zeros((3, K_DONE + 3), dtype=np.int64)
     out_f = np.zeros((3, 4, 4))
     own_v = np.zeros((3, 3)) if own_v is None else own_v
     receiving = np.zeros(3, dtype=np.int64) if receiving is None else receiving
-    team_sense(own, own_v, other, ball, ball_v, human, roles, receiving, team.params(),
-               out_i, out_f)
+    shooting = np.full(3, np.nan) if shooting is None else shooting
+    team_sense(own, own_v, other, ball, ball_v, human, roles, receiving, shooting,
+               team.params(), out_i, out_f)
     return out_i, out_f
 
 
@@ -690,3 +692,29 @@ def test_a_pass_to_the_attacker_is_turned_at_the_open_side_of_the_goal(team):
                      team.skills.ball_robot_restitution)
     u = (aim - foot) / np.linalg.norm(aim - foot)
     assert math.degrees(math.acos(min(out @ u / np.linalg.norm(out), 1.0))) < 0.5
+
+
+def test_a_shot_begun_goes_on_at_its_aim_while_the_ball_stays_at_the_feet(team):
+    """Hand-placed: the attacker began a shot at the side 13 cm below the axis; the keeper
+    has since stepped toward that side, leaving the centre open. The shot goes on at its
+    aim (a strike, once begun, is not re-aimed each tick: re-aimed, the strike spot
+    jumps with the keeper and the robot never lines up); the state holds the aim, and a
+    ball no longer at its feet ends it."""
+    roles = np.full(3, ROLE_NONE, dtype=np.int64)
+    own = np.array([[-0.3, 0.2, 0.0], [0.30, -0.03, 0.0], [-0.5, -0.1, 0.0]])
+    other = np.array([[0.69, -0.10, 0.0], [-0.2, -0.5, 0.0], [-0.6, 0.4, 0.0]])
+    ball = np.array([0.40, 0.0])
+    side_y = -team.skills.shot_side_y_m
+    shooting = np.array([np.nan, side_y, np.nan])
+    out_i, out_f = sense(team, own, other, ball, np.zeros(2), 0, roles, shooting=shooting)
+    assert SKILLS[out_i[1, K_SKILL]] == "shoot" and shooting[1] == side_y
+    side = np.array([ref.GOAL[0], side_y])
+    u = (side - ball) / np.linalg.norm(side - ball)
+    spot = ball - team.skills.standoff_m * u  # not yet lined up: the strike spot first
+    np.testing.assert_allclose(out_f[1, 0, :2], spot, atol=1e-9)
+    fresh = np.full(3, np.nan)  # no shot begun: the centre, now open
+    out_i, out_f = sense(team, own, other, ball, np.zeros(2), 0, roles, shooting=fresh)
+    assert SKILLS[out_i[1, K_SKILL]] == "shoot" and fresh[1] == 0.0
+    out_i, _ = sense(team, own, other, ball + [0.3, 0.0], np.zeros(2), 0, roles,
+                     shooting=shooting)
+    assert out_i[1, K_SKILL] < 0 and np.isnan(shooting[1])

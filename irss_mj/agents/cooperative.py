@@ -110,12 +110,14 @@ def team_parts(rules: RuleConfig, state: StateConfig, skills: SkillConfig,
 
 @jit
 def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, receiving,
-               params, out_i, out_f):
+               shooting, params, out_i, out_f):
     """One tick of the paper's team but its learning: situation, roles, rule trees, Table 2
     state and every Table 1 action's target.
 
     ``roles`` (n,): each robot's role last tick (``ROLE_*``); ``receiving`` (n,): 1 for a
-    robot receiving a pass (or striking the ball it received) last tick, updated here.
+    robot receiving a pass (or striking the ball it received) last tick, updated here;
+    ``shooting`` (n,): the aim's y of the attacker's Fig. 4 shot in progress (NaN: none),
+    updated here: a shot once begun goes on at its aim while the ball stays at its feet.
     Fills, per robot, ``out_i``
     (n, 7) at ``K_*`` and ``out_f`` (n, 4, 4): the skill's and the three actions' drive
     targets and paces. The operated robot ``human`` gets ``ROLE_NONE``. ``params``: the
@@ -146,6 +148,7 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
         out_i[i, K_ROLE] = ROLE_NONE
         if i == human:
             receiving[i] = 0
+            shooting[i] = math.nan
         else:
             if a0 < 0:
                 a0 = i
@@ -173,6 +176,8 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
         role = out_i[i, K_ROLE]
         if role == ROLE_NONE:
             continue
+        if role != ROLE_ATTACKER:
+            shooting[i] = math.nan
         x, y, th = own[i, 0], own[i, 1], own[i, 2]
         attacker = role == ROLE_ATTACKER
         # the ball in front: close, and (for the defender) within the front angle of the
@@ -217,7 +222,10 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
             pass  # a ball still rolling at its face is not yet at its feet
         elif front:  # Figs. 4 and 5
             if attacker:  # shoot if a way into the goal is clear, else pass to R_t
-                shot_y, open_shot = shot_aim(bx, by, other, gx, gy, side_y, width)
+                if math.isnan(shooting[i]):
+                    shot_y, open_shot = shot_aim(bx, by, other, gx, gy, side_y, width)
+                else:  # a shot in progress goes on at its aim
+                    shot_y, open_shot = shooting[i], True
                 skill = SHOOT if open_shot else PASS
             else:  # pass to R_t ahead with an open lane, else clear
                 human_ahead = hx > bx and segment_clear(bx, by, hx, hy, other, width)
@@ -233,6 +241,8 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
                                       c.field.half_width, mouth, c.skills.ball_clearance_m)
                 skill = RECEIVE
         out_i[i, K_SKILL] = skill
+        if attacker:
+            shooting[i] = shot_y if skill == SHOOT else math.nan
         receiving[i] = 1 if skill == RECEIVE or (attacker and receiving[i] == 1 and front) \
             else 0
         for k in range(4):
@@ -402,6 +412,7 @@ class CooperativeTeam:
                              self.limits)
         self._roles = np.full(n_robots, ROLE_NONE, dtype=np.int64)
         self._receiving = np.zeros(n_robots, dtype=np.int64)
+        self._shooting = np.full(n_robots, np.nan)
         self._sense_i = np.zeros((n_robots, K_DONE + 3), dtype=np.int64)
         self._sense_f = np.zeros((n_robots, 4, 4))
         self._slot = np.zeros(n_robots, dtype=np.int64)
@@ -442,8 +453,8 @@ class CooperativeTeam:
             human_wheels = self.operator.act(own, obs.other_pose, ball)
         if n > 1:
             team_sense(own, obs.own_velocity, obs.other_pose, ball, obs.ball_velocity, human,
-                       self._roles, self._receiving, self._params, self._sense_i,
-                       self._sense_f)
+                       self._roles, self._receiving, self._shooting, self._params,
+                       self._sense_i, self._sense_f)
             for i in range(n):
                 if i != human:
                     self._slot[i] = self._decide(i)
