@@ -308,23 +308,6 @@ def path_clear(start, end, obstacles, width_m):
     return bool(np.all(gap[:, 0] ** 2 + gap[:, 1] ** 2 >= width_m * width_m))
 
 
-def open_shot(ball, opponents, side_y_m, width_m):
-    """Where the attacker's shot from ``ball`` goes: the goal's aim point when the way
-    there is clear; else the point ``side_y_m`` across the goal axis on the side away from
-    the opponent nearest that aim point (the keeper), else on the other side; None when
-    all three ways are blocked."""
-    opponents = np.asarray(opponents, dtype=float).reshape(-1, 2)
-    if path_clear(ball, GOAL, opponents, width_m):
-        return GOAL
-    keeper = opponents[np.argmin(np.linalg.norm(opponents - GOAL, axis=1))]
-    away = -1.0 if keeper[1] >= GOAL[1] else 1.0
-    for side in (away, -away):
-        aim = GOAL + np.array([0.0, side * side_y_m])
-        if path_clear(ball, aim, opponents, width_m):
-            return aim
-    return None
-
-
 def attacker_levels(robot, human, marker, ball, ball_velocity, opponents, config,
                     geometry=FIELD):
     near, goals = config.object_distance, config.goal_distance
@@ -458,9 +441,7 @@ def rule_tree(role, me, human_xy, other, ball, rules, clear_width_m, ball_veloci
     ball at its feet (within the front distance, any side): "shoot" when the way to the
     goal is clear, else "pass" to R_t; else a pass coming to it, or a ball it was
     receiving still moving faster than the receive speed that it can meet within the
-    horizon: "strike" it on its way (our extension). Every shot goes at the open side
-    (:func:`open_shot`; the redirect's from the point where the ball meets it). Defender
-    (Fig. 5): the ball in front
+    horizon: "strike" it on its way (our extension). Defender (Fig. 5): the ball in front
     (close and within the front angle of the way to the goal): R_t ahead of the ball with
     an open lane: "pass"; else "clear".
     """
@@ -468,25 +449,19 @@ def rule_tree(role, me, human_xy, other, ball, rules, clear_width_m, ball_veloci
         v = np.asarray(ball_velocity, dtype=float)
         fast = np.linalg.norm(v) > rules.receive_min_speed
         point = receive_point(me, ball, v, rules)
-        opponents = other[:, :2]
         if point is not None:
-            aim = open_shot(point, opponents, skills.shot_side_y_m, clear_width_m)
-            aim = GOAL if aim is None else aim
-            _, theta = redirect_face(v / np.linalg.norm(v), unit(aim - point),
+            _, theta = redirect_face(v / np.linalg.norm(v), unit(GOAL - point),
                                      skills.ball_robot_restitution)
             if theta >= math.radians(rules.redirect_min_turn_deg):
                 return "redirect"
         elif rolls_in(ball, v, skills.ball_deceleration_mps2):
             return "leave"
         if np.linalg.norm(ball - me[:2]) < rules.front_distance_m:
-            aim = open_shot(ball, opponents, skills.shot_side_y_m, clear_width_m)
-            return "pass" if aim is None else "shoot"
+            return "shoot" if path_clear(ball, GOAL, other[:, :2], clear_width_m) else "pass"
         if point is not None:
             return "strike"
         if receiving and fast:
-            aim = open_shot(ball, opponents, skills.shot_side_y_m, clear_width_m)
-            aim = GOAL if aim is None else aim
-            _, t = meeting_point(me, ball, v, aim, 2.2, skills, rules.receive_horizon_s)
+            _, t = meeting_point(me, ball, v, GOAL, 2.2, skills, rules.receive_horizon_s)
             if t >= 0:
                 return "strike"
         return "not in front"
@@ -503,41 +478,31 @@ def unit(v):
 
 
 def skill_drive(skill, me, human, human_velocity, ball, ball_velocity, rules, skills,
-                intercept_pace=2.2, geometry=FIELD, other=None, clear_width_m=0.08):
+                intercept_pace=2.2, geometry=FIELD):
     """(x, y, pace, face) the robot drives to for a rule-tree skill (face None: no face to
     turn). redirect: square off the ball's path from the robot, the face's centre where the
     ball meets it; leave: where it stands, the face it has; strike: pushing its meeting
     point at the goal; shoot, pass, clear: pushing the meeting point toward the skill's
-    aim (the pass leading R_t from that point, the clearance to the wing on its side).
-    Shots (shoot, strike, redirect) go at :func:`open_shot` of the opponents ``other``
-    (none: the goal's aim point), from the ball (the redirect: from the path's foot)."""
+    aim (the pass leading R_t from that point, the clearance to the wing on its side)."""
     ball, v = np.asarray(ball, dtype=float)[:2], np.asarray(ball_velocity, dtype=float)[:2]
-    opponents = np.zeros((0, 2)) if other is None else np.asarray(other)[:, :2]
-
-    def shot(at):
-        aim = open_shot(at, opponents, skills.shot_side_y_m, clear_width_m)
-        return GOAL if aim is None else aim
-
     if skill == "redirect":
         d = unit(v)
         foot = ball + d * ((me[:2] - ball) @ d)  # the path's point nearest the robot
-        m, _ = redirect_face(d, unit(shot(foot) - foot), skills.ball_robot_restitution)
+        m, _ = redirect_face(d, unit(GOAL - foot), skills.ball_robot_restitution)
         contact = foot + skills.face_contact_m * (m @ d) * d  # centre square off the path
         return (*(contact - skills.face_contact_m * m), intercept_pace,
                 math.atan2(m[1], m[0]))
     if skill == "leave":
         return me[0], me[1], intercept_pace, me[2]
     if skill == "strike":
-        aim = shot(ball)
-        p, _ = meeting_point(me, ball, v, aim, intercept_pace, skills,
+        p, _ = meeting_point(me, ball, v, GOAL, intercept_pace, skills,
                              rules.receive_horizon_s)
-        return (*push_or_hold(me, p, aim, skills.standoff_m, skills.through_m,
+        return (*push_or_hold(me, p, GOAL, skills.standoff_m, skills.through_m,
                               skills.ball_clearance_m, geometry, ball), intercept_pace, None)
-    shot_aim = shot(ball)
 
     def aim_of(at):
         if skill == "shoot":
-            return shot_aim, skills.shoot_speed
+            return GOAL, skills.shoot_speed
         if skill == "pass":
             return lead_point(at, human, human_velocity, skills.pass_speed,
                               skills.ball_deceleration_mps2, skills.lead_horizon_s), \

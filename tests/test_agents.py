@@ -240,26 +240,17 @@ def test_role_hysteresis_keeps_the_attacker_on_a_near_tie():
 
 
 def test_attacker_with_the_ball_shoots_when_clear_and_else_passes_to_the_operator():
-    """Fig. 4 as printed: never a learned action with the ball at its feet. (A shot once
-    begun keeps its aim, so the blocked case is a fresh team's first look.)"""
-    def fresh():
-        team = CooperativeTeam()
-        team.reset(3, seed=0)
-        team.operator.robot = 0
-        team.operator.style = agents.OperatorStyle(switch_hold_s=10.0)
-        return team
-
-    team = fresh()
+    """Fig. 4 as printed: never a learned action with the ball at its feet."""
+    team = CooperativeTeam()
+    team.reset(3, seed=0)
     ball = [0.35, 0.0]
     own = [[0.2, 0.35, 0], [0.28, 0.0, 0], [-0.5, 0, 0]]
+    team.operator.robot = 0
+    team.operator.style = agents.OperatorStyle(switch_hold_s=10.0)
     team.act(_obs(own, [[0.0, -0.5, 0]], ball))
     attacker = team.robots[1]
     assert attacker.role == "attacker" and attacker.skill == "shoot"
-    team = fresh()
-    attacker = team.robots[1]
-    # on the ball-goal line, close enough to cover both sides of the goal too; R_t
-    # (x = 0.2) behind the ball
-    blocked = [[0.55, 0.0, 0]]
+    blocked = [[0.55, 0.0, 0]]  # on the ball-goal line; R_t (x = 0.2) behind the ball
     team.act(_obs(own, blocked, ball))
     assert attacker.skill == "pass"
     behind = [[0.2, 0.35, 0], [0.40, 0.0, 0], [-0.5, 0, 0]]  # the ball behind the attacker

@@ -47,7 +47,6 @@ from irss_mj.agents.skills import (
     redirect_face,
     rolling_position,
     rolls_in,
-    shot_aim,
 )
 from irss_mj.agents.teleop import stick_to_wheels, teleop_to_wheels
 from irss_mj.field import FIELD
@@ -70,15 +69,13 @@ def random_situations(n, seed=0):
         yield own, other, ball, rng.normal(0, 0.5, 2), int(rng.integers(3))
 
 
-def sense(team, own, other, ball, ball_v, human, roles, own_v=None, receiving=None,
-          shooting=None):
+def sense(team, own, other, ball, ball_v, human, roles, own_v=None, receiving=None):
     out_i = np.zeros((3, K_DONE + 3), dtype=np.int64)
     out_f = np.zeros((3, 4, 4))
     own_v = np.zeros((3, 3)) if own_v is None else own_v
     receiving = np.zeros(3, dtype=np.int64) if receiving is None else receiving
-    shooting = np.full(3, np.nan) if shooting is None else shooting
-    team_sense(own, own_v, other, ball, ball_v, human, roles, receiving, shooting,
-               team.params(), out_i, out_f)
+    team_sense(own, own_v, other, ball, ball_v, human, roles, receiving, team.params(),
+               out_i, out_f)
     return out_i, out_f
 
 
@@ -195,9 +192,8 @@ def test_team_sense_rule_trees_equal_figures_4_and_5(team):
                                                             role == "attacker"))
             counts[role, expected] += 1
             if expected != "not in front":
-                x, y, pace, face = ref.skill_drive(
-                    expected, own[i], own[human, :2], own_v[human, :2], ball, ball_v, rules,
-                    sk, other=other, clear_width_m=team.state_config.clear_width_m)
+                x, y, pace, face = ref.skill_drive(expected, own[i], own[human, :2],
+                                                   own_v[human, :2], ball, ball_v, rules, sk)
                 np.testing.assert_allclose(out_f[i, 0, :3], [x, y, pace], atol=1e-6)
                 if face is None:
                     assert out_f[i, 0, 3] == NO_FACE
@@ -626,95 +622,3 @@ def test_a_view_with_more_robots_than_the_reset_is_a_clear_error(name):
                           np.zeros(2), (0, 0), 60.0)
     with pytest.raises(ValueError, match="reset for 2 robots, the view has 3"):
         team.act(obs)
-
-
-def test_shot_aim_equals_the_reference_on_every_branch():
-    """skills.shot_aim against the readable open_shot: the centre, the side away from the
-    keeper, the other side, and all blocked, each reached."""
-    rng = np.random.default_rng(21)
-    sk = SkillConfig()
-    counts = Counter()
-    for _ in range(400):
-        ball = rng.uniform([0.0, -0.4], [0.6, 0.4])
-        keeper = [ref.GOAL[0] - 0.11, rng.uniform(-0.2, 0.2)]
-        field = rng.uniform([0.0, -0.4], [0.7, 0.4], (int(rng.integers(0, 3)), 2))
-        other = np.vstack([keeper, field])
-        expected = ref.open_shot(ball, other, sk.shot_side_y_m, 0.08)
-        y, clear = shot_aim(ball[0], ball[1], np.c_[other, np.zeros(len(other))],
-                            ref.GOAL[0], ref.GOAL[1], sk.shot_side_y_m, 0.08)
-        if expected is None:
-            assert not clear
-            counts["blocked"] += 1
-        else:
-            assert clear and y == pytest.approx(expected[1], abs=1e-12)
-            nearest = other[np.argmin(np.linalg.norm(other - ref.GOAL, axis=1))]
-            away = -1.0 if nearest[1] >= 0 else 1.0
-            counts["centre" if expected[1] == 0 else
-                   "away" if np.sign(expected[1]) == away else "other side"] += 1
-    assert set(counts) == {"centre", "away", "other side", "blocked"}, counts
-    assert min(counts.values()) >= 5, counts
-
-
-def test_attacker_shoots_past_a_keeper_in_the_middle_instead_of_passing_back(team):
-    """Hand-placed (docs/agents.md, "The shot at the open side"): the ball at the
-    attacker's feet 0.4 m out in front of the goal, the keeper on its line in the middle
-    (the way to the centre blocked), nobody else near: Fig. 4 shoots, through the ball at
-    the side away from the keeper (13 cm across the axis), not a pass back to R_t."""
-    roles = np.full(3, ROLE_NONE, dtype=np.int64)
-    own = np.array([[-0.3, 0.2, 0.0], [0.30, 0.03, 0.0], [-0.5, -0.1, 0.0]])
-    other = np.array([[0.69, 0.01, 0.0], [-0.2, -0.5, 0.0], [-0.6, 0.4, 0.0]])
-    ball = np.array([0.40, 0.0])
-    out_i, out_f = sense(team, own, other, ball, np.zeros(2), 0, roles)
-    assert out_i[1, K_ROLE] == ROLE_ATTACKER
-    assert SKILLS[out_i[1, K_SKILL]] == "shoot"
-    side = np.array([ref.GOAL[0], -team.skills.shot_side_y_m])  # away from the keeper
-    u = (side - ball) / np.linalg.norm(side - ball)
-    np.testing.assert_allclose(out_f[1, 0, :2], ball + team.skills.through_m * u, atol=1e-9)
-
-
-def test_a_pass_to_the_attacker_is_turned_at_the_open_side_of_the_goal(team):
-    """Hand-placed: a pass rolling along y = 0.25 to the attacker, the keeper on its line
-    covering the way from there to the goal's centre: the redirect's face sends the ball
-    (the reference's bounce law) at the open side that open_shot picks, not the centre."""
-    roles = np.full(3, ROLE_NONE, dtype=np.int64)
-    own = np.array([[-0.3, 0.2, 0.0], [0.45, 0.27, math.pi / 2], [-0.5, -0.1, 0.0]])
-    other = np.array([[0.69, 0.08, 0.0], [-0.2, -0.5, 0.0], [-0.6, 0.4, 0.0]])
-    ball, ball_v = np.array([0.0, 0.25]), np.array([1.0, 0.0])
-    out_i, out_f = sense(team, own, other, ball, ball_v, 0, roles)
-    assert SKILLS[out_i[1, K_SKILL]] == "receive"
-    foot = np.array([0.45, 0.25])
-    aim = ref.open_shot(foot, other[:, :2], team.skills.shot_side_y_m,
-                        team.state_config.clear_width_m)
-    assert aim is not None and aim[1] != 0.0
-    face = out_f[1, 0, 3]
-    normal = np.array([math.cos(face), math.sin(face)])
-    out = ref.bounce(ball_v / np.linalg.norm(ball_v), normal,
-                     team.skills.ball_robot_restitution)
-    u = (aim - foot) / np.linalg.norm(aim - foot)
-    assert math.degrees(math.acos(min(out @ u / np.linalg.norm(out), 1.0))) < 0.5
-
-
-def test_a_shot_begun_goes_on_at_its_aim_while_the_ball_stays_at_the_feet(team):
-    """Hand-placed: the attacker began a shot at the side 13 cm below the axis; the keeper
-    has since stepped toward that side, leaving the centre open. The shot goes on at its
-    aim (a strike, once begun, is not re-aimed each tick: re-aimed, the strike spot
-    jumps with the keeper and the robot never lines up); the state holds the aim, and a
-    ball no longer at its feet ends it."""
-    roles = np.full(3, ROLE_NONE, dtype=np.int64)
-    own = np.array([[-0.3, 0.2, 0.0], [0.30, -0.03, 0.0], [-0.5, -0.1, 0.0]])
-    other = np.array([[0.69, -0.10, 0.0], [-0.2, -0.5, 0.0], [-0.6, 0.4, 0.0]])
-    ball = np.array([0.40, 0.0])
-    side_y = -team.skills.shot_side_y_m
-    shooting = np.array([np.nan, side_y, np.nan])
-    out_i, out_f = sense(team, own, other, ball, np.zeros(2), 0, roles, shooting=shooting)
-    assert SKILLS[out_i[1, K_SKILL]] == "shoot" and shooting[1] == side_y
-    side = np.array([ref.GOAL[0], side_y])
-    u = (side - ball) / np.linalg.norm(side - ball)
-    spot = ball - team.skills.standoff_m * u  # not yet lined up: the strike spot first
-    np.testing.assert_allclose(out_f[1, 0, :2], spot, atol=1e-9)
-    fresh = np.full(3, np.nan)  # no shot begun: the centre, now open
-    out_i, out_f = sense(team, own, other, ball, np.zeros(2), 0, roles, shooting=fresh)
-    assert SKILLS[out_i[1, K_SKILL]] == "shoot" and fresh[1] == 0.0
-    out_i, _ = sense(team, own, other, ball + [0.3, 0.0], np.zeros(2), 0, roles,
-                     shooting=shooting)
-    assert out_i[1, K_SKILL] < 0 and np.isnan(shooting[1])

@@ -7,8 +7,8 @@ Each tick (section 3.1, Figs. 4 and 5):
   defender (re-evaluated every tick, with ``role_margin_m`` of hysteresis);
 * each autonomous robot runs its rule tree. Ball in front (close, and between the robot
   and the goal it attacks):
-  attacker - a way into the goal clear (its centre, or a side the keeper leaves open:
-  :func:`~irss_mj.agents.skills.shot_aim`, our extension): shoot; else pass to R_t.
+  attacker - path to the goal clear: shoot; else R_t in front (nearer the attacked goal
+  than the ball) and the lane to it clear: pass to R_t; else a learned action.
   defender - R_t in front with a clear lane: pass to R_t; else kick the ball clear.
   Otherwise: a Table 1 action chosen by Boltzmann selection on Q (``learning=True``) or
   uniformly (``learning=False``: the non-learning baseline), kept until its completion
@@ -74,7 +74,6 @@ from irss_mj.agents.skills import (
     push_or_hold,
     redirect_face,
     rolls_in,
-    shot_aim,
     skill_aim,
 )
 from irss_mj.agents.state import StateConfig, attacker_state, defender_state, segment_clear
@@ -110,14 +109,12 @@ def team_parts(rules: RuleConfig, state: StateConfig, skills: SkillConfig,
 
 @jit
 def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, receiving,
-               shooting, params, out_i, out_f):
+               params, out_i, out_f):
     """One tick of the paper's team but its learning: situation, roles, rule trees, Table 2
     state and every Table 1 action's target.
 
     ``roles`` (n,): each robot's role last tick (``ROLE_*``); ``receiving`` (n,): 1 for a
-    robot receiving a pass (or striking the ball it received) last tick, updated here;
-    ``shooting`` (n,): the aim's y of the attacker's Fig. 4 shot in progress (NaN: none),
-    updated here: a shot once begun goes on at its aim while the ball stays at its feet.
+    robot receiving a pass (or striking the ball it received) last tick, updated here.
     Fills, per robot, ``out_i``
     (n, 7) at ``K_*`` and ``out_f`` (n, 4, 4): the skill's and the three actions' drive
     targets and paces. The operated robot ``human`` gets ``ROLE_NONE``. ``params``: the
@@ -148,7 +145,6 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
         out_i[i, K_ROLE] = ROLE_NONE
         if i == human:
             receiving[i] = 0
-            shooting[i] = math.nan
         else:
             if a0 < 0:
                 a0 = i
@@ -171,13 +167,10 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
     width = c.state.clear_width_m
     round_step = c.skills.round_step_deg * math.pi / 180.0
     mouth = c.field.half_goal_width + c.skills.standoff_m  # own_line_aim's mouth band
-    side_y = c.skills.shot_side_y_m
     for i in range(n):
         role = out_i[i, K_ROLE]
         if role == ROLE_NONE:
             continue
-        if role != ROLE_ATTACKER:
-            shooting[i] = math.nan
         x, y, th = own[i, 0], own[i, 1], own[i, 2]
         attacker = role == ROLE_ATTACKER
         # the ball in front: close, and (for the defender) within the front angle of the
@@ -190,7 +183,6 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
         out_i[i, K_FRONT] = 1 if front else 0
         skill = -1
         qx = qy = 0.0
-        shot_y = gy  # the attacker's shot: at the open side (shot_aim)
         face = NO_FACE
         coming = False
         v2 = bvx * bvx + bvy * bvy
@@ -199,10 +191,9 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
             qx, qy = bx + bvx * t, by + bvy * t
             coming = (0.0 < t <= c.rules.receive_horizon_s
                       and math.hypot(qx - x, qy - y) < c.rules.receive_lane_m)
-            if coming:  # turn it at the goal's open side off a face where its path passes
+            if coming:  # turn it at the goal off a face where its path passes
                 speed = math.sqrt(v2)
-                sy, _ = shot_aim(qx, qy, other, gx, gy, side_y, width)
-                ux, uy = gx - qx, sy - qy
+                ux, uy = gx - qx, gy - qy
                 n_u = max(math.hypot(ux, uy), 1e-9)
                 mx_, my_, turn = redirect_face(bvx / speed, bvy / speed, ux / n_u, uy / n_u,
                                                c.skills.ball_robot_restitution)
@@ -221,28 +212,21 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
         elif skill >= 0:
             pass  # a ball still rolling at its face is not yet at its feet
         elif front:  # Figs. 4 and 5
-            if attacker:  # shoot if a way into the goal is clear, else pass to R_t
-                if math.isnan(shooting[i]):
-                    shot_y, open_shot = shot_aim(bx, by, other, gx, gy, side_y, width)
-                else:  # a shot in progress goes on at its aim
-                    shot_y, open_shot = shooting[i], True
-                skill = SHOOT if open_shot else PASS
+            if attacker:  # shoot if the path is clear, else pass to R_t
+                skill = SHOOT if segment_clear(bx, by, gx, gy, other, width) else PASS
             else:  # pass to R_t ahead with an open lane, else clear
                 human_ahead = hx > bx and segment_clear(bx, by, hx, hy, other, width)
                 skill = PASS if human_ahead else CLEAR
         elif coming or (attacker and receiving[i] == 1 and
                         v2 > c.rules.receive_min_speed ** 2):  # strike it on its way
-            shot_y, _ = shot_aim(bx, by, other, gx, gy, side_y, width)
-            qx, qy, tm = meeting_point(x, y, bx, by, bvx, bvy, gx, shot_y,
+            qx, qy, tm = meeting_point(x, y, bx, by, bvx, bvy, gx, gy,
                                        c.actions.speed.intercept, c)
             if coming or tm >= 0.0:
-                qx, qy = push_or_hold(x, y, qx, qy, gx, shot_y, bx, by, c.skills.standoff_m,
+                qx, qy = push_or_hold(x, y, qx, qy, gx, gy, bx, by, c.skills.standoff_m,
                                       c.skills.through_m, round_step, c.field.half_length,
                                       c.field.half_width, mouth, c.skills.ball_clearance_m)
                 skill = RECEIVE
         out_i[i, K_SKILL] = skill
-        if attacker:
-            shooting[i] = shot_y if skill == SHOOT else math.nan
         receiving[i] = 1 if skill == RECEIVE or (attacker and receiving[i] == 1 and front) \
             else 0
         for k in range(4):
@@ -254,12 +238,8 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
         elif skill >= 0:  # push the ball where the robot can meet it (a moving ball,
             # such as a pass just received, is struck on its way: a one-timer)
             ax, ay, speed = skill_aim(skill, bx, by, hx, hy, hvx, hvy, c)
-            if skill == SHOOT:
-                ay = shot_y
             pbx, pby, _ = meeting_point(x, y, bx, by, bvx, bvy, ax, ay, speed, c)
             ax, ay, speed = skill_aim(skill, pbx, pby, hx, hy, hvx, hvy, c)
-            if skill == SHOOT:
-                ay = shot_y
             tx, ty = push_or_hold(x, y, pbx, pby, ax, ay, bx, by, c.skills.standoff_m,
                                   c.skills.through_m, round_step, c.field.half_length,
                                   c.field.half_width, mouth, c.skills.ball_clearance_m)
@@ -412,7 +392,6 @@ class CooperativeTeam:
                              self.limits)
         self._roles = np.full(n_robots, ROLE_NONE, dtype=np.int64)
         self._receiving = np.zeros(n_robots, dtype=np.int64)
-        self._shooting = np.full(n_robots, np.nan)
         self._sense_i = np.zeros((n_robots, K_DONE + 3), dtype=np.int64)
         self._sense_f = np.zeros((n_robots, 4, 4))
         self._slot = np.zeros(n_robots, dtype=np.int64)
@@ -453,8 +432,8 @@ class CooperativeTeam:
             human_wheels = self.operator.act(own, obs.other_pose, ball)
         if n > 1:
             team_sense(own, obs.own_velocity, obs.other_pose, ball, obs.ball_velocity, human,
-                       self._roles, self._receiving, self._shooting, self._params,
-                       self._sense_i, self._sense_f)
+                       self._roles, self._receiving, self._params, self._sense_i,
+                       self._sense_f)
             for i in range(n):
                 if i != human:
                     self._slot[i] = self._decide(i)

@@ -17,13 +17,12 @@ import math
 import numpy as np
 
 from irss_mj._jit import jit
-from irss_mj.agents.state import segment_clear
 from irss_mj.field import FIELD, FieldGeometry
 
 __all__ = ["SKILLS", "SkillConfig", "detour", "goal_aim", "lead_point", "meeting_point",
            "own_line_aim", "push_or_hold", "push_target",
            "push_targets", "reach_time", "redirect_face", "rolling_position", "rolls_in",
-           "shot_aim", "skill_aim"]
+           "skill_aim"]
 
 #: the rule trees' skills by code (Figs. 4 and 5; -1 in a tick's output: none); receive
 #: (the attacker meets a ball coming to it, goal-side of its path) is our extension
@@ -66,11 +65,6 @@ class SkillConfig:
     #: their drive to a spot that is not a push passes the ball at least this far from
     #: its centre (:func:`detour`): the same 9 cm circle
     ball_clearance_m: float = 0.09
-    #: the attacker's shot at the open side (:func:`shot_aim`, our extension): with the way
-    #: to the goal's centre blocked, at this far across the goal axis on either side: the
-    #: mouth's half width (0.2 m) less the ball's radius (21 mm) less 5 cm for a push's
-    #: aim error
-    shot_side_y_m: float = 0.13
 
 
 @jit
@@ -304,31 +298,6 @@ def redirect_face(dx, dy, nx, ny, restitution):
         phi = -phi
     co, si = math.cos(phi), math.sin(phi)
     return -(co * dx - si * dy), -(si * dx + co * dy), theta
-
-
-@jit
-def shot_aim(bx, by, other, gx, gy, side_y, width_m):
-    """(aim y, clear): where the attacker's shot from (bx, by) goes at the goal whose aim
-    point is (gx, gy). The centre when its way is clear of the opponents ``other`` (rows
-    x, y, ...; :func:`~irss_mj.agents.state.segment_clear` with ``width_m``); else the side
-    ``side_y`` across the axis away from the opponent nearest the aim point (the keeper)
-    if its way is clear, else the other side; clear False: every way blocked (Fig. 4
-    passes instead). A MiroSot keeper covers the middle of the mouth; the shot goes
-    where it is not."""
-    if segment_clear(bx, by, gx, gy, other, width_m):
-        return gy, True
-    keeper_y, best = 0.0, -1.0
-    for k in range(other.shape[0]):
-        d = (other[k, 0] - gx) ** 2 + (other[k, 1] - gy) ** 2
-        if best < 0.0 or d < best:
-            keeper_y, best = other[k, 1], d
-    first = gy - side_y if keeper_y >= gy else gy + side_y
-    if segment_clear(bx, by, gx, first, other, width_m):
-        return first, True
-    second = 2.0 * gy - first
-    if segment_clear(bx, by, gx, second, other, width_m):
-        return second, True
-    return gy, False
 
 
 @jit
