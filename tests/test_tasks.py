@@ -1,6 +1,7 @@
 """The soccer task: rules, statistics, specs, determinism and the dm_env contract."""
 
 import dm_env
+import mujoco
 import numpy as np
 import pytest
 from absl.testing import absltest  # noqa: F401  (dm_env.test_utils needs absl)
@@ -8,6 +9,7 @@ from dm_env import test_utils
 
 from irss_mj import tasks
 from irss_mj.field import FIELD
+from irss_mj.tasks import _kernel
 
 
 def test_registry_and_unknown_task():
@@ -337,3 +339,55 @@ def test_step_reads_the_state_at_both_ends_and_hands_the_end_out_once():
     p.step(12)
     p.set_ball(np.zeros(2))
     assert p.fresh_step_end() is None  # the state changed since the step
+
+
+def test_the_contact_view_is_mujoco_s_contact_array_every_substep():
+    """Physics.contact_geom_view: its first ncon rows are data.contact.geom after every
+    substep of play (kickoffs and goals included), on the same MjData."""
+    from irss_mj.agents import make_team
+    from irss_mj.match import Game
+
+    env = tasks.load("match", random=2, sensing="ideal", game_seconds=30.0)
+    game = Game(env, make_team("learning"), make_team("opponent_balanced"), 2)
+    game.reset()
+    p = env.physics
+    m, d = p.model.ptr, p.data.ptr
+    view = p.contact_geom_view()
+    assert view is not None and view.shape[1] == 2
+    compared = 0
+    for _ in range(300):
+        game.step()
+        for _ in range(3):
+            mujoco.mj_step(m, d, 1)
+            np.testing.assert_array_equal(view[:d.ncon], d.contact.geom)
+            compared += d.ncon
+    assert p.contact_geom_view() is view  # built once per MjData
+    assert compared > 1000
+
+
+def test_touches_from_the_contact_view_equal_the_per_substep_reads(monkeypatch):
+    """The last touch, the step's touch, passes, shots and goals' last touches of a game
+    are the same when each substep's contacts are read through data.contact instead."""
+
+    def play():
+        from irss_mj.agents import make_team
+        from irss_mj.match import Game
+
+        env = tasks.load("match", random=4, sensing="ideal", game_seconds=12.0)
+        game = Game(env, make_team("learning"), make_team("opponent_balanced"), 4)
+        game.reset()
+        seq = []
+        while not game.over:
+            ts = game.step()
+            seq.append((int(ts.observation["ball_contact"][0]),
+                        int(env.physics.ball_touch[_kernel.TOUCH_LAST])))
+        s = env.task.stats
+        return seq, s.passes, s.shots, s.goal_last_touch, env.physics.data.qpos.copy()
+
+    viewed = play()
+    monkeypatch.setattr(tasks.soccer.Physics, "contact_geom_view", lambda self: None)
+    read = play()
+    assert any(step >= 0 for step, _ in viewed[0])
+    assert viewed[0] == read[0]
+    assert viewed[1:4] == read[1:4]
+    np.testing.assert_array_equal(viewed[4], read[4])

@@ -153,6 +153,13 @@ def ball_touch(geom, ball_geom, geom_robot, state):
 
 
 @jit
+def substep_touch(contact_geom, ncon, ball_geom, geom_robot, state):
+    """:func:`ball_touch` of one substep: the first ``ncon`` rows of ``contact_geom``, a
+    view of the geom pairs of MuJoCo's whole contact array (``Physics.contact_geom_view``)."""
+    ball_touch(contact_geom[:ncon], ball_geom, geom_robot, state)
+
+
+@jit
 def touch_possible(qpos, qvel, roots, vroots, ball_q, ball_v, reach_m, vmax, dt):
     """Whether any robot can touch the ball within ``dt``: its centre within ``reach_m``
     (the farthest centre distance of a contact) plus twice the distance the two can close

@@ -8,6 +8,7 @@ m/s, left then right, shape ``(n_robots, 2)``.
 from __future__ import annotations
 
 import collections
+import ctypes
 import dataclasses
 import functools
 import logging
@@ -147,6 +148,7 @@ class Physics(dm_mujoco.Physics):
 
     def _reload_from_data(self, data) -> None:
         super()._reload_from_data(data)
+        self._contact_geom = None  # a new MjData: its own arena
         #: The raw ``mujoco.MjModel``/``MjData`` behind dm_control's wrappers, for the
         #: per-step paths (each ``self.data.ptr`` costs two property calls).
         self._m, self._d = data.model.ptr, data.ptr
@@ -328,6 +330,44 @@ class Physics(dm_mujoco.Physics):
         else:
             self.ball_touch[_kernel.TOUCH_MASK] = 0
 
+    #: A view of the geom pairs of MuJoCo's whole contact array, (max contacts, 2) int32
+    #: (:meth:`contact_geom_view`); None until built for the current ``MjData``.
+    _contact_geom: np.ndarray | None = None
+    _contact_base = 0
+
+    def contact_geom_view(self) -> np.ndarray | None:
+        """The ``geom`` pairs of MuJoCo's contact array as one persistent view (its first
+        ``data.ncon`` rows are ``data.contact.geom``), or None while there are no contacts
+        to locate it by.
+
+        MuJoCo keeps the contacts at the start of the data's arena, which is allocated
+        once with the ``MjData``, so the view stays valid for every later step; building
+        ``data.contact.geom`` instead costs a Python object per read, and the substep
+        loop of :meth:`step` reads it up to 12 times a control step.
+        :meth:`check_contact_view` confirms the place (each kickoff)."""
+        if self._contact_geom is not None:
+            return self._contact_geom
+        d = self._d
+        if not d.ncon:
+            return None
+        c = d.contact
+        base = c.dist.__array_interface__["data"][0]  # the first field of an mjContact
+        geom = c.geom
+        size, offset = geom.strides[0], geom.__array_interface__["data"][0] - base
+        arena = np.frombuffer((ctypes.c_byte * d.narena).from_address(base), np.uint8)
+        self._contact_geom = np.ndarray((d.narena // size, 2), np.int32, arena,
+                                        offset=offset, strides=(size, geom.strides[1]))
+        self._contact_base = base
+        return self._contact_geom
+
+    def check_contact_view(self) -> None:
+        """Raise if MuJoCo's contacts are no longer where :meth:`contact_geom_view` looks."""
+        d = self._d
+        if self._contact_geom is not None and d.ncon and (
+                d.contact.dist.__array_interface__["data"][0] != self._contact_base):
+            raise RuntimeError("MuJoCo's contact array moved; the substep contact view "
+                               "is stale")
+
     def step(self, nstep: int = 1) -> None:
         """dm_control's step, but a diverged simulation is flagged instead of raised, so
         the game can restart (MuJoCo has already reset the state when it warns).
@@ -358,9 +398,16 @@ class Physics(dm_mujoco.Physics):
         _kernel.step_state(0, *args, *buffers[0])
         if not self.legacy_step:
             if self.watch_ball:  # the contacts of every substep (as at its start)
+                view = self.contact_geom_view()
+                ball_geom, owner = self.ball_touch_map
+                touch = self.ball_touch
                 for _ in range(nstep):
                     mujoco.mj_step(m, d, 1)
-                    self._read_ball_contacts()
+                    if view is None:
+                        self._read_ball_contacts()
+                        view = self.contact_geom_view()
+                    else:
+                        _kernel.substep_touch(view, d.ncon, ball_geom, owner, touch)
             else:
                 self.ball_touch[_kernel.TOUCH_MASK] = 0
                 mujoco.mj_step(m, d, nstep)
@@ -546,6 +593,7 @@ class Soccer(control.Task):
         self._last_touch = None
         physics.data.ctrl[:] = 0.0
         physics.forward()
+        physics.check_contact_view()
         self._pose_at = None
         self.observer.reset(physics)
         self.restart_stuck_clock((0.0, 0.0))
