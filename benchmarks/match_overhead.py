@@ -127,8 +127,8 @@ def rounds(ticks: int, n_rounds: int, seed: int, chunk: int = 30,
 def parts(ticks: int, seed: int) -> dict[str, float]:
     """Each wrapped method's own CPU ms per simulated second (its callees' wrapped time
     taken out) over ``ticks`` steps of the full match; ``rest``: the unwrapped remainder."""
-    from irss_mj import field
     from irss_mj import match as match_module
+    from irss_mj.tasks import _kernel as tasks_kernel
     from irss_mj.tasks import observers
 
     env, game = _game(seed)
@@ -160,9 +160,8 @@ def parts(ticks: int, seed: int) -> dict[str, float]:
     wrap(physics, "snapshot", "Physics.snapshot (state reads)")
     wrap(physics, "set_wheel_commands", "Physics.set_wheel_commands")
     wrap(task, "before_step", "Soccer.before_step (rest)")
-    wrap(task, "after_step", "Soccer.after_step (rest: faults, ball half, stuck clock)")
-    wrap(task, "_update_possession", "Soccer._update_possession (possession, passes, shots)")
-    wrap(field.FieldGeometry, "goal_scored", "FieldGeometry.goal_scored")
+    wrap(task, "after_step", "Soccer.after_step (rest: fault status, events)")
+    wrap(tasks_kernel, "play_rules", "the rules (goal, half, possession, passes, shots, clock)")
     wrap(task, "get_observation", "Soccer.get_observation")
     wrap(env, "step", "SoccerEnvironment.step (rest)")
     wrap(observer, "begin_step", "Observer.begin_step (rest)")

@@ -391,3 +391,88 @@ def test_touches_from_the_contact_view_equal_the_per_substep_reads(monkeypatch):
     assert viewed[0] == read[0]
     assert viewed[1:4] == read[1:4]
     np.testing.assert_array_equal(viewed[4], read[4])
+
+
+def _reference_rules(inputs, n_ally, radius, stuck_m, free_ball_steps, f, dt):
+    """The rules written out, step by step over recorded inputs (step, poses, ball, the
+    step's touches, and the anchor set by restarts): each step's outcome and the tally."""
+    tally = {"half": {"ally": 0.0, "opponent": 0.0},
+             "possession": {"ally": 0.0, "opponent": 0.0, "none": 0.0},
+             "passes": {"ally": 0, "opponent": 0}, "shots": {"ally": 0, "opponent": 0}}
+    outcomes = []
+
+    def team(i):
+        return "ally" if i < n_ally else "opponent"
+
+    for step, pose, ball, step_touch, last_touch, *recorded in inputs:
+        if not outcomes or outcomes[-1] != "play":  # a restart of play set these
+            anchor, since, counted, prev = recorded
+        bx, by, vx, vy = ball
+        if abs(by) < f.half_goal_width and abs(bx) > f.half_length + f.ball_radius_m:
+            outcomes.append("ally goal" if bx > 0 else "opponent goal")
+            continue
+        tally["half"]["ally" if bx < 0 else "opponent"] += dt
+        dist = np.hypot(pose[:, 0] - bx, pose[:, 1] - by)
+        nearest = int(np.argmin(dist))
+        tally["possession"][team(nearest) if dist[nearest] < radius else "none"] += dt
+        if step_touch < 0:
+            toward = f.half_length if prev >= 0 and team(prev) == "ally" else -f.half_length
+            if (prev >= 0 and not counted and abs(vx) >= 0.3 and (toward - bx) * vx > 0
+                    and abs(by + vy * (toward - bx) / vx) < f.half_goal_width):
+                tally["shots"][team(prev)] += 1
+                counted = True
+        else:
+            if prev >= 0 and prev != last_touch and team(prev) == team(last_touch):
+                tally["passes"][team(prev)] += 1
+            if prev != last_touch:
+                counted = False
+            prev = last_touch
+        if np.hypot(bx - anchor[0], by - anchor[1]) > stuck_m:
+            anchor, since = (bx, by), step
+        outcomes.append("free ball" if step - since >= free_ball_steps else "play")
+    return outcomes, tally
+
+
+@pytest.mark.parametrize("seed,sensing", [(1, "ideal"), (6, "physical")])
+def test_the_rules_kernel_follows_the_rules_written_out(seed, sensing, monkeypatch):
+    """play_rules against the rule tree written out here, on every step of a game: the
+    outcome of each step, and the halves, possession, passes and shots it tallies."""
+    from irss_mj.agents import make_team
+    from irss_mj.match import Game
+
+    inputs, outcomes = [], []
+    original = _kernel.play_rules
+
+    def recording(step, pose, ball, touch, tally, play, rules):
+        s = play[0]
+        inputs.append((step, pose.copy(), ball.tolist(), int(touch[_kernel.TOUCH_STEP]),
+                       int(touch[_kernel.TOUCH_LAST]), (s["stuck_x_m"], s["stuck_y_m"]),
+                       int(s["stuck_since"]), bool(s["shot_counted"]), int(s["last_touch"])))
+        outcome = original(step, pose, ball, touch, tally, play, rules)
+        outcomes.append({_kernel.RULE_PLAY: "play", _kernel.RULE_GOAL_ALLY: "ally goal",
+                         _kernel.RULE_GOAL_OPPONENT: "opponent goal",
+                         _kernel.RULE_FREE_BALL: "free ball"}[outcome])
+        return outcome
+
+    monkeypatch.setattr(_kernel, "play_rules", recording)
+    env = tasks.load("match", random=seed, sensing=sensing, game_seconds=40.0,
+                     free_ball_seconds=3.0)
+    game = Game(env, make_team("learning"), make_team("opponent_balanced"), seed)
+    game.reset()
+    game.play()
+    task = env.task
+    expected, tally = _reference_rules(
+        inputs, task.scene.n_ally, task.possession_radius_m, task.stuck_distance_m,
+        task.free_ball_steps, env.physics.field, 1.0 / 60)
+    assert outcomes == expected
+    assert {"play", "free ball"} <= set(outcomes)
+    s = task.stats
+    assert s.free_balls == outcomes.count("free ball")
+    assert sum(s.goals.values()) == sum(o.endswith("goal") for o in outcomes)
+    assert s.ball_time == pytest.approx({f"{k}_half": v for k, v in tally["half"].items()},
+                                        abs=1e-9)
+    assert s.possession == pytest.approx(tally["possession"], abs=1e-9)
+    assert s.passes == tally["passes"] and s.shots == tally["shots"]
+    assert sum(s.passes.values()) > 0 and sum(s.shots.values()) > 0
+    assert not any(s.incidents.values())
+    assert s.as_dict()["possession"] == s.possession

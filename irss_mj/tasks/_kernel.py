@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from irss_mj._jit import jit
+from irss_mj.field import goal_side
 
 #: Codes returned by :func:`snapshot`.
 #: STATE_BAD: a qpos or qvel entry non-finite or beyond ``limits[7]`` (MuJoCo's mjMAXVAL,
@@ -173,3 +176,102 @@ def touch_possible(qpos, qvel, roots, vroots, ball_q, ball_v, reach_m, vmax, dt)
                 ball_speed + speed) * dt:
             return True
     return False
+
+
+# ---- the game's rules, once per control step ---------------------------------------------
+
+#: A game's tally (``GameStats.tally``, one record): seconds of play with the ball in each
+#: half and in each team's possession (or nobody's), passes and shots by team.
+TALLY = np.dtype([("ally_half_s", np.float64), ("opponent_half_s", np.float64),
+                  ("possession_ally_s", np.float64), ("possession_opponent_s", np.float64),
+                  ("possession_none_s", np.float64), ("passes_ally", np.int64),
+                  ("passes_opponent", np.int64), ("shots_ally", np.int64),
+                  ("shots_opponent", np.int64)])
+#: What the rules carry from one control step to the next (``Soccer``, one record): the
+#: free-ball clock's anchor (m) and the step it started, the last robot to touch the ball
+#: since the kickoff (-1: none) and whether that touch's shot has been counted.
+PLAY = np.dtype([("stuck_x_m", np.float64), ("stuck_y_m", np.float64),
+                 ("stuck_since", np.int64), ("last_touch", np.int64),
+                 ("shot_counted", np.bool_)])
+#: The rules' parameters (``Soccer``, one record): see :class:`irss_mj.tasks.soccer.Soccer`.
+RULES = np.dtype([("n_ally", np.int64), ("possession_radius_m", np.float64),
+                  ("stuck_distance_m", np.float64), ("free_ball_steps", np.int64),
+                  ("half_length_m", np.float64), ("half_goal_width_m", np.float64),
+                  ("ball_radius_m", np.float64), ("control_timestep_s", np.float64)])
+
+#: Outcomes of :func:`play_rules`: play goes on; a goal for the ally or the opponent team
+#: (nothing else counted in that step); the ball is stuck (a free ball is due).
+RULE_PLAY, RULE_GOAL_ALLY, RULE_GOAL_OPPONENT, RULE_FREE_BALL = 0, 1, 2, 3
+
+#: Slowest ball speed along the field's length (m/s) that counts as a shot.
+SHOT_MIN_SPEED_M_S = 0.3
+
+
+@jit
+def play_rules(step, pose, ball, touch, tally, play, rules):
+    """The rules of control step ``step`` on the state after it, in one call: the goal
+    (:func:`irss_mj.field.goal_side`), the ball's half, possession, passes and shots, and
+    the free-ball clock. ``pose`` (n, 3) the robots', ``ball`` (4: x, y, vx, vy), ``touch``
+    the step's ball contacts (``TOUCH_*``); ``tally`` (:data:`TALLY`) and ``play``
+    (:data:`PLAY`) are updated, ``rules`` (:data:`RULES`) read. Returns ``RULE_*``.
+
+    Possession: the team of the robot whose centre is nearest the ball's (the first of
+    equals), while within ``possession_radius_m``, else nobody. A pass: a touch by another
+    robot of the last toucher's team. A shot: after a touch, the ball heading into the
+    mouth of the goal the toucher attacks at ``SHOT_MIN_SPEED_M_S`` or more along the
+    field, counted once per touch. Stuck: the ball within ``stuck_distance_m`` of the
+    clock's anchor for ``free_ball_steps`` steps (moving farther restarts the clock there).
+    """
+    r, t, s = rules[0], tally[0], play[0]
+    bx, by, bvx, bvy = ball[0], ball[1], ball[2], ball[3]
+    half_length, half_goal = r["half_length_m"], r["half_goal_width_m"]
+    side = goal_side(bx, by, half_length, half_goal, r["ball_radius_m"])
+    if side > 0:
+        return RULE_GOAL_ALLY
+    if side < 0:
+        return RULE_GOAL_OPPONENT
+    dt, n_ally = r["control_timestep_s"], r["n_ally"]
+    if bx < 0:
+        t["ally_half_s"] += dt
+    else:
+        t["opponent_half_s"] += dt
+    nearest, best = 0, math.inf
+    for i in range(pose.shape[0]):
+        d = math.hypot(pose[i, 0] - bx, pose[i, 1] - by)
+        if d < best:
+            nearest, best = i, d
+    if not best < r["possession_radius_m"]:
+        t["possession_none_s"] += dt
+    elif nearest < n_ally:
+        t["possession_ally_s"] += dt
+    else:
+        t["possession_opponent_s"] += dt
+    last = s["last_touch"]
+    if touch[TOUCH_STEP] < 0:  # no touch in this step: a shot from the last one?
+        if not s["shot_counted"] and last >= 0:
+            ally = last < n_ally
+            dx = (half_length if ally else -half_length) - bx
+            if not (dx == 0 or (bvx > 0) != (dx > 0) or abs(bvx) < SHOT_MIN_SPEED_M_S):
+                if abs(by + bvy * dx / bvx) < half_goal:
+                    if ally:
+                        t["shots_ally"] += 1
+                    else:
+                        t["shots_opponent"] += 1
+                    s["shot_counted"] = True
+    else:
+        toucher = touch[TOUCH_LAST]
+        if last >= 0 and last != toucher:
+            if (last < n_ally) == (toucher < n_ally):
+                if last < n_ally:
+                    t["passes_ally"] += 1
+                else:
+                    t["passes_opponent"] += 1
+            s["shot_counted"] = False
+        elif last < 0:
+            s["shot_counted"] = False
+        s["last_touch"] = toucher
+    if math.hypot(bx - s["stuck_x_m"], by - s["stuck_y_m"]) > r["stuck_distance_m"]:
+        s["stuck_x_m"], s["stuck_y_m"], s["stuck_since"] = bx, by, step
+    elif step - s["stuck_since"] >= r["free_ball_steps"]:
+        return RULE_FREE_BALL
+    return RULE_PLAY

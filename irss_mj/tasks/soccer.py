@@ -487,12 +487,6 @@ class GameStats:
     """Per-game statistics, accumulated by the task at each control step."""
 
     goals: dict[str, int] = dataclasses.field(default_factory=lambda: {"ally": 0, "opponent": 0})
-    ball_time: dict[str, float] = dataclasses.field(
-        default_factory=lambda: {"ally_half": 0.0, "opponent_half": 0.0})
-    possession: dict[str, float] = dataclasses.field(
-        default_factory=lambda: {"ally": 0.0, "opponent": 0.0, "none": 0.0})
-    shots: dict[str, int] = dataclasses.field(default_factory=lambda: {"ally": 0, "opponent": 0})
-    passes: dict[str, int] = dataclasses.field(default_factory=lambda: {"ally": 0, "opponent": 0})
     free_balls: int = 0
     #: Physics incidents detected and recovered from, by kind (INCIDENT_KINDS).
     incidents: dict[str, int] = dataclasses.field(
@@ -502,12 +496,44 @@ class GameStats:
     #: Per goal (as goal_times): the robot last in contact with the ball (MuJoCo's
     #: contacts) since the last kickoff, or "none".
     goal_last_touch: list[str] = dataclasses.field(default_factory=list)
+    #: What the task's per-step rules count (``_kernel.TALLY``, one record, updated in
+    #: place by ``_kernel.play_rules``); read through :attr:`ball_time`,
+    #: :attr:`possession`, :attr:`shots` and :attr:`passes`.
+    tally: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(1, _kernel.TALLY),
+                                          repr=False)
+
+    @property
+    def ball_time(self) -> dict[str, float]:
+        """Seconds of play with the ball in each half."""
+        t = self.tally[0]
+        return {"ally_half": float(t["ally_half_s"]),
+                "opponent_half": float(t["opponent_half_s"])}
+
+    @property
+    def possession(self) -> dict[str, float]:
+        """Seconds of play in each team's possession, and in nobody's."""
+        t = self.tally[0]
+        return {"ally": float(t["possession_ally_s"]),
+                "opponent": float(t["possession_opponent_s"]),
+                "none": float(t["possession_none_s"])}
+
+    @property
+    def shots(self) -> dict[str, int]:
+        t = self.tally[0]
+        return {"ally": int(t["shots_ally"]), "opponent": int(t["shots_opponent"])}
+
+    @property
+    def passes(self) -> dict[str, int]:
+        t = self.tally[0]
+        return {"ally": int(t["passes_ally"]), "opponent": int(t["passes_opponent"])}
 
     def as_dict(self) -> dict:
-        d = dataclasses.asdict(self)
-        d["goal_times"] = [list(g) for g in self.goal_times]
-        d["incident_log"] = [list(i) for i in self.incident_log]
-        return d
+        return {"goals": dict(self.goals), "ball_time": self.ball_time,
+                "possession": self.possession, "shots": self.shots, "passes": self.passes,
+                "free_balls": self.free_balls, "incidents": dict(self.incidents),
+                "incident_log": [list(i) for i in self.incident_log],
+                "goal_times": [list(g) for g in self.goal_times],
+                "goal_last_touch": list(self.goal_last_touch)}
 
 
 class Soccer(control.Task):
@@ -576,8 +602,9 @@ class Soccer(control.Task):
 
     def restart_stuck_clock(self, anchor: tuple[float, float]) -> None:
         """The ball at ``anchor`` starts the free-ball timer afresh (a restart of play)."""
-        self._stuck_anchor = (float(anchor[0]), float(anchor[1]))
-        self._stuck_since = self.control_step
+        s = self._play[0]
+        s["stuck_x_m"], s["stuck_y_m"] = float(anchor[0]), float(anchor[1])
+        s["stuck_since"] = self.control_step
 
     # ---- game rules --------------------------------------------------------------------
     def kickoff(self, physics: Physics, kicking_team: Team) -> None:
@@ -590,7 +617,7 @@ class Soccer(control.Task):
         physics.set_ball(np.zeros(2))
         touch = physics.ball_touch  # a kickoff clears the last touch (not this step's)
         touch[_kernel.TOUCH_LAST], touch[_kernel.TOUCH_MASK] = -1, 0
-        self._last_touch = None
+        self._play[0]["last_touch"] = -1
         physics.data.ctrl[:] = 0.0
         physics.forward()
         physics.check_contact_view()
@@ -622,8 +649,14 @@ class Soccer(control.Task):
     def initialize_episode(self, physics: Physics) -> None:
         self.stats = GameStats()
         self._reward = 0.0
-        self._last_touch: int | None = None
-        self._shot_counted = True
+        #: what the rules carry between steps (_kernel.PLAY): no touch yet, so no shot due
+        self._play = np.zeros(1, _kernel.PLAY)
+        self._play[0]["last_touch"], self._play[0]["shot_counted"] = -1, True
+        f = physics.field
+        self._rules = np.array([(self.scene.n_ally, self.possession_radius_m,
+                                 self.stuck_distance_m, self.free_ball_steps, f.half_length,
+                                 f.half_goal_width, f.ball_radius_m, CONTROL_TIMESTEP_S)],
+                               _kernel.RULES)
         self.control_step = 0
         g = physics.robot_geometry
         #: :func:`_kernel.touch_possible`'s reach: the ball's radius plus the chassis'
@@ -706,18 +739,22 @@ class Soccer(control.Task):
         self.kickoff(physics, TEAMS[int(self.random.randint(2))])
 
     def after_step(self, physics: Physics) -> None:
-        dt = CONTROL_TIMESTEP_S
+        """The rules on the state after the step: a fault restarts play; the rest is one
+        compiled call (``_kernel.play_rules``: goal, ball half, possession, passes, shots,
+        free-ball clock), and Python handles the goal or free ball it reports."""
         self._reward = 0.0
         end = physics.fresh_step_end()  # read with the step's warning check
         status, pose, velocity, ball_state = (physics.snapshot(self._end_buffers)
                                               if end is None else end)
-        fault = self.check_faults(physics, status)
-        if fault is not None:
-            self.recover(physics, *fault)
-            return
-        ball = ball_state[:2]
-        scorer = physics.field.goal_scored(ball)
-        if scorer is not None:
+        if status != _kernel.STATE_OK or physics.fault is not None:
+            fault = self.check_faults(physics, status)
+            if fault is not None:
+                self.recover(physics, *fault)
+                return
+        event = _kernel.play_rules(self.control_step, pose, ball_state, physics.ball_touch,
+                                   self.stats.tally, self._play, self._rules)
+        if event == _kernel.RULE_GOAL_ALLY or event == _kernel.RULE_GOAL_OPPONENT:
+            scorer: Team = "ally" if event == _kernel.RULE_GOAL_ALLY else "opponent"
             self.stats.goals[scorer] += 1
             self.stats.goal_times.append((self.game_time_s, scorer))
             last = int(physics.ball_touch[_kernel.TOUCH_LAST])
@@ -725,59 +762,10 @@ class Soccer(control.Task):
             self._reward = 1.0 if scorer == "ally" else -1.0
             self.kickoff(physics, other_team(scorer))
             return
-        bx, by, bvx, bvy = ball_state.tolist()
-        half = "ally_half" if bx < 0 else "opponent_half"
-        self.stats.ball_time[half] += dt
         self._pose_at = (self.control_step, pose, velocity, ball_state)  # for get_observation
-        self._update_possession(physics, pose, (bx, by), (bvx, bvy), dt)
-        self.observer.end_step(physics, pose, velocity, ball)
-        ax, ay = self._stuck_anchor
-        if math.hypot(bx - ax, by - ay) > self.stuck_distance_m:
-            self.restart_stuck_clock((bx, by))
-        elif self.control_step - self._stuck_since >= self.free_ball_steps:
+        self.observer.end_step(physics, pose, velocity, ball_state)
+        if event == _kernel.RULE_FREE_BALL:
             self.free_ball(physics)
-
-    def _update_possession(self, physics: Physics, poses: np.ndarray,
-                           ball: tuple[float, float], ball_velocity: tuple[float, float],
-                           dt: float) -> None:
-        bx, by = ball
-        dist = [math.hypot(x - bx, y - by) for x, y, _ in poses.tolist()]
-        nearest = min(range(len(dist)), key=dist.__getitem__)  # the first of equals
-        n_ally = self.scene.n_ally
-        team = "ally" if nearest < n_ally else "opponent"
-        in_reach = dist[nearest] < self.possession_radius_m
-        self.stats.possession[team if in_reach else "none"] += dt
-        # touches from the simulator's contacts (Physics.ball_touch)
-        touch = physics.ball_touch
-        if touch[_kernel.TOUCH_STEP] < 0:
-            self._count_shot(physics, ball, ball_velocity)
-            return
-        last = int(touch[_kernel.TOUCH_LAST])
-        # A touch: a pass when the previous toucher was a different robot of the same team.
-        if self._last_touch is not None and self._last_touch != last:
-            prev_team = "ally" if self._last_touch < n_ally else "opponent"
-            if prev_team == ("ally" if last < n_ally else "opponent"):
-                self.stats.passes[prev_team] += 1
-            self._shot_counted = False
-        elif self._last_touch is None:
-            self._shot_counted = False
-        self._last_touch = last
-
-    def _count_shot(self, physics: Physics, ball: tuple[float, float],
-                    ball_velocity: tuple[float, float]) -> None:
-        """A shot: after a touch, the ball heads into the mouth of the goal the toucher attacks."""
-        if self._shot_counted or self._last_touch is None:
-            return
-        team: Team = "ally" if self._last_touch < self.scene.n_ally else "opponent"
-        f = physics.field
-        vx, vy = ball_velocity
-        dx = (f.half_length if team == "ally" else -f.half_length) - ball[0]
-        if dx == 0 or (vx > 0) != (dx > 0) or abs(vx) < 0.3:
-            return
-        y_at_line = ball[1] + vy * dx / vx
-        if abs(y_at_line) < f.half_goal_width:
-            self.stats.shots[team] += 1
-            self._shot_counted = True
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
         obs = collections.OrderedDict()
