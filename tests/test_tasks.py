@@ -354,20 +354,24 @@ def test_the_contact_view_is_mujoco_s_contact_array_every_substep():
     m, d = p.model.ptr, p.data.ptr
     view = p.contact_geom_view()
     assert view is not None and view.shape[1] == 2
+    ncon = p._native_step[3]  # the compiled substep loop's view of the contact count
     compared = 0
     for _ in range(300):
         game.step()
         for _ in range(3):
             mujoco.mj_step(m, d, 1)
             np.testing.assert_array_equal(view[:d.ncon], d.contact.geom)
+            assert ncon[0] == d.ncon
             compared += d.ncon
     assert p.contact_geom_view() is view  # built once per MjData
     assert compared > 1000
 
 
 def test_touches_from_the_contact_view_equal_the_per_substep_reads(monkeypatch):
-    """The last touch, the step's touch, passes, shots and goals' last touches of a game
-    are the same when each substep's contacts are read through data.contact instead."""
+    """The last touch, the step's touch, passes, shots and goals' last touches of a game,
+    and its trajectory, are the same when the substeps run one ``mujoco.mj_step`` at a
+    time from Python with their contacts read through data.contact instead of in the
+    compiled substep loop (``_kernel.substeps_touch``)."""
 
     def play():
         from irss_mj.agents import make_team
@@ -476,3 +480,25 @@ def test_the_rules_kernel_follows_the_rules_written_out(seed, sensing, monkeypat
     assert sum(s.passes.values()) > 0 and sum(s.shots.values()) > 0
     assert not any(s.incidents.values())
     assert s.as_dict()["possession"] == s.possession
+
+
+def test_a_copied_physics_steps_its_own_data_in_the_compiled_substep_loop():
+    """Physics.copy(): the compiled substep loop addresses the copy's own MjData (and the
+    original's stays where it was), and both step alike from the same state."""
+    env = tasks.load("match", random=0, sensing="ideal")
+    env.reset()
+    p = env.physics
+    u = np.full((p.n_robots, 2), 0.6)
+    p.set_wheel_commands(u)
+    p.watch_ball = True
+    p.step(12)
+    q = p.copy()
+    q.watch_ball = True
+    assert p._native_step[2] == p.data.ptr._address
+    for _ in range(5):
+        p.step(12)
+        q.step(12)
+    assert q._native_step is not None and q._native_step[2] == q.data.ptr._address
+    assert q._native_step[2] != p._native_step[2]
+    np.testing.assert_array_equal(p.data.qpos, q.data.qpos)
+    assert p.data.time == q.data.time > 0

@@ -163,6 +163,20 @@ def substep_touch(contact_geom, ncon, ball_geom, geom_robot, state):
 
 
 @jit
+def substeps_touch(mj_step, model, data, ncon, nstep, contact_geom, ball_geom, geom_robot,
+                   state):
+    """``nstep`` physics substeps, each followed by :func:`substep_touch` of its contacts,
+    in one compiled call: ``mj_step`` is MuJoCo's C function (ctypes) called on the raw
+    ``model`` and ``data`` addresses, ``ncon`` a view of ``mjData.ncon`` (1,) and
+    ``contact_geom`` of the contact array's geom pairs (``Physics._native_step``,
+    ``Physics.contact_geom_view``). The same MuJoCo calls as ``mujoco.mj_step(m, d, 1)``
+    ``nstep`` times, without a Python call per substep."""
+    for _ in range(nstep):
+        mj_step(model, data)
+        ball_touch(contact_geom[:ncon[0]], ball_geom, geom_robot, state)
+
+
+@jit
 def touch_possible(qpos, qvel, roots, vroots, ball_q, ball_v, reach_m, vmax, dt):
     """Whether any robot can touch the ball within ``dt``: its centre within ``reach_m``
     (the farthest centre distance of a contact) plus twice the distance the two can close

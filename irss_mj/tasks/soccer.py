@@ -137,6 +137,21 @@ _JOINT_DOFS = {int(mujoco.mjtJoint.mjJNT_FREE): 6, int(mujoco.mjtJoint.mjJNT_BAL
 _physics_seconds = 0.0
 
 
+@functools.cache
+def _mj_step_function():
+    """MuJoCo's C ``mj_step(const mjModel*, mjData*)`` through ctypes from the shared
+    library beside the ``mujoco`` package (the one it has loaded), or None."""
+    import glob
+    import os
+
+    names = sorted(glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*")))
+    if not names:
+        return None
+    step = ctypes.CDLL(names[0]).mj_step
+    step.argtypes, step.restype = [ctypes.c_void_p, ctypes.c_void_p], None
+    return step
+
+
 def physics_seconds() -> float:
     """Wall seconds this process has spent in MuJoCo's step inside :meth:`Physics.step`
     (the raw-physics share of a run: differences of two readings time a stretch)."""
@@ -148,7 +163,8 @@ class Physics(dm_mujoco.Physics):
 
     def _reload_from_data(self, data) -> None:
         super()._reload_from_data(data)
-        self._contact_geom = None  # a new MjData: its own arena
+        self._contact_geom = None  # a new MjData: its own arena and addresses
+        self.__dict__.pop("_native_step", None)
         #: The raw ``mujoco.MjModel``/``MjData`` behind dm_control's wrappers, for the
         #: per-step paths (each ``self.data.ptr`` costs two property calls).
         self._m, self._d = data.model.ptr, data.ptr
@@ -361,12 +377,43 @@ class Physics(dm_mujoco.Physics):
         return self._contact_geom
 
     def check_contact_view(self) -> None:
-        """Raise if MuJoCo's contacts are no longer where :meth:`contact_geom_view` looks."""
+        """Raise if MuJoCo's contacts or their count are no longer where
+        :meth:`contact_geom_view` and :attr:`_native_step` look."""
         d = self._d
         if self._contact_geom is not None and d.ncon and (
                 d.contact.dist.__array_interface__["data"][0] != self._contact_base):
             raise RuntimeError("MuJoCo's contact array moved; the substep contact view "
                                "is stale")
+        native = self.__dict__.get("_native_step")
+        if native is not None and native[3][0] != d.ncon:
+            raise RuntimeError("MuJoCo's contact count is not where the compiled substep "
+                               "loop reads it")
+
+    @functools.cached_property
+    def _native_step(self) -> tuple | None:
+        """``(mj_step, model, data, ncon)`` for :func:`_kernel.substeps_touch`: MuJoCo's C
+        ``mj_step`` (ctypes, from the library the ``mujoco`` package loads), the raw
+        ``mjModel``/``mjData`` addresses, and a view of ``mjData.ncon``; None where the
+        library is not found (the substep loop then stays in Python).
+
+        ``ncon`` is the first field after ``mjData.timer`` (MuJoCo's ``mjdata.h``); it is
+        located from the address of the ``timer`` array and confirmed against
+        ``data.ncon`` here and at each kickoff (:meth:`check_contact_view`). A MuJoCo
+        error inside this call (``mju_error``, which no state of this model has raised:
+        an unstable state is a warning and a reset) ends the process instead of raising
+        the Python exception the ``mujoco`` bindings would."""
+        step = _mj_step_function()
+        if step is None:
+            return None
+        d = self._d
+        timer = d.timer.duration
+        offset = (timer.__array_interface__["data"][0] + timer.strides[0] * timer.shape[0]
+                  - d._address)
+        ncon = np.frombuffer((ctypes.c_int32 * 1).from_address(d._address + offset),
+                             np.int32)
+        if ncon[0] != d.ncon:
+            return None
+        return step, self._m._address, d._address, ncon
 
     def step(self, nstep: int = 1) -> None:
         """dm_control's step, but a diverged simulation is flagged instead of raised, so
@@ -401,13 +448,17 @@ class Physics(dm_mujoco.Physics):
                 view = self.contact_geom_view()
                 ball_geom, owner = self.ball_touch_map
                 touch = self.ball_touch
-                for _ in range(nstep):
-                    mujoco.mj_step(m, d, 1)
-                    if view is None:
-                        self._read_ball_contacts()
-                        view = self.contact_geom_view()
-                    else:
-                        _kernel.substep_touch(view, d.ncon, ball_geom, owner, touch)
+                native = self._native_step if view is not None else None
+                if native is not None:  # the substeps and their reads in one call
+                    _kernel.substeps_touch(*native, nstep, view, ball_geom, owner, touch)
+                else:
+                    for _ in range(nstep):
+                        mujoco.mj_step(m, d, 1)
+                        if view is None:
+                            self._read_ball_contacts()
+                            view = self.contact_geom_view()
+                        else:
+                            _kernel.substep_touch(view, d.ncon, ball_geom, owner, touch)
             else:
                 self.ball_touch[_kernel.TOUCH_MASK] = 0
                 mujoco.mj_step(m, d, nstep)
