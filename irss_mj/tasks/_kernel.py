@@ -177,6 +177,28 @@ def substeps_touch(mj_step, model, data, ncon, nstep, contact_geom, ball_geom, g
 
 
 @jit
+def physics_step(mj_step, model, data, ncon, nstep, watch, contact_geom, ball_geom,
+                 geom_robot, touch, warnings, before, new, qpos, qvel, roots, vroots, ball_q,
+                 ball_v, limits, pose0, velocity0, ball0, pose1, velocity1, ball1):
+    """One control step of the physics in one compiled call: :func:`step_state` before
+    (into ``pose0``, ``velocity0``, ``ball0``), ``nstep`` substeps of MuJoCo's C
+    ``mj_step`` (with :func:`substeps_touch`'s contact reads while ``watch``; else the
+    touch record's contact mask cleared), and :func:`step_state` after (into ``pose1``,
+    ``velocity1``, ``ball1``), whose status it returns."""
+    step_state(0, warnings, before, new, qpos, qvel, roots, vroots, ball_q, ball_v, limits,
+               pose0, velocity0, ball0)
+    if watch:
+        substeps_touch(mj_step, model, data, ncon, nstep, contact_geom, ball_geom,
+                       geom_robot, touch)
+    else:
+        touch[TOUCH_MASK] = 0
+        for _ in range(nstep):
+            mj_step(model, data)
+    return step_state(1, warnings, before, new, qpos, qvel, roots, vroots, ball_q, ball_v,
+                      limits, pose1, velocity1, ball1)
+
+
+@jit
 def touch_possible(qpos, qvel, roots, vroots, ball_q, ball_v, reach_m, vmax, dt):
     """Whether any robot can touch the ball within ``dt``: its centre within ``reach_m``
     (the farthest centre distance of a contact) plus twice the distance the two can close

@@ -421,11 +421,12 @@ class Physics(dm_mujoco.Physics):
 
         The same MuJoCo calls and warning check as ``dm_control.mujoco.Physics.step``,
         without its context manager and wrappers (they cost as much as a physics substep).
-        The warning counters are saved and compared in the same compiled call
-        (:func:`_kernel.step_state`) that reads the state at each end into
-        :attr:`step_start` and :attr:`step_end`: one call on each side of ``mj_step``,
-        whose 12 substeps leave the caches cold for everything after them.
-        The time spent is added to :func:`physics_seconds`.
+        One compiled call (:func:`_kernel.physics_step`) saves MuJoCo's warning counters
+        and reads the state into :attr:`step_start`, runs the substeps (reading the ball's
+        contacts after each while :attr:`watch_ball`), then compares the counters and
+        reads the state into :attr:`step_end`; :meth:`_step_from_python` makes the same
+        calls one by one where that call cannot run (legacy step, no contacts seen yet,
+        MuJoCo's library not found). The time spent is added to :func:`physics_seconds`.
         """
         global _physics_seconds
         start = time.perf_counter()
@@ -442,37 +443,17 @@ class Physics(dm_mujoco.Physics):
         args = (self._warnings, self._warnings_before, self._new_warnings, d.qpos, d.qvel,
                 lay.root_qpos, lay.root_qvel, lay.ball_qpos, lay.ball_qvel,
                 self._state_limits)
-        _kernel.step_state(0, *args, *buffers[0])
-        if not self.legacy_step:
-            if self.watch_ball:  # the contacts of every substep (as at its start)
-                view = self.contact_geom_view()
-                ball_geom, owner = self.ball_touch_map
-                touch = self.ball_touch
-                native = self._native_step if view is not None else None
-                if native is not None:  # the substeps and their reads in one call
-                    _kernel.substeps_touch(*native, nstep, view, ball_geom, owner, touch)
-                else:
-                    for _ in range(nstep):
-                        mujoco.mj_step(m, d, 1)
-                        if view is None:
-                            self._read_ball_contacts()
-                            view = self.contact_geom_view()
-                        else:
-                            _kernel.substep_touch(view, d.ncon, ball_geom, owner, touch)
-            else:
-                self.ball_touch[_kernel.TOUCH_MASK] = 0
-                mujoco.mj_step(m, d, nstep)
+        native = None if self.legacy_step else self._native_step
+        view = None if native is None else self.contact_geom_view()
+        if view is not None:  # the whole step in one compiled call
+            ball_geom, owner = self.ball_touch_map
+            status = _kernel.physics_step(*native, nstep, self.watch_ball, view, ball_geom,
+                                          owner, self.ball_touch, *args, *buffers[0],
+                                          *buffers[1])
+            _physics_seconds += time.perf_counter() - start
         else:
-            if m.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4:
-                mujoco.mj_step2(m, d)  # mj_step1 of this state ran at the end of the last step
-                if nstep > 1:
-                    mujoco.mj_step(m, d, nstep - 1)
-            else:
-                mujoco.mj_step(m, d, nstep)
-            mujoco.mj_step1(m, d)
-            self._read_ball_contacts()  # the contacts of the state reached only
-        _physics_seconds += time.perf_counter() - start
-        status = _kernel.step_state(1, *args, *buffers[1])
+            status = self._step_from_python(nstep, args, buffers)
+            _physics_seconds += time.perf_counter() - start
         self.step_end_status = None
         if status == _kernel.STATE_WARNED:
             names = ", ".join(np.compress(self._new_warnings,
@@ -493,6 +474,39 @@ class Physics(dm_mujoco.Physics):
             d.time = t_start + nstep * m.opt.timestep
             return
         self.step_end_status = status
+
+    def _step_from_python(self, nstep: int, args: tuple, buffers: tuple) -> int:
+        """:meth:`step`'s MuJoCo calls one by one from Python (dm_control's legacy step,
+        or before the compiled loop can locate the contacts): the state read before,
+        the substeps (with their ball contacts while :attr:`watch_ball`), the state read
+        and warning check after; returns :func:`_kernel.step_state`'s status."""
+        m, d = self._m, self._d
+        _kernel.step_state(0, *args, *buffers[0])
+        if not self.legacy_step:
+            if self.watch_ball:  # the contacts of every substep (as at its start)
+                view = self.contact_geom_view()
+                ball_geom, owner = self.ball_touch_map
+                touch = self.ball_touch
+                for _ in range(nstep):
+                    mujoco.mj_step(m, d, 1)
+                    if view is None:
+                        self._read_ball_contacts()
+                        view = self.contact_geom_view()
+                    else:
+                        _kernel.substep_touch(view, d.ncon, ball_geom, owner, touch)
+            else:
+                self.ball_touch[_kernel.TOUCH_MASK] = 0
+                mujoco.mj_step(m, d, nstep)
+        else:
+            if m.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4:
+                mujoco.mj_step2(m, d)  # mj_step1 of this state ran at the end of the last step
+                if nstep > 1:
+                    mujoco.mj_step(m, d, nstep - 1)
+            else:
+                mujoco.mj_step(m, d, nstep)
+            mujoco.mj_step1(m, d)
+            self._read_ball_contacts()  # the contacts of the state reached only
+        return _kernel.step_state(1, *args, *buffers[1])
 
     def fresh_step_end(self) -> tuple[int, np.ndarray, np.ndarray, np.ndarray] | None:
         """``(status, pose, velocity, ball)`` of :attr:`step_end` if nothing has changed
