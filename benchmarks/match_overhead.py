@@ -1,7 +1,8 @@
 """The full match against raw physics of the same play, and where the rest of a tick goes.
 
     python benchmarks/match_overhead.py [--ticks 300] [--rounds 5] [--seed 0] [--parts]
-                                        [--json] [--against COMMIT [--here COMMIT]]
+                                        [--layers] [--json]
+                                        [--against COMMIT [--here COMMIT]]
 
 The full match (:class:`irss_mj.match.Game`: physical sensing, tracking, the learning team
 against the balanced opponent) plays ``--ticks`` control steps per round after a warm-up
@@ -22,7 +23,8 @@ one's own CPU time per simulated second (wrapping adds about a microsecond per c
 
 ``--against COMMIT`` runs this file once per round in a fresh process for each tree (the
 working tree or ``--here COMMIT``'s, and ``COMMIT``'s, exported as benchmarks/agents.py
-does), alternating, and prints both trees' medians and their ratio.
+does), alternating, and prints both trees' medians and their ratio (with ``--layers``,
+the layers' too).
 """
 
 from __future__ import annotations
@@ -189,17 +191,28 @@ def parts(ticks: int, seed: int) -> dict[str, float]:
     return out
 
 
+#: ``--against``'s figures: (key, label), the layers' with ``--layers``.
+COMPARED = (("full_us", "full match, CPU us per tick"),
+            ("raw_us", "raw mj_step of the same play, CPU us per tick"),
+            ("full_over_raw", "full / raw (rate)"))
+COMPARED_LAYERS = (("ideal_env_over_raw", "environment alone, ideal sensing: raw / it"),
+                   ("physical_env_over_raw", "environment alone, physical sensing: raw / it"))
+
+
 def compare(commit: str, ticks: int, n_rounds: int, seed: int,
-            here_commit: str | None = None) -> dict:
-    """Both trees' medians, one fresh process per tree and round, alternating."""
+            here_commit: str | None = None, layers: bool = False) -> dict:
+    """Both trees' medians, one fresh process per tree and round, alternating (with
+    ``layers``, the environment-alone layers of each round too)."""
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from agents import alternate, medians  # shared with benchmarks/agents.py
 
-    runs = alternate(Path(__file__), ["--ticks", str(ticks), "--rounds", "1", "--seed",
-                                      str(seed), "--json"], commit, here_commit, n_rounds)
+    args = ["--ticks", str(ticks), "--rounds", "1", "--seed", str(seed), "--json"]
+    runs = alternate(Path(__file__), args + ["--layers"] * layers, commit, here_commit,
+                     n_rounds)
     result = {"commit": commit, "here": here_commit or "working tree", "rounds": n_rounds,
               "ticks": ticks}
-    return result | medians(runs, ("full_us", "raw_us", "full_over_raw"))
+    keys = [k for k, _ in COMPARED + COMPARED_LAYERS * layers]
+    return result | medians(runs, keys) | {"runs": runs}
 
 
 def main(argv=None) -> None:
@@ -217,13 +230,12 @@ def main(argv=None) -> None:
     if args.ticks < 1 or args.rounds < 1:
         parser.error("--ticks and --rounds must be at least 1")
     if args.against:
-        result = compare(args.against, args.ticks, args.rounds, args.seed, args.here)
+        result = compare(args.against, args.ticks, args.rounds, args.seed, args.here,
+                         args.layers)
         if args.json:
             print(json.dumps(result))
             return
-        for key, label in (("full_us", "full match, CPU us per tick"),
-                           ("raw_us", "raw mj_step of the same play, CPU us per tick"),
-                           ("full_over_raw", "full / raw (rate)")):
+        for key, label in COMPARED + COMPARED_LAYERS * args.layers:
             r = result[key]
             print(f"{label}: {r['base']:.3f} at {args.against}, {r['here']:.3f} at "
                   f"{result['here']} (ratio {r['ratio']:.3f}, median of {args.rounds} "
