@@ -71,6 +71,7 @@ class MagneticPoseSensor:
             self.tracker.slip_scale[r] = 0.0  # one coil left: the plain unicycle
         self.max_consecutive_rejects = max_consecutive_rejects
         self._buffers: dict[int, tuple] = {}  # track_interval's arrays by slot count
+        self._interval_tails: dict[int, tuple] = {}  # its kernel's arguments by slot count
         self._normals, self._normal_next = np.empty((0, 2)), 0  # drawn ahead (_draws)
         self._recent = np.full((fe.n_robots, 3, 4), np.nan)  # last fixes (t, coil, x, y)
         self.n_slots = 0
@@ -198,28 +199,41 @@ class MagneticPoseSensor:
             hermite_coils(times, ri, ci, t0, t1, p0, v0, p1, v1, coil_offsets, xyz)
             self.step(times, ri, ci, xyz, t_now=t1)
             return self._estimate(t1)[0]
-        noise, drop, times, xy, cov, ri, ci, ok = self._draws(n)
+        draws = self._draws(n)
+        tail = self._interval_tails.get(n)
+        if tail is None:
+            tail = self._interval_tails[n] = self._interval_tail(n, draws)
         trk = self.tracker
         self._cache = None
-        order, acc = trk.order_buffers(n)
-        xo, po = self._interval_estimate
-        status = interval_track(
-            k0, fe.slot_s, fe.n_robots, t0, t1, p0, v0, p1, v1, coil_offsets, noise, drop,
-            fe.drop_prob, self._stuck, trk.initialized, *self.table.kernel_args, times, ri,
-            ci, xy, cov, ok, trk.x, trk.P, trk.t, trk.coil_offsets, order, trk._kernel_cfg,
-            trk.slip_scale, trk._impact_diag, acc, trk.n_accepted, trk.n_rejected,
-            trk.n_impacts, trk.consecutive_rejects, trk.reject_rate, trk.reacquisition,
-            trk.cfg.max_coast_s, xo, po)
+        status = interval_track(k0, fe.slot_s, fe.n_robots, t0, t1, p0, v0, p1, v1,
+                                coil_offsets, draws[0], *tail)
         if status < 0:  # lost slots, or a filter (re)starting: the general path
+            _, _, times, xy, cov, ri, ci, ok = draws
             self._apply(times, ri, ci, xy, cov, ok, in_order=True)
             return self._estimate(t1)[0]
+        xo = self._interval_estimate[0]
         trk.version += 1
         self.n_slots += n
         if status > 0:  # some fixes were gated: a filter may have become lost
             self._drop_lost_tracks()
             return self._estimate(t1)[0]
-        self._cache = ((float(t1), trk.version), xo, po)
+        self._cache = ((float(t1), trk.version), *self._interval_estimate)
         return xo
+
+    def _interval_tail(self, n: int, draws: tuple) -> tuple:
+        """:func:`interval_track`'s arguments after the interval's normals for ``n``
+        slots: every one an array that stays the same object from interval to interval
+        (the slot buffers of ``n``, the fix table, the filters' states and counters) or
+        a constant, so :meth:`track_interval` looks them up once per slot count."""
+        fe, trk = self.frontend, self.tracker
+        _, drop, times, xy, cov, ri, ci, ok = draws
+        order, acc = trk.order_buffers(n)
+        xo, po = self._interval_estimate
+        return (drop, fe.drop_prob, self._stuck, trk.initialized, *self.table.kernel_args,
+                times, ri, ci, xy, cov, ok, trk.x, trk.P, trk.t, trk.coil_offsets, order,
+                trk._kernel_cfg, trk.slip_scale, trk._impact_diag, acc, trk.n_accepted,
+                trk.n_rejected, trk.n_impacts, trk.consecutive_rejects, trk.reject_rate,
+                trk.reacquisition, trk.cfg.max_coast_s, xo, po)
 
     #: Slots (rows of two standard normals) :meth:`_draws` takes at a time from the
     #: sensor's generator when no radio-drop draw interleaves with them (``drop_prob`` 0).

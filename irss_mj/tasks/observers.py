@@ -133,18 +133,19 @@ class Observer:
         """
         if self.ideal or not self._start:
             return
-        t0 = physics.step_start_time
         p0, v0, _ = physics.step_start
-        t1 = float(physics.data.time)
         p1 = physics.robot_pose() if pose is None else pose
         v1 = physics.robot_velocity() if velocity is None else velocity  # world vx, vy, turn
-        x = self.sensor.track_interval(t0, t1, p0, v0, p1, v1, self.coil_offsets)
+        sensor = self.sensor
+        x = sensor.track_interval(physics.step_start_time, float(physics._d.time), p0, v0,
+                                  p1, v1, self.coil_offsets)
         b = physics.ball_position() if ball is None else ball
         cam = self.camera
-        cam.ready()
+        if cam.index[0] == len(cam.noise):
+            cam.ready()
         # A robot whose track is (re)starting keeps its last estimate (every estimate is
         # updated in place: the task's observation copies these arrays).
-        _observe(x, self.sensor.tracker.initialized, self.robot_pose, self.robot_velocity,
+        _observe(x, sensor.tracker.initialized, self.robot_pose, self.robot_velocity,
                  float(b[0]), float(b[1]), cam.noise, cam.index, cam.queue, cam.state,
                  cam.frame_s, self._alpha, self._beta, self.ball_position,
                  self.ball_velocity)
