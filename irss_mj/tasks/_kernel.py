@@ -214,6 +214,25 @@ def touch_possible(qpos, qvel, roots, vroots, ball_q, ball_v, reach_m, vmax, dt)
     return False
 
 
+@jit
+def fill_observation(out, pose, velocity, ball_position, ball_velocity, goals_ally,
+                     goals_opponent, time_left_s, touch):
+    """An observation's numbers into ``out`` (6 n + 8): the robots' poses (n, 3) and
+    velocities (n, 3), the ball's position (2) and velocity (2), the score (ally,
+    opponent), the time left (s) and the step's ball contact (``touch[TOUCH_STEP]``)."""
+    n = pose.shape[0]
+    for i in range(n):
+        for j in range(3):
+            out[3 * i + j] = pose[i, j]
+            out[3 * (n + i) + j] = velocity[i, j]
+    k = 6 * n
+    out[k], out[k + 1] = ball_position[0], ball_position[1]
+    out[k + 2], out[k + 3] = ball_velocity[0], ball_velocity[1]
+    out[k + 4], out[k + 5] = goals_ally, goals_opponent
+    out[k + 6] = time_left_s
+    out[k + 7] = touch[TOUCH_STEP]
+
+
 # ---- the game's rules, once per control step ---------------------------------------------
 
 #: A game's tally (``GameStats.tally``, one record): seconds of play with the ball in each

@@ -833,13 +833,15 @@ class Soccer(control.Task):
             self.free_ball(physics)
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
-        obs = collections.OrderedDict()
-        if self.observer is not None and not self.observer.ideal:
-            o = self.observer
-            obs["robot_pose"] = o.robot_pose.copy()
-            obs["robot_velocity"] = o.robot_velocity.copy()
-            obs["ball_position"] = o.ball_position.copy()
-            obs["ball_velocity"] = o.ball_velocity.copy()
+        """The observation of the step just played: the robots' and the ball's state as
+        sensed (physical) or as :meth:`after_step` read it (ideal), the score, the time
+        left and the step's ball contact, written by one compiled call
+        (:func:`_kernel.fill_observation`) into one new array whose parts the entries
+        are, so an observation keeps its values after later steps."""
+        o = self.observer
+        if o is not None and not o.ideal:
+            pose, velocity = o.robot_pose, o.robot_velocity
+            ball_position, ball_velocity = o.ball_position, o.ball_velocity
         else:
             # the state as after_step read it (the same numbers as the accessors give),
             # unless play restarted since
@@ -848,17 +850,25 @@ class Soccer(control.Task):
                 _, pose, velocity, ball = physics.snapshot()
             else:
                 _, pose, velocity, ball = cached
-                pose, velocity = pose.copy(), velocity.copy()
-            obs["robot_pose"] = pose
-            obs["robot_velocity"] = velocity
-            obs["ball_position"] = ball[:2].copy()
-            obs["ball_velocity"] = ball[2:].copy()
-        obs["score"] = np.array([self.stats.goals["ally"], self.stats.goals["opponent"]],
-                                dtype=np.float64)
-        obs["time_left"] = np.array([max(self.game_steps - self.control_step, 0) / CONTROL_HZ])
+            ball_position, ball_velocity = ball[:2], ball[2:]
+        goals = self.stats.goals
+        n = len(pose)
+        out = np.empty(6 * n + 8)
+        _kernel.fill_observation(out, pose, velocity, ball_position, ball_velocity,
+                                 float(goals["ally"]), float(goals["opponent"]),
+                                 max(self.game_steps - self.control_step, 0) / CONTROL_HZ,
+                                 physics.ball_touch)
+        k = 6 * n
+        obs = collections.OrderedDict()
+        obs["robot_pose"] = out[:3 * n].reshape(n, 3)
+        obs["robot_velocity"] = out[3 * n:k].reshape(n, 3)
+        obs["ball_position"] = out[k:k + 2]
+        obs["ball_velocity"] = out[k + 2:k + 4]
+        obs["score"] = out[k + 4:k + 6]
+        obs["time_left"] = out[k + 6:k + 7]
         #: the last robot in contact with the ball during the step (-1: none), for the
         #: teams' goal logs (an instrument, not a sensor: decisions do not read it)
-        obs["ball_contact"] = np.array([float(physics.ball_touch[_kernel.TOUCH_STEP])])
+        obs["ball_contact"] = out[k + 7:k + 8]
         return obs
 
     def get_reward(self, physics: Physics) -> float:
