@@ -164,7 +164,8 @@ class Physics(dm_mujoco.Physics):
     def _reload_from_data(self, data) -> None:
         super()._reload_from_data(data)
         self._contact_geom = None  # a new MjData: its own arena and addresses
-        self.__dict__.pop("_native_step", None)
+        for name in ("_native_step", "state_arrays", "_step_args"):
+            self.__dict__.pop(name, None)
         #: The raw ``mujoco.MjModel``/``MjData`` behind dm_control's wrappers, for the
         #: per-step paths (each ``self.data.ptr`` costs two property calls).
         self._m, self._d = data.model.ptr, data.ptr
@@ -415,6 +416,21 @@ class Physics(dm_mujoco.Physics):
             return None
         return step, self._m._address, d._address, ncon
 
+    @functools.cached_property
+    def state_arrays(self) -> tuple:
+        """``(qpos, qvel, robot qpos roots, robot qvel roots, ball qpos, ball qvel)``: the
+        state and where the robots and the ball are in it, as the per-step kernels take
+        them (the arrays are views of the ``MjData``, built once: each ``data.qpos`` is a
+        Python property call)."""
+        d, lay = self._d, self.layout
+        return (d.qpos, d.qvel, lay.root_qpos, lay.root_qvel, lay.ball_qpos, lay.ball_qvel)
+
+    @functools.cached_property
+    def _step_args(self) -> tuple:
+        """:func:`_kernel.step_state`'s arguments before the output buffers."""
+        return (self._warnings, self._warnings_before, self._new_warnings,
+                *self.state_arrays, self._state_limits)
+
     def step(self, nstep: int = 1) -> None:
         """dm_control's step, but a diverged simulation is flagged instead of raised, so
         the game can restart (MuJoCo has already reset the state when it warns).
@@ -440,9 +456,7 @@ class Physics(dm_mujoco.Physics):
             buffers = self._step_buffers = tuple(
                 (np.empty((n, 3)), np.empty((n, 3)), np.empty(4)) for _ in range(2))
             self.step_start, self.step_end = buffers
-        args = (self._warnings, self._warnings_before, self._new_warnings, d.qpos, d.qvel,
-                lay.root_qpos, lay.root_qvel, lay.ball_qpos, lay.ball_qvel,
-                self._state_limits)
+        args = self._step_args
         native = None if self.legacy_step else self._native_step
         view = None if native is None else self.contact_geom_view()
         if view is not None:  # the whole step in one compiled call
@@ -746,10 +760,7 @@ class Soccer(control.Task):
         self.control_step += 1  # the step about to be played
         physics.set_wheel_commands(action)
         physics.ball_touch[_kernel.TOUCH_STEP] = -1
-        lay, d = physics.layout, physics._d
-        physics.watch_ball = _kernel.touch_possible(
-            d.qpos, d.qvel, lay.root_qpos, lay.root_qvel, lay.ball_qpos, lay.ball_qvel,
-            *self._touch_reach)
+        physics.watch_ball = _kernel.touch_possible(*physics.state_arrays, *self._touch_reach)
         self.observer.begin_step(physics)
 
     def check_faults(self, physics: Physics, status: int | None = None
