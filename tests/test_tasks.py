@@ -502,3 +502,22 @@ def test_a_copied_physics_steps_its_own_data_in_the_compiled_substep_loop():
     assert q._native_step[2] != p._native_step[2]
     np.testing.assert_array_equal(p.data.qpos, q.data.qpos)
     assert p.data.time == q.data.time > 0
+
+
+def test_a_moved_contact_array_or_count_is_refused_at_the_kickoff():
+    """check_contact_view (run at each kickoff) raises when MuJoCo's contacts or their
+    count are no longer where the compiled substep loop reads them."""
+    env = tasks.load("match", random=0, sensing="ideal")
+    env.reset()
+    p = env.physics
+    assert p.contact_geom_view() is not None and p._native_step is not None
+    p.check_contact_view()  # where they are
+    base = p._contact_base
+    p._contact_base = base + 320
+    with pytest.raises(RuntimeError, match="contact array moved"):
+        env.task.kickoff(p, "ally")
+    p._contact_base = base
+    step, model, data, ncon = p._native_step
+    p.__dict__["_native_step"] = (step, model, data, np.array([ncon[0] + 1], np.int32))
+    with pytest.raises(RuntimeError, match="contact count"):
+        env.task.kickoff(p, "ally")
