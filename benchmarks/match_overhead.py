@@ -20,6 +20,8 @@ sensing, then the controllers and their views, as layers of the cost over raw.
 
 ``--parts`` plays one more stretch with the step path's methods wrapped and prints each
 one's own CPU time per simulated second (wrapping adds about a microsecond per call).
+The substeps run inside ``Physics.step``'s compiled call (``_kernel.physics_step``),
+so MuJoCo's time is that call's, with its state and contact reads.
 
 ``--against COMMIT`` runs this file once per round in a fresh process for each tree (the
 working tree or ``--here COMMIT``'s, and ``COMMIT``'s, exported as benchmarks/agents.py
@@ -157,8 +159,10 @@ def parts(ticks: int, seed: int) -> dict[str, float]:
         patched.append((obj, name, original, name in vars(obj)))
         setattr(obj, name, wrapper)
 
-    wrap(mujoco, "mj_step", "mj_step")
-    wrap(physics, "step", "Physics.step (warning checks, state reads, timing)")
+    wrap(mujoco, "mj_step", "mj_step (from Python)")
+    wrap(tasks_kernel, "physics_step",
+         "mj_step's substeps, contact and state reads (Physics.step's compiled call)")
+    wrap(physics, "step", "Physics.step (rest: warning check, timing)")
     wrap(physics, "snapshot", "Physics.snapshot (state reads)")
     wrap(physics, "set_wheel_commands", "Physics.set_wheel_commands")
     wrap(task, "before_step", "Soccer.before_step (rest)")
