@@ -160,8 +160,7 @@ def parts(ticks: int, seed: int) -> dict[str, float]:
         setattr(obj, name, wrapper)
 
     wrap(mujoco, "mj_step", "mj_step (from Python)")
-    wrap(tasks_kernel, "physics_step",
-         "mj_step's substeps, contact and state reads (Physics.step's compiled call)")
+    wrap(tasks_kernel, "physics_step", "mj_step substeps, contact, state reads (one call)")
     wrap(physics, "step", "Physics.step (rest: warning check, timing)")
     wrap(physics, "snapshot", "Physics.snapshot (state reads)")
     wrap(physics, "set_wheel_commands", "Physics.set_wheel_commands")

@@ -177,7 +177,7 @@ def substeps_touch(mj_step, model, data, ncon, nstep, contact_geom, ball_geom, g
 
 
 @jit
-def physics_step(mj_step, model, data, ncon, nstep, watch, contact_geom, ball_geom,
+def physics_step(nstep, watch, mj_step, model, data, ncon, contact_geom, ball_geom,
                  geom_robot, touch, warnings, before, new, qpos, qvel, roots, vroots, ball_q,
                  ball_v, limits, pose0, velocity0, ball0, pose1, velocity1, ball1):
     """One control step of the physics in one compiled call: :func:`step_state` before

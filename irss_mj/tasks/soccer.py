@@ -164,7 +164,8 @@ class Physics(dm_mujoco.Physics):
     def _reload_from_data(self, data) -> None:
         super()._reload_from_data(data)
         self._contact_geom = None  # a new MjData: its own arena and addresses
-        for name in ("_native_step", "state_arrays", "_step_args"):
+        for name in ("_native_step", "state_arrays", "_step_args", "_physics_step_args",
+                     "_wheel_args"):
             self.__dict__.pop(name, None)
         #: The raw ``mujoco.MjModel``/``MjData`` behind dm_control's wrappers, for the
         #: per-step paths (each ``self.data.ptr`` costs two property calls).
@@ -456,18 +457,14 @@ class Physics(dm_mujoco.Physics):
             buffers = self._step_buffers = tuple(
                 (np.empty((n, 3)), np.empty((n, 3)), np.empty(4)) for _ in range(2))
             self.step_start, self.step_end = buffers
-        args = self._step_args
-        native = None if self.legacy_step else self._native_step
-        view = None if native is None else self.contact_geom_view()
-        if view is not None:  # the whole step in one compiled call
-            ball_geom, owner = self.ball_touch_map
-            status = _kernel.physics_step(*native, nstep, self.watch_ball, view, ball_geom,
-                                          owner, self.ball_touch, *args, *buffers[0],
-                                          *buffers[1])
-            _physics_seconds += time.perf_counter() - start
+        compiled = self._physics_step_args
+        if compiled is None:
+            compiled = self._compiled_step_args(buffers)
+        if compiled and not self.legacy_step:  # the whole step in one compiled call
+            status = _kernel.physics_step(nstep, self.watch_ball, *compiled)
         else:
-            status = self._step_from_python(nstep, args, buffers)
-            _physics_seconds += time.perf_counter() - start
+            status = self._step_from_python(nstep, self._step_args, buffers)
+        _physics_seconds += time.perf_counter() - start
         self.step_end_status = None
         if status == _kernel.STATE_WARNED:
             names = ", ".join(np.compress(self._new_warnings,
@@ -488,6 +485,29 @@ class Physics(dm_mujoco.Physics):
             d.time = t_start + nstep * m.opt.timestep
             return
         self.step_end_status = status
+
+    #: :func:`_kernel.physics_step`'s arguments after ``nstep`` and ``watch`` (arrays of
+    #: this ``MjData`` and the step's buffers: the same objects every step), ``()`` where
+    #: the step runs from Python (also whenever :attr:`legacy_step` is set), None until
+    #: decided.
+    _physics_step_args: tuple | None = None
+
+    def _compiled_step_args(self, buffers: tuple) -> tuple:
+        """Decide :attr:`_physics_step_args`: the arguments once the compiled call can run
+        (MuJoCo's library found, the contacts located), ``()`` where it cannot; returns
+        ``()`` for this step and leaves the decision to the next while there are no
+        contacts to locate the contact array by."""
+        native = self._native_step
+        if native is None:
+            self._physics_step_args = ()
+            return ()
+        view = self.contact_geom_view()
+        if view is None:
+            return ()
+        ball_geom, owner = self.ball_touch_map
+        self._physics_step_args = (*native, view, ball_geom, owner, self.ball_touch,
+                                   *self._step_args, *buffers[0], *buffers[1])
+        return self._physics_step_args
 
     def _step_from_python(self, nstep: int, args: tuple, buffers: tuple) -> int:
         """:meth:`step`'s MuJoCo calls one by one from Python (dm_control's legacy step,
@@ -555,10 +575,15 @@ class Physics(dm_mujoco.Physics):
         c = commands
         if type(c) is not np.ndarray or c.dtype != np.float64 or c.ndim != 2:
             c = np.asarray(commands, dtype=float)
-        lay = self.layout
-        if c.shape != lay.ctrl.shape:
-            c = c.reshape(lay.ctrl.shape)
-        _kernel.set_wheels(self._d.ctrl, lay.ctrl, c, self.robot_geometry.max_wheel_speed)
+        ctrl, index, vmax = self._wheel_args
+        if c.shape != index.shape:
+            c = c.reshape(index.shape)
+        _kernel.set_wheels(ctrl, index, c, vmax)
+
+    @functools.cached_property
+    def _wheel_args(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """``data.ctrl``, each wheel's actuator index (n, 2) and the rim-speed limit."""
+        return self._d.ctrl, self.layout.ctrl, self.robot_geometry.max_wheel_speed
 
 
 @dataclasses.dataclass
