@@ -1,8 +1,11 @@
-"""Compiled (numba) per-control-step reads of the soccer state: the robots' poses and
-velocities, the ball, and the one cheap test of the whole state that
-:meth:`Soccer.check_faults` runs every step. Each is one call instead of a dozen numpy
-operations on arrays of six robots (numpy's per-call cost dominated them). Compiled by
-:func:`irss_mj._jit.jit`; tests check them against numpy forms written in the tests.
+"""Compiled (numba) per-control-step work of the soccer task: the physics step with its
+state reads and the ball's contacts (:func:`physics_step`), the game's rules
+(:func:`play_rules`), the observation (:func:`fill_observation`), and the reads and the
+one cheap test of the whole state that :meth:`Soccer.check_faults` runs every step. Each
+is one call instead of a dozen numpy operations on arrays of six robots or a Python loop
+over substeps (their per-call costs dominated the work). Compiled by
+:func:`irss_mj._jit.jit`; tests check them against numpy forms and rule trees written in
+the tests.
 """
 
 from __future__ import annotations
