@@ -1,7 +1,8 @@
 """The full match against raw physics of the same play, and where the rest of a tick goes.
 
     python benchmarks/match_overhead.py [--ticks 300] [--rounds 5] [--seed 0] [--parts]
-                                        [--json] [--against COMMIT [--here COMMIT]]
+                                        [--layers] [--json]
+                                        [--against COMMIT [--here COMMIT]]
 
 The full match (:class:`irss_mj.match.Game`: physical sensing, tracking, the learning team
 against the balanced opponent) plays ``--ticks`` control steps per round after a warm-up
@@ -19,10 +20,13 @@ sensing, then the controllers and their views, as layers of the cost over raw.
 
 ``--parts`` plays one more stretch with the step path's methods wrapped and prints each
 one's own CPU time per simulated second (wrapping adds about a microsecond per call).
+The substeps run inside ``Physics.step``'s compiled call (``_kernel.physics_step``),
+so MuJoCo's time is that call's, with its state and contact reads.
 
 ``--against COMMIT`` runs this file once per round in a fresh process for each tree (the
 working tree or ``--here COMMIT``'s, and ``COMMIT``'s, exported as benchmarks/agents.py
-does), alternating, and prints both trees' medians and their ratio.
+does), alternating, and prints both trees' medians and their ratio (with ``--layers``,
+the layers' too).
 """
 
 from __future__ import annotations
@@ -127,8 +131,8 @@ def rounds(ticks: int, n_rounds: int, seed: int, chunk: int = 30,
 def parts(ticks: int, seed: int) -> dict[str, float]:
     """Each wrapped method's own CPU ms per simulated second (its callees' wrapped time
     taken out) over ``ticks`` steps of the full match; ``rest``: the unwrapped remainder."""
-    from irss_mj import field
     from irss_mj import match as match_module
+    from irss_mj.tasks import _kernel as tasks_kernel
     from irss_mj.tasks import observers
 
     env, game = _game(seed)
@@ -155,14 +159,14 @@ def parts(ticks: int, seed: int) -> dict[str, float]:
         patched.append((obj, name, original, name in vars(obj)))
         setattr(obj, name, wrapper)
 
-    wrap(mujoco, "mj_step", "mj_step")
-    wrap(physics, "step", "Physics.step (warning checks, state reads, timing)")
+    wrap(mujoco, "mj_step", "mj_step (from Python)")
+    wrap(tasks_kernel, "physics_step", "mj_step substeps, contact, state reads (one call)")
+    wrap(physics, "step", "Physics.step (rest: warning check, timing)")
     wrap(physics, "snapshot", "Physics.snapshot (state reads)")
     wrap(physics, "set_wheel_commands", "Physics.set_wheel_commands")
     wrap(task, "before_step", "Soccer.before_step (rest)")
-    wrap(task, "after_step", "Soccer.after_step (rest: faults, ball half, stuck clock)")
-    wrap(task, "_update_possession", "Soccer._update_possession (possession, passes, shots)")
-    wrap(field.FieldGeometry, "goal_scored", "FieldGeometry.goal_scored")
+    wrap(task, "after_step", "Soccer.after_step (rest: fault status, events)")
+    wrap(tasks_kernel, "play_rules", "the rules (goal, half, possession, passes, shots, clock)")
     wrap(task, "get_observation", "Soccer.get_observation")
     wrap(env, "step", "SoccerEnvironment.step (rest)")
     wrap(observer, "begin_step", "Observer.begin_step (rest)")
@@ -190,17 +194,28 @@ def parts(ticks: int, seed: int) -> dict[str, float]:
     return out
 
 
+#: ``--against``'s figures: (key, label), the layers' with ``--layers``.
+COMPARED = (("full_us", "full match, CPU us per tick"),
+            ("raw_us", "raw mj_step of the same play, CPU us per tick"),
+            ("full_over_raw", "full / raw (rate)"))
+COMPARED_LAYERS = (("ideal_env_over_raw", "environment alone, ideal sensing: raw / it"),
+                   ("physical_env_over_raw", "environment alone, physical sensing: raw / it"))
+
+
 def compare(commit: str, ticks: int, n_rounds: int, seed: int,
-            here_commit: str | None = None) -> dict:
-    """Both trees' medians, one fresh process per tree and round, alternating."""
+            here_commit: str | None = None, layers: bool = False) -> dict:
+    """Both trees' medians, one fresh process per tree and round, alternating (with
+    ``layers``, the environment-alone layers of each round too)."""
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from agents import alternate, medians  # shared with benchmarks/agents.py
 
-    runs = alternate(Path(__file__), ["--ticks", str(ticks), "--rounds", "1", "--seed",
-                                      str(seed), "--json"], commit, here_commit, n_rounds)
+    args = ["--ticks", str(ticks), "--rounds", "1", "--seed", str(seed), "--json"]
+    runs = alternate(Path(__file__), args + ["--layers"] * layers, commit, here_commit,
+                     n_rounds)
     result = {"commit": commit, "here": here_commit or "working tree", "rounds": n_rounds,
               "ticks": ticks}
-    return result | medians(runs, ("full_us", "raw_us", "full_over_raw"))
+    keys = [k for k, _ in COMPARED + COMPARED_LAYERS * layers]
+    return result | medians(runs, keys) | {"runs": runs}
 
 
 def main(argv=None) -> None:
@@ -218,13 +233,12 @@ def main(argv=None) -> None:
     if args.ticks < 1 or args.rounds < 1:
         parser.error("--ticks and --rounds must be at least 1")
     if args.against:
-        result = compare(args.against, args.ticks, args.rounds, args.seed, args.here)
+        result = compare(args.against, args.ticks, args.rounds, args.seed, args.here,
+                         args.layers)
         if args.json:
             print(json.dumps(result))
             return
-        for key, label in (("full_us", "full match, CPU us per tick"),
-                           ("raw_us", "raw mj_step of the same play, CPU us per tick"),
-                           ("full_over_raw", "full / raw (rate)")):
+        for key, label in COMPARED + COMPARED_LAYERS * args.layers:
             r = result[key]
             print(f"{label}: {r['base']:.3f} at {args.against}, {r['here']:.3f} at "
                   f"{result['here']} (ratio {r['ratio']:.3f}, median of {args.rounds} "

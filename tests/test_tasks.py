@@ -1,6 +1,7 @@
 """The soccer task: rules, statistics, specs, determinism and the dm_env contract."""
 
 import dm_env
+import mujoco
 import numpy as np
 import pytest
 from absl.testing import absltest  # noqa: F401  (dm_env.test_utils needs absl)
@@ -8,6 +9,7 @@ from dm_env import test_utils
 
 from irss_mj import tasks
 from irss_mj.field import FIELD
+from irss_mj.tasks import _kernel
 
 
 def test_registry_and_unknown_task():
@@ -337,3 +339,185 @@ def test_step_reads_the_state_at_both_ends_and_hands_the_end_out_once():
     p.step(12)
     p.set_ball(np.zeros(2))
     assert p.fresh_step_end() is None  # the state changed since the step
+
+
+def test_the_contact_view_is_mujoco_s_contact_array_every_substep():
+    """Physics.contact_geom_view: its first ncon rows are data.contact.geom after every
+    substep of play (kickoffs and goals included), on the same MjData."""
+    from irss_mj.agents import make_team
+    from irss_mj.match import Game
+
+    env = tasks.load("match", random=2, sensing="ideal", game_seconds=30.0)
+    game = Game(env, make_team("learning"), make_team("opponent_balanced"), 2)
+    game.reset()
+    p = env.physics
+    m, d = p.model.ptr, p.data.ptr
+    view = p.contact_geom_view()
+    assert view is not None and view.shape[1] == 2
+    ncon = p._native_step[3]  # the compiled substep loop's view of the contact count
+    compared = 0
+    for _ in range(300):
+        game.step()
+        for _ in range(3):
+            mujoco.mj_step(m, d, 1)
+            np.testing.assert_array_equal(view[:d.ncon], d.contact.geom)
+            assert ncon[0] == d.ncon
+            compared += d.ncon
+    assert p.contact_geom_view() is view  # built once per MjData
+    assert compared > 1000
+
+
+def test_touches_from_the_contact_view_equal_the_per_substep_reads(monkeypatch):
+    """The last touch, the step's touch, passes, shots and goals' last touches of a game,
+    and its trajectory, are the same when the substeps run one ``mujoco.mj_step`` at a
+    time from Python with their contacts read through data.contact instead of in the
+    compiled substep loop (``_kernel.substeps_touch``)."""
+
+    def play():
+        from irss_mj.agents import make_team
+        from irss_mj.match import Game
+
+        env = tasks.load("match", random=4, sensing="ideal", game_seconds=12.0)
+        game = Game(env, make_team("learning"), make_team("opponent_balanced"), 4)
+        game.reset()
+        seq = []
+        while not game.over:
+            ts = game.step()
+            seq.append((int(ts.observation["ball_contact"][0]),
+                        int(env.physics.ball_touch[_kernel.TOUCH_LAST])))
+        s = env.task.stats
+        return seq, s.passes, s.shots, s.goal_last_touch, env.physics.data.qpos.copy()
+
+    viewed = play()
+    monkeypatch.setattr(tasks.soccer.Physics, "contact_geom_view", lambda self: None)
+    read = play()
+    assert any(step >= 0 for step, _ in viewed[0])
+    assert viewed[0] == read[0]
+    assert viewed[1:4] == read[1:4]
+    np.testing.assert_array_equal(viewed[4], read[4])
+
+
+def _reference_rules(inputs, n_ally, radius, stuck_m, free_ball_steps, f, dt):
+    """The rules written out, step by step over recorded inputs (step, poses, ball, the
+    step's touches, and the anchor set by restarts): each step's outcome and the tally."""
+    tally = {"half": {"ally": 0.0, "opponent": 0.0},
+             "possession": {"ally": 0.0, "opponent": 0.0, "none": 0.0},
+             "passes": {"ally": 0, "opponent": 0}, "shots": {"ally": 0, "opponent": 0}}
+    outcomes = []
+
+    def team(i):
+        return "ally" if i < n_ally else "opponent"
+
+    for step, pose, ball, step_touch, last_touch, *recorded in inputs:
+        if not outcomes or outcomes[-1] != "play":  # a restart of play set these
+            anchor, since, counted, prev = recorded
+        bx, by, vx, vy = ball
+        if abs(by) < f.half_goal_width and abs(bx) > f.half_length + f.ball_radius_m:
+            outcomes.append("ally goal" if bx > 0 else "opponent goal")
+            continue
+        tally["half"]["ally" if bx < 0 else "opponent"] += dt
+        dist = np.hypot(pose[:, 0] - bx, pose[:, 1] - by)
+        nearest = int(np.argmin(dist))
+        tally["possession"][team(nearest) if dist[nearest] < radius else "none"] += dt
+        if step_touch < 0:
+            toward = f.half_length if prev >= 0 and team(prev) == "ally" else -f.half_length
+            if (prev >= 0 and not counted and abs(vx) >= 0.3 and (toward - bx) * vx > 0
+                    and abs(by + vy * (toward - bx) / vx) < f.half_goal_width):
+                tally["shots"][team(prev)] += 1
+                counted = True
+        else:
+            if prev >= 0 and prev != last_touch and team(prev) == team(last_touch):
+                tally["passes"][team(prev)] += 1
+            if prev != last_touch:
+                counted = False
+            prev = last_touch
+        if np.hypot(bx - anchor[0], by - anchor[1]) > stuck_m:
+            anchor, since = (bx, by), step
+        outcomes.append("free ball" if step - since >= free_ball_steps else "play")
+    return outcomes, tally
+
+
+@pytest.mark.parametrize("seed,sensing", [(1, "ideal"), (6, "physical")])
+def test_the_rules_kernel_follows_the_rules_written_out(seed, sensing, monkeypatch):
+    """play_rules against the rule tree written out here, on every step of a game: the
+    outcome of each step, and the halves, possession, passes and shots it tallies."""
+    from irss_mj.agents import make_team
+    from irss_mj.match import Game
+
+    inputs, outcomes = [], []
+    original = _kernel.play_rules
+
+    def recording(step, pose, ball, touch, tally, play, rules):
+        s = play[0]
+        inputs.append((step, pose.copy(), ball.tolist(), int(touch[_kernel.TOUCH_STEP]),
+                       int(touch[_kernel.TOUCH_LAST]), (s["stuck_x_m"], s["stuck_y_m"]),
+                       int(s["stuck_since"]), bool(s["shot_counted"]), int(s["last_touch"])))
+        outcome = original(step, pose, ball, touch, tally, play, rules)
+        outcomes.append({_kernel.RULE_PLAY: "play", _kernel.RULE_GOAL_ALLY: "ally goal",
+                         _kernel.RULE_GOAL_OPPONENT: "opponent goal",
+                         _kernel.RULE_FREE_BALL: "free ball"}[outcome])
+        return outcome
+
+    monkeypatch.setattr(_kernel, "play_rules", recording)
+    env = tasks.load("match", random=seed, sensing=sensing, game_seconds=40.0,
+                     free_ball_seconds=3.0)
+    game = Game(env, make_team("learning"), make_team("opponent_balanced"), seed)
+    game.reset()
+    game.play()
+    task = env.task
+    expected, tally = _reference_rules(
+        inputs, task.scene.n_ally, task.possession_radius_m, task.stuck_distance_m,
+        task.free_ball_steps, env.physics.field, 1.0 / 60)
+    assert outcomes == expected
+    assert {"play", "free ball"} <= set(outcomes)
+    s = task.stats
+    assert s.free_balls == outcomes.count("free ball")
+    assert sum(s.goals.values()) == sum(o.endswith("goal") for o in outcomes)
+    assert s.ball_time == pytest.approx({f"{k}_half": v for k, v in tally["half"].items()},
+                                        abs=1e-9)
+    assert s.possession == pytest.approx(tally["possession"], abs=1e-9)
+    assert s.passes == tally["passes"] and s.shots == tally["shots"]
+    assert sum(s.passes.values()) > 0 and sum(s.shots.values()) > 0
+    assert not any(s.incidents.values())
+    assert s.as_dict()["possession"] == s.possession
+
+
+def test_a_copied_physics_steps_its_own_data_in_the_compiled_substep_loop():
+    """Physics.copy(): the compiled substep loop addresses the copy's own MjData (and the
+    original's stays where it was), and both step alike from the same state."""
+    env = tasks.load("match", random=0, sensing="ideal")
+    env.reset()
+    p = env.physics
+    u = np.full((p.n_robots, 2), 0.6)
+    p.set_wheel_commands(u)
+    p.watch_ball = True
+    p.step(12)
+    q = p.copy()
+    q.watch_ball = True
+    assert p._native_step[2] == p.data.ptr._address
+    for _ in range(5):
+        p.step(12)
+        q.step(12)
+    assert q._native_step is not None and q._native_step[2] == q.data.ptr._address
+    assert q._native_step[2] != p._native_step[2]
+    np.testing.assert_array_equal(p.data.qpos, q.data.qpos)
+    assert p.data.time == q.data.time > 0
+
+
+def test_a_moved_contact_array_or_count_is_refused_at_the_kickoff():
+    """check_contact_view (run at each kickoff) raises when MuJoCo's contacts or their
+    count are no longer where the compiled substep loop reads them."""
+    env = tasks.load("match", random=0, sensing="ideal")
+    env.reset()
+    p = env.physics
+    assert p.contact_geom_view() is not None and p._native_step is not None
+    p.check_contact_view()  # where they are
+    base = p._contact_base
+    p._contact_base = base + 320
+    with pytest.raises(RuntimeError, match="contact array moved"):
+        env.task.kickoff(p, "ally")
+    p._contact_base = base
+    step, model, data, ncon = p._native_step
+    p.__dict__["_native_step"] = (step, model, data, np.array([ncon[0] + 1], np.int32))
+    with pytest.raises(RuntimeError, match="contact count"):
+        env.task.kickoff(p, "ally")

@@ -8,6 +8,7 @@ m/s, left then right, shape ``(n_robots, 2)``.
 from __future__ import annotations
 
 import collections
+import ctypes
 import dataclasses
 import functools
 import logging
@@ -136,6 +137,21 @@ _JOINT_DOFS = {int(mujoco.mjtJoint.mjJNT_FREE): 6, int(mujoco.mjtJoint.mjJNT_BAL
 _physics_seconds = 0.0
 
 
+@functools.cache
+def _mj_step_function():
+    """MuJoCo's C ``mj_step(const mjModel*, mjData*)`` through ctypes from the shared
+    library beside the ``mujoco`` package (the one it has loaded), or None."""
+    import glob
+    import os
+
+    names = sorted(glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*")))
+    if not names:
+        return None
+    step = ctypes.CDLL(names[0]).mj_step
+    step.argtypes, step.restype = [ctypes.c_void_p, ctypes.c_void_p], None
+    return step
+
+
 def physics_seconds() -> float:
     """Wall seconds this process has spent in MuJoCo's step inside :meth:`Physics.step`
     (the raw-physics share of a run: differences of two readings time a stretch)."""
@@ -147,6 +163,10 @@ class Physics(dm_mujoco.Physics):
 
     def _reload_from_data(self, data) -> None:
         super()._reload_from_data(data)
+        self._contact_geom = None  # a new MjData: its own arena and addresses
+        for name in ("_native_step", "state_arrays", "_step_args", "_physics_step_args",
+                     "_wheel_args"):
+            self.__dict__.pop(name, None)
         #: The raw ``mujoco.MjModel``/``MjData`` behind dm_control's wrappers, for the
         #: per-step paths (each ``self.data.ptr`` costs two property calls).
         self._m, self._d = data.model.ptr, data.ptr
@@ -328,17 +348,102 @@ class Physics(dm_mujoco.Physics):
         else:
             self.ball_touch[_kernel.TOUCH_MASK] = 0
 
+    #: A view of the geom pairs of MuJoCo's whole contact array, (max contacts, 2) int32
+    #: (:meth:`contact_geom_view`); None until built for the current ``MjData``.
+    _contact_geom: np.ndarray | None = None
+    _contact_base = 0
+
+    def contact_geom_view(self) -> np.ndarray | None:
+        """The ``geom`` pairs of MuJoCo's contact array as one persistent view (its first
+        ``data.ncon`` rows are ``data.contact.geom``), or None while there are no contacts
+        to locate it by.
+
+        MuJoCo keeps the contacts at the start of the data's arena, which is allocated
+        once with the ``MjData``, so the view stays valid for every later step; building
+        ``data.contact.geom`` instead costs a Python object per read, and the substep
+        loop of :meth:`step` reads it up to 12 times a control step.
+        :meth:`check_contact_view` confirms the place (each kickoff)."""
+        if self._contact_geom is not None:
+            return self._contact_geom
+        d = self._d
+        if not d.ncon:
+            return None
+        c = d.contact
+        base = c.dist.__array_interface__["data"][0]  # the first field of an mjContact
+        geom = c.geom
+        size, offset = geom.strides[0], geom.__array_interface__["data"][0] - base
+        arena = np.frombuffer((ctypes.c_byte * d.narena).from_address(base), np.uint8)
+        self._contact_geom = np.ndarray((d.narena // size, 2), np.int32, arena,
+                                        offset=offset, strides=(size, geom.strides[1]))
+        self._contact_base = base
+        return self._contact_geom
+
+    def check_contact_view(self) -> None:
+        """Raise if MuJoCo's contacts or their count are no longer where
+        :meth:`contact_geom_view` and :attr:`_native_step` look."""
+        d = self._d
+        if self._contact_geom is not None and d.ncon and (
+                d.contact.dist.__array_interface__["data"][0] != self._contact_base):
+            raise RuntimeError("MuJoCo's contact array moved; the substep contact view "
+                               "is stale")
+        native = self.__dict__.get("_native_step")
+        if native is not None and native[3][0] != d.ncon:
+            raise RuntimeError("MuJoCo's contact count is not where the compiled substep "
+                               "loop reads it")
+
+    @functools.cached_property
+    def _native_step(self) -> tuple | None:
+        """``(mj_step, model, data, ncon)`` for :func:`_kernel.substeps_touch`: MuJoCo's C
+        ``mj_step`` (ctypes, from the library the ``mujoco`` package loads), the raw
+        ``mjModel``/``mjData`` addresses, and a view of ``mjData.ncon``; None where the
+        library is not found (the substep loop then stays in Python).
+
+        ``ncon`` is the first field after ``mjData.timer`` (MuJoCo's ``mjdata.h``); it is
+        located from the address of the ``timer`` array and confirmed against
+        ``data.ncon`` here and at each kickoff (:meth:`check_contact_view`). A MuJoCo
+        error inside this call (``mju_error``, which no state of this model has raised:
+        an unstable state is a warning and a reset) ends the process instead of raising
+        the Python exception the ``mujoco`` bindings would."""
+        step = _mj_step_function()
+        if step is None:
+            return None
+        d = self._d
+        timer = d.timer.duration
+        offset = (timer.__array_interface__["data"][0] + timer.strides[0] * timer.shape[0]
+                  - d._address)
+        ncon = np.frombuffer((ctypes.c_int32 * 1).from_address(d._address + offset),
+                             np.int32)
+        if ncon[0] != d.ncon:
+            return None
+        return step, self._m._address, d._address, ncon
+
+    @functools.cached_property
+    def state_arrays(self) -> tuple:
+        """``(qpos, qvel, robot qpos roots, robot qvel roots, ball qpos, ball qvel)``: the
+        state and where the robots and the ball are in it, as the per-step kernels take
+        them (the arrays are views of the ``MjData``, built once: each ``data.qpos`` is a
+        Python property call)."""
+        d, lay = self._d, self.layout
+        return (d.qpos, d.qvel, lay.root_qpos, lay.root_qvel, lay.ball_qpos, lay.ball_qvel)
+
+    @functools.cached_property
+    def _step_args(self) -> tuple:
+        """:func:`_kernel.step_state`'s arguments before the output buffers."""
+        return (self._warnings, self._warnings_before, self._new_warnings,
+                *self.state_arrays, self._state_limits)
+
     def step(self, nstep: int = 1) -> None:
         """dm_control's step, but a diverged simulation is flagged instead of raised, so
         the game can restart (MuJoCo has already reset the state when it warns).
 
         The same MuJoCo calls and warning check as ``dm_control.mujoco.Physics.step``,
         without its context manager and wrappers (they cost as much as a physics substep).
-        The warning counters are saved and compared in the same compiled call
-        (:func:`_kernel.step_state`) that reads the state at each end into
-        :attr:`step_start` and :attr:`step_end`: one call on each side of ``mj_step``,
-        whose 12 substeps leave the caches cold for everything after them.
-        The time spent is added to :func:`physics_seconds`.
+        One compiled call (:func:`_kernel.physics_step`) saves MuJoCo's warning counters
+        and reads the state into :attr:`step_start`, runs the substeps (reading the ball's
+        contacts after each while :attr:`watch_ball`), then compares the counters and
+        reads the state into :attr:`step_end`; :meth:`_step_from_python` makes the same
+        calls one by one where that call cannot run (legacy step, no contacts seen yet,
+        MuJoCo's library not found). The time spent is added to :func:`physics_seconds`.
         """
         global _physics_seconds
         start = time.perf_counter()
@@ -352,29 +457,14 @@ class Physics(dm_mujoco.Physics):
             buffers = self._step_buffers = tuple(
                 (np.empty((n, 3)), np.empty((n, 3)), np.empty(4)) for _ in range(2))
             self.step_start, self.step_end = buffers
-        args = (self._warnings, self._warnings_before, self._new_warnings, d.qpos, d.qvel,
-                lay.root_qpos, lay.root_qvel, lay.ball_qpos, lay.ball_qvel,
-                self._state_limits)
-        _kernel.step_state(0, *args, *buffers[0])
-        if not self.legacy_step:
-            if self.watch_ball:  # the contacts of every substep (as at its start)
-                for _ in range(nstep):
-                    mujoco.mj_step(m, d, 1)
-                    self._read_ball_contacts()
-            else:
-                self.ball_touch[_kernel.TOUCH_MASK] = 0
-                mujoco.mj_step(m, d, nstep)
+        compiled = self._physics_step_args
+        if compiled is None:
+            compiled = self._compiled_step_args(buffers)
+        if compiled and not self.legacy_step:  # the whole step in one compiled call
+            status = _kernel.physics_step(nstep, self.watch_ball, *compiled)
         else:
-            if m.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4:
-                mujoco.mj_step2(m, d)  # mj_step1 of this state ran at the end of the last step
-                if nstep > 1:
-                    mujoco.mj_step(m, d, nstep - 1)
-            else:
-                mujoco.mj_step(m, d, nstep)
-            mujoco.mj_step1(m, d)
-            self._read_ball_contacts()  # the contacts of the state reached only
+            status = self._step_from_python(nstep, self._step_args, buffers)
         _physics_seconds += time.perf_counter() - start
-        status = _kernel.step_state(1, *args, *buffers[1])
         self.step_end_status = None
         if status == _kernel.STATE_WARNED:
             names = ", ".join(np.compress(self._new_warnings,
@@ -395,6 +485,62 @@ class Physics(dm_mujoco.Physics):
             d.time = t_start + nstep * m.opt.timestep
             return
         self.step_end_status = status
+
+    #: :func:`_kernel.physics_step`'s arguments after ``nstep`` and ``watch`` (arrays of
+    #: this ``MjData`` and the step's buffers: the same objects every step), ``()`` where
+    #: the step runs from Python (also whenever :attr:`legacy_step` is set), None until
+    #: decided.
+    _physics_step_args: tuple | None = None
+
+    def _compiled_step_args(self, buffers: tuple) -> tuple:
+        """Decide :attr:`_physics_step_args`: the arguments once the compiled call can run
+        (MuJoCo's library found, the contacts located), ``()`` where it cannot; returns
+        ``()`` for this step and leaves the decision to the next while there are no
+        contacts to locate the contact array by."""
+        native = self._native_step
+        if native is None:
+            self._physics_step_args = ()
+            return ()
+        view = self.contact_geom_view()
+        if view is None:
+            return ()
+        ball_geom, owner = self.ball_touch_map
+        self._physics_step_args = (*native, view, ball_geom, owner, self.ball_touch,
+                                   *self._step_args, *buffers[0], *buffers[1])
+        return self._physics_step_args
+
+    def _step_from_python(self, nstep: int, args: tuple, buffers: tuple) -> int:
+        """:meth:`step`'s MuJoCo calls one by one from Python (dm_control's legacy step,
+        or before the compiled loop can locate the contacts): the state read before,
+        the substeps (with their ball contacts while :attr:`watch_ball`), the state read
+        and warning check after; returns :func:`_kernel.step_state`'s status."""
+        m, d = self._m, self._d
+        _kernel.step_state(0, *args, *buffers[0])
+        if not self.legacy_step:
+            if self.watch_ball:  # the contacts of every substep (as at its start)
+                view = self.contact_geom_view()
+                ball_geom, owner = self.ball_touch_map
+                touch = self.ball_touch
+                for _ in range(nstep):
+                    mujoco.mj_step(m, d, 1)
+                    if view is None:
+                        self._read_ball_contacts()
+                        view = self.contact_geom_view()
+                    else:
+                        _kernel.substep_touch(view, d.ncon, ball_geom, owner, touch)
+            else:
+                self.ball_touch[_kernel.TOUCH_MASK] = 0
+                mujoco.mj_step(m, d, nstep)
+        else:
+            if m.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4:
+                mujoco.mj_step2(m, d)  # mj_step1 of this state ran at the end of the last step
+                if nstep > 1:
+                    mujoco.mj_step(m, d, nstep - 1)
+            else:
+                mujoco.mj_step(m, d, nstep)
+            mujoco.mj_step1(m, d)
+            self._read_ball_contacts()  # the contacts of the state reached only
+        return _kernel.step_state(1, *args, *buffers[1])
 
     def fresh_step_end(self) -> tuple[int, np.ndarray, np.ndarray, np.ndarray] | None:
         """``(status, pose, velocity, ball)`` of :attr:`step_end` if nothing has changed
@@ -429,10 +575,15 @@ class Physics(dm_mujoco.Physics):
         c = commands
         if type(c) is not np.ndarray or c.dtype != np.float64 or c.ndim != 2:
             c = np.asarray(commands, dtype=float)
-        lay = self.layout
-        if c.shape != lay.ctrl.shape:
-            c = c.reshape(lay.ctrl.shape)
-        _kernel.set_wheels(self._d.ctrl, lay.ctrl, c, self.robot_geometry.max_wheel_speed)
+        ctrl, index, vmax = self._wheel_args
+        if c.shape != index.shape:
+            c = c.reshape(index.shape)
+        _kernel.set_wheels(ctrl, index, c, vmax)
+
+    @functools.cached_property
+    def _wheel_args(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """``data.ctrl``, each wheel's actuator index (n, 2) and the rim-speed limit."""
+        return self._d.ctrl, self.layout.ctrl, self.robot_geometry.max_wheel_speed
 
 
 @dataclasses.dataclass
@@ -440,12 +591,6 @@ class GameStats:
     """Per-game statistics, accumulated by the task at each control step."""
 
     goals: dict[str, int] = dataclasses.field(default_factory=lambda: {"ally": 0, "opponent": 0})
-    ball_time: dict[str, float] = dataclasses.field(
-        default_factory=lambda: {"ally_half": 0.0, "opponent_half": 0.0})
-    possession: dict[str, float] = dataclasses.field(
-        default_factory=lambda: {"ally": 0.0, "opponent": 0.0, "none": 0.0})
-    shots: dict[str, int] = dataclasses.field(default_factory=lambda: {"ally": 0, "opponent": 0})
-    passes: dict[str, int] = dataclasses.field(default_factory=lambda: {"ally": 0, "opponent": 0})
     free_balls: int = 0
     #: Physics incidents detected and recovered from, by kind (INCIDENT_KINDS).
     incidents: dict[str, int] = dataclasses.field(
@@ -455,12 +600,44 @@ class GameStats:
     #: Per goal (as goal_times): the robot last in contact with the ball (MuJoCo's
     #: contacts) since the last kickoff, or "none".
     goal_last_touch: list[str] = dataclasses.field(default_factory=list)
+    #: What the task's per-step rules count (``_kernel.TALLY``, one record, updated in
+    #: place by ``_kernel.play_rules``); read through :attr:`ball_time`,
+    #: :attr:`possession`, :attr:`shots` and :attr:`passes`.
+    tally: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(1, _kernel.TALLY),
+                                          repr=False)
+
+    @property
+    def ball_time(self) -> dict[str, float]:
+        """Seconds of play with the ball in each half."""
+        t = self.tally[0]
+        return {"ally_half": float(t["ally_half_s"]),
+                "opponent_half": float(t["opponent_half_s"])}
+
+    @property
+    def possession(self) -> dict[str, float]:
+        """Seconds of play in each team's possession, and in nobody's."""
+        t = self.tally[0]
+        return {"ally": float(t["possession_ally_s"]),
+                "opponent": float(t["possession_opponent_s"]),
+                "none": float(t["possession_none_s"])}
+
+    @property
+    def shots(self) -> dict[str, int]:
+        t = self.tally[0]
+        return {"ally": int(t["shots_ally"]), "opponent": int(t["shots_opponent"])}
+
+    @property
+    def passes(self) -> dict[str, int]:
+        t = self.tally[0]
+        return {"ally": int(t["passes_ally"]), "opponent": int(t["passes_opponent"])}
 
     def as_dict(self) -> dict:
-        d = dataclasses.asdict(self)
-        d["goal_times"] = [list(g) for g in self.goal_times]
-        d["incident_log"] = [list(i) for i in self.incident_log]
-        return d
+        return {"goals": dict(self.goals), "ball_time": self.ball_time,
+                "possession": self.possession, "shots": self.shots, "passes": self.passes,
+                "free_balls": self.free_balls, "incidents": dict(self.incidents),
+                "incident_log": [list(i) for i in self.incident_log],
+                "goal_times": [list(g) for g in self.goal_times],
+                "goal_last_touch": list(self.goal_last_touch)}
 
 
 class Soccer(control.Task):
@@ -529,8 +706,9 @@ class Soccer(control.Task):
 
     def restart_stuck_clock(self, anchor: tuple[float, float]) -> None:
         """The ball at ``anchor`` starts the free-ball timer afresh (a restart of play)."""
-        self._stuck_anchor = (float(anchor[0]), float(anchor[1]))
-        self._stuck_since = self.control_step
+        s = self._play[0]
+        s["stuck_x_m"], s["stuck_y_m"] = float(anchor[0]), float(anchor[1])
+        s["stuck_since"] = self.control_step
 
     # ---- game rules --------------------------------------------------------------------
     def kickoff(self, physics: Physics, kicking_team: Team) -> None:
@@ -543,9 +721,10 @@ class Soccer(control.Task):
         physics.set_ball(np.zeros(2))
         touch = physics.ball_touch  # a kickoff clears the last touch (not this step's)
         touch[_kernel.TOUCH_LAST], touch[_kernel.TOUCH_MASK] = -1, 0
-        self._last_touch = None
+        self._play[0]["last_touch"] = -1
         physics.data.ctrl[:] = 0.0
         physics.forward()
+        physics.check_contact_view()
         self._pose_at = None
         self.observer.reset(physics)
         self.restart_stuck_clock((0.0, 0.0))
@@ -574,8 +753,14 @@ class Soccer(control.Task):
     def initialize_episode(self, physics: Physics) -> None:
         self.stats = GameStats()
         self._reward = 0.0
-        self._last_touch: int | None = None
-        self._shot_counted = True
+        #: what the rules carry between steps (_kernel.PLAY): no touch yet, so no shot due
+        self._play = np.zeros(1, _kernel.PLAY)
+        self._play[0]["last_touch"], self._play[0]["shot_counted"] = -1, True
+        f = physics.field
+        self._rules = np.array([(self.scene.n_ally, self.possession_radius_m,
+                                 self.stuck_distance_m, self.free_ball_steps, f.half_length,
+                                 f.half_goal_width, f.ball_radius_m, CONTROL_TIMESTEP_S)],
+                               _kernel.RULES)
         self.control_step = 0
         g = physics.robot_geometry
         #: :func:`_kernel.touch_possible`'s reach: the ball's radius plus the chassis'
@@ -600,10 +785,7 @@ class Soccer(control.Task):
         self.control_step += 1  # the step about to be played
         physics.set_wheel_commands(action)
         physics.ball_touch[_kernel.TOUCH_STEP] = -1
-        lay, d = physics.layout, physics._d
-        physics.watch_ball = _kernel.touch_possible(
-            d.qpos, d.qvel, lay.root_qpos, lay.root_qvel, lay.ball_qpos, lay.ball_qvel,
-            *self._touch_reach)
+        physics.watch_ball = _kernel.touch_possible(*physics.state_arrays, *self._touch_reach)
         self.observer.begin_step(physics)
 
     def check_faults(self, physics: Physics, status: int | None = None
@@ -658,18 +840,22 @@ class Soccer(control.Task):
         self.kickoff(physics, TEAMS[int(self.random.randint(2))])
 
     def after_step(self, physics: Physics) -> None:
-        dt = CONTROL_TIMESTEP_S
+        """The rules on the state after the step: a fault restarts play; the rest is one
+        compiled call (``_kernel.play_rules``: goal, ball half, possession, passes, shots,
+        free-ball clock), and Python handles the goal or free ball it reports."""
         self._reward = 0.0
         end = physics.fresh_step_end()  # read with the step's warning check
         status, pose, velocity, ball_state = (physics.snapshot(self._end_buffers)
                                               if end is None else end)
-        fault = self.check_faults(physics, status)
-        if fault is not None:
-            self.recover(physics, *fault)
-            return
-        ball = ball_state[:2]
-        scorer = physics.field.goal_scored(ball)
-        if scorer is not None:
+        if status != _kernel.STATE_OK or physics.fault is not None:
+            fault = self.check_faults(physics, status)
+            if fault is not None:
+                self.recover(physics, *fault)
+                return
+        event = _kernel.play_rules(self.control_step, pose, ball_state, physics.ball_touch,
+                                   self.stats.tally, self._play, self._rules)
+        if event == _kernel.RULE_GOAL_ALLY or event == _kernel.RULE_GOAL_OPPONENT:
+            scorer: Team = "ally" if event == _kernel.RULE_GOAL_ALLY else "opponent"
             self.stats.goals[scorer] += 1
             self.stats.goal_times.append((self.game_time_s, scorer))
             last = int(physics.ball_touch[_kernel.TOUCH_LAST])
@@ -677,68 +863,21 @@ class Soccer(control.Task):
             self._reward = 1.0 if scorer == "ally" else -1.0
             self.kickoff(physics, other_team(scorer))
             return
-        bx, by, bvx, bvy = ball_state.tolist()
-        half = "ally_half" if bx < 0 else "opponent_half"
-        self.stats.ball_time[half] += dt
         self._pose_at = (self.control_step, pose, velocity, ball_state)  # for get_observation
-        self._update_possession(physics, pose, (bx, by), (bvx, bvy), dt)
-        self.observer.end_step(physics, pose, velocity, ball)
-        ax, ay = self._stuck_anchor
-        if math.hypot(bx - ax, by - ay) > self.stuck_distance_m:
-            self.restart_stuck_clock((bx, by))
-        elif self.control_step - self._stuck_since >= self.free_ball_steps:
+        self.observer.end_step(physics, pose, velocity, ball_state)
+        if event == _kernel.RULE_FREE_BALL:
             self.free_ball(physics)
 
-    def _update_possession(self, physics: Physics, poses: np.ndarray,
-                           ball: tuple[float, float], ball_velocity: tuple[float, float],
-                           dt: float) -> None:
-        bx, by = ball
-        dist = [math.hypot(x - bx, y - by) for x, y, _ in poses.tolist()]
-        nearest = min(range(len(dist)), key=dist.__getitem__)  # the first of equals
-        n_ally = self.scene.n_ally
-        team = "ally" if nearest < n_ally else "opponent"
-        in_reach = dist[nearest] < self.possession_radius_m
-        self.stats.possession[team if in_reach else "none"] += dt
-        # touches from the simulator's contacts (Physics.ball_touch)
-        touch = physics.ball_touch
-        if touch[_kernel.TOUCH_STEP] < 0:
-            self._count_shot(physics, ball, ball_velocity)
-            return
-        last = int(touch[_kernel.TOUCH_LAST])
-        # A touch: a pass when the previous toucher was a different robot of the same team.
-        if self._last_touch is not None and self._last_touch != last:
-            prev_team = "ally" if self._last_touch < n_ally else "opponent"
-            if prev_team == ("ally" if last < n_ally else "opponent"):
-                self.stats.passes[prev_team] += 1
-            self._shot_counted = False
-        elif self._last_touch is None:
-            self._shot_counted = False
-        self._last_touch = last
-
-    def _count_shot(self, physics: Physics, ball: tuple[float, float],
-                    ball_velocity: tuple[float, float]) -> None:
-        """A shot: after a touch, the ball heads into the mouth of the goal the toucher attacks."""
-        if self._shot_counted or self._last_touch is None:
-            return
-        team: Team = "ally" if self._last_touch < self.scene.n_ally else "opponent"
-        f = physics.field
-        vx, vy = ball_velocity
-        dx = (f.half_length if team == "ally" else -f.half_length) - ball[0]
-        if dx == 0 or (vx > 0) != (dx > 0) or abs(vx) < 0.3:
-            return
-        y_at_line = ball[1] + vy * dx / vx
-        if abs(y_at_line) < f.half_goal_width:
-            self.stats.shots[team] += 1
-            self._shot_counted = True
-
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
-        obs = collections.OrderedDict()
-        if self.observer is not None and not self.observer.ideal:
-            o = self.observer
-            obs["robot_pose"] = o.robot_pose.copy()
-            obs["robot_velocity"] = o.robot_velocity.copy()
-            obs["ball_position"] = o.ball_position.copy()
-            obs["ball_velocity"] = o.ball_velocity.copy()
+        """The observation of the step just played: the robots' and the ball's state as
+        sensed (physical) or as :meth:`after_step` read it (ideal), the score, the time
+        left and the step's ball contact, written by one compiled call
+        (:func:`_kernel.fill_observation`) into one new array whose parts the entries
+        are, so an observation keeps its values after later steps."""
+        o = self.observer
+        if o is not None and not o.ideal:
+            pose, velocity = o.robot_pose, o.robot_velocity
+            ball_position, ball_velocity = o.ball_position, o.ball_velocity
         else:
             # the state as after_step read it (the same numbers as the accessors give),
             # unless play restarted since
@@ -747,17 +886,25 @@ class Soccer(control.Task):
                 _, pose, velocity, ball = physics.snapshot()
             else:
                 _, pose, velocity, ball = cached
-                pose, velocity = pose.copy(), velocity.copy()
-            obs["robot_pose"] = pose
-            obs["robot_velocity"] = velocity
-            obs["ball_position"] = ball[:2].copy()
-            obs["ball_velocity"] = ball[2:].copy()
-        obs["score"] = np.array([self.stats.goals["ally"], self.stats.goals["opponent"]],
-                                dtype=np.float64)
-        obs["time_left"] = np.array([max(self.game_steps - self.control_step, 0) / CONTROL_HZ])
+            ball_position, ball_velocity = ball[:2], ball[2:]
+        goals = self.stats.goals
+        n = len(pose)
+        out = np.empty(6 * n + 8)
+        _kernel.fill_observation(out, pose, velocity, ball_position, ball_velocity,
+                                 float(goals["ally"]), float(goals["opponent"]),
+                                 max(self.game_steps - self.control_step, 0) / CONTROL_HZ,
+                                 physics.ball_touch)
+        k = 6 * n
+        obs = collections.OrderedDict()
+        obs["robot_pose"] = out[:3 * n].reshape(n, 3)
+        obs["robot_velocity"] = out[3 * n:k].reshape(n, 3)
+        obs["ball_position"] = out[k:k + 2]
+        obs["ball_velocity"] = out[k + 2:k + 4]
+        obs["score"] = out[k + 4:k + 6]
+        obs["time_left"] = out[k + 6:k + 7]
         #: the last robot in contact with the ball during the step (-1: none), for the
         #: teams' goal logs (an instrument, not a sensor: decisions do not read it)
-        obs["ball_contact"] = np.array([float(physics.ball_touch[_kernel.TOUCH_STEP])])
+        obs["ball_contact"] = out[k + 7:k + 8]
         return obs
 
     def get_reward(self, physics: Physics) -> float:
