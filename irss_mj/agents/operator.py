@@ -230,6 +230,7 @@ class SimulatedOperator:
         #: the draw counters as plain array views of the record's fields (a field looked
         #: up by name from Python costs about a microsecond; these are read every tick)
         self._next_draw = (self._state["next_normal"], self._state["next_uniform"])
+        self._hold, self._pass_mate = self._state["hold"], self._state["pass_mate"]
         self._grace_robot, self._grace_left_s = -1, 0.0
         self._passer = -1  #: the robot that made the last pass
         self._packed = None
@@ -240,21 +241,25 @@ class SimulatedOperator:
         """The robot it operates, given each own robot's distance to the ball (now); a robot
         it has just passed to is not taken while its grace time runs."""
         st = self.style
-        self._grace_left_s = max(self._grace_left_s - self.dt, 0.0)
-        passing = self.intent == "pass" or (  # or the strike's release, not the hold
-            self.intent == "release" and self._state["hold"][0] == 0)
-        if (passing and self._grace_left_s <= 0 and 0 <= self.robot < len(ball_distance)
-                and ball_distance[self.robot] >= st.has_ball_m):  # the pass is away
-            self._grace_robot = int(self._state["pass_mate"][0])
-            self._grace_left_s = st.pass_grace_s
-            self._passer = self.robot
-        spare = self._grace_robot if self._grace_left_s > 0 else -1
-        nearest = min((i for i in range(len(ball_distance)) if i != spare),
-                      key=ball_distance.__getitem__, default=self.robot)
-        if self.robot < 0 or self.robot >= len(ball_distance):
+        grace = self._grace_left_s - self.dt
+        grace = self._grace_left_s = grace if grace >= 0.0 else 0.0
+        robot, n = self.robot, len(ball_distance)
+        intent = self.intent  # the pass, or the strike's release (not the hold)
+        if ((intent == "pass" or intent == "release" and self._hold[0] == 0)
+                and grace <= 0 and 0 <= robot < n
+                and ball_distance[robot] >= st.has_ball_m):  # the pass is away
+            self._grace_robot = int(self._pass_mate[0])
+            grace = self._grace_left_s = st.pass_grace_s
+            self._passer = robot
+        spare = self._grace_robot if grace > 0 else -1
+        nearest, best = robot, None  # the nearest but the spare one (first of equals)
+        for i, d in enumerate(ball_distance):
+            if i != spare and (best is None or d < best):
+                nearest, best = i, d
+        if robot < 0 or robot >= n:
             self.robot = nearest
-        elif nearest != self.robot and ball_distance[self.robot] >= st.has_ball_m and (
-                ball_distance[nearest] + st.switch_margin_m < ball_distance[self.robot]):
+        elif nearest != robot and ball_distance[robot] >= st.has_ball_m and (
+                ball_distance[nearest] + st.switch_margin_m < ball_distance[robot]):
             if nearest != self._challenger:
                 self._challenger, self._challenge_s = nearest, 0.0
             self._challenge_s += self.dt
@@ -263,8 +268,7 @@ class SimulatedOperator:
                 self._challenger = -1
         else:
             self._challenger = -1
-        self._state["hold"] = int(st.release_after_pass and self._grace_left_s > 0
-                                  and self.robot == self._passer)
+        self._hold[0] = st.release_after_pass and grace > 0 and self.robot == self._passer
         return self.robot
 
     # ---- play --------------------------------------------------------------------------
@@ -280,10 +284,11 @@ class SimulatedOperator:
         ``own_velocity`` (k, 3) lets a pass lead its receiver (zeros: aim at it)."""
         if own_velocity is None:
             own_velocity = np.zeros_like(own)
-        if self._packed is None or self._packed[0] is not self.style:
-            self._packed = (self.style, self.params())
+        packed = self._packed
+        if packed is None or packed[0] is not self.style:
+            packed = self._packed = (self.style, self.params())
         seen = self._seen
-        if seen is None or seen[0].shape[1:] != own.shape or seen[1].shape[1:] != other.shape:
+        if seen is None or seen[0].shape[1:] != own.shape or seen[2].shape[1:] != other.shape:
             cap = self._delay + 1
             seen = self._seen = (np.empty((cap, *own.shape)), np.empty((cap, *own.shape)),
                                  np.empty((cap, *other.shape)), np.empty((cap, 2)))
@@ -296,8 +301,8 @@ class SimulatedOperator:
             self._uniforms = self._choice_rng.random(BLOCK)
             next_uniform[0] = 0
         out = np.empty(2)
-        code = operator_tick(own, own_velocity, other, ball[:2], self.robot, *seen,
-                             self._state_flat, self._normals, self._uniforms, self._packed[1],
-                             out)
+        code = operator_tick(own, own_velocity, other, ball[:2], self.robot, seen[0], seen[1],
+                             seen[2], seen[3], self._state_flat, self._normals,
+                             self._uniforms, packed[1], out)
         self.intent = INTENTS[code]
         return out
