@@ -523,9 +523,10 @@ def test_opponent_jobs_chaser_keeper_and_supporter():
         agents.OpponentStyle(support="sweep")
 
 
-def test_operator_acts_on_what_it_saw_reaction_s_ago():
+@pytest.mark.parametrize("n_other", [3, 2])
+def test_operator_acts_on_what_it_saw_reaction_s_ago(n_other):
     """A delayed operator's stick at tick t is an immediate one's at t - delay (same
-    heading, no hand noise): the ring buffer of its view."""
+    heading, no hand noise): the ring buffer of its view, also against fewer opponents."""
     delay = 6
     late = SimulatedOperator(OperatorStyle(skill=1.0, reaction_s=delay / 60))
     now = SimulatedOperator(OperatorStyle(skill=1.0, reaction_s=0.0))
@@ -536,7 +537,7 @@ def test_operator_acts_on_what_it_saw_reaction_s_ago():
     frames = []
     for _ in range(40):
         own = np.column_stack([rng.uniform(-0.5, 0.5, (3, 2)), np.full(3, 0.3)])
-        other = np.column_stack([rng.uniform(-0.5, 0.5, (3, 2)), np.zeros(3)])
+        other = np.column_stack([rng.uniform(-0.5, 0.5, (n_other, 2)), np.zeros(n_other)])
         ball = own[0, :2] + rng.normal(0, 0.08, 2)  # often held, sometimes not
         frames.append((own, other, ball))
     late_out, late_intent = [], []
@@ -551,6 +552,56 @@ def test_operator_acts_on_what_it_saw_reaction_s_ago():
     assert late_intent == now_intent[:len(late_intent)]
     assert "chase" in late_intent and len(set(late_intent)) >= 2  # held and not held
     assert set(late_intent) <= set(INTENTS)
+
+
+class _PlainOperator:
+    """A simulated operator behind the plain protocol (``act`` without velocities, as a
+    person's: irss_mj.play), given the view's velocities by the test."""
+
+    def __init__(self, inner: SimulatedOperator) -> None:
+        self.inner, self.velocity = inner, None
+
+    def __getattr__(self, name):
+        return getattr(self.inner, name)
+
+    def act(self, own, other, ball):
+        return self.inner.act(own, other, ball, self.velocity)
+
+
+def test_the_fused_operator_and_sense_call_equals_the_separate_calls():
+    """team_think (the simulated operator's tick and team_sense in one compiled call)
+    gives the same wheels, roles, intents and Q-tables over a game as the operator's
+    own act followed by team_sense (the plain-protocol path)."""
+    from irss_mj import tasks
+
+    env = tasks.load("match", random=3, game_seconds=4.0, sensing="ideal")
+    limits = agents.DriveLimits.from_geometry(env.physics.robot_geometry)
+    fused, plain = agents.make_team("learning", limits), agents.make_team("learning", limits)
+    opponent = agents.make_team("opponent_balanced", limits)
+    for team in (fused, plain):
+        team.reset(3, seed=4)
+    plain.operator = _PlainOperator(plain.operator)
+    opponent.reset(3, seed=5)
+    ts = env.reset()
+    intents, roles = Counter(), Counter()
+    for _ in range(200):
+        av, ov = team_view(ts.observation, "ally", 3), team_view(ts.observation, "opponent", 3)
+        plain.operator.velocity = av.own_velocity
+        wheels = fused.act(av)
+        np.testing.assert_array_equal(plain.act(av), wheels)
+        assert plain.operator.intent == fused.operator.intent
+        assert [r.role for r in plain.robots] == [r.role for r in fused.robots]
+        intents[fused.operator.intent] += 1
+        roles.update(r.role for r in fused.robots)
+        ts = env.step(np.concatenate([wheels, opponent.act(ov)]))
+        av = team_view(ts.observation, "ally", 3)
+        for team in (fused, plain):
+            team.observe(av, ts.reward or 0.0)
+    for role in agents.ACTIONS:
+        for a, b in zip(fused.tables[role].items(), plain.tables[role].items(), strict=True):
+            np.testing.assert_array_equal(a, b)
+    assert len(intents) >= 2 and roles["attacker"] and roles["defender"]
+    assert sum(len(t) for t in fused.tables.values()) > 0  # it learned something
 
 
 def test_operator_noise_is_seeded_and_skill_scaled():

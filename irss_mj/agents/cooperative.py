@@ -50,7 +50,7 @@ from irss_mj.agents.motion import (
     recover,
 )
 from irss_mj.agents.observation import TeamObservation
-from irss_mj.agents.operator import OperatorStyle, SimulatedOperator
+from irss_mj.agents.operator import INTENTS, OperatorStyle, SimulatedOperator, operator_tick
 from irss_mj.agents.qlearning import (
     ACTIONS,
     LearningConfig,
@@ -261,6 +261,22 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
 
 
 @jit
+def team_think(own, own_velocity, other, ball, ball_velocity, human, seen_own,
+               seen_own_velocity, seen_other, seen_ball, operator_state, normals, uniforms,
+               operator_params, human_wheels, roles, receiving, params, out_i, out_f):
+    """The simulated operator's tick (:func:`irss_mj.agents.operator.operator_tick`, its
+    wheels into ``human_wheels``) and, with teammates, :func:`team_sense`, in one compiled
+    call (each call from Python costs its dispatch); returns the operator's intent code."""
+    code = operator_tick(own, own_velocity, other, ball[:2], human, seen_own,
+                         seen_own_velocity, seen_other, seen_ball, operator_state, normals,
+                         uniforms, operator_params, human_wheels)
+    if own.shape[0] > 1:
+        team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, receiving,
+                   params, out_i, out_f)
+    return code
+
+
+@jit
 def team_drive(own, velocity, targets, slot, human, human_wheels, recovery_state, params,
                out):
     """Wheel commands ``out`` (n, 2): each autonomous robot toward ``targets[i, slot[i]]``,
@@ -395,6 +411,7 @@ class CooperativeTeam:
         self._sense_i = np.zeros((n_robots, K_DONE + 3), dtype=np.int64)
         self._sense_f = np.zeros((n_robots, 4, 4))
         self._slot = np.zeros(n_robots, dtype=np.int64)
+        self._human_wheels = np.zeros(2)  #: the simulated operator's wheels (team_think)
         self.time_s = 0.0
         self._log = {"started": {r: [0] * len(a) for r, a in ACTIONS.items()},
                      "learning": {r: {"evaluations": 0, "dropped": 0, "states": 0,
@@ -426,21 +443,28 @@ class CooperativeTeam:
                                self._takeover_ending(taken, own[human], bx, by))
             taken.role, taken.front = None, False
             self._roles[human] = ROLE_NONE
-        if isinstance(self.operator, SimulatedOperator):  # its pass leads the teammate
-            human_wheels = self.operator.act(own, obs.other_pose, ball, obs.own_velocity)
+        operator = self.operator
+        if isinstance(operator, SimulatedOperator):  # its pass leads the teammate
+            other = obs.other_pose
+            code = team_think(own, obs.own_velocity, other, ball, obs.ball_velocity, human,
+                              *operator.tick_arguments(own, other), self._human_wheels,
+                              self._roles, self._receiving, self._params, self._sense_i,
+                              self._sense_f)
+            operator.intent = INTENTS[code]
+            human_wheels = self._human_wheels
         else:  # an operator with the plain protocol (a person: irss_mj.play)
-            human_wheels = self.operator.act(own, obs.other_pose, ball)
+            human_wheels = np.asarray(operator.act(own, obs.other_pose, ball), dtype=float)
+            if n > 1:
+                team_sense(own, obs.own_velocity, obs.other_pose, ball, obs.ball_velocity,
+                           human, self._roles, self._receiving, self._params, self._sense_i,
+                           self._sense_f)
         if n > 1:
-            team_sense(own, obs.own_velocity, obs.other_pose, ball, obs.ball_velocity, human,
-                       self._roles, self._receiving, self._params, self._sense_i,
-                       self._sense_f)
             for i in range(n):
                 if i != human:
                     self._slot[i] = self._decide(i)
         out = np.empty((n, 2))
-        team_drive(own, obs.own_velocity, self._sense_f, self._slot, human,
-                   np.asarray(human_wheels, dtype=float), self.recovery.state_flat,
-                   self._params, out)
+        team_drive(own, obs.own_velocity, self._sense_f, self._slot, human, human_wheels,
+                   self.recovery.state_flat, self._params, out)
         self._human = human
         return out
 

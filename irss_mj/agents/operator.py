@@ -278,12 +278,10 @@ class SimulatedOperator:
                                                             self.limits, self.field,
                                                             self.dt)))
 
-    def act(self, own: np.ndarray, other: np.ndarray, ball: np.ndarray,
-            own_velocity: np.ndarray | None = None) -> np.ndarray:
-        """Wheel commands (left, right) for the operated robot (call :meth:`select` first);
-        ``own_velocity`` (k, 3) lets a pass lead its receiver (zeros: aim at it)."""
-        if own_velocity is None:
-            own_velocity = np.zeros_like(own)
+    def tick_arguments(self, own: np.ndarray, other: np.ndarray) -> tuple:
+        """The arguments of :func:`operator_tick` between the robot and ``out``: the
+        delayed views' ring buffer, the state, the pre-drawn numbers (refilled when used
+        up) and the record, for views of ``own``'s and ``other``'s shapes."""
         packed = self._packed
         if packed is None or packed[0] is not self.style:
             packed = self._packed = (self.style, self.params())
@@ -300,9 +298,17 @@ class SimulatedOperator:
         if next_uniform[0] >= len(self._uniforms):
             self._uniforms = self._choice_rng.random(BLOCK)
             next_uniform[0] = 0
+        return (seen[0], seen[1], seen[2], seen[3], self._state_flat, self._normals,
+                self._uniforms, packed[1])
+
+    def act(self, own: np.ndarray, other: np.ndarray, ball: np.ndarray,
+            own_velocity: np.ndarray | None = None) -> np.ndarray:
+        """Wheel commands (left, right) for the operated robot (call :meth:`select` first);
+        ``own_velocity`` (k, 3) lets a pass lead its receiver (zeros: aim at it)."""
+        if own_velocity is None:
+            own_velocity = np.zeros_like(own)
         out = np.empty(2)
-        code = operator_tick(own, own_velocity, other, ball[:2], self.robot, seen[0], seen[1],
-                             seen[2], seen[3], self._state_flat, self._normals,
-                             self._uniforms, packed[1], out)
+        code = operator_tick(own, own_velocity, other, ball[:2], self.robot,
+                             *self.tick_arguments(own, other), out)
         self.intent = INTENTS[code]
         return out
