@@ -321,7 +321,7 @@ TEAM = record_dtype(**team_parts(RuleConfig(), StateConfig(), SkillConfig(), Act
                                  DriveLimits(), FIELD, RecoveryConfig()))
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(slots=True)
 class _Robot:
     """Decision state of one autonomous robot slot."""
 
@@ -403,9 +403,7 @@ class CooperativeTeam:
         self.operator.reset(operator_rng)
         self.recovery = StuckRecovery(n_robots)
         self.robots = [_Robot() for _ in range(n_robots)]
-        self._params = self.params()
-        self._packed_from = (self.rules, self.state_config, self.skills, self.actions,
-                             self.limits)
+        self._pack()
         self._roles = np.full(n_robots, ROLE_NONE, dtype=np.int64)
         self._receiving = np.zeros(n_robots, dtype=np.int64)
         self._sense_i = np.zeros((n_robots, K_DONE + 3), dtype=np.int64)
@@ -431,11 +429,9 @@ class CooperativeTeam:
         if (pf[0] is not self.rules or pf[1] is not self.state_config
                 or pf[2] is not self.skills or pf[3] is not self.actions
                 or pf[4] is not self.limits):
-            self._params = self.params()
-            self._packed_from = (self.rules, self.state_config, self.skills, self.actions,
-                                 self.limits)
+            self._pack()
         bx, by = float(ball[0]), float(ball[1])
-        human = self.operator.select([math.hypot(p[0] - bx, p[1] - by) for p in own.tolist()])
+        human = self.operator.select([math.hypot(x - bx, y - by) for x, y, _ in own.tolist()])
         taken = self.robots[human]
         if taken.role is not None:  # the operator takes this robot over
             if taken.action >= 0:
@@ -459,9 +455,10 @@ class CooperativeTeam:
                            human, self._roles, self._receiving, self._params, self._sense_i,
                            self._sense_f)
         if n > 1:
-            for i in range(n):
+            slot = self._slot
+            for i, flags in enumerate(self._sense_i.tolist()):
                 if i != human:
-                    self._slot[i] = self._decide(i)
+                    slot[i] = self._decide(i, flags)
         out = np.empty((n, 2))
         team_drive(own, obs.own_velocity, self._sense_f, self._slot, human, human_wheels,
                    self.recovery.state_flat, self._params, out)
@@ -523,6 +520,16 @@ class CooperativeTeam:
             self.rules, self.state_config, self.skills, self.actions, self.limits,
             self.field, self.recovery.config)))
 
+    def _pack(self) -> None:
+        """The record and the actions' timing from the configs as they are now."""
+        self._params = self.params()
+        self._packed_from = (self.rules, self.state_config, self.skills, self.actions,
+                             self.limits)
+        #: per role, each action's time limit (s), and the shortest duration (s)
+        self._limit_s = {role: tuple(self.actions.limit(a) for a in names)
+                         for role, names in ACTIONS.items()}
+        self._min_duration_s = self.actions.min_duration_s
+
     def state_index(self, role: str, index: int) -> int:
         """The state the learner sees for Table 2 state ``index`` (a hook: the identity
         here; e.g. the ablation's team drops variables)."""
@@ -553,11 +560,11 @@ class CooperativeTeam:
         r.action = -1
         self._count_end(r.role, ending)
 
-    def _decide(self, i: int) -> int:
-        """Figs. 4 and 5 for autonomous robot ``i`` on this tick's ``team_sense``; returns
-        the slot of ``_sense_f`` it drives to (the skill's or its action's)."""
+    def _decide(self, i: int, flags: list[int]) -> int:
+        """Figs. 4 and 5 for autonomous robot ``i`` on this tick's ``team_sense`` (its row
+        ``flags``); returns the slot of ``_sense_f`` it drives to (the skill's or its
+        action's)."""
         r = self.robots[i]
-        flags = self._sense_i[i].tolist()
         role = _ROLE_NAMES[flags[K_ROLE]]
         self._roles[i] = flags[K_ROLE]
         if r.role != role:  # a new role ends the old role's action at the state it reached
@@ -583,8 +590,8 @@ class CooperativeTeam:
         if r.action < 0:
             self._start(r, role, self.state_index(role, state))
         elapsed = self.time_s - r.started_s
-        done = elapsed >= self.actions.min_duration_s and flags[K_DONE + r.action] == 1
-        if done or elapsed >= self.actions.limit(ACTIONS[role][r.action]):
+        done = elapsed >= self._min_duration_s and flags[K_DONE + r.action] == 1
+        if done or elapsed >= self._limit_s[role][r.action]:
             state = self.state_index(role, state)
             self._evaluate(r, state, "completed" if done else "time_limit")
             self._start(r, role, state)
