@@ -261,15 +261,13 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
 
 
 @jit
-def team_think(own, own_velocity, other, ball, ball_velocity, human, seen_own,
-               seen_own_velocity, seen_other, seen_ball, operator_state, normals, uniforms,
-               operator_params, human_wheels, roles, receiving, params, out_i, out_f):
+def team_think(own, own_velocity, other, ball, ball_velocity, human, seen, operator_state,
+               draws, operator_params, human_wheels, roles, receiving, params, out_i, out_f):
     """The simulated operator's tick (:func:`irss_mj.agents.operator.operator_tick`, its
     wheels into ``human_wheels``) and, with teammates, :func:`team_sense`, in one compiled
     call (each call from Python costs its dispatch); returns the operator's intent code."""
-    code = operator_tick(own, own_velocity, other, ball[:2], human, seen_own,
-                         seen_own_velocity, seen_other, seen_ball, operator_state, normals,
-                         uniforms, operator_params, human_wheels)
+    code = operator_tick(own, own_velocity, other, ball[:2], human, seen, operator_state,
+                         draws, operator_params, human_wheels)
     if own.shape[0] > 1:
         team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, receiving,
                    params, out_i, out_f)

@@ -100,40 +100,43 @@ OPERATOR_STATE = record_dtype(**OPERATOR_STATE_FIELDS)
 
 
 @jit
-def operator_tick(own, own_velocity, other, ball, robot, seen_own, seen_own_velocity,
-                  seen_other, seen_ball, state, normals, uniforms, params, out):
+def operator_tick(own, own_velocity, other, ball, robot, seen, state, draws, params, out):
     """Wheel commands ``out`` (2,) of the operated robot ``robot``; returns the intent's
     code in :data:`INTENTS`.
 
-    ``seen_*`` hold the last ``len(seen_ball)`` ticks (a ring buffer); the operator acts on
-    the oldest, ``reaction_s`` ago. ``state[0]``: the ring's head and fill, whether it held
-    the ball last tick, the pass intent of this possession, the stick's AR(1) aim error,
-    the next pre-drawn ``normals`` and ``uniforms`` (the caller refills them) and the
-    teammate of the last pass (``pass_mate``) and ``hold`` (1: it has just passed with
-    this robot and lets the stick go, :data:`RELEASE`, unless the ball is back at it).
-    ``params[0]``: the style, skills, field and drive (:meth:`SimulatedOperator.params`).
+    ``seen`` (cap, 2 n + j + 1, 3) holds the last ``cap`` ticks' views (a ring buffer; each
+    row: the n own poses, their n velocities, the j other poses, then the ball's x, y);
+    the operator acts on the oldest, ``reaction_s`` ago. ``state[0]``: the ring's head and
+    fill, whether it held the ball last tick, the pass intent of this possession, the
+    stick's AR(1) aim error, the next pre-drawn normal (``draws[0]``) and uniform
+    (``draws[1]``; the caller refills them) and the teammate of the last pass
+    (``pass_mate``) and ``hold`` (1: it has just passed with this robot and lets the stick
+    go, :data:`RELEASE`, unless the ball is back at it). ``params[0]``: the style,
+    skills, field and drive (:meth:`SimulatedOperator.params`). Few arguments: each one
+    costs the call's dispatch from Python about 0.2 us.
     """
     c, s = params.view(OPERATOR)[0], state.view(OPERATOR_STATE)[0]
     st = c.style
-    cap = seen_ball.shape[0]
+    cap = seen.shape[0]
+    n, j = own.shape[0], other.shape[0]
     head = s.head
-    seen_own[head] = own
-    seen_own_velocity[head] = own_velocity
-    seen_other[head] = other
-    seen_ball[head] = ball
+    seen[head, :n] = own
+    seen[head, n:2 * n] = own_velocity
+    seen[head, 2 * n:2 * n + j] = other
+    seen[head, 2 * n + j, 0], seen[head, 2 * n + j, 1] = ball[0], ball[1]
     count = min(s.count + 1, cap)
     s.count = count
     oldest = (head - count + 1) % cap
     s.head = (head + 1) % cap
-    mine, theirs = seen_own[oldest], seen_other[oldest]
-    mine_v = seen_own_velocity[oldest]
-    bx, by = seen_ball[oldest, 0], seen_ball[oldest, 1]
+    row = seen[oldest]
+    mine, mine_v, theirs = row[:n], row[n:2 * n], row[2 * n:2 * n + j]
+    bx, by = row[2 * n + j, 0], row[2 * n + j, 1]
     x, y = mine[robot, 0], mine[robot, 1]
     gx, gy = c.field.half_length + 0.05, 0.0
     aggression = st.aggression
     has_ball = math.hypot(bx - x, by - y) < st.has_ball_m
     if has_ball and s.had_ball == 0:  # a new possession: decide once to pass
-        s.pass_intent = 1 if uniforms[s.next_uniform] < st.pass_bias else 0
+        s.pass_intent = 1 if draws[1, s.next_uniform] < st.pass_bias else 0
         s.next_uniform += 1
     s.had_ball = 1 if has_ball else 0
     if s.hold == 1 and not has_ball:  # strike and release: the pass rolls free
@@ -186,7 +189,7 @@ def operator_tick(own, own_velocity, other, ball, robot, seen_own, seen_own_velo
     d = math.hypot(dx, dy)
     skill = st.skill
     gain = speed * (0.6 + 0.4 * skill) * min(d / 0.12, 1.0) / max(d, 1e-9)
-    s.aim_noise = 0.95 * s.aim_noise + 0.31 * normals[s.next_normal]
+    s.aim_noise = 0.95 * s.aim_noise + 0.31 * draws[0, s.next_normal]
     s.next_normal += 1
     a = (1.0 - skill) * 0.5 * s.aim_noise
     co, si = math.cos(a), math.sin(a)
@@ -220,8 +223,7 @@ class SimulatedOperator:
         # Two streams: the hand's aim noise (one normal per tick) and the pass decisions
         # (one uniform per possession), drawn ahead in blocks for the compiled tick.
         self._noise_rng, self._choice_rng = rng.spawn(2)
-        self._normals = np.empty(0)
-        self._uniforms = np.empty(0)
+        self._draws = np.empty((2, BLOCK))  #: the aim noise's normals, the pass uniforms
         self.robot = -1  #: index of the operated robot in the team (R_t)
         self._challenger, self._challenge_s = -1, 0.0
         self._seen = None
@@ -230,6 +232,7 @@ class SimulatedOperator:
         #: the draw counters as plain array views of the record's fields (a field looked
         #: up by name from Python costs about a microsecond; these are read every tick)
         self._next_draw = (self._state["next_normal"], self._state["next_uniform"])
+        self._next_draw[0][0] = self._next_draw[1][0] = BLOCK  # none drawn yet
         self._hold, self._pass_mate = self._state["hold"], self._state["pass_mate"]
         self._grace_robot, self._grace_left_s = -1, 0.0
         self._passer = -1  #: the robot that made the last pass
@@ -280,26 +283,24 @@ class SimulatedOperator:
 
     def tick_arguments(self, own: np.ndarray, other: np.ndarray) -> tuple:
         """The arguments of :func:`operator_tick` between the robot and ``out``: the
-        delayed views' ring buffer, the state, the pre-drawn numbers (refilled when used
-        up) and the record, for views of ``own``'s and ``other``'s shapes."""
+        delayed views' ring buffer (for views of ``own``'s and ``other``'s shapes), the
+        state, the pre-drawn numbers (refilled when used up) and the record."""
         packed = self._packed
         if packed is None or packed[0] is not self.style:
             packed = self._packed = (self.style, self.params())
         seen = self._seen
-        if seen is None or seen[0].shape[1:] != own.shape or seen[2].shape[1:] != other.shape:
-            cap = self._delay + 1
-            seen = self._seen = (np.empty((cap, *own.shape)), np.empty((cap, *own.shape)),
-                                 np.empty((cap, *other.shape)), np.empty((cap, 2)))
+        if seen is None or own.shape != self._seen_own or other.shape != self._seen_other:
+            seen = self._seen = np.empty((self._delay + 1, 2 * len(own) + len(other) + 1, 3))
+            self._seen_own, self._seen_other = own.shape, other.shape
             self._state["head"] = self._state["count"] = 0
         next_normal, next_uniform = self._next_draw
-        if next_normal[0] >= len(self._normals):
-            self._normals = self._noise_rng.standard_normal(BLOCK)
+        if next_normal[0] >= BLOCK:
+            self._draws[0] = self._noise_rng.standard_normal(BLOCK)
             next_normal[0] = 0
-        if next_uniform[0] >= len(self._uniforms):
-            self._uniforms = self._choice_rng.random(BLOCK)
+        if next_uniform[0] >= BLOCK:
+            self._draws[1] = self._choice_rng.random(BLOCK)
             next_uniform[0] = 0
-        return (seen[0], seen[1], seen[2], seen[3], self._state_flat, self._normals,
-                self._uniforms, packed[1])
+        return seen, self._state_flat, self._draws, packed[1]
 
     def act(self, own: np.ndarray, other: np.ndarray, ball: np.ndarray,
             own_velocity: np.ndarray | None = None) -> np.ndarray:
