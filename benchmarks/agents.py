@@ -24,7 +24,7 @@ start-up cost, reported apart (``first_*``: the first game's per-tick cost).
 the commit's tree is exported (``git archive``, kept under outputs/benchmarks/trees/ so
 that it compiles once) and each round runs this file once in a fresh process for each
 tree, alternating, so both share the machine's load; it prints the median per-tick cost
-of each team in each tree and their ratio.
+of each team in each tree and their ratio, and each tree's median controllers / raw.
 """
 
 from __future__ import annotations
@@ -185,7 +185,7 @@ def compare(commit: str, rounds: int, seconds: float, ally: str, opponent: str,
                      commit, here_commit, rounds)
     result = {"commit": commit, "rounds": rounds, "seconds": seconds, "warmup": warmup,
               "clock": clock}
-    keys = ["ally_us", "opponent_us", "raw_us"]
+    keys = ["ally_us", "opponent_us", "raw_us", "ratio"]
     if warmup:
         keys += ["first_ally_us", "first_opponent_us"]
     return result | medians(runs, keys)
@@ -221,11 +221,16 @@ def main(argv=None) -> list[dict]:
         else:
             for key, label in (("ally_us", args.ally), ("opponent_us", names[0]),
                                ("raw_us", "raw physics"),
+                               ("ratio", "controllers / raw physics"),
                                ("first_ally_us", f"{args.ally}, first game (first calls)"),
                                ("first_opponent_us", f"{names[0]}, first game (first calls)")):
                 if key not in result:
                     continue
                 r = result[key]
+                if key == "ratio":
+                    print(f"{label}: {r['base']:.3f} at {args.against}, {r['here']:.3f} here "
+                          f"(median of {args.rounds} interleaved rounds; target <= 0.10)")
+                    continue
                 print(f"{label}: {r['base']:.1f} us ({args.clock}) per tick at {args.against}, "
                       f"{r['here']:.1f} us here (ratio {r['ratio']:.3f}, median of "
                       f"{args.rounds} interleaved rounds)")
