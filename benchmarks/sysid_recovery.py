@@ -1,6 +1,6 @@
 """Recovery of random truths over the plausible box by the system identification.
 
-    python benchmarks/sysid_recovery.py run [--groups wheels,ball] [--draws 10]
+    python benchmarks/sysid_recovery.py run [--groups wheels,ball] [--draws 10] [--first 0]
            [--data noise-free,ideal,magnetic] [--out outputs/sysid_recovery] [--progress]
     python benchmarks/sysid_recovery.py summary [--out outputs/sysid_recovery]
 
@@ -95,8 +95,8 @@ def path_of(out: Path, group: str, data: str, draw: int) -> Path:
 
 def run(args: argparse.Namespace) -> None:
     out = Path(args.out)
-    todo = [(g, d, i) for d in args.data for i in range(args.draws) for g in args.groups
-            if d in APPLIES[g]]
+    todo = [(g, d, i) for d in args.data for i in range(args.first, args.draws)
+            for g in args.groups if d in APPLIES[g]]
     for group, data, draw in todo:
         path = path_of(out, group, data, draw)
         if path.exists():
@@ -162,6 +162,9 @@ def main() -> None:
             p.add_argument("--groups", default=",".join(GROUPS))
             p.add_argument("--data", default=",".join(DATA))
             p.add_argument("--draws", type=int, default=10)
+            p.add_argument("--first", type=int, default=0,
+                           help="skip the draws below this one (to split a run over "
+                           "processes)")
             p.add_argument("--progress", action="store_true",
                            help="print each fit's progress on stderr")
     args = parser.parse_args()
@@ -169,9 +172,10 @@ def main() -> None:
         args.groups = [g for g in re.split(r"[, ]+", args.groups) if g]
         args.data = [d for d in re.split(r"[, ]+", args.data) if d]
         bad = sorted(set(args.groups) - set(GROUPS)) + sorted(set(args.data) - set(DATA))
-        if bad or args.draws < 1:
+        if bad or args.draws < 1 or not 0 <= args.first < args.draws:
             parser.error(f"unknown groups or data kinds {bad} (groups {GROUPS}, data "
-                         f"{tuple(DATA)}), or --draws below 1")
+                         f"{tuple(DATA)}), or --draws below 1, or --first not in 0 .. "
+                         "draws - 1")
         run(args)
     else:
         summary(args)

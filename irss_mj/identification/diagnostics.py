@@ -19,7 +19,7 @@ from mujoco import sysid
 from scipy.special import stdtrit
 
 from irss_mj import params as registry
-from irss_mj.identification.problem import FD_STEP, Problem, quiet
+from irss_mj.identification.problem import COARSE_FD_STEP, FD_STEP, Problem, quiet
 
 #: A parameter is identifiable when its 95% half-interval is below this fraction of its
 #: value and it is not (almost) a linear combination of the others.
@@ -33,11 +33,12 @@ RESIDUAL_VARIANCE_WARN = 4.0
 NOISE_FREE_RESIDUAL = 1e-6
 #: Eigenvalues of J^T J below this fraction of the largest are null directions.
 NULL_EIGENVALUE = 1e-12
-#: The raggedness test of ball fits with bounces (:func:`flag_ragged`): launch steps (mm,
-#: cm/s), the largest ratio of intervals that still counts as smooth, and the residual
-#: variance (in noise units) below which the fit is exact and this test and the
-#: quadratic-model test (:func:`flag_nonlinear`) are skipped: noise-free data reproduced
-#: exactly pin the values, whatever the shape of the cost around them.
+#: The raggedness test (:func:`flag_ragged`): the launch steps of ball fits with bounces
+#: (mm, cm/s; the envelope step set uses the larger), the largest ratio of intervals that
+#: still counts as smooth, and the residual variance (in noise units) below which the fit
+#: is exact and this test and the quadratic-model test (:func:`flag_nonlinear`) are
+#: skipped: noise-free data reproduced exactly pin the values, whatever the shape of the
+#: cost around them.
 RAGGED_STEPS = (0.1, 1.0)
 RAGGED_RATIO = 2.0
 RAGGED_EXACT_FIT = 1e-6
@@ -107,16 +108,23 @@ def flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
                 results: dict[str, ParameterResult], bounces: bool = False) -> None:
     """Flag the physical parameters of a fit to noisy data whose interval is not to be
     trusted because the cost is ragged: the intervals from central-difference Jacobians
-    with two finite-difference steps differ by more than ``RAGGED_RATIO``. On a smooth cost
-    they agree (the coast-downs and the stand: within 10 %).
+    with different finite-difference steps differ by more than ``RAGGED_RATIO``. On a
+    smooth cost they agree (the coast-downs and the stand: within 10 %).  A flagged
+    parameter reports the widest of these intervals (never a narrower one than the fit's
+    own).
 
-    Ball fits with bounces (``bounces``) vary the launch steps, ``RAGGED_STEPS`` (mm,
-    cm/s): the cost is a saw-tooth in the launch (see
-    :func:`irss_mj.identification.fitting.free_roll_start`). With
-    noise-free data the fit lands on the tooth that reproduces the data exactly (cost ~0)
-    and the value holds; with noise a neighbouring tooth fits as well, a physics step's
-    travel away, and the restitution moves with it (0.5 mm noise, two shots at a robot:
-    +14 % with an interval of +-6 %).
+    Ball fits with bounces (``bounces``) compare four step sets: the fit's own
+    (``FD_STEP`` on every decision variable, as the Gauss-Newton's Jacobian), the launch
+    steps ``RAGGED_STEPS`` (mm, cm/s) with the physical ones at ``FD_STEP``, and the
+    envelope (``COARSE_FD_STEP`` on the physical ones, the larger launch step).  The cost
+    is a saw-tooth in the launch (a bounce starts in whichever physics step the ball first
+    touches, see :func:`irss_mj.identification.fitting.ball_start_staged`) and, once the
+    ball slips, hops at the physics step make it piecewise in the frictions too; with
+    noise a neighbouring tooth fits as well, a physics step's travel away, and the
+    restitution moves with it (0.5 mm noise, two shots at a robot: +14 % with an interval
+    of +-6 %).  The fit's own Jacobian sees one piece: measured on two box draws at 1 mm,
+    rolling friction +-0.06 % and +-0.04 % there (errors -0.45 % and -0.08 %) against
+    +-0.36 % and +-0.57 % on the envelope; the launch steps alone left it unflagged.
 
     Other fits vary every step, ``FD_STEP`` and a tenth of it. Floor wheel fits can land
     where a caster's touch comes and goes between physics steps (measured: kv's Jacobian
@@ -124,9 +132,13 @@ def flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
     at another's); there the kv interval was 0.8 % wide with the truth 3.8 % away.
     """
     k = len(prob.names)
-    n = len(opt_params.as_vector())
+    x = opt_params.as_vector()
+    n = len(x)
+    relative = np.maximum(np.abs(x), 1.0)  # scipy's relative steps, as the fit used
     if bounces:
-        step_sets = [np.r_[np.full(k, FD_STEP), np.full(n - k, h)] for h in RAGGED_STEPS]
+        own = FD_STEP * relative
+        step_sets = [own] + [np.r_[own[:k], np.full(n - k, h)] for h in RAGGED_STEPS]
+        step_sets.append(np.r_[COARSE_FD_STEP * relative[:k], np.full(n - k, RAGGED_STEPS[-1])])
     else:
         step_sets = [np.full(n, FD_STEP), np.full(n, FD_STEP / 10)]
     halves = []
@@ -137,13 +149,37 @@ def flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
         halves.append(np.sqrt(np.clip(np.diag(np.linalg.pinv(jac.T @ jac))[:k], 0, None)))
     halves = np.array(halves)
     ratio = halves.max(axis=0) / np.maximum(halves.min(axis=0), 1e-300)
+    widen = halves.max(axis=0) / np.maximum(halves[0], 1e-300)  # set 0: the fit's own step
     for j, name in enumerate(prob.names):
         if ratio[j] > RAGGED_RATIO:
-            why = ("a bounce starts in whichever physics step the ball first touches"
-                   if bounces else "a contact comes and goes between physics steps")
-            flag([results[name]], f"the cost is ragged (intervals change {ratio[j]:.1f}x "
-                  f"with the finite-difference step: {why}); with noisy data value and "
-                  "interval unreliable")
+            p = results[name]
+            why = ("a bounce starts in whichever physics step the ball first touches, and a "
+                   "slipping ball hops at the physics step" if bounces else
+                   "a contact comes and goes between physics steps")
+            if widen[j] > 1 and math.isfinite(p.ci_low) and math.isfinite(p.ci_high):
+                p.ci_low = p.value - widen[j] * (p.value - p.ci_low)
+                p.ci_high = p.value + widen[j] * (p.ci_high - p.value)
+            flag([p], f"the cost is ragged (intervals change {ratio[j]:.1f}x with the "
+                 f"finite-difference step: {why}; the widest is given); with noisy data "
+                 "value and interval unreliable")
+
+
+def flag_noisy_bounces(results: Iterable[ParameterResult]) -> None:
+    """Flag contact parameters (restitution) fitted to noisy bounces.
+
+    A bounce starts in the physics step where the ball first touches, so the cost has a
+    basin for each step the arrival can fall in; with noise the launch's phase within a
+    step is not pinned by the samples before the contact, a neighbouring basin fits as
+    well and the restitution moves with it.  No local test sees it: measured on two box
+    draws at 1 mm noise, the truth with its true launches cost 22 and 83 less than the
+    fit's optimum (residual variance 0.95 and 1.05, so "at the noise"), wall damping was
+    -15 % and -10 % off and its interval (+-7 % and +-5 % from the fit's Jacobian, 3 to
+    12 % at any finite-difference step up to 1 mm and 3 %) missed the truth by 1.5 to 3.5
+    half-widths."""
+    flag(results, "fitted to noisy bounces: a bounce starts in whichever physics step the "
+         "ball first touches, so the cost has one basin per step of the arrival and a "
+         "neighbouring one fits the noise as well (no local test sees it); value and "
+         "interval unreliable")
 
 
 def intervals(prob: Problem, opt_params: sysid.ParameterDict, res: Sequence[np.ndarray],

@@ -26,13 +26,20 @@ from irss_mj.identification.diagnostics import (
     ParameterResult,
     central_jacobian,
     flag,
+    flag_noisy_bounces,
     flag_nonlinear,
     flag_ragged,
     intervals,
     unexcited,
 )
 from irss_mj.identification.forward import ENCODER_FLOOR_RAD, POSITION_FLOOR_M
-from irss_mj.identification.problem import FD_STEP, OPTIMIZER, Problem, quiet
+from irss_mj.identification.problem import (
+    COARSE_FD_STEP,
+    FD_STEP,
+    OPTIMIZER,
+    Problem,
+    quiet,
+)
 from irss_mj.identification.recording import RecordedSequence, Recording
 
 #: The global search looks within nominal / GLOBAL_RANGE .. nominal * GLOBAL_RANGE (inside
@@ -149,9 +156,10 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
         return cost, opt_params, opt_result, res
 
     crossed: list[str] = []
+    contact: list[str] = []  # parameters without effect on the free roll (restitution)
     if bounces:
         x_staged = ball_start_staged(prob, x0, max_iters, global_samples, seed, say, stamp,
-                                     crossed)
+                                     crossed, contact)
         best_cost = float(prob.cost(x_staged))
         best = gauss_newton(x_staged)
     else:
@@ -183,6 +191,8 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
     if s2 >= RAGGED_EXACT_FIT:  # an exact fit holds its value whatever the cost's shape
         flag_ragged(prob, opt_params, results, bounces)
         flag_nonlinear(prob, opt_params, cost, cov, max(s2, 1.0), results)
+    if contact and not prob.noise_free:
+        flag_noisy_bounces(results[n] for n in contact)
     if prob.noise_free and s2 > NOISE_FREE_RESIDUAL:
         flag(results.values(), f"noise-free data not reproduced (residual RMS "
              f"{math.sqrt(s2):.2g} x the noise floor, {POSITION_FLOOR_M * 1e3:g} mm and "
@@ -216,11 +226,10 @@ def evaluate(prob: Problem, pd: sysid.ParameterDict) -> tuple[float, list[np.nda
     return float(sum((np.asarray(r) ** 2).sum() for r in res)), res
 
 
-#: Crossing the kinks of a fit's cost (:func:`cross_kinks`): the coarse finite-difference
-#: step (on the scaled decision variables, 30 x :data:`FD_STEP`), how many restarts are
-#: drawn around the point it reaches (from its envelope covariance), and how many
-#: rounds it runs at most.
-COARSE_FD_STEP = 3e-2
+#: Crossing the kinks of a fit's cost (:func:`cross_kinks`, with the coarse
+#: finite-difference step :data:`~irss_mj.identification.problem.COARSE_FD_STEP`): how many
+#: restarts are drawn around the point it reaches (from its envelope covariance), and how
+#: many rounds it runs at most.
 RESTART_SAMPLES = 32
 KINK_ROUNDS = 5
 
@@ -409,7 +418,8 @@ def _holding(pd: sysid.ParameterDict, names: Sequence[str]) -> sysid.ParameterDi
 
 def ball_start_staged(prob: Problem, x0: np.ndarray, max_iters: int, global_samples: int,
                       seed: int, say: Callable[[str], None], stamp: Callable[[], str],
-                      crossed: list[str] | None = None) -> np.ndarray:
+                      crossed: list[str] | None = None,
+                      contact_out: list[str] | None = None) -> np.ndarray:
     """A start for ball problems with bounces (full decision vector), in two smooth fits.
 
     A bounce starts in the physics step where the ball first touches, so the rollout's
@@ -429,7 +439,8 @@ def ball_start_staged(prob: Problem, x0: np.ndarray, max_iters: int, global_samp
        same step for every restitution, so this cost is smooth too; a global search over
        them first (cheap: launches are right), then Gauss-Newton.
 
-    ``crossed`` (a list) gets ``"free roll"`` appended when stage 1 crossed the kinks.
+    ``crossed`` (a list) gets ``"free roll"`` appended when stage 1 crossed the kinks;
+    ``contact_out`` (a list) gets the contact parameters of stage 2.
     """
     k = len(prob.names)
     pd = prob.params.copy()
@@ -440,6 +451,8 @@ def ball_start_staged(prob: Problem, x0: np.ndarray, max_iters: int, global_samp
         rolling = [n for n, v in zip(prob.names, sens, strict=True)
                    if v > UNEXCITED * max(float(sens.max()), 1e-300)]
         contact = [n for n in prob.names if n not in rolling]
+        if contact_out is not None:
+            contact_out.extend(contact)
         pd, result = solve(_holding(pd, contact), prob.residual_fn, max_iters,
                            prob.noise_free)
         cost, _ = evaluate(prob, pd)

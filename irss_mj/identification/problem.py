@@ -51,6 +51,12 @@ FIT_RANGE = 10.0
 #: Finite-difference step on the scaled decision variables (contact solves are converged to
 #: ~1e-10, so the default sqrt(eps) step would differentiate solver noise).
 FD_STEP = 1e-3
+#: A coarse finite-difference step (30 x :data:`FD_STEP`) that straddles the kinks of a
+#: piecewise cost and so follows its envelope: used to cross them
+#: (:func:`~irss_mj.identification.fitting.cross_kinks`) and to test whether an interval
+#: describes the data or one piece of the cost
+#: (:func:`~irss_mj.identification.diagnostics.flag_ragged`).
+COARSE_FD_STEP = 3e-2
 #: The toolbox's scipy backend (bounded trust-region Gauss-Newton) with its batched MuJoCo
 #: finite-difference Jacobian and Jacobian column scaling.  Measured on the wheel problem:
 #: it converged to round-off in 9 evaluations where the "mujoco" backend's
