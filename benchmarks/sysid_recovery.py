@@ -117,7 +117,8 @@ def run(args: argparse.Namespace) -> None:
 REASONS = (("iteration limit", "not converged"), ("noise-free data not reproduced", "stalled"),
            ("the cost is ragged", "ragged"), ("far from quadratic", "not quadratic"),
            ("does not explain", "poor fit"), ("95% interval +-", "wide interval"),
-           ("near-null", "null direction"), ("correlation", "correlated"))
+           ("near-null", "null direction"), ("correlation", "correlated"),
+           ("noisy bounces", "noisy bounces"))
 
 
 def why(reason: str) -> list[str]:
