@@ -476,12 +476,24 @@ def test_noisy_bounce_fit_on_a_ragged_cost_is_not_reported_as_precise():
     assert not p.ci_low <= 100.0 <= p.ci_high  # what the flag guards against
 
 
-def test_noisy_wall_bounce_does_not_report_a_confident_wrong_restitution():
+@pytest.mark.slow  # 60-90 s on the loaded 2-core machine
+def test_noisy_wall_bounces_do_not_report_a_confident_wrong_restitution():
     """Issue 22, box draws 0 and 1 at 1 mm noise: wall damping -15 % and -10 % called
     identifiable with the truth outside its interval; the truth with its true launches
     cost 22 and 83 less than the fit (a neighbouring basin of the bounce's arrival step).
-    One wall shot at 1 mm (seed 0) shows it: the code before reported -15.3 % +- 7.3 %,
+    Two wall shots at 1 mm (seed 1) show it: the code before reported -9.1 % +- 3.7 %,
     identifiable."""
+    truth = {"ball.wall_damping": 34.81}
+    rec = record("ball", truth, noise=1e-3, seed=1, names=["wall_90", "wall_60"])
+    result = ident.fit([rec], list(truth), global_samples=8)
+    p = result.parameters["ball.wall_damping"]
+    assert not p.identifiable and "noisy bounces" in p.reason, p.reason
+
+
+def test_noisy_wall_bounce_restitution_is_flagged_for_the_arrival_basins():
+    """The fast twin of the test above, on one wall shot at 1 mm (seed 0): the restitution
+    of a noisy bounce is flagged for the arrival step's basins whatever the local tests
+    say (here the code before flagged it too, ragged, at +26 %)."""
     truth = {"ball.wall_damping": 34.81}
     rec = record("ball", truth, noise=1e-3, seed=0, names=["wall_60"])
     result = ident.fit([rec], list(truth), global_samples=8)
