@@ -15,7 +15,8 @@ every data kind (draw ``i`` of a group always gets the same truth).
 draws already there, so it can be stopped and resumed; it runs the noise-free draws of
 every group first.  ``summary`` prints, per group and data kind over the excited
 parameters: draws, median and worst relative error, how often the 95 % interval held the
-truth, how many parameter-draws were flagged and why, and the median fit wall time.
+truth, how often a parameter called identifiable had the truth outside it, how many
+parameter-draws were flagged and why, and the median fit wall time.
 """
 
 from __future__ import annotations
@@ -128,8 +129,8 @@ def why(reason: str) -> list[str]:
 def summary(args: argparse.Namespace) -> None:
     rows = [json.loads(p.read_text()) for p in sorted(Path(args.out).glob("*.json"))]
     print("| group | data | draws | median error | worst error | interval holds truth "
-          "| flagged (why) | median fit s |")
-    print("|---|---|---|---|---|---|---|---|")
+          "| identifiable, truth outside | flagged (why) | median fit s |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for group in GROUPS:
         for data in APPLIES[group]:
             sel = [r for r in rows if r["group"] == group and r["data"] == data]
@@ -139,6 +140,7 @@ def summary(args: argparse.Namespace) -> None:
             errs = np.abs([p["error"] for p in ps])
             cov = sum(p["covered"] for p in ps)
             flagged = [p for p in ps if not p["identifiable"]]
+            wrong = sum(p["identifiable"] and not p["covered"] for p in ps)
             counts: dict[str, int] = {}
             for p in flagged:
                 for label in why(p["reason"]):
@@ -148,7 +150,7 @@ def summary(args: argparse.Namespace) -> None:
             name = next(n for r in sel for n, p in r["parameters"].items() if p is worst)
             fit_s = float(np.median([r["fit_s"] for r in sel]))
             print(f"| {group} | {data} | {len(sel)} | {100 * np.median(errs):.3g} % | "
-                  f"{100 * errs.max():.3g} % (`{name}`) | {cov} / {len(ps)} | "
+                  f"{100 * errs.max():.3g} % (`{name}`) | {cov} / {len(ps)} | {wrong} | "
                   f"{len(flagged)} / {len(ps)}{f' ({reasons})' if reasons else ''} | "
                   f"{fit_s:.0f} |")
 
