@@ -1,6 +1,6 @@
 """Recovery of random truths over the plausible box by the system identification.
 
-    python benchmarks/sysid_recovery.py run [--groups wheels,ball] [--draws 10]
+    python benchmarks/sysid_recovery.py run [--groups wheels,ball] [--draws 10] [--first 0]
            [--data noise-free,ideal,magnetic] [--out outputs/sysid_recovery] [--progress]
     python benchmarks/sysid_recovery.py summary [--out outputs/sysid_recovery]
 
@@ -15,7 +15,8 @@ every data kind (draw ``i`` of a group always gets the same truth).
 draws already there, so it can be stopped and resumed; it runs the noise-free draws of
 every group first.  ``summary`` prints, per group and data kind over the excited
 parameters: draws, median and worst relative error, how often the 95 % interval held the
-truth, how many parameter-draws were flagged and why, and the median fit wall time.
+truth, how often a parameter called identifiable had the truth outside it, how many
+parameter-draws were flagged and why, and the median fit wall time.
 """
 
 from __future__ import annotations
@@ -95,8 +96,8 @@ def path_of(out: Path, group: str, data: str, draw: int) -> Path:
 
 def run(args: argparse.Namespace) -> None:
     out = Path(args.out)
-    todo = [(g, d, i) for d in args.data for i in range(args.draws) for g in args.groups
-            if d in APPLIES[g]]
+    todo = [(g, d, i) for d in args.data for i in range(args.first, args.draws)
+            for g in args.groups if d in APPLIES[g]]
     for group, data, draw in todo:
         path = path_of(out, group, data, draw)
         if path.exists():
@@ -117,7 +118,8 @@ def run(args: argparse.Namespace) -> None:
 REASONS = (("iteration limit", "not converged"), ("noise-free data not reproduced", "stalled"),
            ("the cost is ragged", "ragged"), ("far from quadratic", "not quadratic"),
            ("does not explain", "poor fit"), ("95% interval +-", "wide interval"),
-           ("near-null", "null direction"), ("correlation", "correlated"))
+           ("near-null", "null direction"), ("correlation", "correlated"),
+           ("noisy bounces", "noisy bounces"))
 
 
 def why(reason: str) -> list[str]:
@@ -127,8 +129,8 @@ def why(reason: str) -> list[str]:
 def summary(args: argparse.Namespace) -> None:
     rows = [json.loads(p.read_text()) for p in sorted(Path(args.out).glob("*.json"))]
     print("| group | data | draws | median error | worst error | interval holds truth "
-          "| flagged (why) | median fit s |")
-    print("|---|---|---|---|---|---|---|---|")
+          "| identifiable, truth outside | flagged (why) | median fit s |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for group in GROUPS:
         for data in APPLIES[group]:
             sel = [r for r in rows if r["group"] == group and r["data"] == data]
@@ -138,6 +140,7 @@ def summary(args: argparse.Namespace) -> None:
             errs = np.abs([p["error"] for p in ps])
             cov = sum(p["covered"] for p in ps)
             flagged = [p for p in ps if not p["identifiable"]]
+            wrong = sum(p["identifiable"] and not p["covered"] for p in ps)
             counts: dict[str, int] = {}
             for p in flagged:
                 for label in why(p["reason"]):
@@ -147,7 +150,7 @@ def summary(args: argparse.Namespace) -> None:
             name = next(n for r in sel for n, p in r["parameters"].items() if p is worst)
             fit_s = float(np.median([r["fit_s"] for r in sel]))
             print(f"| {group} | {data} | {len(sel)} | {100 * np.median(errs):.3g} % | "
-                  f"{100 * errs.max():.3g} % (`{name}`) | {cov} / {len(ps)} | "
+                  f"{100 * errs.max():.3g} % (`{name}`) | {cov} / {len(ps)} | {wrong} | "
                   f"{len(flagged)} / {len(ps)}{f' ({reasons})' if reasons else ''} | "
                   f"{fit_s:.0f} |")
 
@@ -162,6 +165,9 @@ def main() -> None:
             p.add_argument("--groups", default=",".join(GROUPS))
             p.add_argument("--data", default=",".join(DATA))
             p.add_argument("--draws", type=int, default=10)
+            p.add_argument("--first", type=int, default=0,
+                           help="skip the draws below this one (to split a run over "
+                           "processes)")
             p.add_argument("--progress", action="store_true",
                            help="print each fit's progress on stderr")
     args = parser.parse_args()
@@ -169,9 +175,10 @@ def main() -> None:
         args.groups = [g for g in re.split(r"[, ]+", args.groups) if g]
         args.data = [d for d in re.split(r"[, ]+", args.data) if d]
         bad = sorted(set(args.groups) - set(GROUPS)) + sorted(set(args.data) - set(DATA))
-        if bad or args.draws < 1:
+        if bad or args.draws < 1 or not 0 <= args.first < args.draws:
             parser.error(f"unknown groups or data kinds {bad} (groups {GROUPS}, data "
-                         f"{tuple(DATA)}), or --draws below 1")
+                         f"{tuple(DATA)}), or --draws below 1, or --first not in 0 .. "
+                         "draws - 1")
         run(args)
     else:
         summary(args)
