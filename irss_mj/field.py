@@ -18,27 +18,11 @@ from typing import Literal
 import mujoco
 import numpy as np
 
-from irss_mj._jit import jit
-
 Team = Literal["ally", "opponent"]
 TEAMS: tuple[Team, Team] = ("ally", "opponent")
 
 #: Lateral zones of Table 2 of the paper: left wing, midfield, right wing.
 LATERAL_ZONES = ("LW", "Mid", "RW")
-
-
-@jit
-def goal_side(x, y, half_length_m, half_goal_width_m, ball_radius_m):
-    """+1 when the ball centred at ``(x, y)`` is a goal for the ally team (wholly past the
-    goal line at +x, inside the mouth), -1 for the opponent team (at -x), 0 otherwise; the
-    goal rule of :meth:`FieldGeometry.goal_scored` and of the task's per-step rules."""
-    if abs(y) >= half_goal_width_m:
-        return 0
-    if x > half_length_m + ball_radius_m:
-        return 1
-    if x < -half_length_m - ball_radius_m:
-        return -1
-    return 0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -93,8 +77,12 @@ class FieldGeometry:
         """The team that scores with the ball at ``ball_xy``, or None.
 
         A goal counts when the ball is wholly past the goal line (its centre more than one
-        radius beyond it) and inside the mouth.
+        radius beyond it) and inside the mouth (the rule is the task's compiled
+        :func:`irss_mj.tasks._kernel.goal_side`, imported here so that the field's geometry
+        loads without numba).
         """
+        from irss_mj.tasks._kernel import goal_side
+
         side = goal_side(float(ball_xy[0]), float(ball_xy[1]), self.half_length,
                          self.half_goal_width, self.ball_radius_m)
         return None if side == 0 else "ally" if side > 0 else "opponent"

@@ -223,10 +223,11 @@ class SimulatedOperator:
         # Two streams: the hand's aim noise (one normal per tick) and the pass decisions
         # (one uniform per possession), drawn ahead in blocks for the compiled tick.
         self._noise_rng, self._choice_rng = rng.spawn(2)
-        self._draws = np.empty((2, BLOCK))  #: the aim noise's normals, the pass uniforms
+        self._draws = np.zeros((2, BLOCK))  #: the aim noise's normals, the pass uniforms
         self.robot = -1  #: index of the operated robot in the team (R_t)
         self._challenger, self._challenge_s = -1, 0.0
-        self._seen = None
+        #: the delayed views (allocated on the next act) and the team shapes they are for
+        self._seen = self._seen_own = self._seen_other = None
         self._state = record(dtype=OPERATOR_STATE, **OPERATOR_STATE_FIELDS)
         self._state_flat = flat(self._state)
         #: the draw counters as plain array views of the record's fields (a field looked

@@ -15,12 +15,25 @@ import math
 import numpy as np
 
 from irss_mj._jit import jit
-from irss_mj.field import goal_side
 
 #: Codes returned by :func:`snapshot`.
 #: STATE_BAD: a qpos or qvel entry non-finite or beyond ``limits[7]`` (MuJoCo's mjMAXVAL,
 #: the bound of its own position and velocity checks).
 STATE_OK, STATE_BAD, STATE_SUSPECT = 0, 1, 2
+
+
+@jit
+def goal_side(x, y, half_length_m, half_goal_width_m, ball_radius_m):
+    """+1 when the ball centred at ``(x, y)`` is a goal for the ally team (wholly past the
+    goal line at +x, inside the mouth), -1 for the opponent team (at -x), 0 otherwise; the
+    goal rule of :meth:`irss_mj.field.FieldGeometry.goal_scored` and of :func:`play_rules`."""
+    if abs(y) >= half_goal_width_m:
+        return 0
+    if x > half_length_m + ball_radius_m:
+        return 1
+    if x < -half_length_m - ball_radius_m:
+        return -1
+    return 0
 
 
 @jit
@@ -268,7 +281,7 @@ SHOT_MIN_SPEED_M_S = 0.3
 @jit
 def play_rules(step, pose, ball, touch, tally, play, rules):
     """The rules of control step ``step`` on the state after it, in one call: the goal
-    (:func:`irss_mj.field.goal_side`), the ball's half, possession, passes and shots, and
+    (:func:`goal_side`), the ball's half, possession, passes and shots, and
     the free-ball clock. ``pose`` (n, 3) the robots', ``ball`` (4: x, y, vx, vy), ``touch``
     the step's ball contacts (``TOUCH_*``); ``tally`` (:data:`TALLY`) and ``play``
     (:data:`PLAY`) are updated, ``rules`` (:data:`RULES`) read. Returns ``RULE_*``.
