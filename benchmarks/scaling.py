@@ -1,7 +1,7 @@
 """Worker start-up and steady-state scaling of a study's runs, locally and on Ray.
 
-    python benchmarks/scaling.py [--game-seconds 10] [--play-seconds 60] [--workers 1 2]
-                                 [--sensing ideal] [--no-ray]
+    python benchmarks/scaling.py [--game-seconds 10] [--play-seconds 30] [--workers 1 2]
+                                 [--rounds 3] [--sensing ideal] [--no-ray]
 
 Every worker plays runs of sim-human's learning arm through the runner the studies use
 (:func:`irss_mj.runs.run_one`: checkpoint after every game), one run per worker.
@@ -12,7 +12,9 @@ Every worker plays runs of sim-human's learning arm through the runner the studi
    the state built (environment and teams: ready to play), the first and the second game's
    wall time (their difference is what the first game pays to load kernels), and the
    numba cache hits and misses in that process (a miss is a compilation).
-3. **Steady state**: with 1, then 2 workers, each playing about ``--play-seconds``. The
+3. **Steady state**: ``--rounds`` rounds of 1, then 2 workers, each playing about
+   ``--play-seconds``; the ratio is taken within each round (the host's speed drifts by
+   tens of per cent within minutes) and its median over the rounds is the figure. The
    rate is aggregate simulated seconds per wall second inside the window in which every
    worker plays (the last worker's first game start to the first worker's last game end;
    a game cut by the window counts pro rata), so start-up is not in it; start-up per
@@ -31,6 +33,7 @@ import concurrent.futures as cf
 import math
 import multiprocessing as mp
 import os
+import statistics
 import sys
 import tempfile
 import time
@@ -147,31 +150,44 @@ def report_probe(label: str, p: dict) -> None:
           f"{p['cache_hits']} cache hits, {p['cache_misses']} misses (compilations)")
 
 
-def scaling(label: str, run_jobs, config: dict, n_games: int, worker_counts, out: Path) -> None:
-    rates = {}
-    for w in worker_counts:
-        jobs = [(config, seed, n_games, str(out / f"{label}{w}")) for seed in range(w)]
-        r = steady_rate(run_jobs(play_run, jobs, w))
-        if not r["window_s"] > 0:
-            print(f"  {label} {w} worker(s): the workers never all played at once "
-                  f"(start-up {r['startup_s']} s): give them more --play-seconds")
-            continue
-        rates[w] = r["rate"]
-        startup = ", ".join(f"{s:.2f}" for s in r["startup_s"])
-        print(f"  {label} {w} worker(s): {r['rate']:6.2f} simulated s per wall s over a "
-              f"{r['window_s']:.0f} s window; start-up per worker {startup} s "
-              f"({100 * r['startup_share']:.1f} % of {r['total_s']:.0f} s); {load()}")
-    if 1 in rates and 2 in rates:
-        print(f"  {label}: 2 workers / 1 = x{rates[2] / rates[1]:.2f} (target >= 1.8)")
+def scaling(label: str, run_jobs, config: dict, n_games: int, worker_counts, out: Path,
+            rounds: int) -> None:
+    """``rounds`` rounds, each measuring every worker count in turn (1, 2, 1, 2, ...): the
+    host's speed drifts by tens of per cent within minutes, so the ratio is taken within
+    each round and the median over rounds is the figure."""
+    ratios = []
+    for k in range(rounds):
+        rates = {}
+        for w in worker_counts:
+            jobs = [(config, seed, n_games, str(out / f"{label}{k}_{w}")) for seed in range(w)]
+            r = steady_rate(run_jobs(play_run, jobs, w))
+            if not r["window_s"] > 0:
+                print(f"  {label} {w} worker(s): the workers never all played at once "
+                      f"(start-up {r['startup_s']} s): give them more --play-seconds")
+                continue
+            rates[w] = r["rate"]
+            startup = ", ".join(f"{s:.2f}" for s in r["startup_s"])
+            print(f"  {label} round {k + 1}, {w} worker(s): {r['rate']:6.2f} simulated s per "
+                  f"wall s over a {r['window_s']:.0f} s window; start-up per worker {startup} s "
+                  f"({100 * r['startup_share']:.1f} % of {r['total_s']:.0f} s); {load()}")
+        if 1 in rates and 2 in rates:
+            ratios.append(rates[2] / rates[1])
+            print(f"  {label} round {k + 1}: 2 workers / 1 = x{ratios[-1]:.2f}")
+    if ratios:
+        each = ", ".join(f"x{q:.2f}" for q in ratios)
+        print(f"  {label}: 2 workers / 1 = x{statistics.median(ratios):.2f} median of "
+              f"{len(ratios)} rounds ({each}; target >= 1.8)")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--game-seconds", type=float, default=10.0)
-    parser.add_argument("--play-seconds", type=float, default=60.0,
+    parser.add_argument("--play-seconds", type=float, default=30.0,
                         help="wall seconds each worker plays in the steady-state runs")
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--sensing", default="ideal", choices=["ideal", "physical"])
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="rounds of alternating worker counts; the median ratio is reported")
     parser.add_argument("--no-ray", action="store_true")
     args = parser.parse_args()
     config = study_config(args.game_seconds, args.sensing)
@@ -196,7 +212,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         print(f"steady state: {n_games} games per worker ({n_games * game_wall:.0f} s)")
         scaling("local", lambda fn, jobs, w: local_jobs(fn, jobs, w), config, n_games,
-                args.workers, Path(tmp))
+                args.workers, Path(tmp), args.rounds)
         if args.no_ray:
             return
         try:
@@ -212,7 +228,7 @@ def main() -> None:
         try:
             report_probe("ray", ray_jobs(ray, probe, [(config,)])[0])
             scaling("ray", lambda fn, jobs, w: ray_jobs(ray, fn, jobs), config, n_games,
-                    args.workers, Path(tmp))
+                    args.workers, Path(tmp), args.rounds)
         finally:
             ray.shutdown()
 
