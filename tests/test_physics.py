@@ -1,5 +1,6 @@
 """Physical laws of the robot and ball models, measured in the simulator (irss_mj.probes)."""
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -124,3 +125,58 @@ def test_robot_fits_mirosot_cube(physics):
     np.testing.assert_allclose(m.geom("ally0/chassis").size, [0.0375] * 3)
     spacing = np.linalg.norm(m.site("ally0/coil_left").pos - m.site("ally0/coil_right").pos)
     assert spacing == pytest.approx(0.065, abs=0.005)
+
+
+#: The hand-placed pinch of docs/physics.md ("Tipping: a ball pinched between two robots"):
+#: the headroom control's "tipped" incidents, a ball between two robots driving at it.
+PINCH_GAP_M = 0.002  # ball to each face at the start
+
+
+def _pinch(speed_ally_m_s: float, speed_opponent_m_s: float, ball_centre_m: float,
+           timestep_s: float | None = None, seconds: float = 0.6) -> dict[str, float]:
+    """ally0 (heading +x) and opponent0 (heading -x) drive at full command toward each other
+    (wheels rolling, motor filters at the command) with the ball between them, its centre at
+    ``ball_centre_m`` above the floor; the lowest cosine of each robot's tilt."""
+    p = probes.probe_physics(timestep_s=timestep_s)
+    m, d = p.model.ptr, p.data.ptr
+    r = float(m.geom("ball").size[0])
+    half = float(m.geom("ally0/chassis").size[0])
+    wheel_r = float(m.geom("ally0/wheel_left").size[0])
+    x_ally = -0.1
+    ball_x = x_ally + half + PINCH_GAP_M + r
+    p.set_robot_poses([[x_ally, 0.0, 0.0], [ball_x + r + PINCH_GAP_M + half, 0.0, np.pi]])
+    p.set_ball([ball_x, 0.0])
+    d.qpos[m.joint("ball").qposadr[0] + 2] = ball_centre_m
+    for name, vx in (("ally0", speed_ally_m_s), ("opponent0", -speed_opponent_m_s)):
+        dof = m.joint(f"{name}/root").dofadr[0]
+        d.qvel[dof] = vx
+        for wheel in ("wheel_left", "wheel_right"):
+            d.qvel[m.joint(f"{name}/{wheel}").dofadr[0]] = abs(vx) / wheel_r
+    full = p.robot_geometry.max_wheel_speed
+    p.set_wheel_commands(np.full((2, 2), full))
+    d.act[:] = full
+    mujoco.mj_forward(m, d)
+    bodies = {name: m.body(f"{name}/chassis").id for name in ("ally0", "opponent0")}
+    lowest = dict.fromkeys(bodies, 1.0)
+    for _ in range(int(round(seconds / m.opt.timestep))):
+        mujoco.mj_step(m, d)
+        for name, b in bodies.items():  # body z axis . world z = cos(tilt)
+            lowest[name] = min(lowest[name], float(d.xmat[b, 8]))
+    return lowest
+
+
+def test_a_ball_on_the_floor_pinched_between_robots_tips_neither():
+    """Its centre 1.35 mm above the robots' centres of mass: closing at 4 m/s (1.25 N s
+    through the ball) pitches them by a few degrees."""
+    r = 0.02135
+    assert min(_pinch(2.0, 2.0, r).values()) > 0.95
+
+
+@pytest.mark.parametrize("timestep_s", [None, 1 / 5760], ids=["model", "1/5760"])
+def test_a_hopping_ball_pinched_between_robots_tips_them(timestep_s):
+    """The same squeeze with the ball 6 mm up (its centre 7.5 mm above the centres of mass,
+    as in the headroom incidents) throws both robots onto their backs at 3.2 m/s (0.97 N s
+    through the ball): the lever of the ball's hop, the same at an 8 times finer timestep
+    (not the integration)."""
+    lowest = _pinch(1.6, 1.6, 0.02135 + 0.006, timestep_s)
+    assert max(lowest.values()) < 0.5  # the task's "tipped" (soccer.Physics.FAULT_TILT)
