@@ -68,9 +68,18 @@
     <!-- Ball-floor: condim 6 so rolling friction acts. Rolling deceleration of a solid
          sphere is (5/7) g mu_roll / r = 0.328 m/s^2 for mu_roll = 1e-3 m (a golf ball on
          a hard floor: 0.2 to 0.4 m/s^2). Sliding mu 0.3 only acts while the ball slips.
-         solref 5 ms critically damped: stiff, no bounce, still >= 2 timesteps. -->
+         solref 5 ms critically damped: stiff, no bounce, still >= 2 timesteps.
+         solreffriction 20 ms for the friction rows (sliding, torsion, rolling). With the
+         normal's 5 ms (3.6 steps), their slip damping 2 / (0.95 x 5 ms) = 421 1/s asks a
+         sliding ball for far more friction than mu N. The elliptic cone then raises the
+         normal force, and a ball struck to slide at 2 / 3 m/s left the floor by
+         2.9 / 6.7 mm at 1/720 s (0.05 / 0.12 mm at 1/5760 s). That hop put it above the
+         robots' centres of mass when two robots then squeezed it, which tipped one
+         (docs/physics.md). At 20 ms, the smallest of 10, 15, 20 and 30 ms that keeps both
+         under 0.5 mm, the hop is 0.23 / 0.45 mm. -->
     <default class="ball_floor">
-      <pair condim="6" friction="0.3 0.3 0.0005 0.001 0.001" solref="0.005 1"/>
+      <pair condim="6" friction="0.3 0.3 0.0005 0.001 0.001" solref="0.005 1"
+            solreffriction="0.02 1"/>
     </default>
     <!-- Ball-wall: direct (negative) solref = -stiffness -damping, per unit effective mass
          (1/s^2 and 1/s), so sysid can identify each separately. A constant impedance

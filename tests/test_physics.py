@@ -127,6 +127,30 @@ def test_robot_fits_mirosot_cube(physics):
     assert spacing == pytest.approx(0.065, abs=0.005)
 
 
+
+@pytest.mark.parametrize("speed", [2.0, 3.0])
+def test_a_struck_ball_slides_without_leaving_the_floor(speed):
+    """A ball at rest struck at its centre's height (no spin, as off a robot's face)
+    slides on: it must not rise. The ball-floor pair's friction rows with the normal's
+    5 ms reference raised the normal force while it slid and lifted it 2.9 and 6.7 mm at
+    1/720 s (0.05 and 0.12 mm at 1/5760 s): enough to tip a robot that then squeezed it
+    (docs/physics.md)."""
+    p = probes.probe_physics()
+    m, d = p.model.ptr, p.data.ptr
+    r = float(m.geom("ball").size[0])
+    p.set_ball([-0.7, 0.0], velocity=[speed, 0.0], rolling=False)  # 1.45 m to the goal
+    mujoco.mj_forward(m, d)
+    z = m.joint("ball").qposadr[0] + 2
+    highest = 0.0
+    for _ in range(int(round(0.4 / m.opt.timestep))):  # it rolls after 2 v / (7 mu g)
+        mujoco.mj_step(m, d)
+        highest = max(highest, float(d.qpos[z]))
+    assert highest - r < 0.0005  # m
+    # and it has rolled: 5/7 of its speed, less the rolling resistance (law of a solid sphere)
+    spin = float(d.qvel[m.joint("ball").dofadr[0] + 4])
+    assert spin * r == pytest.approx(float(d.qvel[m.joint("ball").dofadr[0]]), rel=0.05)
+    assert float(d.qvel[m.joint("ball").dofadr[0]]) < 5 / 7 * speed
+
 #: The hand-placed pinch of docs/physics.md ("Tipping: a ball pinched between two robots"):
 #: the headroom control's "tipped" incidents, a ball between two robots driving at it.
 PINCH_GAP_M = 0.002  # ball to each face at the start

@@ -430,16 +430,18 @@ def test_noise_free_ball_far_from_nominal_recovered_by_the_staged_start():
         assert p.identifiable, (name, p.reason)
 
 
-def test_noise_free_sliding_coast_reproduced_across_the_hop_kinks():
-    """A ball launched sliding hops at the match's physics step, so the cost has kinks:
-    on one sliding coast with both frictions 1.15 x nominal the free-roll Gauss-Newton
-    stops at cost 16.8. Crossing the kinks (``fitting.cross_kinks``) reproduces the data
-    (~30 s on the loaded 2-core machine; the fast equivalent of the test below)."""
+def test_noise_free_sliding_coast_reproduced_without_hop_kinks():
+    """A ball launched sliding hopped at the match's physics step (the ball-floor friction
+    rows on the normal's 5 ms reference), so the cost had kinks: on one sliding coast with
+    both frictions 1.15 x nominal the free-roll Gauss-Newton stopped at cost 16.8 and
+    needed ``fitting.cross_kinks``. With the pair's own 20 ms friction reference
+    (models/field.xml) the ball stays on the floor and the plain fit reproduces the data
+    (~50 s on the loaded 2-core machine; the fast equivalent of the test below)."""
     truth = {"ball.rolling_friction": 1.15e-3, "ball.sliding_friction": 0.345}
     rec = record("ball", truth, noise=0.0, names=["coast_sliding_0.8"])
     said = []
     result = ident.fit([rec], list(truth), progress=said.append)
-    assert any("coarse Gauss-Newton" in m for m in said)  # it did stop short first
+    assert not any("coarse Gauss-Newton" in m for m in said)  # no kink to cross
     for name, p in result.parameters.items():
         assert abs(p.value / truth[name] - 1) < 0.01, (name, p.value)
         assert p.identifiable, (name, p.reason)
