@@ -521,3 +521,30 @@ def test_a_moved_contact_array_or_count_is_refused_at_the_kickoff():
     p.__dict__["_native_step"] = (step, model, data, np.array([ncon[0] + 1], np.int32))
     with pytest.raises(RuntimeError, match="contact count"):
         env.task.kickoff(p, "ally")
+
+
+def test_the_compiled_step_is_mujoco_s_own_step():
+    """Physics.step's compiled call (MuJoCo's C ``mj_step`` called at its address,
+    ``_kernel.call_mj_step``) gives bit for bit the trajectory of ``mujoco.mj_step`` on a
+    copy of the same state and commands."""
+    env = tasks.load("match", random=3, sensing="ideal")
+    env.reset()
+    p = env.physics
+    m = p.model.ptr
+    rng = np.random.default_rng(3)
+    p.set_wheel_commands(np.full((p.n_robots, 2), 0.8))
+    for _ in range(3):  # until the contacts exist and the compiled call is decided
+        p.step(12)
+    assert p._physics_step_args, "the compiled step did not engage"
+    reference = mujoco.MjData(m)
+    mujoco.mj_copyData(reference, m, p.data.ptr)
+    for k in range(20):
+        u = rng.uniform(-1.0, 1.0, (p.n_robots, 2))
+        p.set_wheel_commands(u)
+        reference.ctrl[:] = p.data.ctrl
+        p.watch_ball = bool(k % 2)
+        p.step(12)
+        mujoco.mj_step(m, reference, 12)
+        np.testing.assert_array_equal(p.data.qpos, reference.qpos)
+        np.testing.assert_array_equal(p.data.qvel, reference.qvel)
+    assert p.data.time == reference.time

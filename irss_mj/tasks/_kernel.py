@@ -10,11 +10,56 @@ the tests.
 
 from __future__ import annotations
 
+import ctypes
 import math
 
 import numpy as np
 
 from irss_mj._jit import jit
+
+#: The C type of MuJoCo's ``void mj_step(const mjModel*, mjData*)``.
+_MJ_STEP_TYPE = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
+
+
+def call_mj_step(address, model, data):
+    """Call the C function ``void f(void*, void*)`` at ``address`` (MuJoCo's ``mj_step``)
+    on the raw ``model`` and ``data`` addresses (integers).
+
+    The function travels as its address, an integer, because numba turns a ctypes
+    function argument back into its pointer on every call of the kernel that takes it
+    (a ``ctypes.cast`` and an unpickling, about as long as a physics substep's
+    collision); compiled, this is one indirect call (:func:`_call_void_pp`)."""
+    _MJ_STEP_TYPE(address)(model, data)
+
+
+try:  # the compiled form of call_mj_step (numba is a dependency; see irss_mj._jit)
+    from llvmlite import ir as _ir
+    from numba.core import types as _types
+    from numba.extending import intrinsic as _intrinsic
+    from numba.extending import overload as _overload
+except ImportError:  # pragma: no cover
+    _overload = None
+
+if _overload is not None:
+    @_intrinsic
+    def _call_void_pp(typingctx, address, model, data):
+        """``((void (*)(void*, void*)) address)(model, data)`` in the kernel's code."""
+        if not all(isinstance(a, _types.Integer) for a in (address, model, data)):
+            return None
+
+        def codegen(context, builder, signature, args):
+            pointer = _ir.IntType(8).as_pointer()
+            fnty = _ir.FunctionType(_ir.VoidType(), [pointer, pointer])
+            function = builder.inttoptr(args[0], fnty.as_pointer())
+            builder.call(function, [builder.inttoptr(args[1], pointer),
+                                    builder.inttoptr(args[2], pointer)])
+            return context.get_dummy_value()
+
+        return _types.void(address, model, data), codegen
+
+    @_overload(call_mj_step, jit_options={"nogil": True})
+    def _call_mj_step_compiled(address, model, data):
+        return lambda address, model, data: _call_void_pp(address, model, data)
 
 #: Codes returned by :func:`snapshot`.
 #: STATE_BAD: a qpos or qvel entry non-finite or beyond ``limits[7]`` (MuJoCo's mjMAXVAL,
@@ -182,13 +227,14 @@ def substep_touch(contact_geom, ncon, ball_geom, geom_robot, state):
 def substeps_touch(mj_step, model, data, ncon, nstep, contact_geom, ball_geom, geom_robot,
                    state):
     """``nstep`` physics substeps, each followed by :func:`substep_touch` of its contacts,
-    in one compiled call: ``mj_step`` is MuJoCo's C function (ctypes) called on the raw
-    ``model`` and ``data`` addresses, ``ncon`` a view of ``mjData.ncon`` (1,) and
+    in one compiled call: ``mj_step`` is the address of MuJoCo's C function
+    (:func:`call_mj_step`) called on the raw ``model`` and ``data`` addresses, ``ncon`` a
+    view of ``mjData.ncon`` (1,) and
     ``contact_geom`` of the contact array's geom pairs (``Physics._native_step``,
     ``Physics.contact_geom_view``). The same MuJoCo calls as ``mujoco.mj_step(m, d, 1)``
     ``nstep`` times, without a Python call per substep."""
     for _ in range(nstep):
-        mj_step(model, data)
+        call_mj_step(mj_step, model, data)
         ball_touch(contact_geom[:ncon[0]], ball_geom, geom_robot, state)
 
 
@@ -209,7 +255,7 @@ def physics_step(nstep, watch, mj_step, model, data, ncon, contact_geom, ball_ge
     else:
         touch[TOUCH_MASK] = 0
         for _ in range(nstep):
-            mj_step(model, data)
+            call_mj_step(mj_step, model, data)
     return step_state(1, warnings, before, new, qpos, qvel, roots, vroots, ball_q, ball_v,
                       limits, pose1, velocity1, ball1)
 

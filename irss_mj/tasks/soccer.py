@@ -393,8 +393,9 @@ class Physics(dm_mujoco.Physics):
 
     @functools.cached_property
     def _native_step(self) -> tuple | None:
-        """``(mj_step, model, data, ncon)`` for :func:`_kernel.substeps_touch`: MuJoCo's C
-        ``mj_step`` (ctypes, from the library the ``mujoco`` package loads), the raw
+        """``(mj_step, model, data, ncon)`` for :func:`_kernel.substeps_touch`: the address
+        of MuJoCo's C ``mj_step`` (from the library the ``mujoco`` package loads; called
+        through :func:`_kernel.call_mj_step`), the raw
         ``mjModel``/``mjData`` addresses, and a view of ``mjData.ncon``; None where the
         library is not found (the substep loop then stays in Python).
 
@@ -415,7 +416,8 @@ class Physics(dm_mujoco.Physics):
                              np.int32)
         if ncon[0] != d.ncon:
             return None
-        return step, self._m._address, d._address, ncon
+        return (ctypes.cast(step, ctypes.c_void_p).value, self._m._address, d._address,
+                ncon)
 
     @functools.cached_property
     def state_arrays(self) -> tuple:
