@@ -173,7 +173,7 @@ def parts(ticks: int, seed: int) -> dict[str, float]:
     wrap(observer, "end_step", "Observer.end_step (rest)")
     wrap(observer.sensor, "track_interval", "MagneticPoseSensor.track_interval")
     wrap(observers, "_observe", "observed motion and ball camera (one kernel)")
-    wrap(match_module, "team_view", "team_view (both teams)")
+    wrap(match_module, "team_views", "team_views (both teams)")
     wrap(game.ally, "act", "learning team act")
     wrap(game.opponent, "act", "opponent act")
     wrap(game, "observe", "Game.observe (teams' observe)")

@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from irss_mj.agents.observation import TeamObservation, team_view
+from irss_mj.agents.observation import TeamObservation, team_views
 
 if TYPE_CHECKING:
     from dm_control.rl import control
@@ -100,7 +100,8 @@ class Game:
         self.ally.reset(self.n_ally, seed)
         self.opponent.reset(self.n_opponent, None if seed is None else seed + 1)
         self.timestep = ts = self.env.reset()
-        self.views = {team: team_view(ts.observation, team, self.n_ally) for team in TEAMS}
+        ally, opponent = team_views(ts.observation, self.n_ally)
+        self.views = {"ally": ally, "opponent": opponent}
         self.steps = 0
         return ts
 
@@ -124,8 +125,8 @@ class Game:
         """One control step: ``action`` (default: :meth:`act`), then :meth:`observe`."""
         self.timestep = ts = self.env.step(self.act() if action is None else action)
         self.steps += 1
-        o, n = ts.observation, self.n_ally
-        self.views = {"ally": team_view(o, "ally", n), "opponent": team_view(o, "opponent", n)}
+        ally, opponent = team_views(ts.observation, self.n_ally)
+        self.views = {"ally": ally, "opponent": opponent}
         self.observe()
         return ts
 

@@ -31,7 +31,7 @@ from irss_mj.agents.cooperative import (
     team_sense,
 )
 from irss_mj.agents.motion import StuckRecovery, drive_to_face, drive_toward, go_to_point
-from irss_mj.agents.observation import TeamObservation, team_view
+from irss_mj.agents.observation import TeamObservation, team_view, team_views
 from irss_mj.agents.operator import INTENTS, OperatorStyle, SimulatedOperator
 from irss_mj.agents.skills import (
     SKILLS,
@@ -673,3 +673,23 @@ def test_a_view_with_more_robots_than_the_reset_is_a_clear_error(name):
                           np.zeros(2), (0, 0), 60.0)
     with pytest.raises(ValueError, match="reset for 2 robots, the view has 3"):
         team.act(obs)
+
+
+def test_team_views_are_the_two_team_views():
+    """team_views (the game loop's one call per tick) is team_view of each team."""
+    rng = np.random.default_rng(8)
+    pose = np.c_[rng.uniform(-0.8, 0.8, (6, 2)), rng.uniform(-np.pi, np.pi, 6)]
+    obs = {"robot_pose": pose, "robot_velocity": rng.normal(size=(6, 3)),
+           "ball_position": rng.normal(size=2), "ball_velocity": rng.normal(size=2),
+           "score": np.array([3.0, 1.0]), "time_left": np.array([12.5]),
+           "ball_contact": np.array([4.0])}
+    ally, opponent = team_views(obs, 3)
+    for got, team in ((ally, "ally"), (opponent, "opponent")):
+        want = team_view(obs, team, 3)
+        assert got.team == want.team == team
+        for field in ("own_pose", "own_velocity", "other_pose", "other_velocity",
+                      "ball_position", "ball_velocity"):
+            np.testing.assert_array_equal(getattr(got, field), getattr(want, field))
+        assert (got.score, got.time_left, got.ball_contact) == (
+            want.score, want.time_left, want.ball_contact)
+    assert ally.ball_contact == -1 and opponent.ball_contact == 1  # robot 4: opponent 1

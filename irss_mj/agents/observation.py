@@ -40,20 +40,27 @@ class TeamObservation(NamedTuple):
 
 
 @jit
-def turn_view(pose, vel, ball, ball_v, pose_out, vel_out, ball_out, ball_v_out):
-    """The 180-degree turn about the centre spot of :func:`team_view` into the ``_out``
-    arrays: x, y and the velocities negated, the heading + pi wrapped to (-pi, pi]."""
-    for i in range(pose.shape[0]):
+def turn_view(pose, vel, ball, ball_v, out):
+    """The 180-degree turn about the centre spot of :func:`team_view` into ``out``
+    (2 n + 2, 3): the poses (rows 0 to n - 1) and velocities (n to 2 n - 1) with x, y and
+    the velocities negated and the heading + pi wrapped to (-pi, pi], the ball's position
+    and velocity in the first two columns of rows 2 n and 2 n + 1 (one array for the
+    whole turned view: one allocation and one call per tick)."""
+    n = pose.shape[0]
+    for i in range(n):
         h = pose[i, 2]
-        pose_out[i, 0], pose_out[i, 1] = pose[i, 0] * -1.0, pose[i, 1] * -1.0
-        pose_out[i, 2] = h + (-math.pi if h > 0.0 else math.pi)
-        vel_out[i, 0], vel_out[i, 1], vel_out[i, 2] = vel[i, 0] * -1.0, vel[i, 1] * -1.0, vel[i, 2]
+        out[i, 0], out[i, 1] = pose[i, 0] * -1.0, pose[i, 1] * -1.0
+        out[i, 2] = h + (-math.pi if h > 0.0 else math.pi)
+        out[n + i, 0], out[n + i, 1] = vel[i, 0] * -1.0, vel[i, 1] * -1.0
+        out[n + i, 2] = vel[i, 2]
     for k in range(2):
-        ball_out[k], ball_v_out[k] = -ball[k], -ball_v[k]
+        out[2 * n, k], out[2 * n + 1, k] = -ball[k], -ball_v[k]
+    out[2 * n, 2] = out[2 * n + 1, 2] = 0.0
 
 
-def team_view(observation: Mapping[str, np.ndarray], team: Team, n_ally: int) -> TeamObservation:
-    """The observation as ``team`` sees it (see the module docstring)."""
+def _read(observation: Mapping[str, np.ndarray]) -> tuple:
+    """The observation's entries as ``team_view`` uses them: ``(pose, velocity, ball,
+    ball velocity, score, time left, the ball's last contact (-1: none))``."""
     pose = np.asarray(observation["robot_pose"], dtype=float)
     vel = np.asarray(observation["robot_velocity"], dtype=float)
     ball = np.asarray(observation["ball_position"], dtype=float)
@@ -68,14 +75,38 @@ def team_view(observation: Mapping[str, np.ndarray], team: Team, n_ally: int) ->
     time_left = float(t[0]) if isinstance(t, np.ndarray) and t.shape == (1,) else float(
         np.ravel(t)[0])
     c = observation.get("ball_contact")
-    toucher = -1 if c is None else int(np.ravel(c)[0])
-    if team == "ally":
-        contact = -2 if toucher < 0 else toucher if toucher < n_ally else -1
-        return TeamObservation(team, pose[:n_ally], vel[:n_ally], pose[n_ally:], vel[n_ally:],
-                               ball, ball_v, score, time_left, contact)
+    toucher = -1 if c is None else int(c[0] if isinstance(c, np.ndarray) and c.shape == (1,)
+                                       else np.ravel(c)[0])
+    return pose, vel, ball, ball_v, score, time_left, toucher
+
+
+def _ally_view(read: tuple, n_ally: int) -> TeamObservation:
+    pose, vel, ball, ball_v, score, time_left, toucher = read
+    contact = -2 if toucher < 0 else toucher if toucher < n_ally else -1
+    return TeamObservation("ally", pose[:n_ally], vel[:n_ally], pose[n_ally:], vel[n_ally:],
+                           ball, ball_v, score, time_left, contact)
+
+
+def _opponent_view(read: tuple, n_ally: int) -> TeamObservation:
+    pose, vel, ball, ball_v, score, time_left, toucher = read
     contact = -2 if toucher < 0 else toucher - n_ally if toucher >= n_ally else -1
-    turned = np.empty_like(pose), np.empty_like(vel), np.empty(2), np.empty(2)
-    turn_view(pose, vel, ball, ball_v, *turned)
-    pose, vel, ball, ball_v = turned
-    return TeamObservation(team, pose[n_ally:], vel[n_ally:], pose[:n_ally], vel[:n_ally],
-                           ball, ball_v, (score[1], score[0]), time_left, contact)
+    n = pose.shape[0]
+    turned = np.empty((2 * n + 2, 3))
+    turn_view(pose, vel, ball, ball_v, turned)
+    return TeamObservation("opponent", turned[n_ally:n], turned[n + n_ally:2 * n],
+                           turned[:n_ally], turned[n:n + n_ally], turned[2 * n, :2],
+                           turned[2 * n + 1, :2], (score[1], score[0]), time_left, contact)
+
+
+def team_view(observation: Mapping[str, np.ndarray], team: Team, n_ally: int) -> TeamObservation:
+    """The observation as ``team`` sees it (see the module docstring)."""
+    read = _read(observation)
+    return _ally_view(read, n_ally) if team == "ally" else _opponent_view(read, n_ally)
+
+
+def team_views(observation: Mapping[str, np.ndarray], n_ally: int
+               ) -> tuple[TeamObservation, TeamObservation]:
+    """``(team_view(observation, "ally", n_ally), team_view(observation, "opponent",
+    n_ally))``, the observation read once (the game loop's two views every tick)."""
+    read = _read(observation)
+    return _ally_view(read, n_ally), _opponent_view(read, n_ally)
