@@ -14,6 +14,12 @@ is left out. ``full_over_raw`` is raw time / full
 time (the rate ratio of ``irss-mj bench``, but over the same play instead of random
 commands), the median over rounds.
 
+``step_over_raw`` relates the physics time that the runs' checkpoints record
+(:func:`irss_mj.tasks.soccer.physics_seconds`: wall time inside ``Physics.step``'s
+compiled call, its contact reads and state reads included) to bare ``mj_step``: the
+clock's growth over the full match's chunks / the bare replay's wall time, median over
+rounds.
+
 ``--layers`` also replays each half second on the environment alone (no controllers)
 with ideal and with physical sensing: the task's rules and the dm_control step, then the
 sensing, then the controllers and their views, as layers of the cost over raw.
@@ -80,6 +86,8 @@ def rounds(ticks: int, n_rounds: int, seed: int, chunk: int = 30,
     dm_control step) and with physical sensing (and the sensing) replay each chunk's
     commands from its start state too: the layers of the full match's cost over raw.
     """
+    from irss_mj.tasks.soccer import physics_seconds
+
     env, game = _game(seed)
     envs = {s: _layer(seed, s) for s in ("ideal", "physical")} if layers else {}
     spent: dict[str, list[float]] = {s: [] for s in envs}
@@ -88,23 +96,26 @@ def rounds(ticks: int, n_rounds: int, seed: int, chunk: int = 30,
     n_sub = int(round(env.control_timestep() / p.timestep()))
     start = mujoco.MjData(m)
     commands = np.zeros((chunk, *ctrl.shape))
-    full, raw = [], []
+    full, raw, step_over_raw = [], [], []
     for _ in range(n_rounds):
-        t_full = t_raw = 0.0
+        t_full = t_raw = in_step = raw_wall = 0.0
         layer_s = dict.fromkeys(envs, 0.0)
         for c in range(0, ticks, chunk):
             n = min(chunk, ticks - c)
             mujoco.mj_copyData(start, m, p.data.ptr)
+            clock = physics_seconds()
             t = time.thread_time()
             for k in range(n):
                 game.step()
                 commands[k] = p.data.ctrl[ctrl]
             t_full += time.thread_time() - t
-            t = time.thread_time()
+            in_step += physics_seconds() - clock
+            w, t = time.perf_counter(), time.thread_time()
             for u in commands[:n]:
                 start.ctrl[ctrl] = u
                 mujoco.mj_step(m, start, n_sub)
             t_raw += time.thread_time() - t
+            raw_wall += time.perf_counter() - w
             for sensing, e in envs.items():
                 ep = e.physics
                 mujoco.mj_copyData(ep.data.ptr, m, p.data.ptr)
@@ -115,12 +126,14 @@ def rounds(ticks: int, n_rounds: int, seed: int, chunk: int = 30,
                 layer_s[sensing] += time.thread_time() - t
         full.append(t_full)
         raw.append(t_raw)
+        step_over_raw.append(in_step / raw_wall)
         for sensing in envs:
             spent[sensing].append(layer_s[sensing])
     out = {"ticks": ticks, "rounds": n_rounds,
            "full_us": 1e6 * statistics.median(full) / ticks,
            "raw_us": 1e6 * statistics.median(raw) / ticks,
-           "full_over_raw": statistics.median(r / f for r, f in zip(raw, full, strict=True))}
+           "full_over_raw": statistics.median(r / f for r, f in zip(raw, full, strict=True)),
+           "step_over_raw": statistics.median(step_over_raw)}
     for sensing, times in spent.items():
         out[f"{sensing}_env_us"] = 1e6 * statistics.median(times) / ticks
         out[f"{sensing}_env_over_raw"] = statistics.median(
@@ -173,7 +186,8 @@ def parts(ticks: int, seed: int) -> dict[str, float]:
     wrap(observer, "end_step", "Observer.end_step (rest)")
     wrap(observer.sensor, "track_interval", "MagneticPoseSensor.track_interval")
     wrap(observers, "_observe", "observed motion and ball camera (one kernel)")
-    wrap(match_module, "team_views", "team_views (both teams)")
+    views = "team_views" if hasattr(match_module, "team_views") else "team_view"
+    wrap(match_module, views, "team views (both teams)")
     wrap(game.ally, "act", "learning team act")
     wrap(game.opponent, "act", "opponent act")
     wrap(game, "observe", "Game.observe (teams' observe)")
@@ -197,7 +211,8 @@ def parts(ticks: int, seed: int) -> dict[str, float]:
 #: ``--against``'s figures: (key, label), the layers' with ``--layers``.
 COMPARED = (("full_us", "full match, CPU us per tick"),
             ("raw_us", "raw mj_step of the same play, CPU us per tick"),
-            ("full_over_raw", "full / raw (rate)"))
+            ("full_over_raw", "full / raw (rate)"),
+            ("step_over_raw", "the game's physics clock / raw (wall)"))
 COMPARED_LAYERS = (("ideal_env_over_raw", "environment alone, ideal sensing: raw / it"),
                    ("physical_env_over_raw", "environment alone, physical sensing: raw / it"))
 
@@ -253,6 +268,8 @@ def main(argv=None) -> None:
     print(f"full match {result['full_us']:.0f} CPU us per tick, raw mj_step of the same "
           f"play {result['raw_us']:.0f}: full / raw {result['full_over_raw']:.3f} (median "
           f"of {args.rounds} rounds of {args.ticks} ticks)")
+    print(f"the game's physics clock (physics_seconds: the compiled step, wall) / raw "
+          f"mj_step's wall time: {result['step_over_raw']:.3f}")
     for sensing in ("ideal", "physical") if args.layers else ():
         print(f"environment alone, {sensing} sensing: {result[sensing + '_env_us']:.0f} CPU "
               f"us per tick, raw / it {result[sensing + '_env_over_raw']:.3f}")
