@@ -120,25 +120,54 @@ def test_a_ball_deflected_by_a_second_robot_is_that_robot_s_touch():
     assert p.ball_touch[_kernel.TOUCH_LAST] == 3
 
 
-def _touches(seconds, monkeypatch=None):
+def _touches(seconds, every_substep=False):
     env = tasks.load("match", random=3, sensing="ideal", game_seconds=seconds)
     game = Game(env, make_team("learning"), make_team("opponent_balanced"), 3)
     game.reset()
+    if every_substep:  # the gate held open: the contacts read in every step
+        env.physics.watch_ball = True
     seq, watched = [], 0
     while not game.over:
         ts = game.step()
-        watched += env.physics.watch_ball
+        watched += env.physics.watched
         seq.append(int(ts.observation["ball_contact"][0]))
     return seq, watched, env.task.stats.goal_last_touch, env.physics.data.qpos.copy()
 
 
-def test_the_contact_gate_misses_no_touch(monkeypatch):
+def test_the_contact_gate_misses_no_touch():
     """Reading the contacts only in steps where a robot can reach the ball
-    (``touch_possible``) gives the same touches as reading them in every substep."""
+    (``touch_possible``, inside the compiled step) gives the same touches as reading them
+    in every substep."""
     gated, watched, goals, qpos = _touches(8.0)
-    monkeypatch.setattr(_kernel, "touch_possible", lambda *a: True)
-    always, every, goals_always, qpos_always = _touches(8.0)
+    always, every, goals_always, qpos_always = _touches(8.0, every_substep=True)
     assert every == len(always) and 0 < watched < every  # the gate was shut sometimes
     assert sum(w >= 0 for w in gated) > 10  # touches happened
     assert gated == always and goals == goals_always
     np.testing.assert_array_equal(qpos, qpos_always)
+
+
+def test_the_gate_opens_where_a_robot_can_reach_the_ball():
+    """The compiled step's gate (``watch_ball`` None, as the task sets it) reads the
+    contacts in exactly the steps where some robot's centre is within the reach plus twice
+    the distance the ball and that robot (at no less than the top wheel speed) can close in
+    the step, on the state at the step's start (the rule written out here with numpy)."""
+    env = tasks.load("match", random=5, sensing="ideal", game_seconds=6.0)
+    game = Game(env, make_team("learning"), make_team("opponent_balanced"), 5)
+    game.reset()
+    p = env.physics
+    lay = p.layout
+    reach, vmax, dt = p.touch_reach
+    assert p.watch_ball is None and reach > 0 and dt == pytest.approx(1 / 60)
+    seen = {True: 0, False: 0}
+    while not game.over:
+        q, v = p.data.qpos, p.data.qvel
+        ball = q[lay.ball_qpos:lay.ball_qpos + 2]
+        ball_speed = np.hypot(*v[lay.ball_qvel:lay.ball_qvel + 2])
+        robots = q[lay.root_qpos[:, None] + np.arange(2)]
+        speeds = np.maximum(np.hypot(v[lay.root_qvel], v[lay.root_qvel + 1]), vmax)
+        expected = bool(np.any(np.hypot(*(robots - ball).T)
+                               <= reach + 2.0 * (ball_speed + speeds) * dt))
+        game.step()
+        assert p.watched == expected
+        seen[expected] += 1
+    assert seen[True] > 0 and seen[False] > 0

@@ -171,8 +171,14 @@ def step_state(after, warnings, before, new, qpos, qvel, roots, vroots, ball_q, 
 
 #: :func:`ball_touch` state (an int64 array): the last robot in contact with the ball
 #: (-1: none since the record was cleared), the robots in contact at the last substep
-#: read (a bit mask), the last robot in contact during the current control step (-1: none).
-TOUCH_LAST, TOUCH_MASK, TOUCH_STEP = 0, 1, 2
+#: read (a bit mask), the last robot in contact during the current control step (-1: none),
+#: and whether :func:`physics_step` read the contacts in the last step (1) or not (0).
+TOUCH_LAST, TOUCH_MASK, TOUCH_STEP, TOUCH_WATCHED = 0, 1, 2, 3
+
+#: :func:`physics_step`'s ``watch``: read the ball's contacts after no substep, after
+#: every one, or after every one where :func:`touch_possible` says that a robot can reach
+#: the ball in the step (the gate, decided on the state at the step's start).
+WATCH_NONE, WATCH_ALL, WATCH_GATED = 0, 1, 2
 
 
 @jit
@@ -239,17 +245,24 @@ def substeps_touch(mj_step, model, data, ncon, nstep, contact_geom, ball_geom, g
 
 
 @jit
-def physics_step(nstep, watch, mj_step, model, data, ncon, contact_geom, ball_geom,
-                 geom_robot, touch, warnings, before, new, qpos, qvel, roots, vroots, ball_q,
-                 ball_v, limits, pose0, velocity0, ball0, pose1, velocity1, ball1):
+def physics_step(nstep, watch, reach_m, vmax, dt, mj_step, model, data, ncon, contact_geom,
+                 ball_geom, geom_robot, touch, warnings, before, new, qpos, qvel, roots,
+                 vroots, ball_q, ball_v, limits, pose0, velocity0, ball0, pose1, velocity1,
+                 ball1):
     """One control step of the physics in one compiled call: :func:`step_state` before
     (into ``pose0``, ``velocity0``, ``ball0``), ``nstep`` substeps of MuJoCo's C
-    ``mj_step`` (with :func:`substeps_touch`'s contact reads while ``watch``; else the
-    touch record's contact mask cleared), and :func:`step_state` after (into ``pose1``,
-    ``velocity1``, ``ball1``), whose status it returns."""
+    ``mj_step`` (with :func:`substeps_touch`'s contact reads as ``watch`` says,
+    ``WATCH_*``: the gate is :func:`touch_possible` with ``reach_m``, ``vmax``, ``dt``;
+    without them the touch record's contact mask cleared; ``touch[TOUCH_WATCHED]`` says
+    which), and :func:`step_state` after (into ``pose1``, ``velocity1``, ``ball1``),
+    whose status it returns."""
     step_state(0, warnings, before, new, qpos, qvel, roots, vroots, ball_q, ball_v, limits,
                pose0, velocity0, ball0)
-    if watch:
+    if watch == WATCH_GATED:
+        watch = WATCH_ALL if touch_possible(qpos, qvel, roots, vroots, ball_q, ball_v,
+                                            reach_m, vmax, dt) else WATCH_NONE
+    touch[TOUCH_WATCHED] = 1 if watch == WATCH_ALL else 0
+    if watch == WATCH_ALL:
         substeps_touch(mj_step, model, data, ncon, nstep, contact_geom, ball_geom,
                        geom_robot, touch)
     else:

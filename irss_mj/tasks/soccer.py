@@ -316,9 +316,20 @@ class Physics(dm_mujoco.Physics):
     step_end_status: int | None = None
 
     # ---- the ball's last touch -------------------------------------------------------
-    #: Set by the task before each step: read the ball's contacts after every substep
-    #: (:func:`_kernel.touch_possible`: some robot may touch the ball in this step).
-    watch_ball: bool = False
+    #: Whether :meth:`step` reads the ball's contacts after every substep: always (True),
+    #: never (False), or (None, as the task sets it) in the steps where some robot can
+    #: touch the ball: the gate :func:`_kernel.touch_possible` with :attr:`touch_reach`,
+    #: decided on the state at the step's start inside its compiled call.
+    #: :attr:`watched` says what the last step did.
+    watch_ball: bool | None = False
+    #: The gate's ``(reach_m, top speed m/s, step s)`` (:func:`_kernel.touch_possible`),
+    #: set by the task.
+    touch_reach: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def watched(self) -> bool:
+        """Whether the last :meth:`step` read the ball's contacts."""
+        return bool(self.ball_touch[_kernel.TOUCH_WATCHED])
 
     @functools.cached_property
     def ball_touch_map(self) -> tuple[int, np.ndarray]:
@@ -338,7 +349,7 @@ class Physics(dm_mujoco.Physics):
     def ball_touch(self) -> np.ndarray:
         """The ball's last-touch record (``_kernel.TOUCH_*``), updated from MuJoCo's
         contacts (``data.contact``) in :meth:`step` while :attr:`watch_ball` is set."""
-        return np.array([-1, 0, -1], dtype=np.int64)
+        return np.array([-1, 0, -1, 0], dtype=np.int64)
 
     def _read_ball_contacts(self) -> None:
         d = self._d
@@ -463,7 +474,10 @@ class Physics(dm_mujoco.Physics):
         if compiled is None:
             compiled = self._compiled_step_args(buffers)
         if compiled and not self.legacy_step:  # the whole step in one compiled call
-            status = _kernel.physics_step(nstep, self.watch_ball, *compiled)
+            watch = self.watch_ball
+            status = _kernel.physics_step(
+                nstep, _kernel.WATCH_GATED if watch is None else int(watch),
+                *self.touch_reach, *compiled)
         else:
             status = self._step_from_python(nstep, self._step_args, buffers)
         _physics_seconds += time.perf_counter() - start
@@ -518,8 +532,12 @@ class Physics(dm_mujoco.Physics):
         and warning check after; returns :func:`_kernel.step_state`'s status."""
         m, d = self._m, self._d
         _kernel.step_state(0, *args, *buffers[0])
+        watch = self.watch_ball
+        if watch is None:
+            watch = _kernel.touch_possible(*self.state_arrays, *self.touch_reach)
+        self.ball_touch[_kernel.TOUCH_WATCHED] = 1 if watch or self.legacy_step else 0
         if not self.legacy_step:
-            if self.watch_ball:  # the contacts of every substep (as at its start)
+            if watch:  # the contacts of every substep (as at its start)
                 view = self.contact_geom_view()
                 ball_geom, owner = self.ball_touch_map
                 touch = self.ball_touch
@@ -770,6 +788,8 @@ class Soccer(control.Task):
         #: rim-speed limit, the control step
         self._touch_reach = (physics.field.ball_radius_m + g.half_size_m * math.sqrt(2.0),
                              g.max_wheel_speed, CONTROL_TIMESTEP_S)
+        # each step reads the ball's contacts where that gate opens (in its compiled call)
+        physics.touch_reach, physics.watch_ball = self._touch_reach, None
         #: the state after_step reads, into the same arrays every step (get_observation
         #: copies what it hands out)
         self._end_buffers = (np.empty((self.n_robots, 3)), np.empty((self.n_robots, 3)),
@@ -787,7 +807,6 @@ class Soccer(control.Task):
         self.control_step += 1  # the step about to be played
         physics.set_wheel_commands(action)
         physics.ball_touch[_kernel.TOUCH_STEP] = -1
-        physics.watch_ball = _kernel.touch_possible(*physics.state_arrays, *self._touch_reach)
         self.observer.begin_step(physics)
 
     def check_faults(self, physics: Physics, status: int | None = None
