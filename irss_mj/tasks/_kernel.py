@@ -27,8 +27,9 @@ def call_mj_step(address, model, data):
 
     The function travels as its address, an integer, because numba turns a ctypes
     function argument back into its pointer on every call of the kernel that takes it
-    (a ``ctypes.cast`` and an unpickling, about as long as a physics substep's
-    collision); compiled, this is one indirect call (:func:`_call_void_pp`)."""
+    (a ``ctypes.cast`` and an unpickling: about 2 % of a control step's physics in
+    docs/results/performance-2026-12-17.md); compiled, this is one indirect call
+    (:func:`_call_void_pp`)."""
     _MJ_STEP_TYPE(address)(model, data)
 
 
@@ -235,10 +236,9 @@ def substeps_touch(mj_step, model, data, ncon, nstep, contact_geom, ball_geom, g
     """``nstep`` physics substeps, each followed by :func:`substep_touch` of its contacts,
     in one compiled call: ``mj_step`` is the address of MuJoCo's C function
     (:func:`call_mj_step`) called on the raw ``model`` and ``data`` addresses, ``ncon`` a
-    view of ``mjData.ncon`` (1,) and
-    ``contact_geom`` of the contact array's geom pairs (``Physics._native_step``,
-    ``Physics.contact_geom_view``). The same MuJoCo calls as ``mujoco.mj_step(m, d, 1)``
-    ``nstep`` times, without a Python call per substep."""
+    view of ``mjData.ncon`` (1,) and ``contact_geom`` of the contact array's geom pairs
+    (``Physics._native_step``, ``Physics.contact_geom_view``). The same MuJoCo calls as
+    ``mujoco.mj_step(m, d, 1)`` ``nstep`` times, without a Python call per substep."""
     for _ in range(nstep):
         call_mj_step(mj_step, model, data)
         ball_touch(contact_geom[:ncon[0]], ball_geom, geom_robot, state)

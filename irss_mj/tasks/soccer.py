@@ -348,7 +348,7 @@ class Physics(dm_mujoco.Physics):
     @functools.cached_property
     def ball_touch(self) -> np.ndarray:
         """The ball's last-touch record (``_kernel.TOUCH_*``), updated from MuJoCo's
-        contacts (``data.contact``) in :meth:`step` while :attr:`watch_ball` is set."""
+        contacts (``data.contact``) in the steps that read them (:attr:`watch_ball`)."""
         return np.array([-1, 0, -1, 0], dtype=np.int64)
 
     def _read_ball_contacts(self) -> None:
@@ -406,9 +406,9 @@ class Physics(dm_mujoco.Physics):
     def _native_step(self) -> tuple | None:
         """``(mj_step, model, data, ncon)`` for :func:`_kernel.substeps_touch`: the address
         of MuJoCo's C ``mj_step`` (from the library the ``mujoco`` package loads; called
-        through :func:`_kernel.call_mj_step`), the raw
-        ``mjModel``/``mjData`` addresses, and a view of ``mjData.ncon``; None where the
-        library is not found (the substep loop then stays in Python).
+        through :func:`_kernel.call_mj_step`), the raw ``mjModel``/``mjData`` addresses,
+        and a view of ``mjData.ncon``; None where the library is not found (the substep
+        loop then stays in Python).
 
         ``ncon`` is the first field after ``mjData.timer`` (MuJoCo's ``mjdata.h``); it is
         located from the address of the ``timer`` array and confirmed against
