@@ -416,6 +416,7 @@ class CooperativeTeam:
                      "goal_log": []}
         self._last_touch = "none"
         self._human = -1
+        self._shooter = -1  #: the attacker with a shot on (the operator's shot hold)
 
     def act(self, obs: TeamObservation) -> np.ndarray:
         own, ball = obs.own_pose, obs.ball_position
@@ -429,7 +430,10 @@ class CooperativeTeam:
                 or pf[4] is not self.limits):
             self._pack()
         bx, by = float(ball[0]), float(ball[1])
-        human = self.operator.select([math.hypot(x - bx, y - by) for x, y, _ in own.tolist()])
+        distance = [math.hypot(x - bx, y - by) for x, y, _ in own.tolist()]
+        operator = self.operator  # a person (irss_mj.play) knows no shot hold
+        human = (operator.select(distance, self._shooter)
+                 if isinstance(operator, SimulatedOperator) else operator.select(distance))
         taken = self.robots[human]
         if taken.role is not None:  # the operator takes this robot over
             if taken.action >= 0:
@@ -437,7 +441,6 @@ class CooperativeTeam:
                                self._takeover_ending(taken, own[human], bx, by))
             taken.role, taken.front = None, False
             self._roles[human] = ROLE_NONE
-        operator = self.operator
         if isinstance(operator, SimulatedOperator):  # its pass leads the teammate
             other = obs.other_pose
             code = team_think(own, obs.own_velocity, other, ball, obs.ball_velocity, human,
@@ -453,10 +456,16 @@ class CooperativeTeam:
                            human, self._roles, self._receiving, self._params, self._sense_i,
                            self._sense_f)
         if n > 1:
-            slot = self._slot
+            slot, shooter = self._slot, -1
             for i, flags in enumerate(self._sense_i.tolist()):
                 if i != human:
                     slot[i] = self._decide(i, flags)
+                    # the shot hold's teammate (next tick's select): Fig. 4's shot on, held
+                    # on while the ball stays at its feet
+                    if flags[K_ROLE] == ROLE_ATTACKER and (flags[K_SKILL] == SHOOT or (
+                            i == self._shooter and flags[K_FRONT] == 1)):
+                        shooter = i
+            self._shooter = shooter
         out = np.empty((n, 2))
         team_drive(own, obs.own_velocity, self._sense_f, self._slot, human, human_wheels,
                    self.recovery.state_flat, self._params, out)
