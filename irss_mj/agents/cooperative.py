@@ -63,6 +63,7 @@ from irss_mj.agents.qlearning import (
 from irss_mj.agents.records import field_fields, flat, record, record_dtype
 from irss_mj.agents.skills import (
     CLEAR,
+    GIVE_WAY,
     PASS,
     RECEIVE,
     SHOOT,
@@ -212,7 +213,10 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
         elif skill >= 0:
             pass  # a ball still rolling at its face is not yet at its feet
         elif front:  # Figs. 4 and 5
-            if attacker:  # shoot if the path is clear, else pass to R_t
+            if attacker and math.hypot(bx - hx, by - hy) < c.rules.give_way_m:
+                skill = GIVE_WAY  # the operated robot holds the ball: stand, leave it
+                qx, qy, face = x, y, th
+            elif attacker:  # shoot if the path is clear, else pass to R_t
                 skill = SHOOT if segment_clear(bx, by, gx, gy, other, width) else PASS
             else:  # pass to R_t ahead with an open lane, else clear
                 human_ahead = hx > bx and segment_clear(bx, by, hx, hy, other, width)
@@ -231,7 +235,8 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
             else 0
         for k in range(4):
             out_f[i, k, 3] = NO_FACE
-        if skill == RECEIVE:  # a one-timer: a face in its path, or a strike on its way
+        if skill == RECEIVE or skill == GIVE_WAY:  # a one-timer: a face in its path, or
+            # a strike on its way; or stand
             out_f[i, SLOT_SKILL, 0], out_f[i, SLOT_SKILL, 1] = qx, qy
             out_f[i, SLOT_SKILL, 2] = c.actions.speed.intercept
             out_f[i, SLOT_SKILL, 3] = face
@@ -312,6 +317,9 @@ class RuleConfig:
     #: off a still face (a redirect); less, and the face would be near grazing: struck
     redirect_min_turn_deg: float = 5.0
     face_arrive_m: float = 0.02  #: at the redirect spot within this: turn the face
+    #: give way (our extension): the attacker with the ball at its feet stands while the
+    #: operated robot is this close to the ball (the operator's ``has_ball_m``: it holds it)
+    give_way_m: float = 0.11
 
 
 #: the schema of the team's record (its configs' defaults fix the names and types)

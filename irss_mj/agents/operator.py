@@ -124,9 +124,9 @@ def operator_tick(own, own_velocity, other, ball, robot, seen, state, draws, par
     (``draws[1]``; the caller refills them) and the teammate of the last pass
     (``pass_mate``) and ``hold`` (1: it has just passed with this robot and lets the stick
     go, :data:`RELEASE`, unless the ball is back at it), ``yield_shot`` (1: a teammate's
-    shot is held; the stick is let go, :data:`YIELD`, unless it has the ball). ``params[0]``: the style,
-    skills, field and drive (:meth:`SimulatedOperator.params`). Few arguments: each one
-    costs the call's dispatch from Python about 0.2 us.
+    shot is held; the stick is let go, :data:`YIELD`, unless it has the ball).
+    ``params[0]``: the style, skills, field and drive (:meth:`SimulatedOperator.params`).
+    Few arguments: each one costs the call's dispatch from Python about 0.2 us.
     """
     c, s = params.view(OPERATOR)[0], state.view(OPERATOR_STATE)[0]
     st = c.style
