@@ -7,8 +7,9 @@ Each tick (section 3.1, Figs. 4 and 5):
   defender (re-evaluated every tick, with ``role_margin_m`` of hysteresis);
 * each autonomous robot runs its rule tree. Ball in front (close, and between the robot
   and the goal it attacks):
-  attacker - path to the goal clear: shoot; else R_t in front (nearer the attacked goal
-  than the ball) and the lane to it clear: pass to R_t; else a learned action.
+  attacker - (any ball at its feet) path to the goal clear: shoot; else pass to R_t; a
+  ball the operated robot holds too: give way (stand; our extension, docs/agents.md).
+  With its shot on the team names it to the operator, whose shot hold leaves it alone.
   defender - R_t in front with a clear lane: pass to R_t; else kick the ball clear.
   Otherwise: a Table 1 action chosen by Boltzmann selection on Q (``learning=True``) or
   uniformly (``learning=False``: the non-learning baseline), kept until its completion
