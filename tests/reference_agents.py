@@ -441,9 +441,7 @@ def rule_tree(role, me, human_xy, other, ball, rules, clear_width_m, ball_veloci
     ball at its feet (within the front distance, any side): "shoot" when the way to the
     goal is clear, else "pass" to R_t; else a pass coming to it, or a ball it was
     receiving still moving faster than the receive speed that it can meet within the
-    horizon: "strike" it on its way (our extension). A ball at its feet that the operated
-    robot holds too (within the give-way distance of R_t): "give way" (our extension:
-    it stands). Defender (Fig. 5): the ball in front
+    horizon: "strike" it on its way (our extension). Defender (Fig. 5): the ball in front
     (close and within the front angle of the way to the goal): R_t ahead of the ball with
     an open lane: "pass"; else "clear".
     """
@@ -459,8 +457,6 @@ def rule_tree(role, me, human_xy, other, ball, rules, clear_width_m, ball_veloci
         elif rolls_in(ball, v, skills.ball_deceleration_mps2):
             return "leave"
         if np.linalg.norm(ball - me[:2]) < rules.front_distance_m:
-            if np.linalg.norm(ball - np.asarray(human_xy)[:2]) < rules.give_way_m:
-                return "give way"
             return "shoot" if path_clear(ball, GOAL, other[:, :2], clear_width_m) else "pass"
         if point is not None:
             return "strike"
@@ -485,7 +481,7 @@ def skill_drive(skill, me, human, human_velocity, ball, ball_velocity, rules, sk
                 intercept_pace=2.2, geometry=FIELD):
     """(x, y, pace, face) the robot drives to for a rule-tree skill (face None: no face to
     turn). redirect: square off the ball's path from the robot, the face's centre where the
-    ball meets it; leave, give way: where it stands, the face it has; strike: pushing its meeting
+    ball meets it; leave: where it stands, the face it has; strike: pushing its meeting
     point at the goal; shoot, pass, clear: pushing the meeting point toward the skill's
     aim (the pass leading R_t from that point, the clearance to the wing on its side)."""
     ball, v = np.asarray(ball, dtype=float)[:2], np.asarray(ball_velocity, dtype=float)[:2]
@@ -496,7 +492,7 @@ def skill_drive(skill, me, human, human_velocity, ball, ball_velocity, rules, sk
         contact = foot + skills.face_contact_m * (m @ d) * d  # centre square off the path
         return (*(contact - skills.face_contact_m * m), intercept_pace,
                 math.atan2(m[1], m[0]))
-    if skill in ("leave", "give way"):
+    if skill == "leave":
         return me[0], me[1], intercept_pace, me[2]
     if skill == "strike":
         p, _ = meeting_point(me, ball, v, GOAL, intercept_pace, skills,

@@ -160,9 +160,6 @@ def test_team_sense_rule_trees_equal_figures_4_and_5(team):
             on_the_ball(own, (human + 1 + int(rng.integers(2))) % 3, ball, rng)
         if rng.random() < 0.4:  # the operated robot ahead of the ball
             own[human, :2] = ball + rng.uniform([0.1, -0.3], [0.5, 0.3])
-        elif rng.random() < 0.1:  # the operated robot at the ball too (give way)
-            a = rng.uniform(-np.pi, np.pi)
-            own[human, :2] = ball + rng.uniform(0.05, 0.13) * np.array([np.cos(a), np.sin(a)])
         if rng.random() < 0.3:  # a pass rolling toward an autonomous robot
             i = (human + 1 + int(rng.integers(2))) % 3
             aim = own[i, :2] + rng.normal(0, 0.08, 2)
@@ -186,7 +183,6 @@ def test_team_sense_rule_trees_equal_figures_4_and_5(team):
             code = out_i[i, K_SKILL]
             got = SKILLS[code] if code >= 0 else "not in front"
             assert got == ("receive" if expected in ("redirect", "leave", "strike")
-                           else "give_way" if expected == "give way"
                            else expected), (got, expected)
             near = np.linalg.norm(ball - own[i, :2]) < rules.front_distance_m
             assert out_i[i, K_FRONT] == int(near and (role == "attacker" or ref.ball_in_front(
@@ -205,8 +201,7 @@ def test_team_sense_rule_trees_equal_figures_4_and_5(team):
                     assert abs(ref.wrap(out_f[i, 0, 3] - face)) < 1e-9
     assert set(counts) == {("attacker", "shoot"), ("attacker", "pass"),
                            ("attacker", "redirect"), ("attacker", "strike"),
-                           ("attacker", "leave"), ("attacker", "give way"),
-                           ("attacker", "not in front"),
+                           ("attacker", "leave"), ("attacker", "not in front"),
                            ("defender", "pass"), ("defender", "clear"),
                            ("defender", "not in front")}, counts
     assert min(counts.values()) >= 5, counts

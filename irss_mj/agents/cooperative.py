@@ -7,9 +7,8 @@ Each tick (section 3.1, Figs. 4 and 5):
   defender (re-evaluated every tick, with ``role_margin_m`` of hysteresis);
 * each autonomous robot runs its rule tree. Ball in front (close, and between the robot
   and the goal it attacks):
-  attacker - (any ball at its feet) path to the goal clear: shoot; else pass to R_t; a
-  ball the operated robot holds too: give way (stand; our extension, docs/agents.md).
-  With its shot on the team names it to the operator, whose shot hold leaves it alone.
+  attacker - path to the goal clear: shoot; else R_t in front (nearer the attacked goal
+  than the ball) and the lane to it clear: pass to R_t; else a learned action.
   defender - R_t in front with a clear lane: pass to R_t; else kick the ball clear.
   Otherwise: a Table 1 action chosen by Boltzmann selection on Q (``learning=True``) or
   uniformly (``learning=False``: the non-learning baseline), kept until its completion
@@ -64,7 +63,6 @@ from irss_mj.agents.qlearning import (
 from irss_mj.agents.records import field_fields, flat, record, record_dtype
 from irss_mj.agents.skills import (
     CLEAR,
-    GIVE_WAY,
     PASS,
     RECEIVE,
     SHOOT,
@@ -214,10 +212,7 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
         elif skill >= 0:
             pass  # a ball still rolling at its face is not yet at its feet
         elif front:  # Figs. 4 and 5
-            if attacker and math.hypot(bx - hx, by - hy) < c.rules.give_way_m:
-                skill = GIVE_WAY  # the operated robot holds the ball: stand, leave it
-                qx, qy, face = x, y, th
-            elif attacker:  # shoot if the path is clear, else pass to R_t
+            if attacker:  # shoot if the path is clear, else pass to R_t
                 skill = SHOOT if segment_clear(bx, by, gx, gy, other, width) else PASS
             else:  # pass to R_t ahead with an open lane, else clear
                 human_ahead = hx > bx and segment_clear(bx, by, hx, hy, other, width)
@@ -236,8 +231,7 @@ def team_sense(own, own_velocity, other, ball, ball_velocity, human, roles, rece
             else 0
         for k in range(4):
             out_f[i, k, 3] = NO_FACE
-        if skill == RECEIVE or skill == GIVE_WAY:  # a one-timer: a face in its path, or
-            # a strike on its way; or stand
+        if skill == RECEIVE:  # a one-timer: a face in its path, or a strike on its way
             out_f[i, SLOT_SKILL, 0], out_f[i, SLOT_SKILL, 1] = qx, qy
             out_f[i, SLOT_SKILL, 2] = c.actions.speed.intercept
             out_f[i, SLOT_SKILL, 3] = face
@@ -318,9 +312,6 @@ class RuleConfig:
     #: off a still face (a redirect); less, and the face would be near grazing: struck
     redirect_min_turn_deg: float = 5.0
     face_arrive_m: float = 0.02  #: at the redirect spot within this: turn the face
-    #: give way (our extension): the attacker with the ball at its feet stands while the
-    #: operated robot is this close to the ball (the operator's ``has_ball_m``: it holds it)
-    give_way_m: float = 0.11
 
 
 #: the schema of the team's record (its configs' defaults fix the names and types)
@@ -425,7 +416,6 @@ class CooperativeTeam:
                      "goal_log": []}
         self._last_touch = "none"
         self._human = -1
-        self._shooter = -1  #: the attacker with a shot on (the operator's shot hold)
 
     def act(self, obs: TeamObservation) -> np.ndarray:
         own, ball = obs.own_pose, obs.ball_position
@@ -439,10 +429,7 @@ class CooperativeTeam:
                 or pf[4] is not self.limits):
             self._pack()
         bx, by = float(ball[0]), float(ball[1])
-        distance = [math.hypot(x - bx, y - by) for x, y, _ in own.tolist()]
-        operator = self.operator  # a person (irss_mj.play) knows no shot hold
-        human = (operator.select(distance, self._shooter)
-                 if isinstance(operator, SimulatedOperator) else operator.select(distance))
+        human = self.operator.select([math.hypot(x - bx, y - by) for x, y, _ in own.tolist()])
         taken = self.robots[human]
         if taken.role is not None:  # the operator takes this robot over
             if taken.action >= 0:
@@ -450,6 +437,7 @@ class CooperativeTeam:
                                self._takeover_ending(taken, own[human], bx, by))
             taken.role, taken.front = None, False
             self._roles[human] = ROLE_NONE
+        operator = self.operator
         if isinstance(operator, SimulatedOperator):  # its pass leads the teammate
             other = obs.other_pose
             code = team_think(own, obs.own_velocity, other, ball, obs.ball_velocity, human,
@@ -465,16 +453,10 @@ class CooperativeTeam:
                            human, self._roles, self._receiving, self._params, self._sense_i,
                            self._sense_f)
         if n > 1:
-            slot, shooter = self._slot, -1
+            slot = self._slot
             for i, flags in enumerate(self._sense_i.tolist()):
                 if i != human:
                     slot[i] = self._decide(i, flags)
-                    # the shot hold's teammate (next tick's select): Fig. 4's shot on, held
-                    # on while the ball stays at its feet
-                    if flags[K_ROLE] == ROLE_ATTACKER and (flags[K_SKILL] == SHOOT or (
-                            i == self._shooter and flags[K_FRONT] == 1)):
-                        shooter = i
-            self._shooter = shooter
         out = np.empty((n, 2))
         team_drive(own, obs.own_velocity, self._sense_f, self._slot, human, human_wheels,
                    self.recovery.state_flat, self._params, out)

@@ -11,11 +11,7 @@ leads the teammate (:func:`irss_mj.agents.skills.lead_point`, from its velocity 
 and after a pass the operator leaves the robot it passed to under autonomous control for
 ``pass_grace_s`` (it selects another robot meanwhile), so that robot can receive and shoot;
 meanwhile it lets go of the stick of the robot that passed (strike and release:
-``release_after_pass``), so the ball rolls free instead of being pushed and chased. The
-shot hold: a teammate with a shot on (Fig. 4's shoot: the ball at its feet, the way to the
-goal clear) is not taken for ``shot_hold_s`` from when the ball came to its feet, or until
-the ball leaves them, and meanwhile the operated robot lets go of its stick unless it has
-the ball itself (``yield_to_shot``), so the teammate lines up and strikes its shot.
+``release_after_pass``), so the ball rolls free instead of being pushed and chased.
 
 Operators differ (:class:`OperatorStyle`): skill (stick precision and pace), reaction
 delay (it acts on what it saw ``reaction_s`` ago), aggression (shoots from farther,
@@ -44,10 +40,9 @@ from irss_mj.field import FIELD, FieldGeometry
 
 #: pre-drawn random numbers per block (the operator draws one normal per tick)
 BLOCK = 1024
-#: the operator's intents, by code (our extensions: release, the stick let go after a
-#: pass; yield, the stick let go while a teammate's shot is held)
-INTENTS = ("chase", "pass", "shoot", "dribble", "release", "yield")
-CHASE, PASS, SHOOT, DRIBBLE, RELEASE, YIELD = range(6)
+#: the operator's intents, by code (release: the stick let go after a pass, our extension)
+INTENTS = ("chase", "pass", "shoot", "dribble", "release")
+CHASE, PASS, SHOOT, DRIBBLE, RELEASE = range(5)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -79,20 +74,13 @@ class OperatorStyle:
     #: then lets go: the push law's standoff plus its drive through (0.075 + 0.15 m) from
     #: rest at the robot's 5 m/s^2 (SkillConfig.robot_accel_mps2)
     pass_strike_s: float = 0.3
-    #: the shot hold (our extension): a teammate with a shot on is not taken for this long
-    #: after the ball came to its feet (0: off): a line-up round the ball (half the push
-    #: law's 9 cm circle, about 0.3 m) and the strike (pass_strike_s), as the grace time
-    shot_hold_s: float = 1.0
-    #: ... and meanwhile the operated robot's stick is neutral unless it has the ball
-    yield_to_shot: bool = True
 
     def __post_init__(self) -> None:
         for name in ("skill", "aggression", "pass_bias"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
-        if min(self.reaction_s, self.switch_hold_s, self.pass_grace_s, self.shot_hold_s) < 0:
-            raise ValueError("reaction_s, switch_hold_s, pass_grace_s and shot_hold_s must "
-                             "be >= 0")
+        if self.reaction_s < 0 or self.switch_hold_s < 0 or self.pass_grace_s < 0:
+            raise ValueError("reaction_s, switch_hold_s and pass_grace_s must be >= 0")
 
 
 def operator_parts(style: OperatorStyle, skills: SkillConfig, limits: DriveLimits,
@@ -107,7 +95,7 @@ def operator_parts(style: OperatorStyle, skills: SkillConfig, limits: DriveLimit
 OPERATOR = record_dtype(**operator_parts(OperatorStyle(), SkillConfig(), DriveLimits(), FIELD))
 OPERATOR_STATE_FIELDS = {"head": 0, "count": 0, "had_ball": 0, "pass_intent": 0,
                          "aim_noise": 0.0, "next_normal": 0, "next_uniform": 0,
-                         "pass_mate": -1, "hold": 0, "strike_ticks": 0, "yield_shot": 0}
+                         "pass_mate": -1, "hold": 0, "strike_ticks": 0}
 OPERATOR_STATE = record_dtype(**OPERATOR_STATE_FIELDS)
 
 
@@ -123,10 +111,9 @@ def operator_tick(own, own_velocity, other, ball, robot, seen, state, draws, par
     stick's AR(1) aim error, the next pre-drawn normal (``draws[0]``) and uniform
     (``draws[1]``; the caller refills them) and the teammate of the last pass
     (``pass_mate``) and ``hold`` (1: it has just passed with this robot and lets the stick
-    go, :data:`RELEASE`, unless the ball is back at it), ``yield_shot`` (1: a teammate's
-    shot is held; the stick is let go, :data:`YIELD`, unless it has the ball).
-    ``params[0]``: the style, skills, field and drive (:meth:`SimulatedOperator.params`).
-    Few arguments: each one costs the call's dispatch from Python about 0.2 us.
+    go, :data:`RELEASE`, unless the ball is back at it). ``params[0]``: the style,
+    skills, field and drive (:meth:`SimulatedOperator.params`). Few arguments: each one
+    costs the call's dispatch from Python about 0.2 us.
     """
     c, s = params.view(OPERATOR)[0], state.view(OPERATOR_STATE)[0]
     st = c.style
@@ -155,9 +142,6 @@ def operator_tick(own, own_velocity, other, ball, robot, seen, state, draws, par
     if s.hold == 1 and not has_ball:  # strike and release: the pass rolls free
         out[0] = out[1] = 0.0
         return RELEASE
-    if s.yield_shot == 1 and not has_ball:  # the shot hold: leave the teammate's shot
-        out[0] = out[1] = 0.0
-        return YIELD
     through = c.skills.through_m
     ax, ay = gx, gy
     if not has_ball:
@@ -253,24 +237,14 @@ class SimulatedOperator:
         self._hold, self._pass_mate = self._state["hold"], self._state["pass_mate"]
         self._grace_robot, self._grace_left_s = -1, 0.0
         self._passer = -1  #: the robot that made the last pass
-        self._yield = self._state["yield_shot"]
-        self._shot_robot, self._shot_left_s = -1, 0.0  #: the shot hold's teammate, time
         self._packed = None
         self.intent = "chase"  #: what it is doing: chase, dribble, shoot, pass or release
 
     # ---- selection ---------------------------------------------------------------------
-    def select(self, ball_distance, shooter: int = -1) -> int:
+    def select(self, ball_distance) -> int:
         """The robot it operates, given each own robot's distance to the ball (now); a robot
-        it has just passed to is not taken while its grace time runs, nor ``shooter`` (the
-        teammate with a shot on since the ball came to its feet, -1: none) while its shot
-        hold runs."""
+        it has just passed to is not taken while its grace time runs."""
         st = self.style
-        if shooter >= 0 and shooter == self._shot_robot:
-            self._shot_left_s -= self.dt
-        elif shooter >= 0:
-            self._shot_left_s = st.shot_hold_s
-        self._shot_robot = shooter
-        held = shooter if shooter >= 0 and self._shot_left_s > 1e-9 else -1
         grace = self._grace_left_s - self.dt
         grace = self._grace_left_s = grace if grace >= 0.0 else 0.0
         robot, n = self.robot, len(ball_distance)
@@ -284,7 +258,7 @@ class SimulatedOperator:
         spare = self._grace_robot if grace > 0 else -1
         nearest, best = robot, None  # the nearest but the spare one (first of equals)
         for i, d in enumerate(ball_distance):
-            if i != spare and i != held and (best is None or d < best):
+            if i != spare and (best is None or d < best):
                 nearest, best = i, d
         if robot < 0 or robot >= n:
             self.robot = nearest
@@ -299,7 +273,6 @@ class SimulatedOperator:
         else:
             self._challenger = -1
         self._hold[0] = st.release_after_pass and grace > 0 and self.robot == self._passer
-        self._yield[0] = st.yield_to_shot and held >= 0 and held != self.robot
         return self.robot
 
     # ---- play --------------------------------------------------------------------------

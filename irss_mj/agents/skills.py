@@ -19,15 +19,15 @@ import numpy as np
 from irss_mj._jit import jit
 from irss_mj.field import FIELD, FieldGeometry
 
-__all__ = ["GIVE_WAY", "SKILLS", "SkillConfig", "detour", "goal_aim", "lead_point", "meeting_point",
+__all__ = ["SKILLS", "SkillConfig", "detour", "goal_aim", "lead_point", "meeting_point",
            "own_line_aim", "push_or_hold", "push_target",
            "push_targets", "reach_time", "redirect_face", "rolling_position", "rolls_in",
            "skill_aim"]
 
 #: the rule trees' skills by code (Figs. 4 and 5; -1 in a tick's output: none); receive
 #: (the attacker meets a ball coming to it, goal-side of its path) is our extension
-SKILLS = ("shoot", "pass", "clear", "receive", "give_way")
-SHOOT, PASS, CLEAR, RECEIVE, GIVE_WAY = range(5)
+SKILLS = ("shoot", "pass", "clear", "receive")
+SHOOT, PASS, CLEAR, RECEIVE = range(4)
 
 
 @dataclasses.dataclass(frozen=True)
