@@ -106,11 +106,18 @@ def test_the_person_replaces_the_simulated_operator_and_drives_the_robot():
     opponent.reset(3, 1)
     ts = env.reset()
     start = env.physics.robot_pose()[1].copy()
-    for _ in range(90):
+    goals = env.task.stats.goals
+    for tick in range(90):
         action = np.vstack([team.act(team_view(ts.observation, "ally", 3)),
                             opponent.act(team_view(ts.observation, "opponent", 3))])
+        before = sum(goals.values())
+        pose = env.physics.robot_pose()[1].copy()
         ts = env.step(action)
-    moved = env.physics.robot_pose()[1, :2] - start[:2]
+        if sum(goals.values()) != before:  # a goal restarts play at a kickoff: judge before it
+            break
+        pose = env.physics.robot_pose()[1].copy()
+    assert tick >= 60  # a second of driving at least
+    moved = pose[:2] - start[:2]
     assert team.operator.robot == 1
     assert moved[1] > 0.3 and abs(moved[0]) < 0.5 * moved[1]
 

@@ -437,7 +437,7 @@ def _reference_rules(inputs, n_ally, radius, stuck_m, free_ball_steps, f, dt):
     return outcomes, tally
 
 
-@pytest.mark.parametrize("seed,sensing", [(1, "ideal"), (6, "physical")])
+@pytest.mark.parametrize("seed,sensing", [(1, "ideal"), (7, "physical")])
 def test_the_rules_kernel_follows_the_rules_written_out(seed, sensing, monkeypatch):
     """play_rules against the rule tree written out here, on every step of a game: the
     outcome of each step, and the halves, possession, passes and shots it tallies."""
