@@ -107,7 +107,9 @@ def test_the_person_replaces_the_simulated_operator_and_drives_the_robot():
     ts = env.reset()
     start = env.physics.robot_pose()[1].copy()
     goals = env.task.stats.goals
-    for tick in range(90):
+    played = 0
+    while played < 90:
+        played += 1
         action = np.vstack([team.act(team_view(ts.observation, "ally", 3)),
                             opponent.act(team_view(ts.observation, "opponent", 3))])
         before = sum(goals.values())
@@ -116,7 +118,7 @@ def test_the_person_replaces_the_simulated_operator_and_drives_the_robot():
         if sum(goals.values()) != before:  # a goal restarts play at a kickoff: judge before it
             break
         pose = env.physics.robot_pose()[1].copy()
-    assert tick >= 60  # a second of driving at least
+    assert played > 60  # a second of driving at least
     moved = pose[:2] - start[:2]
     assert team.operator.robot == 1
     assert moved[1] > 0.3 and abs(moved[0]) < 0.5 * moved[1]
