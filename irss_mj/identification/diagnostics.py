@@ -97,6 +97,40 @@ def unexcited(prob: Problem) -> list[str]:
     return [n for n, v in zip(prob.names, norms, strict=True) if v <= UNEXCITED * top]
 
 
+def envelope_steps(x: np.ndarray, k: int, bounces: bool = False) -> np.ndarray:
+    """Finite-difference steps that follow the cost's envelope at decision vector ``x``
+    (``k`` physical variables first): ``COARSE_FD_STEP`` (relative) on the physical
+    parameters, which straddles the small jumps of a contact that comes and goes between
+    physics steps; on the start nuisance ``FD_STEP`` (relative), or for ball fits with
+    bounces the larger launch step of ``RAGGED_STEPS`` (mm, cm/s)."""
+    relative = np.maximum(np.abs(x), 1.0)  # scipy's relative steps, as the fit used
+    nuisance = (np.full(len(x) - k, RAGGED_STEPS[-1]) if bounces
+                else FD_STEP * relative[k:])
+    return np.r_[COARSE_FD_STEP * relative[:k], nuisance]
+
+
+def wider(own: tuple[dict[str, ParameterResult], np.ndarray, np.ndarray],
+          envelope: tuple[dict[str, ParameterResult], np.ndarray, np.ndarray]
+          ) -> tuple[dict[str, ParameterResult], np.ndarray, np.ndarray]:
+    """Per parameter the wider of two :func:`intervals` results (the fit's own Jacobian's
+    and the envelope's, :func:`envelope_steps`), with the envelope's correlation and
+    covariance.
+
+    The fit's own Jacobian (``FD_STEP``) also differentiates the small jumps of a contact
+    that comes and goes between physics steps (a caster under a robot's step), which
+    inflate its columns: measured on box draw 2 of the wheels at 1 mm, at the fit's optimum
+    the robot mass's interval was +-0.46 % from the fit's Jacobian, +-0.57 % from central
+    differences at the same step and +-0.92 % at steps of 1e-2 and 3e-2 (kv: +-0.50,
+    0.71, 0.87, 0.87 %)."""
+    res_own, _, _ = own
+    res_env, corr, cov = envelope
+    out = {}
+    for name, p in res_own.items():
+        q = res_env[name]
+        out[name] = q if (q.ci_high - q.ci_low) > (p.ci_high - p.ci_low) else p
+    return out, corr, cov
+
+
 def flag(results: Iterable[ParameterResult], why: str) -> None:
     """Mark these parameter results not identifiable, adding ``why`` to their reasons."""
     for p in results:
@@ -126,7 +160,9 @@ def flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
     rolling friction +-0.06 % and +-0.04 % there (errors -0.45 % and -0.08 %) against
     +-0.36 % and +-0.57 % on the envelope; the launch steps alone left it unflagged.
 
-    Other fits vary every step, ``FD_STEP`` and a tenth of it. Floor wheel fits can land
+    Other fits vary every step, ``FD_STEP`` and a tenth of it (the envelope's only as the
+    reference: the reported interval is already the wider of the fit's own and the
+    envelope's, :func:`wider`). Floor wheel fits can land
     where a caster's touch comes and goes between physics steps (measured: kv's Jacobian
     column 54, 419, 91 at steps 1e-2, 1e-3, 1e-4 at one seed's optimum, 86 at every step
     at another's); there the kv interval was 0.8 % wide with the truth 3.8 % away.
@@ -138,9 +174,9 @@ def flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
     if bounces:
         own = FD_STEP * relative
         step_sets = [own] + [np.r_[own[:k], np.full(n - k, h)] for h in RAGGED_STEPS]
-        step_sets.append(np.r_[COARSE_FD_STEP * relative[:k], np.full(n - k, RAGGED_STEPS[-1])])
-    else:
-        step_sets = [np.full(n, FD_STEP), np.full(n, FD_STEP / 10)]
+        step_sets.append(envelope_steps(x, k, bounces=True))
+    else:  # the envelope (last) only as the reference of the reported interval
+        step_sets = [np.full(n, FD_STEP), np.full(n, FD_STEP / 10), envelope_steps(x, k)]
     halves = []
     for steps in step_sets:
         jac = central_jacobian(prob, opt_params, steps)
@@ -148,8 +184,11 @@ def flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
         # direction elsewhere must not make every interval infinite)
         halves.append(np.sqrt(np.clip(np.diag(np.linalg.pinv(jac.T @ jac))[:k], 0, None)))
     halves = np.array(halves)
-    ratio = halves.max(axis=0) / np.maximum(halves.min(axis=0), 1e-300)
-    widen = halves.max(axis=0) / np.maximum(halves[0], 1e-300)  # set 0: the fit's own step
+    compared = halves if bounces else halves[:2]
+    ratio = compared.max(axis=0) / np.maximum(compared.min(axis=0), 1e-300)
+    # the reported interval is the wider of the fit's own (set 0) and the envelope's (last)
+    reported = np.maximum(halves[0], halves[-1])
+    widen = halves.max(axis=0) / np.maximum(reported, 1e-300)
     for j, name in enumerate(prob.names):
         if ratio[j] > RAGGED_RATIO:
             p = results[name]

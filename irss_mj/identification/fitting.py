@@ -25,12 +25,14 @@ from irss_mj.identification.diagnostics import (
     UNEXCITED,
     ParameterResult,
     central_jacobian,
+    envelope_steps,
     flag,
     flag_noisy_bounces,
     flag_nonlinear,
     flag_ragged,
     intervals,
     unexcited,
+    wider,
 )
 from irss_mj.identification.forward import ENCODER_FLOOR_RAD, POSITION_FLOOR_M
 from irss_mj.identification.problem import (
@@ -182,6 +184,8 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
     if crossing_can_help(prob, best[0], len(x0), best[2]):
         crossed.append("final")
         best = cross_kinks(prob, best, max_iters, seed, say, stamp)
+    elif not prob.noise_free and not bounces:
+        best = polish(prob, best, max_iters, say, stamp)
     cost, opt_params, opt_result, res = best
     x = opt_params.as_vector()
 
@@ -189,6 +193,8 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
     results, corr, cov = intervals(prob, opt_params, res, jac)
     s2 = cost / max(prob.n_residuals() - len(x), 1)  # residual variance, in noise units
     if s2 >= RAGGED_EXACT_FIT:  # an exact fit holds its value whatever the cost's shape
+        env = central_jacobian(prob, opt_params, envelope_steps(x, k, bounces))
+        results, corr, cov = wider((results, corr, cov), intervals(prob, opt_params, res, env))
         flag_ragged(prob, opt_params, results, bounces)
         flag_nonlinear(prob, opt_params, cost, cov, max(s2, 1.0), results)
     if contact and not prob.noise_free:
@@ -297,6 +303,38 @@ def cross_kinks(prob: Problem, best: tuple, max_iters: int, seed: int,
             f"evaluations; best so far {best[0]:.4g})")
         if new_cost < best[0]:
             best = (new_cost, pd, result, res)
+    return best
+
+
+def polish(prob: Problem, best: tuple, max_iters: int, say: Callable[[str], None],
+           stamp: Callable[[], str]) -> tuple:
+    """Carry a fit to noisy data (no bounces) from where its Gauss-Newton stopped to the
+    optimum of the cost's envelope: Gauss-Newton with the coarse finite-difference step
+    :data:`COARSE_FD_STEP`, then with the fit's own step from there; the lower cost wins.
+
+    A contact that comes and goes between physics steps (a caster under a robot's step)
+    leaves small jumps in the cost, which the fit's finite differences (``FD_STEP``) also
+    differentiate: their Jacobian then says the fit has converged where the cost still
+    falls.  Measured on box draw 2 of the wheels at 1 mm: the Gauss-Newton from nominal
+    stopped "converged" at cost 4444.2 with kv +0.94 %, tau +0.33 %, damping +0.66 %,
+    mass +0.66 %, every interval but the mass's missing the truth; the coarse Gauss-Newton
+    from there reached 4441.3 (13 evaluations), the fine one 4440.8 (4), kv +0.08 %, tau
+    +0.07 %, damping +0.11 %, mass +0.08 %: where Gauss-Newton from the truth stops too.
+    Noise-free fits and those that crossed the kinks (:func:`cross_kinks`, which starts
+    with the same coarse Gauss-Newton) skip it.  ``best`` as :func:`cross_kinks`'s."""
+    cost = best[0]
+    start = best[1].copy()
+    start.move_off_bounds()
+    coarse, coarse_result = solve(start, prob.residual_fn, max_iters,
+                                  diff_step=COARSE_FD_STEP)
+    start = coarse.copy()
+    start.move_off_bounds()
+    fine, fine_result = solve(start, prob.residual_fn, max_iters)
+    fine_cost, fine_res = evaluate(prob, fine)
+    say(f"{stamp()} polish: coarse Gauss-Newton ({coarse_result.nfev} evaluations), then "
+        f"fine ({fine_result.nfev}): cost {fine_cost:.6g} (from {cost:.6g})")
+    if fine_cost < cost:
+        return (fine_cost, fine, fine_result, fine_res)
     return best
 
 
