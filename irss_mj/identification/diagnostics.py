@@ -160,12 +160,13 @@ def flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
     rolling friction +-0.06 % and +-0.04 % there (errors -0.45 % and -0.08 %) against
     +-0.36 % and +-0.57 % on the envelope; the launch steps alone left it unflagged.
 
-    Other fits vary every step, ``FD_STEP`` and a tenth of it (the envelope's only as the
-    reference: the reported interval is already the wider of the fit's own and the
-    envelope's, :func:`wider`). Floor wheel fits can land
-    where a caster's touch comes and goes between physics steps (measured: kv's Jacobian
-    column 54, 419, 91 at steps 1e-2, 1e-3, 1e-4 at one seed's optimum, 86 at every step
-    at another's); there the kv interval was 0.8 % wide with the truth 3.8 % away.
+    Other fits compare three: every step ``FD_STEP``, a tenth of it, and the envelope
+    (:func:`envelope_steps`). The reported interval is already the wider of the fit's own
+    and the envelope's (:func:`wider`); a flagged parameter gets the widest of all. Floor
+    wheel fits can land where a caster's touch comes and goes between physics steps
+    (measured: kv's Jacobian column 54, 419, 91 at steps 1e-2, 1e-3, 1e-4 at one seed's
+    optimum, 86 at every step at another's); there the kv interval was 0.8 % wide with the
+    truth 3.8 % away.
     """
     k = len(prob.names)
     x = opt_params.as_vector()
@@ -175,7 +176,7 @@ def flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
         own = FD_STEP * relative
         step_sets = [own] + [np.r_[own[:k], np.full(n - k, h)] for h in RAGGED_STEPS]
         step_sets.append(envelope_steps(x, k, bounces=True))
-    else:  # the envelope (last) only as the reference of the reported interval
+    else:
         step_sets = [np.full(n, FD_STEP), np.full(n, FD_STEP / 10), envelope_steps(x, k)]
     halves = []
     for steps in step_sets:
@@ -184,8 +185,7 @@ def flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
         # direction elsewhere must not make every interval infinite)
         halves.append(np.sqrt(np.clip(np.diag(np.linalg.pinv(jac.T @ jac))[:k], 0, None)))
     halves = np.array(halves)
-    compared = halves if bounces else halves[:2]
-    ratio = compared.max(axis=0) / np.maximum(compared.min(axis=0), 1e-300)
+    ratio = halves.max(axis=0) / np.maximum(halves.min(axis=0), 1e-300)
     # the reported interval is the wider of the fit's own (set 0) and the envelope's (last)
     reported = np.maximum(halves[0], halves[-1])
     widen = halves.max(axis=0) / np.maximum(reported, 1e-300)
