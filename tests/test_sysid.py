@@ -550,9 +550,9 @@ def test_a_floor_fit_on_a_ragged_cost_is_not_reported_as_precise():
     land where the cost is ragged, and tau is barely determined from the floor runs.
     Whatever the cause, kv must not be called identifiable with the truth outside its
     interval.  With the fit polished and the envelope's interval (2026-12-18) it is: kv
-    -6.39 % +- 5.5 % (tau -28 % +- 18 %, flagged wide), where before the polish the same
-    point (cost 502.26 against 502.25) was flagged ragged with a fine-step interval that
-    the raggedness test happened to see change 2x."""
+    -6.39 % +- 5.5 % (tau -28 % +- 18 %, flagged wide).  The code before stopped at cost
+    502.26 (the polish: 502.25) and flagged kv ragged there, with a fine-step interval
+    (this test passed); the raggedness test's verdict moves with the point on the jumps."""
     truth = {"wheel.kv": 12.0, "robot.mass": 0.45, "wheel.tau": 0.006}
     rec = record("wheels", truth, noise=5e-4, names=WHEEL_RUNS, seed=105)
     result = ident.fit([rec], list(truth), global_samples=8)
