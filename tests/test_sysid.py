@@ -303,7 +303,9 @@ def test_noisy_floor_intervals_are_as_wide_as_the_smooth_cost_allows(noisy_wheel
     fit's Jacobian, +-0.92 % from central differences at 1e-2).  An independent interval
     from central differences at 1e-2 on the physical scales (1e-3 on the start offsets),
     written out here on the residual function: each reported interval is at least 0.9 of
-    it."""
+    it.  This case does not show the defect (the code before passed it too: kv +-4.0 %
+    against 3.9 % here); box draw 2, which does, is the slow test
+    ``test_a_noisy_wheel_fit_is_polished_to_the_optimum_and_its_intervals_cover``."""
     from scipy.stats import t as student
 
     _, result = noisy_wheels
