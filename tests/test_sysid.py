@@ -493,8 +493,9 @@ def test_noise_free_sliding_coast_reproduced_without_hop_kinks():
 
 @pytest.mark.slow  # 17 to 100 s, with the machine's load
 def test_noise_free_sliding_coasts_reproduced_across_the_hop_kinks():
-    """Issue 22: a ball launched sliding hops on the floor at the match's physics step and
-    the hops land in one step or the next, so the cost jumps. With both frictions 1.3 x
+    """Issue 22: a ball launched sliding hopped on the floor at the match's physics step
+    (before the ball-floor pair's own friction reference) and the hops landed in one step or
+    the next, so the cost jumped. With both frictions 1.3 x
     nominal, Gauss-Newton stopped at sliding friction -2.6 % (cost 32, residual RMS 0.37 x
     the floor), flagged "noise-free data not reproduced". A coarse-step Gauss-Newton
     along the cost's envelope and restarts around it (``fitting.cross_kinks``) reproduce

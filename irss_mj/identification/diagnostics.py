@@ -152,8 +152,7 @@ def flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
     steps ``RAGGED_STEPS`` (mm, cm/s) with the physical ones at ``FD_STEP``, and the
     envelope (``COARSE_FD_STEP`` on the physical ones, the larger launch step).  The cost
     is a saw-tooth in the launch (a bounce starts in whichever physics step the ball first
-    touches, see :func:`irss_mj.identification.fitting.ball_start_staged`) and, once the
-    ball slips, hops at the physics step make it piecewise in the frictions too; with
+    touches, see :func:`irss_mj.identification.fitting.ball_start_staged`); with
     noise a neighbouring tooth fits as well, a physics step's travel away, and the
     restitution moves with it (0.5 mm noise, two shots at a robot: +14 % with an interval
     of +-6 %).  The fit's own Jacobian sees one piece: measured on two box draws at 1 mm,
@@ -192,8 +191,8 @@ def flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
     for j, name in enumerate(prob.names):
         if ratio[j] > RAGGED_RATIO:
             p = results[name]
-            why = ("a bounce starts in whichever physics step the ball first touches, and a "
-                   "slipping ball hops at the physics step" if bounces else
+            why = ("a bounce starts in whichever physics step the ball first touches"
+                   if bounces else
                    "a contact comes and goes between physics steps")
             if widen[j] > 1 and math.isfinite(p.ci_low) and math.isfinite(p.ci_high):
                 p.ci_low = p.value - widen[j] * (p.value - p.ci_low)

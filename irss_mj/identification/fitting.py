@@ -244,13 +244,13 @@ def cross_kinks(prob: Problem, best: tuple, max_iters: int, seed: int,
                 say: Callable[[str], None], stamp: Callable[[], str]) -> tuple:
     """Carry a fit that stopped short of the noise floor across the kinks of its cost.
 
-    A ball that slips (launched without spin, or after a bounce) hops on the floor at the
-    match's physics step (up to 2 mm at 1.5 m/s: an artefact of the step, 0.19 mm at a
-    quarter of it) and the hops land in one physics step or the next, so the cost is
-    piecewise smooth with jumps (measured: 13.6 / 2.2 / 139 at sliding friction -0.1 % / 0 /
-    +0.1 % on ``coast_sliding_1.5``; 32 to 1040 a hundredth of the way from a stall to
-    the truth) and Gauss-Newton, whose finite differences see one piece, stops at a
-    piece's edge (0.6 % to 2.6 % from the truth, noise-free).  Wheel fits stop short too,
+    A cost with jumps stops Gauss-Newton, whose finite differences see one piece, at a
+    piece's edge. Until the ball-floor pair had its own friction reference
+    (``models/field.xml``) a ball that slipped hopped on the floor at the match's physics
+    step (up to 2 mm at 1.5 m/s) and made the sliding coasts' cost piecewise (measured then:
+    13.6 / 2.2 / 139 at sliding friction -0.1 % / 0 / +0.1 % on ``coast_sliding_1.5``; the
+    fit stopped 0.6 % to 2.6 % from the truth, noise-free); a struck ball now stays within
+    0.5 mm of the floor up to 3 m/s (``tests/test_physics.py``).  Wheel fits stop short too,
     in the valley where gain, damping and armature trade off or where a caster's touch
     comes and goes between physics steps (a box draw: kv -2.9 %, cost 1064, reproduced
     from there).  So:
@@ -470,9 +470,8 @@ def ball_start_staged(prob: Problem, x0: np.ndarray, max_iters: int, global_samp
 
     1. the parameters that act on the free roll (rolling and sliding friction) and every
        launch, fitted to the samples before each ball's first contact with anything but
-       the floor (no contact, but the hops of a ball launched sliding leave kinks, which
-       :func:`cross_kinks` crosses when this fit stops short of the noise floor) from the
-       nominal values;
+       the floor (no contact; :func:`cross_kinks` crosses any kink left when this fit
+       stops short of the noise floor) from the nominal values;
     2. with those held, the contact parameters (restitution): the bounce now starts in the
        same step for every restitution, so this cost is smooth too; a global search over
        them first (cheap: launches are right), then Gauss-Newton.
@@ -497,7 +496,7 @@ def ball_start_staged(prob: Problem, x0: np.ndarray, max_iters: int, global_samp
         if crossing_can_help(prob, cost, len(pd.as_vector()), result):
             if crossed is not None:
                 crossed.append("free roll")
-            # a ball launched sliding hops, and the free-roll cost has the kinks too
+            # the free roll stopped short of a reachable floor: cross what stopped it
             cost, pd, result, _ = cross_kinks(prob, (cost, pd, result, None), max_iters,
                                               seed, say, stamp)
             result.cost = cost / 2
