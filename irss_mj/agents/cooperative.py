@@ -7,8 +7,8 @@ Each tick (section 3.1, Figs. 4 and 5):
   defender (re-evaluated every tick, with ``role_margin_m`` of hysteresis);
 * each autonomous robot runs its rule tree. Ball in front (close, and between the robot
   and the goal it attacks):
-  attacker - path to the goal clear: shoot; else R_t in front (nearer the attacked goal
-  than the ball) and the lane to it clear: pass to R_t; else a learned action.
+  attacker - (any ball at its feet) path to the goal clear: shoot; else pass to R_t; it
+  never starts a learned action with the ball at its feet (Fig. 4).
   defender - R_t in front with a clear lane: pass to R_t; else kick the ball clear.
   Otherwise: a Table 1 action chosen by Boltzmann selection on Q (``learning=True``) or
   uniformly (``learning=False``: the non-learning baseline), kept until its completion
