@@ -139,7 +139,8 @@ def flag(results: Iterable[ParameterResult], why: str) -> None:
 
 
 def flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
-                results: dict[str, ParameterResult], bounces: bool = False) -> None:
+                results: dict[str, ParameterResult], bounces: bool = False,
+                envelope: np.ndarray | None = None) -> None:
     """Flag the physical parameters of a fit to noisy data whose interval is not to be
     trusted because the cost is ragged: the intervals from central-difference Jacobians
     with different finite-difference steps differ by more than ``RAGGED_RATIO``. On a
@@ -165,7 +166,8 @@ def flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
     wheel fits can land where a caster's touch comes and goes between physics steps
     (measured: kv's Jacobian column 54, 419, 91 at steps 1e-2, 1e-3, 1e-4 at one seed's
     optimum, 86 at every step at another's); there the kv interval was 0.8 % wide with the
-    truth 3.8 % away.
+    truth 3.8 % away. ``envelope``: the Jacobian at :func:`envelope_steps` where the caller
+    already has it (not evaluated again).
     """
     k = len(prob.names)
     x = opt_params.as_vector()
@@ -178,8 +180,10 @@ def flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
     else:
         step_sets = [np.full(n, FD_STEP), np.full(n, FD_STEP / 10), envelope_steps(x, k)]
     halves = []
-    for steps in step_sets:
-        jac = central_jacobian(prob, opt_params, steps)
+    for j, steps in enumerate(step_sets):
+        last = j == len(step_sets) - 1  # the envelope: the caller's Jacobian when given
+        jac = (envelope if last and envelope is not None
+               else central_jacobian(prob, opt_params, steps))
         # interval half-widths up to a common factor (the pseudo-inverse: a near-null
         # direction elsewhere must not make every interval infinite)
         halves.append(np.sqrt(np.clip(np.diag(np.linalg.pinv(jac.T @ jac))[:k], 0, None)))

@@ -195,7 +195,7 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
     if s2 >= RAGGED_EXACT_FIT:  # an exact fit holds its value whatever the cost's shape
         env = central_jacobian(prob, opt_params, envelope_steps(x, k, bounces))
         results, corr, cov = wider((results, corr, cov), intervals(prob, opt_params, res, env))
-        flag_ragged(prob, opt_params, results, bounces)
+        flag_ragged(prob, opt_params, results, bounces, envelope=env)
         flag_nonlinear(prob, opt_params, cost, cov, max(s2, 1.0), results)
     if contact and not prob.noise_free:
         flag_noisy_bounces(results[n] for n in contact)

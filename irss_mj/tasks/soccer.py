@@ -783,13 +783,13 @@ class Soccer(control.Task):
                                _kernel.RULES)
         self.control_step = 0
         g = physics.robot_geometry
-        #: :func:`_kernel.touch_possible`'s reach: the ball's radius plus the chassis'
-        #: half diagonal (the farthest centre distance of a contact), the wheels'
-        #: rim-speed limit, the control step
-        self._touch_reach = (physics.field.ball_radius_m + g.half_size_m * math.sqrt(2.0),
-                             g.max_wheel_speed, CONTROL_TIMESTEP_S)
-        # each step reads the ball's contacts where that gate opens (in its compiled call)
-        physics.touch_reach, physics.watch_ball = self._touch_reach, None
+        # :func:`_kernel.touch_possible`'s reach: the ball's radius plus the chassis' half
+        # diagonal (the farthest centre distance of a contact), the wheels' rim-speed
+        # limit, the control step; each step reads the ball's contacts where that gate
+        # opens (in its compiled call)
+        physics.touch_reach = (physics.field.ball_radius_m + g.half_size_m * math.sqrt(2.0),
+                               g.max_wheel_speed, CONTROL_TIMESTEP_S)
+        physics.watch_ball = None
         #: the state after_step reads, into the same arrays every step (get_observation
         #: copies what it hands out)
         self._end_buffers = (np.empty((self.n_robots, 3)), np.empty((self.n_robots, 3)),
