@@ -15,6 +15,7 @@ import numpy as np
 
 from experiments import case2
 from experiments._common import run_options
+from experiments._verdict import beyond_paper
 from irss_mj import figures, stats
 from irss_mj.runs import RunSpec, by_run, run_all
 
@@ -63,7 +64,9 @@ def run(args, s: dict):
     ax.set_title(f"After the style change: {len(seeds)} seeds, 95% band")
     ax.legend(frameon=False, fontsize=7)
     figures.save(fig, args.out / "adaptation.png")
-    summary = {"arms": out, "switch_after_trials": switch,
+    sizes = {"arms": list(out), "seeds": len(seeds), "trials_per_seed": s["games"],
+             "switch_after_trials": switch, "quick": bool(args.quick)}
+    summary = {"arms": out, "switch_after_trials": switch, **beyond_paper(sizes, out),
                "config": {**base, "eta_min": list(ETA_MIN), "trials": s["games"]},
                "seeds": seeds,
                "timing": {"wall_seconds_games": sum(w for _, _, w in results.values())}}

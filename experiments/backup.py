@@ -14,6 +14,7 @@ import numpy as np
 
 from experiments import sim_human
 from experiments._common import run_options
+from experiments._verdict import beyond_paper
 from irss_mj import stats
 
 NAME = "backup"
@@ -50,8 +51,10 @@ def run(args, s: dict):
     if len(gd("baseline")) > 1:
         for a, b in (("max", "baseline"), ("min", "baseline"), ("max", "min")):
             comp[f"{a}_minus_{b}"] = stats.difference(gd(a), gd(b)).as_dict()
+    sizes = {"arms": list(ARMS), "seeds": len(seeds), "games_per_seed": s["games"],
+             "game_seconds": config["game_seconds"], "quick": bool(args.quick)}
     summary = {"goal_difference_second_half": {a: float(gd(a).mean()) for a in ARMS},
-               "comparisons": comp,
+               "comparisons": comp, **beyond_paper(sizes, {"comparisons": comp}),
                "config": {**config, "games": s["games"], "arms": list(ARMS)},
                "seeds": seeds, "timing": sim_human.timing(results, rows, args.out)}
     return rows, summary, figs

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from experiments import _verdict
 from experiments._common import run_options
 from experiments._match import restore_teams, teams_state
 from irss_mj import figures, stats
@@ -104,8 +105,14 @@ def q_curves(rows: list[dict], seeds: list[int]) -> dict[str, tuple]:
 
 
 def preferred(curves: dict, trial: int) -> str:
-    means = np.array([curves[a][0][trial] for a in ATTACKER])
-    return ATTACKER[int(np.argmax(means))] if np.ptp(means) > 0 else "none"
+    """The action of the largest seed-mean Q after ``trial`` (``none``: all equal)."""
+    return _verdict.preferred_action({a: float(curves[a][0][trial]) for a in ATTACKER})
+
+
+def preference_at(rows: list[dict], seeds: list[int], trial: int, expected: str) -> dict:
+    """:func:`experiments._verdict.preference` of the Q-values after ``trial``, per seed."""
+    return _verdict.preference({a: by_run(rows, f"q_{a}", seeds)[:, trial]
+                                for a in ATTACKER}, expected)
 
 
 def plot_q(curves: dict, path, title: str, switch: int | None = None) -> None:
@@ -136,9 +143,12 @@ def run(args, s: dict):
     plot_q(curves, args.out / "fig6_case1_q.png",
            f"Case 1 (Fig. 6): mean of {len(seeds)} seeds, 95% band")
     final = {a: float(curves[a][0][-1]) for a in ATTACKER}
+    at_end = preference_at(rows, seeds, -1, _verdict.CASE1_EXPECTED)
+    sizes = {"seeds": len(seeds), "trials_per_seed": s["games"], "quick": bool(args.quick)}
     summary = {
         "final_preferred_action": preferred(curves, -1),
-        "expected": "wait_for_pass",
+        **_verdict.verdict_keys(NAME, {"final": at_end}, _verdict.case1_verdict(at_end),
+                                sizes),
         "final_q_mean": final,
         "final_preferred_by_seed": {str(k): rr[-1]["preferred"]
                                     for k, (rr, _, _) in zip(seeds, results.values(),

@@ -11,7 +11,7 @@ the attacker's preference to move from ``wait_for_pass`` to ``blocking``.
 
 from __future__ import annotations
 
-from experiments import case1
+from experiments import _verdict, case1
 from experiments._common import run_options
 from irss_mj.runs import run_all
 
@@ -63,9 +63,16 @@ def run(args, s: dict):
         p = [r["preferred"] for r in rr]
         by_seed[str(seed)] = {"before_switch": p[switch - 1], "at_end": p[-1],
                               "trials_to_blocking": trials_to_settle(p, switch, "blocking")}
+    expected = _verdict.CASE2_EXPECTED
+    measured = {"before_switch": case1.preference_at(rows, seeds, switch - 1,
+                                                     expected["before_switch"]),
+                "at_end": case1.preference_at(rows, seeds, -1, expected["at_end"])}
+    sizes = {"seeds": len(seeds), "trials_per_seed": s["games"],
+             "switch_after_trials": switch, "quick": bool(args.quick)}
     summary = {
         "preferred_before_switch": before, "preferred_at_end": end,
-        "expected": {"before_switch": "wait_for_pass", "at_end": "blocking"},
+        **_verdict.verdict_keys(NAME, measured, _verdict.case2_verdict(
+            measured["before_switch"], measured["at_end"]), sizes),
         "switch_after_trials": switch,
         "trials_to_switch": trials_to_settle(pref, switch, end) if end != before else None,
         "trials_to_blocking": trials_to_settle(pref, switch, "blocking"),

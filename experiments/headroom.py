@@ -24,6 +24,7 @@ import itertools
 from experiments import _match
 from experiments._common import fail, mean_entry, run_options
 from experiments._match import FixedPolicyTeam  # noqa: F401 (the policies' team)
+from experiments._verdict import beyond_paper
 from irss_mj import runs
 from irss_mj.agents import ACTIONS, OPPONENT_NAMES
 from irss_mj.runs import RunSpec, run_all
@@ -112,7 +113,12 @@ def run(args, s: dict):
         fail("--seconds must be positive")
     results = run_all(make_specs(opponent, seconds, s), args.out, **run_options(args))
     rows = [r for rr, _, _ in results.values() for r in rr]
-    summary = {**summarise(rows), "opponent": opponent, "game_seconds": seconds,
+    head = summarise(rows)
+    sizes = {"policies": len(head["policies"]), "seeds": len(s["seed_list"]),
+             "games_per_seed": s["games"], "game_seconds": seconds, "quick": bool(args.quick)}
+    summary = {**head, **beyond_paper(sizes, {"policies": head["policies"],
+                                              "best_fixed": head["best_fixed"]}),
+               "opponent": opponent, "game_seconds": seconds,
                "sensing": SENSING, "seeds": s["seed_list"], "games_per_seed": s["games"],
                "timing": runs.timing(args.out, list(results))}
     return rows, summary, []

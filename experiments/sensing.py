@@ -13,6 +13,7 @@ import numpy as np
 
 from experiments import sim_human
 from experiments._common import run_options
+from experiments._verdict import beyond_paper
 from irss_mj import stats
 
 NAME = "sensing"
@@ -54,7 +55,9 @@ def run(args, s: dict):
         b = [r["ally_goals"] - r["opponent_goals"] for r in rows if r["arm"] == "ideal"]
         if len(a) > 1 and len(b) > 1:
             comp[f"{arm}_minus_ideal"] = stats.difference(a, b).as_dict()
-    summary = {"arms": arms, "comparisons": comp,
+    sizes = {"arms": list(ARMS), "seeds": len(s["seed_list"]), "games_per_seed": s["games"],
+             "game_seconds": config["game_seconds"], "quick": bool(args.quick)}
+    summary = {"arms": arms, "comparisons": comp, **beyond_paper(sizes, {"comparisons": comp}),
                "config": {**config, "games": s["games"], "arms": list(ARMS)},
                "seeds": s["seed_list"], "timing": sim_human.timing(results, rows, args.out)}
     return rows, summary, figs

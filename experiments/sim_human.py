@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from experiments import _verdict
 from experiments._common import fail, mean_entry, run_options
 from irss_mj import figures, runs, stats
 from irss_mj.agents import ACTIONS
@@ -232,6 +233,18 @@ def headline(rows, seeds, arms, n_games) -> dict:
     return out
 
 
+def second_half_verdict(head: dict, sizes: dict, name: str = NAME) -> dict:
+    """The pre-registered section 4.2 verdict on :func:`headline`'s second-half goal
+    difference, learning minus baseline (``not measured`` without both arms)."""
+    d = head.get("learning_vs_baseline_goal_difference_second_half")
+    if d is None:
+        return _verdict.verdict_keys(name, None, _verdict.NOT_MEASURED, sizes)
+    measured = {"learning_minus_baseline_goal_difference_second_half": d,
+                "second_half_from_game": sizes["learning_games_per_run"] // 2}
+    return _verdict.verdict_keys(name, measured,
+                                 _verdict.difference_verdict(d["low"], d["high"]), sizes)
+
+
 def timing(results, rows, out_dir) -> dict:
     """Wall time of the games, and of the games whose checkpoints time their physics, the
     wall time over the time in MuJoCo's step (issue 5's figure: within 1.5 x raw physics)."""
@@ -260,14 +273,16 @@ def run(args, s: dict):
     rows = [r for rr, _, _ in results.values() for r in rr]
     learned = learning_rows(rows)
     figs = plot_panels(learned, seeds, arms, args.out, s["games"])
-    summary = {**headline(learned, seeds, arms, s["games"]),
+    head = headline(learned, seeds, arms, s["games"])
+    sizes = {"arms": list(arms), "seeds": len(seeds), "learning_games_per_run": s["games"],
+             "evaluation_games_per_run": n_eval, "game_seconds": config["game_seconds"],
+             "has_learning_and_baseline": "learning" in arms and "baseline" in arms,
+             "quick": bool(args.quick)}
+    summary = {**head, **second_half_verdict(head, sizes),
                "config": {**config, "games": s["games"], "arms": list(arms),
                           "arm_config": {a: e for a, e in arm_extra(fixed).items()
                                          if a in arms}},
                "seeds": seeds,
-               "sizes": {"arms": list(arms), "seeds": len(seeds),
-                         "learning_games_per_run": s["games"],
-                         "evaluation_games_per_run": n_eval},
                "timing": timing(results, rows, args.out)}
     if n_eval:
         summary["evaluation"] = evaluation_summary(rows, arms, seeds, s["games"], n_eval)

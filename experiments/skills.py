@@ -21,7 +21,8 @@ import math
 
 import numpy as np
 
-from irss_mj import tasks
+from experiments._verdict import beyond_paper
+from irss_mj import stats, tasks
 from irss_mj.agents import CooperativeTeam, OperatorStyle, SimulatedOperator, team_view
 from irss_mj.agents.motion import DriveLimits
 from irss_mj.agents.skills import SkillConfig
@@ -44,14 +45,13 @@ def add_arguments(p) -> None:
                    help=f"trials per skill (default {DEFAULTS['games']}; --games is the same)")
 
 
-def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
-    """95 % Wilson score interval of a proportion."""
+def wilson(successes: int, n: int) -> tuple[float, float]:
+    """95 % Wilson score interval of a proportion (:func:`irss_mj.stats.wilson`; no
+    trials: the whole of [0, 1])."""
     if n == 0:
         return 0.0, 1.0
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return max(centre - half, 0.0), min(centre + half, 1.0)
+    ci = stats.wilson(successes, n)
+    return ci.low, ci.high
 
 
 def _inside(xy, field) -> bool:
@@ -177,6 +177,9 @@ def run(args, s: dict):
                                for o in ("attacker", "operator", "conceded", "none")},
         "trials": trials, "seed": seed,
     }
+    summary.update(beyond_paper(
+        {"seeds": 1, "trials_per_skill": trials, "quick": bool(args.quick)},
+        {k: summary[k] for k in ("pass_completion", "one_timer_goal_rate")}))
     return rows, summary, []
 
 

@@ -21,6 +21,7 @@ import numpy as np
 from experiments import sim_human
 from experiments._common import run_options
 from experiments._match import reduced_state_count
+from experiments._verdict import beyond_paper
 from irss_mj import figures, stats
 from irss_mj.agents import ACTIONS, STATE_VARIABLES
 
@@ -84,11 +85,7 @@ def run(args, s: dict):
     for v in variants:
         sel = [r for r in rows if r["arm"] == v and r["game"] >= late]
         gd = np.array([r["ally_goals"] - r["opponent_goals"] for r in sel], dtype=float)
-        mean, lo, hi = (float(gd.mean()),) * 3
-        if len(gd) > 1:
-            half = float(stats._st.t.ppf(0.975, len(gd) - 1) * gd.std(ddof=1)
-                         / np.sqrt(len(gd)))
-            lo, hi = mean - half, mean + half
+        mean, lo, hi = stats.mean_interval(gd)  # (one game: the mean itself)
         final = [r for r in rows if r["arm"] == v and r["game"] == s["games"] - 1]
         table[v] = {"dropped": DROPPED[v], "ally": extra[v]["ally"],
                     "learning": extra[v].get("learning", {}),
@@ -114,7 +111,10 @@ def run(args, s: dict):
     ax.axhline(0, color="k", lw=0.6)
     ax.legend(frameon=False, fontsize=7)
     figures.save(fig, args.out / "state_reduction.png")
-    summary = {"variants": table,
+    sizes = {"variants": variants, "seeds": len(s["seed_list"]), "games_per_seed": s["games"],
+             "game_seconds": config["game_seconds"], "quick": bool(args.quick)}
+    measured = {v: t["goal_difference_second_half"] for v, t in table.items()}
+    summary = {"variants": table, **beyond_paper(sizes, measured),
                "config": {**config, "games": s["games"], "variants": variants},
                "seeds": s["seed_list"], "timing": sim_human.timing(results, rows, args.out)}
     return rows, summary, ["state_reduction.png"]

@@ -13,8 +13,11 @@ and curves are means over seeds with 95% bands. Sensing ``ideal``.
 
 from __future__ import annotations
 
-from experiments import sim_human
+import numpy as np
+
+from experiments import _verdict, sim_human
 from experiments._common import run_options
+from irss_mj import stats
 
 NAME = "two-operators"
 HELP = "Section 4.3 (Figs. 12-15): two operators swapping teams every 10 games"
@@ -28,6 +31,32 @@ PANELS = tuple((col, fname.replace("fig8", "fig12").replace("fig9", "fig13")
                 paper.replace("8", "12").replace("9", "13").replace("10", "14")
                 .replace("11", "15"))
                for col, fname, ylabel, paper in sim_human.PANELS)
+
+
+def trend_verdict(rows: list[dict], s: dict, config: dict, quick: bool) -> dict:
+    """The pre-registered section 4.3 verdict: the OLS slope of the learning team's goal
+    difference per game over the games, pooled over seeds, read as a rise over 60 games;
+    beside it learning minus baseline over the second half (games 31-60)."""
+    learning = [r for r in rows if r["arm"] == "learning"]
+    games = np.array([r["game"] for r in learning], dtype=float)
+    gd = np.array([r["ally_goals"] - r["opponent_goals"] for r in learning], dtype=float)
+    t = stats.trend(games, gd)
+    g = _verdict.TREND_GAMES
+    late = s["games"] // 2
+    late_gd = {arm: np.array([r["ally_goals"] - r["opponent_goals"] for r in rows
+                              if r["arm"] == arm and r["game"] >= late], dtype=float)
+               for arm in sim_human.ARMS}
+    measured = {"goal_difference_trend_per_game": t.as_dict(),
+                f"rise_over_{g}_games": {"rise": g * t.slope, "low": g * t.low,
+                                         "high": g * t.high},
+                "learning_minus_baseline_goal_difference_second_half": (
+                    stats.difference(late_gd["learning"], late_gd["baseline"]).as_dict()
+                    if min(map(len, late_gd.values())) > 1 else None)}
+    sizes = {"seeds": len(s["seed_list"]), "games_per_seed": s["games"],
+             "game_seconds": config["game_seconds"], "swap_every_games": config["swap_every"],
+             "quick": bool(quick)}
+    return _verdict.verdict_keys(NAME, measured, _verdict.trend_verdict(t.low, t.high),
+                                 sizes)
 
 
 def run(args, s: dict):
@@ -56,7 +85,7 @@ def run(args, s: dict):
                     "ally_goals_mean": sum(r["ally_goals"] for r in sel) / len(sel),
                     "opponent_goals_mean": sum(r["opponent_goals"] for r in sel) / len(sel),
                     "games": len(sel)}
-    summary = {**head, "by_operator": by_operator,
+    summary = {**head, **trend_verdict(rows, s, config, args.quick), "by_operator": by_operator,
                "config": {**config, "games": s["games"], "arms": list(sim_human.ARMS),
                           "operator_A": "more skilled", "operator_B": "less skilled"},
                "seeds": seeds, "timing": sim_human.timing(results, rows, args.out)}

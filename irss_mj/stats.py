@@ -144,3 +144,68 @@ def difference(a: np.ndarray, b: np.ndarray, level: float = 0.95) -> Difference:
     p = float(2 * _scipy_stats().t.sf(abs(d) / se, dof))
     return Difference(float(a.mean()), float(b.mean()), d, d - half, d + half, p,
                       len(a), len(b))
+
+
+@dataclasses.dataclass(frozen=True)
+class Proportion:
+    """A rate of successes in independent trials with its Wilson score interval."""
+
+    rate: float
+    low: float
+    high: float
+    successes: int
+    trials: int
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def _check_counts(successes: int, trials: int) -> None:
+    if trials < 1 or not 0 <= successes <= trials:
+        raise ValueError(f"a proportion needs 0 <= successes <= trials and trials >= 1, got "
+                         f"{successes} of {trials}")
+
+
+def wilson(successes: int, trials: int, level: float = 0.95) -> Proportion:
+    """The rate ``successes / trials`` and its Wilson score interval (Wilson 1927): the
+    interval of the rates p whose score test does not reject at ``level``; unlike the
+    normal (Wald) interval it stays inside [0, 1] and keeps its coverage near 0 and 1,
+    where the forced trials' goal rates often lie."""
+    _check_counts(successes, trials)
+    z = float(_scipy_stats().norm.ppf(0.5 + level / 2))
+    n, p = trials, successes / trials
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return Proportion(p, max(0.0, float(centre - half)), min(1.0, float(centre + half)),
+                      int(successes), int(trials))
+
+
+@dataclasses.dataclass(frozen=True)
+class ProportionDifference:
+    """Rate a minus rate b of two independent samples and its Newcombe interval."""
+
+    rate_a: float
+    rate_b: float
+    difference: float
+    low: float
+    high: float
+    n_a: int
+    n_b: int
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def newcombe_difference(successes_a: int, trials_a: int, successes_b: int, trials_b: int,
+                        level: float = 0.95) -> ProportionDifference:
+    """Rate a minus rate b with Newcombe's hybrid score interval (Newcombe 1998, method
+    10): each rate's Wilson interval, combined as d - sqrt((p_a - l_a)^2 + (u_b - p_b)^2)
+    .. d + sqrt((u_a - p_a)^2 + (p_b - l_b)^2). It keeps its coverage where a rate is 0 or
+    1, where the Wald interval of a difference collapses."""
+    a = wilson(successes_a, trials_a, level)
+    b = wilson(successes_b, trials_b, level)
+    d = a.rate - b.rate
+    low = d - float(np.hypot(a.rate - a.low, b.high - b.rate))
+    high = d + float(np.hypot(a.high - a.rate, b.rate - b.low))
+    return ProportionDifference(a.rate, b.rate, d, max(-1.0, low), min(1.0, high),
+                                a.trials, b.trials)
