@@ -10,6 +10,7 @@ options and outputs are in :mod:`experiments._common`. Each runs on its own as
 EXPERIMENTS = {
     "case1": "experiments.case1",
     "case2": "experiments.case2",
+    "premise": "experiments.premise",
     "sim-human": "experiments.sim_human",
     "two-operators": "experiments.two_operators",
     "backup": "experiments.backup",
