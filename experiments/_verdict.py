@@ -49,23 +49,29 @@ EXPECTED = {
     "premise": {"case1": HOLDS, "case2": HOLDS},
 }
 
+#: The clauses of a rule are read in order, the first that applies decides: an interval
+#: above 0 whose upper end is below the margin (a small effect, surely positive) is
+#: "reproduced".
+IN_ORDER = " (the first clause that applies decides)"
+
 CRITERIA = {
     "case1": "reproduced: final_preferred_action is wait_for_pass and the t interval over "
              "seeds of Q(wait_for_pass) - max Q(other) lies above 0; not reproduced: another "
              "action is preferred and the t interval over seeds of Q(it) - Q(wait_for_pass) "
-             "lies above 0; inconclusive otherwise",
+             "lies above 0; inconclusive otherwise" + IN_ORDER,
     "case2": "reproduced: preferred_before_switch is wait_for_pass and preferred_at_end is "
              "blocking; not reproduced: either is another action whose t interval over "
-             "seeds of Q(it) - Q(the paper's action) lies above 0; inconclusive otherwise",
+             "seeds of Q(it) - Q(the paper's action) lies above 0; inconclusive "
+             "otherwise" + IN_ORDER,
     "sim-human": "goal difference per game over the second half of the games, learning "
                  "minus baseline (Welch, games pooled over seeds): reproduced if its 95 % "
                  f"interval lies above 0; not reproduced if its upper end is below "
-                 f"{MARGIN_GOALS} goals per game; inconclusive otherwise",
+                 f"{MARGIN_GOALS} goals per game; inconclusive otherwise" + IN_ORDER,
     "two-operators": "OLS slope of the learning team's goal difference per game over the "
                      "games, pooled over seeds, read as a rise over 60 games (60 x slope): "
                      "reproduced if its 95 % interval lies above 0; not reproduced if its "
                      f"upper end is below {MARGIN_GOALS} goals over the 60 games; "
-                     "inconclusive otherwise",
+                     "inconclusive otherwise" + IN_ORDER,
     "premise": {
         "case1": "holds if the ally-goal rate with wait_for_pass forced exceeds that with "
                  "blocking and that with intercept forced (the Newcombe 95 % interval of "

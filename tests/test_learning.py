@@ -376,7 +376,9 @@ def test_sim_human_evaluate_games_on_the_command_line(tmp_path):
     rows = runs.read_csv(out / "results.csv")
     summary = json.loads((out / "summary.json").read_text())
     assert summary["sizes"] == {"arms": ["learning", "baseline"], "seeds": 1,
-                                "learning_games_per_run": 2, "evaluation_games_per_run": 2}
+                                "learning_games_per_run": 2, "evaluation_games_per_run": 2,
+                                "game_seconds": 10.0, "has_learning_and_baseline": True,
+                                "quick": True}
     check_evaluation(rows, summary["evaluation"])
     # the learning curve and headline use the learning games only
     learned = [r for r in rows if r["arm"] == "learning"]
