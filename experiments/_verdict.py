@@ -9,7 +9,8 @@ only for a run at the declared size (and never for ``--quick``): a smoke run's v
 not the study's result, and ``verdict_note`` says so.
 
 The rules read intervals; where one cannot be formed (one seed: no spread over seeds) its
-ends are NaN, and a comparison with NaN is false, so such a run is ``inconclusive``.
+ends are NaN, and a comparison with NaN is false, so such a run is ``inconclusive``; in
+summary.json those ends are ``null``.
 """
 
 from __future__ import annotations
@@ -25,7 +26,8 @@ REPRODUCED, NOT_REPRODUCED, INCONCLUSIVE = "reproduced", "not reproduced", "inco
 HOLDS, DOES_NOT_HOLD = "holds", "does not hold"
 #: The studies beyond the paper: estimates and intervals, no verdict.
 BEYOND_PAPER = "no claim (beyond the paper)"
-#: A run that lacks what its criterion measures (e.g. sim-human without a baseline arm).
+#: A run that lacks what its criterion measures (sim-human without the learning or the
+#: baseline arm, or with fewer than two second-half games of each: no Welch interval).
 NOT_MEASURED = "not measured"
 
 #: Sections 4.2 and 4.3: an effect below this many goals (per game; over the 60 games) is
@@ -202,11 +204,24 @@ def as_declared(sizes: Mapping, declared: Mapping[str, tuple[str, object]]) -> b
     return True
 
 
+def json_safe(value):
+    """``value`` with every NaN (an interval that could not be formed) as ``None``: JSON
+    has no NaN, and a reader should see "no interval", not a number."""
+    if isinstance(value, dict):
+        return {k: json_safe(x) for k, x in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(x) for x in value]
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    return value
+
+
 def verdict_keys(name: str, measured, verdict, sizes: dict) -> dict:
     """The keys of ``name``'s summary.json that carry its pre-registered verdict."""
     declared = DECLARED[name]
     ok = as_declared(sizes, declared)
-    out = {"expected": EXPECTED[name], "measured": measured, "criterion": CRITERIA[name],
+    out = {"expected": EXPECTED[name], "measured": json_safe(measured),
+           "criterion": CRITERIA[name],
            "verdict": verdict, "sizes": sizes,
            "declared_sizes": {k: f"{op} {v}" for k, (op, v) in declared.items()},
            "size_as_declared": ok}

@@ -49,6 +49,21 @@ def _check_outputs(out: Path, name: str) -> tuple[list[dict], dict]:
     return rows, summary
 
 
+VERDICT_KEYS = ("expected", "measured", "criterion", "verdict", "sizes", "declared_sizes",
+                "size_as_declared")
+
+
+def check_verdict_keys(summary: dict, sizes: dict | None = None) -> None:
+    """The pre-registered verdict's keys (experiments/_verdict.py); a smoke run is never
+    taken for the study's result."""
+    for key in VERDICT_KEYS:
+        assert key in summary, key
+    if sizes is not None:
+        assert {k: summary["sizes"][k] for k in sizes} == sizes
+    if summary["sizes"].get("quick"):
+        assert summary["size_as_declared"] in (False, None)
+
+
 def test_case1_quick_schema_and_resume_equality(tmp_path):
     full, part = tmp_path / "full", tmp_path / "part"
     p = run_experiment("case1", "--out", str(full), "--quick", "--games", "3",
@@ -61,6 +76,11 @@ def test_case1_quick_schema_and_resume_equality(tmp_path):
     assert summary["final_preferred_action"] in ("blocking", "wait_for_pass", "intercept",
                                                  "none")
     assert summary["config"]["sensing"] == "ideal"
+    check_verdict_keys(summary, {"seeds": 1, "trials_per_seed": 3, "quick": True})
+    assert summary["verdict"] in ("reproduced", "not reproduced", "inconclusive")
+    assert summary["measured"]["final"]["preferred"] == summary["final_preferred_action"]
+    assert summary["verdict"] == "inconclusive"  # one seed: no interval over seeds
+    assert summary["measured"]["final"]["expected_minus_best_other"]["ci_low"] is None
     # killed after 1 trial (the checkpoint stays), then resumed: the same bytes
     p = run_experiment("case1", "--out", str(part), "--quick", "--games", "3",
                        "--workers", "1", "--no-progress", "--stop-after", "1")
@@ -143,6 +163,35 @@ def test_sim_human_quick_schema(tmp_path):
     assert len(summary["outputs"]["figures"]) == 4
     assert summary["config"]["sensing"] == "ideal"
     assert "trend_per_game" in summary["arms"]["learning"]["ally_goals"]
+    check_verdict_keys(summary, {"seeds": 1, "learning_games_per_run": 2, "quick": True})
+    # one second-half game per arm: no Welch interval, so nothing to judge
+    assert "learning_vs_baseline_goal_difference_second_half" not in summary
+    assert summary["verdict"] == "not measured" and summary["measured"] is None
+    assert summary["size_as_declared"] is False and summary["verdict_note"]
+
+
+@pytest.mark.slow  # about a minute each on a loaded machine
+@pytest.mark.parametrize("name,args,paper", [
+    ("case2", ("--games", "4"), True),
+    ("two-operators", (), True),
+    ("backup", (), False),
+    ("state-reduction", ("--games", "4"), False),  # 2 second-half games: the interval
+    ("adaptation", (), False),
+    ("sensing", (), False),
+    ("headroom", ("--seconds", "2"), False),
+    ("skills", ("--trials", "2"), False),
+])
+def test_every_experiment_carries_the_verdict_keys(tmp_path, name, args, paper):
+    p = run_experiment(name, "--out", str(tmp_path), "--quick", "--no-progress", *args)
+    assert p.returncode == 0, p.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    check_verdict_keys(summary)
+    if paper:
+        assert summary["verdict"] in ("reproduced", "not reproduced", "inconclusive")
+        assert summary["expected"] and summary["size_as_declared"] is False
+    else:
+        assert summary["verdict"] == "no claim (beyond the paper)"
+        assert summary["expected"] is None and summary["measured"]
 
 
 def test_mean_band_and_trend():

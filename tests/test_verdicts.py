@@ -236,3 +236,83 @@ def test_verdict_keys_carry_the_rule_and_flag_a_small_run():
     beyond = v.beyond_paper({"seeds": 2})
     assert set(full) == set(beyond) and beyond["verdict"] == v.BEYOND_PAPER
     assert beyond["expected"] is None
+
+
+# ---- the experiments' own use of the rules, on hand-made rows --------------------------
+def game_rows(arm: str, seeds: int, games: int, goal_difference) -> list[dict]:
+    """Rows of sim-human / two-operators games whose goal difference is
+    ``goal_difference(seed, game)`` (ally goals 2 + gd, opponent goals 2)."""
+    out = []
+    for seed in range(seeds):
+        for g in range(games):
+            gd = int(goal_difference(seed, g))
+            out.append({"arm": arm, "seed": seed, "game": g, "ally_goals": 2 + gd,
+                        "opponent_goals": 2, "ball_time_ally_half_s": 60.0,
+                        "ball_time_opponent_half_s": 60.0, "q_states_attacker": 1,
+                        "q_states_defender": 1})
+    return out
+
+
+def sim_human_sizes(seeds, games, **kw):
+    return {"arms": ["learning", "baseline"], "seeds": seeds, "learning_games_per_run": games,
+            "evaluation_games_per_run": 0, "game_seconds": 120.0,
+            "has_learning_and_baseline": True, "quick": False, **kw}
+
+
+def test_sim_human_verdict_on_hand_made_games():
+    from experiments import sim_human
+
+    noise = np.random.default_rng(0)
+    draws = {k: noise.integers(-2, 3, size=(3, 200)) for k in ("a", "b")}
+    better = (game_rows("learning", 3, 200, lambda s, g: 1 + draws["a"][s, g])
+              + game_rows("baseline", 3, 200, lambda s, g: draws["b"][s, g]))
+    head = sim_human.headline(better, [0, 1, 2], ("learning", "baseline"), 200)
+    keys = sim_human.second_half_verdict(head, sim_human_sizes(3, 200))
+    d = keys["measured"]["learning_minus_baseline_goal_difference_second_half"]
+    assert d["n_a"] == d["n_b"] == 300  # games 101-200 of 3 seeds
+    assert d["low"] > 0 and keys["verdict"] == v.REPRODUCED
+    assert keys["size_as_declared"] is True
+    same = (game_rows("learning", 3, 200, lambda s, g: draws["a"][s, g])
+            + game_rows("baseline", 3, 200, lambda s, g: draws["a"][s, g]))
+    head = sim_human.headline(same, [0, 1, 2], ("learning", "baseline"), 200)
+    keys = sim_human.second_half_verdict(head, sim_human_sizes(3, 200))
+    assert keys["verdict"] == v.NOT_REPRODUCED  # identical games: [0, 0], below 0.3
+    # without the baseline arm there is nothing to judge; a small run is flagged
+    only = sim_human.headline(game_rows("learning", 1, 4, lambda s, g: 0), [0],
+                              ("learning",), 4)
+    keys = sim_human.second_half_verdict(only, sim_human_sizes(
+        1, 4, has_learning_and_baseline=False))
+    assert keys["verdict"] == v.NOT_MEASURED and keys["size_as_declared"] is False
+
+
+def test_two_operators_verdict_on_hand_made_games():
+    from experiments import two_operators
+
+    config = {"game_seconds": 120.0, "swap_every": 10}
+    s = {"seed_list": [0, 1, 2], "games": 60}
+    noise = np.random.default_rng(1).integers(-1, 2, size=(3, 60))
+    rising = (game_rows("learning", 3, 60, lambda k, g: g // 12 + noise[k, g])  # +4 goals
+              + game_rows("baseline", 3, 60, lambda k, g: noise[k, g]))
+    keys = two_operators.trend_verdict(rising, s, config, quick=False)
+    t = keys["measured"]["goal_difference_trend_per_game"]
+    assert t["n"] == 180 and t["low"] > 0
+    assert keys["measured"]["rise_over_60_games"]["rise"] == pytest.approx(60 * t["slope"])
+    assert keys["verdict"] == v.REPRODUCED and keys["size_as_declared"] is True
+    falling = (game_rows("learning", 3, 60, lambda k, g: -(g // 12) + noise[k, g])
+               + game_rows("baseline", 3, 60, lambda k, g: noise[k, g]))
+    keys = two_operators.trend_verdict(falling, s, config, quick=False)
+    assert keys["measured"]["rise_over_60_games"]["high"] < 0.3
+    assert keys["verdict"] == v.NOT_REPRODUCED
+    flat = (game_rows("learning", 3, 60, lambda k, g: noise[k, g])
+            + game_rows("baseline", 3, 60, lambda k, g: noise[k, g]))
+    keys = two_operators.trend_verdict(flat, s, config, quick=True)
+    assert keys["verdict"] == v.INCONCLUSIVE  # +-0.8 goals of noise: 0.3 not excluded
+    assert keys["size_as_declared"] is False
+
+
+def test_json_safe_turns_missing_intervals_into_null():
+    import json
+
+    out = v.json_safe({"a": [1.0, math.nan], "b": {"c": math.nan, "d": "x"}, "e": (2,)})
+    assert out == {"a": [1.0, None], "b": {"c": None, "d": "x"}, "e": [2]}
+    json.dumps(out, allow_nan=False)
