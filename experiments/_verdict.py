@@ -103,12 +103,18 @@ DECLARED = {
 
 # ---- intervals -------------------------------------------------------------------------
 def seed_interval(values: Sequence[float]) -> dict:
-    """Mean over seeds with its Student t 95 % interval; NaN ends with fewer than 2 seeds."""
+    """Mean over seeds with its Student t 95 % interval, the seed standard deviation and
+    the smallest effect these seeds detect (95 %, 80 % power); NaN with fewer than 2."""
     x = np.asarray(values, dtype=float)
     mean, low, high = stats.mean_interval(x)
+    sd = detectable = math.nan
     if len(x) < 2:
         low = high = math.nan
-    return {"mean": mean, "ci_low": low, "ci_high": high, "seeds": len(x)}
+    else:
+        sd = float(x.std(ddof=1))
+        detectable = stats.detectable_effect(sd / math.sqrt(len(x)), len(x) - 1)
+    return {"mean": mean, "ci_low": low, "ci_high": high, "seeds": len(x), "seed_sd": sd,
+            "detectable_effect": detectable}
 
 
 def preferred_action(means: Mapping[str, float]) -> str:
@@ -155,6 +161,25 @@ def case2_verdict(before: dict, end: dict) -> str:
             end["preferred_minus_expected"]):
         return NOT_REPRODUCED
     return INCONCLUSIVE
+
+
+def detectable_difference(successes_a: int, trials_a: int, successes_b: int,
+                          trials_b: int) -> float:
+    """The smallest difference of two goal rates these trial counts detect (95 %, 80 %
+    power), at the pooled rate of the two samples."""
+    p = (successes_a + successes_b) / (trials_a + trials_b)
+    return stats.detectable_effect(math.sqrt(p * (1 - p) * (1 / trials_a + 1 / trials_b)))
+
+
+def welch_detectable(a: Sequence[float], b: Sequence[float]) -> dict:
+    """Per-game standard deviations of two samples and the smallest difference of their
+    means they detect (95 %, 80 % power; normal quantiles, the samples are large)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if min(len(a), len(b)) < 2:
+        return {"sd_a": math.nan, "sd_b": math.nan, "detectable_effect": math.nan}
+    sa, sb = float(a.std(ddof=1)), float(b.std(ddof=1))
+    return {"sd_a": sa, "sd_b": sb, "detectable_effect": stats.detectable_effect(
+        math.sqrt(sa * sa / len(a) + sb * sb / len(b)))}
 
 
 def difference_verdict(low: float, high: float, margin: float = MARGIN_GOALS) -> str:

@@ -136,9 +136,11 @@ def rates(c: dict[str, dict]) -> dict:
 
 
 def difference(c: dict[str, dict], a: str, b: str) -> dict:
-    """Goal rate with ``a`` forced minus with ``b`` forced, Newcombe 95 % interval."""
-    return stats.newcombe_difference(c[a]["ally_goals"], c[a]["trials"],
-                                     c[b]["ally_goals"], c[b]["trials"]).as_dict()
+    """Goal rate with ``a`` forced minus with ``b`` forced, Newcombe 95 % interval, and the
+    smallest difference these trial counts detect at their pooled rate."""
+    counts = (c[a]["ally_goals"], c[a]["trials"], c[b]["ally_goals"], c[b]["trials"])
+    return {**stats.newcombe_difference(*counts).as_dict(),
+            "detectable_effect": _verdict.detectable_difference(*counts)}
 
 
 def pooled_alone(c: dict[str, dict]) -> dict:

@@ -233,14 +233,19 @@ def headline(rows, seeds, arms, n_games) -> dict:
     return out
 
 
-def second_half_verdict(head: dict, sizes: dict, name: str = NAME) -> dict:
+def second_half_verdict(rows: list[dict], head: dict, sizes: dict, name: str = NAME) -> dict:
     """The pre-registered section 4.2 verdict on :func:`headline`'s second-half goal
-    difference, learning minus baseline (``not measured`` without both arms)."""
+    difference, learning minus baseline (``not measured`` without both arms), with the
+    games' spread and the smallest difference they detect (``rows``: learning games)."""
     d = head.get("learning_vs_baseline_goal_difference_second_half")
     if d is None:
         return _verdict.verdict_keys(name, None, _verdict.NOT_MEASURED, sizes)
+    late = sizes["learning_games_per_run"] // 2
+    gd = {arm: [r["ally_goals"] - r["opponent_goals"] for r in rows
+                if r["arm"] == arm and r["game"] >= late] for arm in ("learning", "baseline")}
     measured = {"learning_minus_baseline_goal_difference_second_half": d,
-                "second_half_from_game": sizes["learning_games_per_run"] // 2}
+                "second_half_from_game": late,
+                "spread": _verdict.welch_detectable(gd["learning"], gd["baseline"])}
     return _verdict.verdict_keys(name, measured,
                                  _verdict.difference_verdict(d["low"], d["high"]), sizes)
 
@@ -278,7 +283,7 @@ def run(args, s: dict):
              "evaluation_games_per_run": n_eval, "game_seconds": config["game_seconds"],
              "has_learning_and_baseline": "learning" in arms and "baseline" in arms,
              "quick": bool(args.quick)}
-    summary = {**head, **second_half_verdict(head, sizes),
+    summary = {**head, **second_half_verdict(learned, head, sizes),
                "config": {**config, "games": s["games"], "arms": list(arms),
                           "arm_config": {a: e for a, e in arm_extra(fixed).items()
                                          if a in arms}},

@@ -46,9 +46,11 @@ def trend_verdict(rows: list[dict], s: dict, config: dict, quick: bool) -> dict:
     late_gd = {arm: np.array([r["ally_goals"] - r["opponent_goals"] for r in rows
                               if r["arm"] == arm and r["game"] >= late], dtype=float)
                for arm in sim_human.ARMS}
+    detectable = (g * stats.detectable_effect(stats.slope_standard_error(t), t.n - 2)
+                  if t.n > 2 else float("nan"))
     measured = {"goal_difference_trend_per_game": t.as_dict(),
                 f"rise_over_{g}_games": {"rise": g * t.slope, "low": g * t.low,
-                                         "high": g * t.high},
+                                         "high": g * t.high, "detectable_effect": detectable},
                 "learning_minus_baseline_goal_difference_second_half": (
                     stats.difference(late_gd["learning"], late_gd["baseline"]).as_dict()
                     if min(map(len, late_gd.values())) > 1 else None)}

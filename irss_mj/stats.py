@@ -209,3 +209,21 @@ def newcombe_difference(successes_a: int, trials_a: int, successes_b: int, trial
     high = d + float(np.hypot(a.high - a.rate, b.rate - b.low))
     return ProportionDifference(a.rate, b.rate, d, max(-1.0, low), min(1.0, high),
                                 a.trials, b.trials)
+
+
+def detectable_effect(standard_error: float, dof: float | None = None, level: float = 0.95,
+                      power: float = 0.8) -> float:
+    """The smallest true effect a two-sided test at ``level`` detects with ``power``,
+    given the estimate's standard error: (q(1/2 + level/2) + q(power)) x se, q the
+    Student t quantile at ``dof`` degrees of freedom (the normal one without). The
+    pre-registration's "smallest effect it detects", re-estimated from a run's spread."""
+    dist = _scipy_stats().norm if dof is None else _scipy_stats().t(dof)
+    return float((dist.ppf(0.5 + level / 2) + dist.ppf(power)) * standard_error)
+
+
+def slope_standard_error(t: Trend, level: float = 0.95) -> float:
+    """The standard error of a :func:`trend`'s slope, from its ``level`` interval (NaN
+    without a slope)."""
+    if t.n < 3 or not np.isfinite(t.low):
+        return float("nan")
+    return float((t.high - t.low) / (2 * _scipy_stats().t.ppf(0.5 + level / 2, t.n - 2)))

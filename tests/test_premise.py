@@ -86,7 +86,9 @@ def test_summary_is_computed_from_the_rows(quick_run):
     k_b = sum(r["ally_goal"] for r in sel("case2", "after_switch", "blocking"))
     k_w = sum(r["ally_goal"] for r in sel("case2", "after_switch", "wait_for_pass"))
     d = summary["measured"]["case2"]["after_switch"]["blocking_minus_wait_for_pass"]
-    assert d == stats.newcombe_difference(k_b, 2, k_w, 2).as_dict()
+    assert {k: d[k] for k in ("difference", "low", "high", "n_a", "n_b")} == {
+        k: v for k, v in stats.newcombe_difference(k_b, 2, k_w, 2).as_dict().items()
+        if k in ("difference", "low", "high", "n_a", "n_b")}
     png = (out / "premise_goal_rates.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
 

@@ -181,6 +181,27 @@ def test_two_operator_slope_rule_on_a_fitted_trend():
     assert v.trend_verdict(t.low, t.high) == v.INCONCLUSIVE  # 180 games cannot exclude 0.3
 
 
+def test_detectable_effects_match_the_pre_registration_power_column():
+    # section 4.2: sd 1.8 goals per game, 300 second-half games per arm -> 0.41
+    assert stats.detectable_effect(1.8 * math.sqrt(2 / 300)) == pytest.approx(0.41, abs=0.005)
+    # section 4.3: slope over 3 x 60 games, sd 1.8 -> a rise of 1.3 goals over 60 games
+    x = np.tile(np.arange(60.0), 3)
+    se = 1.8 / math.sqrt(((x - x.mean()) ** 2).sum())
+    assert 60 * stats.detectable_effect(se) == pytest.approx(1.3, abs=0.01)
+    # Cases 1 and 2: 5 seeds, t at 4 degrees of freedom -> 1.6 seed standard deviations
+    one_sd = v.seed_interval([0.0, 1.0, 2.0, 3.0, 4.0])
+    assert one_sd["detectable_effect"] / one_sd["seed_sd"] == pytest.approx(1.66, abs=0.005)
+
+
+def test_slope_standard_error_is_the_ols_one():
+    rng = np.random.default_rng(5)
+    x = np.arange(40.0)
+    y = 0.1 * x + rng.normal(0, 1, 40)
+    resid = y - np.polyval(np.polyfit(x, y, 1), x)
+    se = math.sqrt((resid ** 2).sum() / 38 / ((x - x.mean()) ** 2).sum())
+    assert stats.slope_standard_error(stats.trend(x, y)) == pytest.approx(se, rel=1e-9)
+
+
 # ---- the premises ----------------------------------------------------------------------
 def newcombe(a, b, n=40):
     return stats.newcombe_difference(a, n, b, n).as_dict()
@@ -267,20 +288,25 @@ def test_sim_human_verdict_on_hand_made_games():
     better = (game_rows("learning", 3, 200, lambda s, g: 1 + draws["a"][s, g])
               + game_rows("baseline", 3, 200, lambda s, g: draws["b"][s, g]))
     head = sim_human.headline(better, [0, 1, 2], ("learning", "baseline"), 200)
-    keys = sim_human.second_half_verdict(head, sim_human_sizes(3, 200))
+    keys = sim_human.second_half_verdict(better, head, sim_human_sizes(3, 200))
     d = keys["measured"]["learning_minus_baseline_goal_difference_second_half"]
     assert d["n_a"] == d["n_b"] == 300  # games 101-200 of 3 seeds
+    spread = keys["measured"]["spread"]  # integers -2..2: variance 2
+    assert spread["sd_a"] == pytest.approx(math.sqrt(2), rel=0.1)
+    assert spread["detectable_effect"] == pytest.approx(2.8 * math.sqrt(4 / 300), rel=0.1)
     assert d["low"] > 0 and keys["verdict"] == v.REPRODUCED
     assert keys["size_as_declared"] is True
     same = (game_rows("learning", 3, 200, lambda s, g: draws["a"][s, g])
             + game_rows("baseline", 3, 200, lambda s, g: draws["a"][s, g]))
     head = sim_human.headline(same, [0, 1, 2], ("learning", "baseline"), 200)
-    keys = sim_human.second_half_verdict(head, sim_human_sizes(3, 200))
-    assert keys["verdict"] == v.NOT_REPRODUCED  # identical games: [0, 0], below 0.3
+    keys = sim_human.second_half_verdict(same, head, sim_human_sizes(3, 200))
+    d = keys["measured"]["learning_minus_baseline_goal_difference_second_half"]
+    assert d["difference"] == 0 and 0 < d["high"] < 0.3
+    assert keys["verdict"] == v.NOT_REPRODUCED  # identical games: an effect of 0.3 excluded
     # without the baseline arm there is nothing to judge; a small run is flagged
     only = sim_human.headline(game_rows("learning", 1, 4, lambda s, g: 0), [0],
                               ("learning",), 4)
-    keys = sim_human.second_half_verdict(only, sim_human_sizes(
+    keys = sim_human.second_half_verdict([], only, sim_human_sizes(
         1, 4, has_learning_and_baseline=False))
     assert keys["verdict"] == v.NOT_MEASURED and keys["size_as_declared"] is False
 
