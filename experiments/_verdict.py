@@ -126,12 +126,16 @@ def preferred_action(means: Mapping[str, float]) -> str:
 
 def preference(q_by_seed: Mapping[str, Sequence[float]], expected: str) -> dict:
     """What the Case 1 and 2 rules read at one trial: the preferred action of the seed
-    means, and over seeds Q(expected) - max Q(other) and Q(preferred) - Q(expected)."""
+    means (``tied``: the actions sharing its mean, when several do), and over seeds
+    Q(expected) - max Q(other) and Q(preferred) - Q(expected)."""
     q = {a: np.asarray(v, dtype=float) for a, v in q_by_seed.items()}
     means = {a: float(v.mean()) for a, v in q.items()}
     best = preferred_action(means)
+    top = max(means.values())
+    tied = [a for a, m in means.items() if m == top] if best != "none" else []
     others = np.max([v for a, v in q.items() if a != expected], axis=0)
-    out = {"preferred": best, "expected": expected, "q_mean": means,
+    out = {"preferred": best, "tied": tied if len(tied) > 1 else [],
+           "expected": expected, "q_mean": means,
            "expected_minus_best_other": seed_interval(q[expected] - others),
            "preferred_minus_expected": None}
     if best not in ("none", expected):
@@ -154,8 +158,10 @@ def case1_verdict(p: dict) -> str:
 
 
 def case2_verdict(before: dict, end: dict) -> str:
-    """Case 2 (Fig. 7) on :func:`preference` before the switch and at the end."""
-    if before["preferred"] == before["expected"] and end["preferred"] == end["expected"]:
+    """Case 2 (Fig. 7) on :func:`preference` before the switch and at the end; an action
+    preferred only by the order of a tie (e.g. two actions never tried, both at 0) is
+    not the paper's preference."""
+    if all(p["preferred"] == p["expected"] and not p["tied"] for p in (before, end)):
         return REPRODUCED
     if _above_zero(before["preferred_minus_expected"]) or _above_zero(
             end["preferred_minus_expected"]):

@@ -132,6 +132,17 @@ def test_case2_not_reproduced_when_either_point_excludes_the_paper():
     assert v.case2_verdict(before, end) == v.NOT_REPRODUCED
 
 
+def test_case2_a_preference_by_the_order_of_a_tie_is_not_the_papers():
+    # blocking and intercept never tried (both 0), wait punished: blocking is first only
+    # by the order of the tie
+    before = v.preference(q([0.1, 0.2], [0.3, 0.4], [0.0, 0.0]), "wait_for_pass")
+    end = v.preference(q([0.0, 0.0], [-0.2, -0.1], [0.0, 0.0]), "blocking")
+    assert end["preferred"] == "blocking" and end["tied"] == ["blocking", "intercept"]
+    assert v.case2_verdict(before, end) == v.INCONCLUSIVE
+    end = v.preference(q([0.01, 0.0], [-0.2, -0.1], [0.0, 0.0]), "blocking")
+    assert end["tied"] == [] and v.case2_verdict(before, end) == v.REPRODUCED
+
+
 def test_case2_inconclusive_when_the_wrong_preference_is_within_noise():
     before = v.preference(q([0.4, 0.0, 0.3, 0.0], [0.1, 0.2, 0.0, 0.1], [0.0] * 4),
                           "wait_for_pass")
