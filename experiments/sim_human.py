@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from experiments import _verdict
 from experiments._common import fail, mean_entry, run_options
 from irss_mj import figures, runs, stats
 from irss_mj.agents import ACTIONS
@@ -232,6 +233,23 @@ def headline(rows, seeds, arms, n_games) -> dict:
     return out
 
 
+def second_half_verdict(rows: list[dict], head: dict, sizes: dict, name: str = NAME) -> dict:
+    """The pre-registered section 4.2 verdict on :func:`headline`'s second-half goal
+    difference, learning minus baseline (``not measured`` without both arms), with the
+    games' spread and the smallest difference they detect (``rows``: learning games)."""
+    d = head.get("learning_vs_baseline_goal_difference_second_half")
+    if d is None:
+        return _verdict.verdict_keys(name, None, _verdict.NOT_MEASURED, sizes)
+    late = sizes["learning_games_per_run"] // 2
+    gd = {arm: [r["ally_goals"] - r["opponent_goals"] for r in rows
+                if r["arm"] == arm and r["game"] >= late] for arm in ("learning", "baseline")}
+    measured = {"learning_minus_baseline_goal_difference_second_half": d,
+                "second_half_from_game": late,
+                "spread": _verdict.welch_detectable(gd["learning"], gd["baseline"])}
+    return _verdict.verdict_keys(name, measured,
+                                 _verdict.difference_verdict(d["low"], d["high"]), sizes)
+
+
 def timing(results, rows, out_dir) -> dict:
     """Wall time of the games, and of the games whose checkpoints time their physics, the
     wall time over the time in MuJoCo's step (issue 5's figure: within 1.5 x raw physics)."""
@@ -260,14 +278,16 @@ def run(args, s: dict):
     rows = [r for rr, _, _ in results.values() for r in rr]
     learned = learning_rows(rows)
     figs = plot_panels(learned, seeds, arms, args.out, s["games"])
-    summary = {**headline(learned, seeds, arms, s["games"]),
+    head = headline(learned, seeds, arms, s["games"])
+    sizes = {"arms": list(arms), "seeds": len(seeds), "learning_games_per_run": s["games"],
+             "evaluation_games_per_run": n_eval, "game_seconds": config["game_seconds"],
+             "has_learning_and_baseline": "learning" in arms and "baseline" in arms,
+             "quick": bool(args.quick)}
+    summary = {**head, **second_half_verdict(learned, head, sizes),
                "config": {**config, "games": s["games"], "arms": list(arms),
                           "arm_config": {a: e for a, e in arm_extra(fixed).items()
                                          if a in arms}},
                "seeds": seeds,
-               "sizes": {"arms": list(arms), "seeds": len(seeds),
-                         "learning_games_per_run": s["games"],
-                         "evaluation_games_per_run": n_eval},
                "timing": timing(results, rows, args.out)}
     if n_eval:
         summary["evaluation"] = evaluation_summary(rows, arms, seeds, s["games"], n_eval)
