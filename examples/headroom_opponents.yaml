@@ -1,0 +1,12 @@
+# The headroom control against the two other opponents, 20 paired games per policy each
+# (sizes declared in docs/agents.md before the run); one run per opponent, one worker each.
+#   ray start --head --num-cpus 2
+#   python -m experiments sweep examples/headroom_opponents.yaml --backend ray --address auto \
+#       --out outputs/headroom_opponents
+experiment: headroom
+grid:
+  opponent: [opponent_defensive, opponent_aggressive]
+seeds: [0]
+games: 20
+settings:
+  workers: 1
