@@ -448,7 +448,7 @@ def test_the_rules_kernel_follows_the_rules_written_out(seed, sensing, monkeypat
     original = _kernel.play_rules
 
     def recording(step, pose, ball, touch, tally, play, rules):
-        s = play[0]
+        s = play.view(_kernel.PLAY)[0]
         inputs.append((step, pose.copy(), ball.tolist(), int(touch[_kernel.TOUCH_STEP]),
                        int(touch[_kernel.TOUCH_LAST]), (s["stuck_x_m"], s["stuck_y_m"]),
                        int(s["stuck_since"]), bool(s["shot_counted"]), int(s["last_touch"])))

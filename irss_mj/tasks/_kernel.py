@@ -322,7 +322,7 @@ TALLY = np.dtype([("ally_half_s", np.float64), ("opponent_half_s", np.float64),
 #: since the kickoff (-1: none) and whether that touch's shot has been counted.
 PLAY = np.dtype([("stuck_x_m", np.float64), ("stuck_y_m", np.float64),
                  ("stuck_since", np.int64), ("last_touch", np.int64),
-                 ("shot_counted", np.bool_)])
+                 ("shot_counted", np.bool_)], align=True)
 #: The rules' parameters (``Soccer``, one record): see :class:`irss_mj.tasks.soccer.Soccer`.
 RULES = np.dtype([("n_ally", np.int64), ("possession_radius_m", np.float64),
                   ("stuck_distance_m", np.float64), ("free_ball_steps", np.int64),
@@ -337,13 +337,22 @@ RULE_PLAY, RULE_GOAL_ALLY, RULE_GOAL_OPPONENT, RULE_FREE_BALL = 0, 1, 2, 3
 SHOT_MIN_SPEED_M_S = 0.3
 
 
+def rule_records(tally: np.ndarray, play: np.ndarray, rules: np.ndarray) -> tuple:
+    """The float64 views of one record each of :data:`TALLY`, :data:`PLAY` and
+    :data:`RULES` that :func:`play_rules` takes (numba dispatches a plain float array
+    several times faster than a structured one; every record is a whole number of
+    8-byte words, :data:`PLAY` padded by ``align=True``)."""
+    return tally.view(np.float64), play.view(np.float64), rules.view(np.float64)
+
+
 @jit
 def play_rules(step, pose, ball, touch, tally, play, rules):
     """The rules of control step ``step`` on the state after it, in one call: the goal
     (:func:`goal_side`), the ball's half, possession, passes and shots, and
     the free-ball clock. ``pose`` (n, 3) the robots', ``ball`` (4: x, y, vx, vy), ``touch``
     the step's ball contacts (``TOUCH_*``); ``tally`` (:data:`TALLY`) and ``play``
-    (:data:`PLAY`) are updated, ``rules`` (:data:`RULES`) read. Returns ``RULE_*``.
+    (:data:`PLAY`) are updated, ``rules`` (:data:`RULES`) read, each passed as its
+    record's float64 view (:func:`rule_records`). Returns ``RULE_*``.
 
     Possession: the team of the robot whose centre is nearest the ball's (the first of
     equals), while within ``possession_radius_m``, else nobody. A pass: a touch by another
@@ -352,7 +361,7 @@ def play_rules(step, pose, ball, touch, tally, play, rules):
     field, counted once per touch. Stuck: the ball within ``stuck_distance_m`` of the
     clock's anchor for ``free_ball_steps`` steps (moving farther restarts the clock there).
     """
-    r, t, s = rules[0], tally[0], play[0]
+    r, t, s = rules.view(RULES)[0], tally.view(TALLY)[0], play.view(PLAY)[0]
     bx, by, bvx, bvy = ball[0], ball[1], ball[2], ball[3]
     half_length, half_goal = r["half_length_m"], r["half_goal_width_m"]
     side = goal_side(bx, by, half_length, half_goal, r["ball_radius_m"])

@@ -781,6 +781,8 @@ class Soccer(control.Task):
                                  self.stuck_distance_m, self.free_ball_steps, f.half_length,
                                  f.half_goal_width, f.ball_radius_m, CONTROL_TIMESTEP_S)],
                                _kernel.RULES)
+        #: play_rules' arguments: the three records as float views (_kernel.rule_records)
+        self._rule_records = _kernel.rule_records(self.stats.tally, self._play, self._rules)
         self.control_step = 0
         g = physics.robot_geometry
         # :func:`_kernel.touch_possible`'s reach: the ball's radius plus the chassis' half
@@ -874,7 +876,7 @@ class Soccer(control.Task):
                 self.recover(physics, *fault)
                 return
         event = _kernel.play_rules(self.control_step, pose, ball_state, physics.ball_touch,
-                                   self.stats.tally, self._play, self._rules)
+                                   *self._rule_records)
         if event == _kernel.RULE_GOAL_ALLY or event == _kernel.RULE_GOAL_OPPONENT:
             scorer: Team = "ally" if event == _kernel.RULE_GOAL_ALLY else "opponent"
             self.stats.goals[scorer] += 1
