@@ -81,6 +81,8 @@ class Game:
         self.seed = seed
         self.n_ally, self.n_opponent = self.task.scene.n_ally, self.task.scene.n_opponent
         self.action = np.zeros((self.n_ally + self.n_opponent, 2))
+        #: each team's rows of :attr:`action` (views: ``act`` writes into them)
+        self._rows = (self.action[:self.n_ally], self.action[self.n_ally:])
         self.timestep: TimeStep | None = None
         #: Each team's view of the current observation (:func:`team_view`).
         self.views: dict[str, TeamObservation] = {}
@@ -108,12 +110,12 @@ class Game:
     def act(self, teams: tuple[str, ...] = TEAMS) -> np.ndarray:
         """The wheel commands (n_robots, 2) of ``teams`` from their current views, in a
         buffer the next call reuses (the rows of a team not asked keep their values)."""
-        action, n = self.action, self.n_ally
+        ally, opponent = self._rows
         if "ally" in teams:
-            action[:n] = self.ally.act(self.views["ally"])
+            ally[...] = self.ally.act(self.views["ally"])
         if "opponent" in teams:
-            action[n:] = self.opponent.act(self.views["opponent"])
-        return action
+            opponent[...] = self.opponent.act(self.views["opponent"])
+        return self.action
 
     def observe(self) -> None:
         """Each team's view of the last step's observation and its reward (opponent: -reward)."""

@@ -693,3 +693,29 @@ def test_team_views_are_the_two_team_views():
         assert (got.score, got.time_left, got.ball_contact) == (
             want.score, want.time_left, want.ball_contact)
     assert ally.ball_contact == -1 and opponent.ball_contact == 1  # robot 4: opponent 1
+
+
+def test_the_task_s_observation_reads_as_its_entries_do():
+    """The soccer task's observation carries its score, time left and ball contact as
+    Python numbers (``Observation.numbers``), which team_views reads instead of the
+    arrays: the views equal those of the same entries in a plain dict, in a game with
+    goals, ball contacts and the clock running."""
+    from irss_mj import tasks
+    from irss_mj.match import Game
+
+    env = tasks.load("match", random=2, game_seconds=30.0, sensing="physical")
+    game = Game(env, agents.make_team("learning"), agents.make_team("opponent_balanced"), 2)
+    ts = game.reset()
+    seen = Counter()
+    while not game.over:
+        obs = ts.observation
+        assert isinstance(obs, tasks.soccer.Observation)
+        plain = {k: v.copy() for k, v in obs.items()}
+        for got, want in zip(team_views(obs, 3), team_views(plain, 3), strict=True):
+            for field in TeamObservation._fields:
+                np.testing.assert_array_equal(getattr(got, field), getattr(want, field))
+            assert type(got.score[0]) is int and type(got.ball_contact) is int
+        seen["contact"] += obs.numbers[3] >= 0
+        seen["scored"] += sum(obs.numbers[:2]) > 0
+        ts = game.step()
+    assert seen["contact"] > 0 and seen["scored"] > 0

@@ -60,7 +60,17 @@ def turn_view(pose, vel, ball, ball_v, out):
 
 def _read(observation: Mapping[str, np.ndarray]) -> tuple:
     """The observation's entries as ``team_view`` uses them: ``(pose, velocity, ball,
-    ball velocity, score, time left, the ball's last contact (-1: none))``."""
+    ball velocity, score, time left, the ball's last contact (-1: none))``.
+
+    The soccer task's own observation (``irss_mj.tasks.soccer.Observation``) carries
+    its scalar entries as Python numbers (``numbers``) and its arrays as float64
+    already: those are taken as they are."""
+    numbers = getattr(observation, "numbers", None)
+    if numbers is not None:
+        ally, opponent, time_left, toucher = numbers
+        return (observation["robot_pose"], observation["robot_velocity"],
+                observation["ball_position"], observation["ball_velocity"],
+                (ally, opponent), time_left, toucher)
     pose = np.asarray(observation["robot_pose"], dtype=float)
     vel = np.asarray(observation["robot_velocity"], dtype=float)
     ball = np.asarray(observation["ball_position"], dtype=float)

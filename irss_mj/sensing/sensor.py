@@ -199,16 +199,16 @@ class MagneticPoseSensor:
             hermite_coils(times, ri, ci, t0, t1, p0, v0, p1, v1, coil_offsets, xyz)
             self.step(times, ri, ci, xyz, t_now=t1)
             return self._estimate(t1)[0]
-        draws = self._draws(n)
         tail = self._interval_tails.get(n)
         if tail is None:
-            tail = self._interval_tails[n] = self._interval_tail(n, draws)
+            tail = self._interval_tails[n] = self._interval_tail(n, self._buffers_for(n))
+        noise = self._noise(n)
         trk = self.tracker
         self._cache = None
         status = interval_track(k0, fe.slot_s, fe.n_robots, t0, t1, p0, v0, p1, v1,
-                                coil_offsets, draws[0], *tail)
+                                coil_offsets, noise, *tail)
         if status < 0:  # lost slots, or a filter (re)starting: the general path
-            _, _, times, xy, cov, ri, ci, ok = draws
+            _, _, times, xy, cov, ri, ci, ok = self._buffers[n]
             self._apply(times, ri, ci, xy, cov, ok, in_order=True)
             return self._estimate(t1)[0]
         xo = self._interval_estimate[0]
@@ -220,13 +220,13 @@ class MagneticPoseSensor:
         self._cache = ((float(t1), trk.version), *self._interval_estimate)
         return xo
 
-    def _interval_tail(self, n: int, draws: tuple) -> tuple:
+    def _interval_tail(self, n: int, buffers: tuple) -> tuple:
         """:func:`interval_track`'s arguments after the interval's normals for ``n``
         slots: every one an array that stays the same object from interval to interval
         (the slot buffers of ``n``, the fix table, the filters' states and counters) or
         a constant, so :meth:`track_interval` looks them up once per slot count."""
         fe, trk = self.frontend, self.tracker
-        _, drop, times, xy, cov, ri, ci, ok = draws
+        _, drop, times, xy, cov, ri, ci, ok = buffers
         order, acc = trk.order_buffers(n)
         xo, po = self._interval_estimate
         return (drop, fe.drop_prob, self._stuck, trk.initialized, *self.table.kernel_args,
@@ -249,23 +249,33 @@ class MagneticPoseSensor:
         how it is cut, so these are the numbers of one draw per interval, without a call
         into the generator (cold after each physics step) every control step. (A sensor
         driven by :meth:`step` between intervals then draws after the block.)"""
+        return (self._noise(n), *self._buffers_for(n)[1:])
+
+    def _buffers_for(self, n: int) -> tuple:
+        """:meth:`_draws`'s buffers for ``n`` slots (made on first use)."""
         buffers = self._buffers.get(n)
         if buffers is None:
             buffers = self._buffers[n] = (
                 np.empty((n, 2)), np.empty(n), np.empty(n), np.empty((n, 2)),
                 np.empty((n, 2, 2)), np.empty(n, np.intp), np.empty(n, np.intp),
                 np.empty(n, bool))
+        return buffers
+
+    def _noise(self, n: int) -> np.ndarray:
+        """The interval's standard normals (n, 2), with its radio-drop uniforms drawn
+        into the ``n`` slots' buffer where there are radio drops (see :meth:`_draws`)."""
         if self.frontend.drop_prob > 0:
+            buffers = self._buffers_for(n)
             self.rng.standard_normal(out=buffers[0])
             self.rng.random(out=buffers[1])
-            return buffers
+            return buffers[0]
         pool, i = self._normals, self._normal_next
         if i + n > len(pool):
             pool = self._normals = np.concatenate(
                 (pool[i:], self.rng.standard_normal((max(self.NORMAL_BLOCK, n), 2))))
             i = 0
         self._normal_next = i + n
-        return (pool[i:i + n], *buffers[1:])  # the interval's rows of the block
+        return pool[i:i + n]  # the interval's rows of the block
 
     def interval_fixes(self, t0: float, t1: float, p0: np.ndarray, v0: np.ndarray,
                        p1: np.ndarray, v1: np.ndarray, coil_offsets: np.ndarray) -> tuple:

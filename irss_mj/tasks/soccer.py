@@ -461,12 +461,11 @@ class Physics(dm_mujoco.Physics):
         global _physics_seconds
         start = time.perf_counter()
         m, d = self._m, self._d
-        lay = self.layout
         self.step_start_time = t_start = d.time
         try:
             buffers = self._step_buffers
         except AttributeError:
-            n = len(lay.root_qpos)
+            n = len(self.layout.root_qpos)
             buffers = self._step_buffers = tuple(
                 (np.empty((n, 3)), np.empty((n, 3)), np.empty(4)) for _ in range(2))
             self.step_start, self.step_end = buffers
@@ -913,12 +912,14 @@ class Soccer(control.Task):
         goals = self.stats.goals
         n = len(pose)
         out = np.empty(6 * n + 8)
+        ally, opponent = goals["ally"], goals["opponent"]
+        time_left_s = max(self.game_steps - self.control_step, 0) / CONTROL_HZ
+        touch = physics.ball_touch
         _kernel.fill_observation(out, pose, velocity, ball_position, ball_velocity,
-                                 float(goals["ally"]), float(goals["opponent"]),
-                                 max(self.game_steps - self.control_step, 0) / CONTROL_HZ,
-                                 physics.ball_touch)
+                                 float(ally), float(opponent), time_left_s, touch)
         k = 6 * n
-        obs = collections.OrderedDict()
+        obs = Observation()
+        obs.numbers = (ally, opponent, time_left_s, int(touch[_kernel.TOUCH_STEP]))
         obs["robot_pose"] = out[:3 * n].reshape(n, 3)
         obs["robot_velocity"] = out[3 * n:k].reshape(n, 3)
         obs["ball_position"] = out[k:k + 2]
@@ -936,6 +937,16 @@ class Soccer(control.Task):
 
     def get_termination(self, physics: Physics):
         return None  # a game ends on its last control step (SoccerEnvironment)
+
+
+class Observation(collections.OrderedDict):
+    """The task's observation (an ordered dict of arrays, as dm_control's tasks give)
+    with its scalar entries also as Python numbers: :attr:`numbers` is ``(score of the
+    ally team, score of the opponent team, time left (s), the step's ball contact)``,
+    the values of ``score``, ``time_left`` and ``ball_contact`` when the task built it
+    (the game loop reads them from there instead of from one-element arrays)."""
+
+    numbers: tuple[int, int, float, int]
 
 
 class SoccerEnvironment(control.Environment):
@@ -1012,5 +1023,6 @@ def match_2v2(game_seconds: float = 120.0, random=None, overrides: dict | None =
 
 
 __all__ = ["FIELD", "Physics", "RobotGeometry", "Soccer", "SoccerEnvironment", "GameStats",
+           "Observation",
            "match", "match_2v2", "make_environment", "control_steps", "CONTROL_HZ",
            "CONTROL_TIMESTEP_S"]
