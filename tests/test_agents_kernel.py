@@ -699,15 +699,18 @@ def test_the_task_s_observation_reads_as_its_entries_do():
     """The soccer task's observation carries its score, time left and ball contact as
     Python numbers (``Observation.numbers``), which team_views reads instead of the
     arrays: the views equal those of the same entries in a plain dict, in a game with
-    goals, ball contacts and the clock running."""
+    ball contacts, the clock running and a score (set by hand halfway, so that the
+    check does not hang on a goal being scored)."""
     from irss_mj import tasks
     from irss_mj.match import Game
 
-    env = tasks.load("match", random=2, game_seconds=30.0, sensing="physical")
+    env = tasks.load("match", random=2, game_seconds=20.0, sensing="physical")
     game = Game(env, agents.make_team("learning"), agents.make_team("opponent_balanced"), 2)
     ts = game.reset()
     seen = Counter()
     while not game.over:
+        if game.steps == 600:
+            env.task.stats.goals.update(ally=2, opponent=1)
         obs = ts.observation
         assert isinstance(obs, tasks.soccer.Observation)
         plain = {k: v.copy() for k, v in obs.items()}
