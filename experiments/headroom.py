@@ -13,8 +13,10 @@ the best fixed policy. Each (policy, seed) is one checkpointed run of
                                    [--opponent NAME] [--seconds S] [--quick]
 
 summary.json: ``policies`` ({name: {goal_difference, ci_low, ci_high, games}}, ``uniform``
-among them; the mean per game and its 95 % t interval) and ``best_fixed``, with the
-opponent, game length, sensing, seeds and games per seed actually run.
+among them; the mean per game and its 95 % t interval), ``minus_uniform`` (each fixed
+policy minus the uniform choice in the same games, paired, with its t interval) and
+``best_fixed``, with the opponent, game length, sensing, seeds and games per seed actually
+run; ``headroom.png`` plots the policies with their intervals.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from experiments import _match
 from experiments._common import fail, mean_entry, run_options
 from experiments._match import FixedPolicyTeam  # noqa: F401 (the policies' team)
 from experiments._verdict import beyond_paper
-from irss_mj import runs
+from irss_mj import figures, runs
 from irss_mj.agents import ACTIONS, OPPONENT_NAMES
 from irss_mj.runs import RunSpec, run_all
 
@@ -98,9 +100,52 @@ def summarise(rows: list[dict]) -> dict:
     best = max(fixed, key=lambda n: table[n]["goal_difference"])  # a tie: the first listed
     ally = sum(r["ally_goals"] for r in rows)
     return {"policies": table, "best_fixed": best,
+            "minus_uniform": minus_uniform(rows),
             "autonomous_share_of_ally_goals": (
                 sum(r["autonomous_ally_goals"] for r in rows) / ally if ally else None),
             "dropped": sum(r["dropped"] for r in rows)}
+
+
+def minus_uniform(rows: list[dict]) -> dict:
+    """Per fixed policy: its goal difference minus the uniform choice's in the same game
+    (paired by seed and game index), ``{difference, ci_low, ci_high, games}`` (t interval
+    of the per-game differences)."""
+    uniform = {(r["seed"], r["game"]): r["goal_difference"] for r in rows
+               if r["policy"] == "uniform"}
+    out = {}
+    for name, a, _ in policies():
+        if a is None:
+            continue
+        d = [r["goal_difference"] - uniform[(r["seed"], r["game"])] for r in rows
+             if r["policy"] == name and (r["seed"], r["game"]) in uniform]
+        if d:
+            e = mean_entry(d)
+            out[name] = {"difference": e["goal_difference"], "ci_low": e["ci_low"],
+                         "ci_high": e["ci_high"], "games": e["games"]}
+    return out
+
+
+def plot(summary: dict, path) -> None:
+    """Each policy's goal difference per game with its 95 % interval, best first, the
+    uniform choice marked."""
+    table = summary["policies"]
+    names = sorted(table, key=lambda n: table[n]["goal_difference"])
+    fig, ax = figures.figure(width_in=4.6, height_in=3.4)
+    for i, n in enumerate(names):
+        e = table[n]
+        color = figures.COLORS["baseline"] if n == "uniform" else figures.COLORS["learning"]
+        ax.errorbar(e["goal_difference"], i, xerr=[[e["goal_difference"] - e["ci_low"]],
+                                                    [e["ci_high"] - e["goal_difference"]]],
+                    fmt="o", color=color, capsize=3, ms=4)
+    ax.set_yticks(range(len(names)), [n.replace("+", " + ").replace("_", " ") for n in names],
+                  fontsize=7)
+    ax.axvline(table["uniform"]["goal_difference"], color=figures.COLORS["baseline"], lw=0.8,
+               ls="--")
+    games = table[names[0]]["games"]
+    ax.set_xlabel("goal difference per game (ally - opponent), 95 % interval")
+    ax.set_title(f"Headroom: attacker + defender policy, {games} paired games each\n"
+                 f"against {summary['opponent']}")
+    figures.save(fig, path)
 
 
 def run(args, s: dict):
@@ -121,7 +166,8 @@ def run(args, s: dict):
                "opponent": opponent, "game_seconds": seconds,
                "sensing": SENSING, "seeds": s["seed_list"], "games_per_seed": s["games"],
                "timing": runs.timing(args.out, list(results))}
-    return rows, summary, []
+    plot(summary, args.out / "headroom.png")
+    return rows, summary, ["headroom.png"]
 
 
 if __name__ == "__main__":

@@ -74,3 +74,25 @@ def test_an_unknown_opponent_is_one_line_and_exit_2(tmp_path, capsys):
         main(["headroom", "--out", str(tmp_path), "--opponent", "nobody", *SMALL])
     err = capsys.readouterr().err
     assert e.value.code == 2 and "unknown team 'nobody'" in err and err.count("\n") == 1
+
+
+def test_minus_uniform_pairs_each_policy_game_with_the_uniform_game_of_the_same_seed():
+    """The paired difference is taken game by game (seed, game), not between the means."""
+    names = [n for n, _, _ in headroom.policies()]
+    rows = []
+    for seed in (0, 1):
+        for game in range(3):
+            base = float(game + 10 * seed)  # a game effect that pairing must cancel
+            for i, n in enumerate(names):
+                offset = 0.0 if n == "uniform" else (1.0 if i == 0 else 0.5 * (game % 2))
+                rows.append({"policy": n, "seed": seed, "game": game,
+                             "goal_difference": base + offset})
+    d = headroom.minus_uniform(rows)
+    assert set(d) == set(names) - {"uniform"}
+    first = d[names[0]]
+    assert first["games"] == 6
+    assert first["difference"] == pytest.approx(1.0)
+    assert first["ci_low"] == pytest.approx(1.0) and first["ci_high"] == pytest.approx(1.0)
+    other = d[names[1]]  # differences 0, 0.5, 0 per seed: mean 1/6, interval across 0
+    assert other["difference"] == pytest.approx(1 / 6)
+    assert other["ci_low"] < 0 < other["ci_high"]
