@@ -142,9 +142,10 @@ def plot(summary: dict, path) -> None:
     ax.axvline(table["uniform"]["goal_difference"], color=figures.COLORS["baseline"], lw=0.8,
                ls="--")
     games = table[names[0]]["games"]
-    ax.set_xlabel("goal difference per game (ally - opponent), 95 % interval")
-    ax.set_title(f"Headroom: attacker + defender policy, {games} paired games each\n"
-                 f"against {summary['opponent']}")
+    ax.set_xlabel("goal difference per game, 95 % interval")
+    ax.set_ylabel("attacker + defender policy")
+    ax.set_title(f"Headroom against {summary['opponent']}\n{games} paired games per policy",
+                 loc="right")
     figures.save(fig, path)
 
 
