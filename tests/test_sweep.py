@@ -76,9 +76,10 @@ def test_same_seed_same_rows(tmp_path):
 @pytest.fixture(scope="session")
 def local_ray():
     """One local Ray instance for the session (its start-up takes seconds): 2 CPUs, no
-    dashboard. The sweep uses it rather than starting its own."""
+    dashboard. The sweep uses it rather than starting its own. ``address="local"``: a new
+    instance even when a cluster started with ``ray start`` runs on this machine."""
     ray = pytest.importorskip("ray")  # in the dev extra: `make test` installs it
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False,
              runtime_env={"env_vars": {"PYTHONPATH": os.pathsep.join(
                  [str(ROOT), os.environ.get("PYTHONPATH", "")])}})
     yield ray
