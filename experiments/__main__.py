@@ -39,11 +39,17 @@ def main(argv: list[str] | None = None) -> int:
         from experiments import sweep
 
         return sweep.main(argv[1:])
+    if argv[:1] == ["claims"]:  # python -m experiments claims [DIR ...]: reads summaries
+        from experiments import claims
+
+        return claims.main(argv[1:])
     parser = OneLineParser(prog="python -m experiments",
                            description="Reproduce the paper's experiments (section 4) and "
                                        "the studies beyond it.",
                            epilog="python -m experiments sweep CONFIG runs a grid of "
-                                  "settings x seeds (see experiments/sweep.py)")
+                                  "settings x seeds (see experiments/sweep.py); "
+                                  "python -m experiments claims [DIR] prints the claims "
+                                  "table of the summaries in DIR (experiments/claims.py)")
     sub = parser.add_subparsers(dest="name", required=True, metavar="NAME",
                                 parser_class=OneLineParser)
     chosen = next((a for a in argv if not a.startswith("-")), None)
