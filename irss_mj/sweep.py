@@ -23,6 +23,10 @@ setting, and its rows come from the run's ``results.csv``.
 Each finished run is written to ``OUT/runs/<id>.json`` atomically; a sweep started again
 skips them (resume). A failed run is recorded in ``OUT/failures.json`` with its error and
 the others go on. Every row of every run is gathered into ``OUT/results.csv``.
+
+Ray runs its workers at nice 15 (its ``worker_niceness``), so on a shared machine a Ray
+sweep yields to everything else; to give its runs the priority of the command that starts
+the cluster, start it with ``RAY_worker_niceness=0 ray start --head``.
 """
 
 from __future__ import annotations
