@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 OUT ?= outputs/demo
 
-.PHONY: demo test lint bench sysdeps clean
+.PHONY: demo test lint bench study sysdeps clean
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -50,6 +50,30 @@ demo: $(STAMP) sysdeps
 test: $(STAMP) sysdeps
 	$(PY) -m pytest -q -n auto --dist worksteal --durations=15
 	NUMBA_DISABLE_JIT=1 $(PY) -m pytest -q -n auto --dist worksteal -m 'kernel and not slow'
+
+# The full study at its pre-registered sizes (docs/experiments.md, "Pre-registration of the
+# full study"): about 6,200 two-minute games and 1,800 short trials, some 8 hours on 2
+# quiet cores. Every run is checkpointed per game: `make study` again resumes where it
+# stopped. Section 4.2's fixed arm is the headroom control's best fixed policy, read from
+# its summary. Last, the claims table of every run.
+STUDY ?= outputs/study
+WORKERS ?= 2
+EXP = $(PY) -m experiments
+study: $(STAMP)
+	$(EXP) premise --out $(STUDY)/premise --workers $(WORKERS) --resume
+	$(EXP) case1 --out $(STUDY)/case1 --workers $(WORKERS) --resume
+	$(EXP) case2 --out $(STUDY)/case2 --workers $(WORKERS) --resume
+	$(EXP) skills --out $(STUDY)/skills --resume
+	$(EXP) headroom --out $(STUDY)/headroom --workers $(WORKERS) --resume
+	$(EXP) sim-human --out $(STUDY)/sim_human --arms learning,linear,baseline,fixed \
+	  --fixed-policy $$($(PY) -c "import json; print(json.load(open('$(STUDY)/headroom/summary.json'))['best_fixed'])") \
+	  --evaluate-games 50 --workers $(WORKERS) --resume
+	$(EXP) two-operators --out $(STUDY)/two_operators --workers $(WORKERS) --resume
+	$(EXP) backup --out $(STUDY)/backup --workers $(WORKERS) --resume
+	$(EXP) state-reduction --out $(STUDY)/state_reduction --workers $(WORKERS) --resume
+	$(EXP) adaptation --out $(STUDY)/adaptation --workers $(WORKERS) --resume
+	$(EXP) sensing --out $(STUDY)/sensing --workers $(WORKERS) --resume
+	$(EXP) claims $(STUDY)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
