@@ -55,18 +55,20 @@ test: $(STAMP) sysdeps
 # full study"): about 6,200 two-minute games and 1,800 short trials, some 8 hours on 2
 # quiet cores. Every run is checkpointed per game: `make study` again resumes where it
 # stopped. Section 4.2's fixed arm is the headroom control's best fixed policy, read from
-# its summary. Last, the claims table of every run.
+# its summary (HEADROOM=DIR: a headroom run of record elsewhere). Last, the claims table.
 STUDY ?= outputs/study
 WORKERS ?= 2
+HEADROOM ?= $(STUDY)/headroom
 EXP = $(PY) -m experiments
 study: $(STAMP)
 	$(EXP) premise --out $(STUDY)/premise --workers $(WORKERS) --resume
 	$(EXP) case1 --out $(STUDY)/case1 --workers $(WORKERS) --resume
 	$(EXP) case2 --out $(STUDY)/case2 --workers $(WORKERS) --resume
 	$(EXP) skills --out $(STUDY)/skills --resume
-	$(EXP) headroom --out $(STUDY)/headroom --workers $(WORKERS) --resume
+	$(EXP) headroom --out $(HEADROOM) --workers $(WORKERS) --resume
+	@test -f $(HEADROOM)/summary.json || { echo "error: no $(HEADROOM)/summary.json"; exit 2; }
 	$(EXP) sim-human --out $(STUDY)/sim_human --arms learning,linear,baseline,fixed \
-	  --fixed-policy $$($(PY) -c "import json; print(json.load(open('$(STUDY)/headroom/summary.json'))['best_fixed'])") \
+	  --fixed-policy $$($(PY) -c "import json; print(json.load(open('$(HEADROOM)/summary.json'))['best_fixed'])") \
 	  --evaluate-games 50 --workers $(WORKERS) --resume
 	$(EXP) two-operators --out $(STUDY)/two_operators --workers $(WORKERS) --resume
 	$(EXP) backup --out $(STUDY)/backup --workers $(WORKERS) --resume

@@ -17,8 +17,11 @@ For ``experiment: match`` each run plays ``games`` games of ``ally`` against ``o
 (team names of :func:`irss_mj.agents.make_team`) with a learning team's state kept from game
 to game; the other settings go to :func:`irss_mj.tasks.load` (``task``, ``game_seconds``,
 ``sensing``, ``n_ally``, ...). For an experiment name each run is
-``python -m experiments NAME --out RUN_DIR --seed S --games G`` plus ``--KEY VALUE`` for every
-setting, and its rows come from the run's ``results.csv``.
+``python -m experiments NAME --out RUN_DIR --seed S --seeds 1 --games G --resume`` plus
+``--KEY VALUE`` for every setting, and its rows come from the run's ``results.csv``. The
+run's checkpoints are those of the same experiment run with ``--seeds K`` (seeds 0 to K-1
+in one folder): copied into one folder, ``python -m experiments NAME --out DIR --seeds K
+--resume`` writes the experiment's summary over all the seeds without replaying a game.
 
 Each finished run is written to ``OUT/runs/<id>.json`` atomically; a sweep started again
 skips them (resume). A failed run is recorded in ``OUT/failures.json`` with its error and
