@@ -182,9 +182,10 @@ def row(summary: Mapping, source: str) -> dict[str, str]:
 UNFINISHED = "unfinished (checkpoints, no summary.json yet)"
 
 
-def summaries(paths: list[Path]) -> list[tuple[str, dict | None, bool]]:
-    """(run name, summary or None for an unfinished run, named on the command line) of each
-    path: a run folder, a summary.json, or a study folder whose sub-folders are runs."""
+def summaries(paths: list[Path]) -> list[tuple[str, dict | None, bool, Path]]:
+    """(run name, summary or None for an unfinished run, named on the command line, run
+    folder) of each path: a run folder, a summary.json, or a study folder whose
+    sub-folders are runs."""
     found: list[tuple[Path, bool]] = []
     for p in paths:
         if p.is_file():
@@ -199,10 +200,10 @@ def summaries(paths: list[Path]) -> list[tuple[str, dict | None, bool]]:
             found.extend(inside)
         else:
             raise ClaimsError(f"{p}: no such file or folder")
-    out: list[tuple[str, dict | None, bool]] = []
+    out: list[tuple[str, dict | None, bool, Path]] = []
     for f, named in found:
         if not f.is_file():
-            out.append((f.parent.name, None, named))
+            out.append((f.parent.name, None, named, f.parent))
             continue
         try:
             summary = json.loads(f.read_text())
@@ -210,18 +211,34 @@ def summaries(paths: list[Path]) -> list[tuple[str, dict | None, bool]]:
             raise ClaimsError(f"{f}: unreadable summary ({e})") from None
         if not isinstance(summary, dict):
             raise ClaimsError(f"{f}: not a JSON object")
-        out.append((f.parent.name, summary, named))
+        out.append((f.parent.name, summary, named, f.parent))
     return out
+
+
+def progress(folder: Path) -> str:
+    """``365 games or trials in 4 checkpoints``: how far an unfinished run has got (its
+    checkpoints read as data, :func:`irss_mj.runs.read_checkpoint`)."""
+    from irss_mj.runs import CheckpointError, read_checkpoint
+
+    files = sorted(folder.glob("runs/*.ckpt"))
+    try:
+        done = sum(len(read_checkpoint(f).rows) for f in files)
+    except CheckpointError as e:
+        return f"unreadable checkpoint: {e}"
+    return f"{done} games or trials in {len(files)} checkpoints"
 
 
 def table(paths: list[Path]) -> str:
     """The Markdown claims table of ``paths``. A summary without the verdict keys found in
     a study folder (``skills``) is left out with a note on stderr; named, it is an error."""
     rows = []
-    for name, summary, named in summaries(paths):
+    found = summaries(paths)
+    paths_by_name = {name: folder for name, _, _, folder in found}
+    for name, summary, named, _ in found:
         if summary is None:
-            rows.append({"run": name, "experiment": "-", "expected": "-", "measured": "-",
-                         "sizes": "-", "as declared": "-", "verdict": UNFINISHED})
+            rows.append({"run": name, "experiment": "-", "expected": "-",
+                         "measured": progress(paths_by_name[name]), "sizes": "-",
+                         "as declared": "-", "verdict": UNFINISHED})
         elif "verdict" not in summary and not named:
             print(f"note: {name}: no verdict keys, left out", file=sys.stderr)
         else:

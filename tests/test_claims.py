@@ -11,6 +11,7 @@ import pytest
 from experiments import _verdict as v
 from experiments import claims, headroom, premise, sim_human, two_operators
 from experiments.__main__ import main as experiments_main
+from irss_mj import runs
 
 
 def _case1_summary(seeds: int, q_wait_minus: list[float]) -> dict:
@@ -46,11 +47,20 @@ def test_table_reads_each_runs_criterion_and_size(tmp_path):
     _write(tmp_path / "study" / "skills", {"experiment": "skills", "pass_completion": 0.8})
     (tmp_path / "study" / "sim_human" / "runs").mkdir(parents=True)  # a run under way
     (tmp_path / "study" / "sim_human" / "runs" / "learning_seed0.ckpt").write_bytes(b"x")
+    (tmp_path / "study" / "sensing" / "runs").mkdir(parents=True)  # another, readable
+    rows = [{"arm": "ideal", "seed": 0, "game": g} for g in range(3)]
+    runs.write_checkpoint(tmp_path / "study" / "sensing" / "runs" / "ideal_seed0.ckpt",
+                          runs.Checkpoint("ideal_seed0", "0123456789abcdef", rows,
+                                          [1.0] * 3, [0.5] * 3, {}, {}))
     (tmp_path / "study" / "notes").mkdir()  # neither a run nor a summary: not a row
     text = claims.table([tmp_path / "study"])
     lines = text.splitlines()
-    assert len(lines) == 2 + 3  # header, rule, two case1 runs, sim_human (skills: no verdict)
+    # header, rule, two case1 runs, sensing and sim_human (skills has no verdict keys)
+    assert len(lines) == 2 + 4
+    assert lines[-2].startswith("| sensing |") and claims.UNFINISHED in lines[-2]
+    assert "3 games or trials in 1 checkpoints" in lines[-2]
     assert lines[-1].startswith("| sim_human |") and claims.UNFINISHED in lines[-1]
+    assert "unreadable checkpoint" in lines[-1]  # a damaged one is named, not counted
     full, small = (dict(zip([c.strip() for c in lines[0].strip("|").split("|")],
                             [c.strip() for c in row.strip("|").split("|")], strict=True))
                    for row in lines[2:4])
