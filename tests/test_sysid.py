@@ -450,6 +450,85 @@ def test_noise_free_ball_robot_restitution_recovered_from_the_free_roll_start():
     assert p.identifiable and p.ci_low <= 100.0 <= p.ci_high
 
 
+#: Box draw 9 of the ball (``benchmarks/sysid_recovery.py``): rolling, sliding friction,
+#: wall and robot damping at 1.121, 0.994, 0.904, 0.943 x nominal.
+BALL_DRAW_9 = {"ball.rolling_friction": 0.00112134380412799,
+               "ball.sliding_friction": 0.2981170397351774,
+               "ball.wall_damping": 40.66445164869028, "ball.robot_damping": 128.2283229630927}
+
+
+def _at_true_launches(prob):
+    """``prob``'s decision vector with its physical scales at 1 and every ball sequence's
+    launch offsets at the recorded (true) launch."""
+    from irss_mj.identification.forward import ball_start
+    from sysid.record import ball_experiments
+
+    launch = {d["name"]: d["launch"] for d in ball_experiments()}
+    pd = prob.params.copy()
+    for seq, cols in zip(prob.sequences, prob.nuisance_names, strict=True):
+        xy, v = ball_start(seq)
+        lx, lv = launch[seq.name]
+        off = np.r_[1e3 * (np.array(lx) - xy), 1e2 * (np.array(lv) - v)]  # mm, cm/s
+        for c, o in zip(cols, off, strict=True):
+            pd[c].value[:] = o
+    return pd.as_vector()
+
+
+def test_contact_stage_crosses_the_kinks_after_a_wall_bounce():
+    """Issue 22, box draw 9: with the launches held a bounce starts in the same physics
+    step for every restitution, but the floor's contact during and after it does not
+    (it fires on some steps and not on others): wall_60's cost jumps from 561 to 2237
+    between wall damping -1.8 % and -1.9 %, and the three wall shots' cost has a local
+    minimum at -2.01 % (2625), where the contact stage stopped.  From -3 % the plain
+    Gauss-Newton stops there too; the contact stage crosses the kink
+    (``fitting.contact_stage``) and reproduces the data.  Frictions and launches at the
+    truth (the model's nominal set to it), wall damping alone fitted."""
+    from irss_mj.identification.fitting import _holding, at_noise_floor, contact_stage
+    from irss_mj.identification.problem import Problem
+
+    rec = record("ball", BALL_DRAW_9, noise=0.0, names=["wall_90", "wall_60", "wall_45"])
+    prob = Problem([rec], ["ball.wall_damping"], BALL_DRAW_9)
+    x = _at_true_launches(prob)
+    assert prob.cost(x) < 1e-12  # the truth, exactly
+    x[0] = 0.97
+    pd = prob.params.copy()
+    pd.update_from_vector(x)
+    nuisance = [c for cols in prob.nuisance_names for c in cols]
+    plain, result = solve(_holding(pd, nuisance), prob.residual_fn, 100, True)
+    assert result.converged and 0.975 < plain["ball.wall_damping"].value[0] < 0.985
+    assert prob.cost(plain.as_vector(include_frozen=True)) > 1000  # stopped at the kink
+    crossed = []
+    out = contact_stage(prob, x, ["ball.wall_damping"], 100, 0, 0, lambda _m: None,
+                        lambda: "", crossed)
+    assert crossed == ["contact"]
+    assert abs(out[0] - 1) < 1e-4
+    assert at_noise_floor(prob, float(prob.cost(out)), 1)
+
+
+@pytest.mark.slow  # ~1 min: every default ball experiment, the global search included
+def test_contact_stage_of_box_draw_9_reproduces_the_data():
+    """The slow twin of the test above: draw 9's contact stage as the fit runs it, with
+    all ten default experiments, both restitutions from nominal, the global search (32
+    points) and the frictions and launches at the truth (the free roll fits them to cost
+    6.8e-6).  Without the crossing it stopped at cost 2625 (wall damping -2.0 %)."""
+    from irss_mj.identification.fitting import at_noise_floor, contact_stage
+    from irss_mj.identification.problem import Problem
+
+    rec = record("ball", BALL_DRAW_9, noise=0.0, seed=1009)
+    prob = Problem([rec])
+    x = _at_true_launches(prob)
+    contact = ["ball.wall_damping", "ball.robot_damping"]
+    for n in prob.names:
+        x[prob.names.index(n)] = 1.0 if n in contact else BALL_DRAW_9[n] / prob.nominal[n]
+    crossed = []
+    out = contact_stage(prob, x, contact, 100, 32, 0, lambda _m: None, lambda: "", crossed)
+    assert crossed == ["contact"]
+    for n in contact:
+        j = prob.names.index(n)
+        assert abs(out[j] * prob.nominal[n] / BALL_DRAW_9[n] - 1) < 1e-4, n
+    assert at_noise_floor(prob, float(prob.cost(out)), 2)
+
+
 @pytest.mark.slow  # ~5 min: the default ball experiments, fitted with the defaults
 def test_noise_free_ball_far_from_nominal_recovered_by_the_staged_start():
     """Issue 22: with every ball parameter 1.3 x nominal the fit stalled (sliding friction

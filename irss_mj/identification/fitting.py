@@ -65,7 +65,8 @@ class FitResult:
     #: the data down to the noise; well above 1 means a poor fit (or a wrong noise_m).
     residual_variance: float = float("nan")
     #: Where the fit went on to :func:`cross_kinks` (:func:`crossing_can_help`):
-    #: ``"free roll"`` (the staged ball start's first stage) and/or ``"final"``.
+    #: ``"free roll"`` and ``"contact"`` (the staged ball start's two stages) and/or
+    #: ``"final"``.
     kinks_crossed: tuple[str, ...] = ()
 
     @property
@@ -473,10 +474,13 @@ def ball_start_staged(prob: Problem, x0: np.ndarray, max_iters: int, global_samp
        the floor (no contact; :func:`cross_kinks` crosses any kink left when this fit
        stops short of the noise floor) from the nominal values;
     2. with those held, the contact parameters (restitution): the bounce now starts in the
-       same step for every restitution, so this cost is smooth too; a global search over
-       them first (cheap: launches are right), then Gauss-Newton.
+       same step for every restitution; a global search over them first (cheap: launches
+       are right), then Gauss-Newton, crossing the kinks where it stops short of the
+       floor (:func:`contact_stage`: the floor's contact after the bounce still comes
+       and goes between steps).
 
-    ``crossed`` (a list) gets ``"free roll"`` appended when stage 1 crossed the kinks;
+    ``crossed`` (a list) gets ``"free roll"`` appended when stage 1 crossed the kinks and
+    ``"contact"`` when stage 2 did;
     ``contact_out`` (a list) gets the contact parameters of stage 2.
     """
     k = len(prob.names)
@@ -506,16 +510,48 @@ def ball_start_staged(prob: Problem, x0: np.ndarray, max_iters: int, global_samp
         f"{2 * result.cost:.4g} on the free roll ({result.nfev} evaluations)")
     x = pd.as_vector(include_frozen=True)
     if contact:
-        which = [prob.names.index(n) for n in contact]
-        x, cost = global_start(prob, x, which, global_samples, seed)
-        say(f"{stamp()} global start over {', '.join(contact)}: cost {cost:.4g}")
-        pd = prob.params.copy()
-        pd.update_from_vector(x)
-        nuisance = [c for names in prob.nuisance_names for c in names]
-        held = _holding(pd, rolling + nuisance)
-        held.move_off_bounds()
-        pd, result = solve(held, prob.residual_fn, max_iters, prob.noise_free)
-        x = pd.as_vector(include_frozen=True)
-        say(f"{stamp()} contact parameters with the launches held: cost "
-            f"{2 * result.cost:.4g} ({result.nfev} evaluations)")
+        x = contact_stage(prob, x, contact, max_iters, global_samples, seed, say, stamp,
+                          crossed)
     return x
+
+
+def contact_stage(prob: Problem, x: np.ndarray, contact: Sequence[str], max_iters: int,
+                  global_samples: int, seed: int, say: Callable[[str], None],
+                  stamp: Callable[[], str], crossed: list[str] | None = None) -> np.ndarray:
+    """Stage 2 of :func:`ball_start_staged`: the ``contact`` parameters (restitution) from
+    the full decision vector ``x``, everything else held (the launches and frictions of
+    the free roll): a global search over them, Gauss-Newton, and, where it stops short of
+    a reachable noise floor (:func:`crossing_can_help`), :func:`cross_kinks` on the same
+    held problem (``crossed`` gets ``"contact"``).  Returns the full decision vector.
+
+    With the launches held the bounce starts in the same physics step for every
+    restitution, but what follows it need not: the ball rides on the floor's contact,
+    which fires on some physics steps and not on others, and the wall bounce lifts it
+    slightly, so the steps in which the floor catches it during and after the bounce
+    depend on the restitution.  Measured on box draw 9 (``wall_60``, launches and
+    frictions at the truth): at wall damping -1.9 % of the truth the floor contact fired
+    during the wall contact one physics step earlier than at -1.8 %, the ball then rose
+    0.22 mm above its resting height instead of 0.06 mm, and wall_60's cost jumped from
+    561 to 2237; Gauss-Newton from the global search's best point (wall damping -14.5 %)
+    stopped converged at the minimum of that piece, -2.01 % (cost 2625).  The coarse
+    Gauss-Newton of the crossing
+    reproduced the data from there (7e-7, 12 evaluations)."""
+    which = [prob.names.index(n) for n in contact]
+    x, cost = global_start(prob, x, which, global_samples, seed)
+    say(f"{stamp()} global start over {', '.join(contact)}: cost {cost:.4g}")
+    pd = prob.params.copy()
+    pd.update_from_vector(x)
+    nuisance = [c for names in prob.nuisance_names for c in names]
+    held = _holding(pd, [n for n in prob.names if n not in contact] + nuisance)
+    held.move_off_bounds()
+    pd, result = solve(held, prob.residual_fn, max_iters, prob.noise_free)
+    say(f"{stamp()} contact parameters with the launches held: cost "
+        f"{2 * result.cost:.4g} ({result.nfev} evaluations)")
+    cost, res = evaluate(prob, pd)
+    if crossing_can_help(prob, cost, len(pd.as_vector()), result):
+        if crossed is not None:
+            crossed.append("contact")
+        cost, pd, result, _ = cross_kinks(prob, (cost, pd, result, res), max_iters, seed,
+                                          say, stamp)
+        say(f"{stamp()} contact parameters after crossing the kinks: cost {cost:.4g}")
+    return pd.as_vector(include_frozen=True)
