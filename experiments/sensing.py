@@ -1,8 +1,9 @@
 """Beyond the paper: the effect of sensing on play. The learning team (3 vs 3, simulated
 operator) with ``ideal`` sensing (true state), ``physical`` (the magnetic pose system and
 the ball camera, the task default) and ``noisy`` (physical with 5x the wire noise and a
-5 mm ball camera). Physical sensing costs several times more per game than ideal, so the
-default run is short.
+5 mm ball camera). On the current code physical sensing costs about as much per game as
+ideal (20.8 against 20.5 wall seconds a game in the run of record,
+docs/results/study-2026-12-18.md); the default size is the one the full study declares.
 
     python -m experiments sensing --out outputs/sensing --seeds 2 --games 20
 """

@@ -10,9 +10,9 @@ ally's goals per game against the game index with its 95% interval (pooled over 
 and learning against baseline on the goal difference over the second half of the games
 (Welch, per-game samples pooled over seeds).
 
-Sensing is ``ideal`` (true state) by default: the study is about learning, and the
-physical sensing costs several times more per game; ``experiments sensing`` measures its
-effect.
+Sensing is ``ideal`` (true state) by default: the study is about learning, and the true
+state keeps the sensors' errors out of what it compares; ``experiments sensing`` measures
+their effect.
 
 ``--arms`` picks the arms among ``learning`` (the paper's Q-table), ``linear`` (the linear
 learner over one-hot Table 2 features with the temperature scaled to the spread of Q,
