@@ -182,10 +182,10 @@ def row(summary: Mapping, source: str) -> dict[str, str]:
 UNFINISHED = "unfinished (checkpoints, no summary.json yet)"
 
 
-def summaries(paths: list[Path]) -> list[tuple[str, dict | None, bool, Path]]:
-    """(run name, summary or None for an unfinished run, named on the command line, run
-    folder) of each path: a run folder, a summary.json, or a study folder whose
-    sub-folders are runs."""
+def summaries(paths: list[Path]) -> list[tuple[Path, dict | None, bool]]:
+    """(run folder, summary or None for an unfinished run, named on the command line) of
+    each path: a run folder, a summary.json, or a study folder whose sub-folders are
+    runs."""
     found: list[tuple[Path, bool]] = []
     for p in paths:
         if p.is_file():
@@ -200,10 +200,10 @@ def summaries(paths: list[Path]) -> list[tuple[str, dict | None, bool, Path]]:
             found.extend(inside)
         else:
             raise ClaimsError(f"{p}: no such file or folder")
-    out: list[tuple[str, dict | None, bool, Path]] = []
+    out: list[tuple[Path, dict | None, bool]] = []
     for f, named in found:
         if not f.is_file():
-            out.append((f.parent.name, None, named, f.parent))
+            out.append((f.parent, None, named))
             continue
         try:
             summary = json.loads(f.read_text())
@@ -211,7 +211,7 @@ def summaries(paths: list[Path]) -> list[tuple[str, dict | None, bool, Path]]:
             raise ClaimsError(f"{f}: unreadable summary ({e})") from None
         if not isinstance(summary, dict):
             raise ClaimsError(f"{f}: not a JSON object")
-        out.append((f.parent.name, summary, named, f.parent))
+        out.append((f.parent, summary, named))
     return out
 
 
@@ -232,17 +232,15 @@ def table(paths: list[Path]) -> str:
     """The Markdown claims table of ``paths``. A summary without the verdict keys found in
     a study folder (``skills``) is left out with a note on stderr; named, it is an error."""
     rows = []
-    found = summaries(paths)
-    paths_by_name = {name: folder for name, _, _, folder in found}
-    for name, summary, named, _ in found:
+    for folder, summary, named in summaries(paths):
         if summary is None:
-            rows.append({"run": name, "experiment": "-", "expected": "-",
-                         "measured": progress(paths_by_name[name]), "sizes": "-",
+            rows.append({"run": folder.name, "experiment": "-", "expected": "-",
+                         "measured": progress(folder), "sizes": "-",
                          "as declared": "-", "verdict": UNFINISHED})
         elif "verdict" not in summary and not named:
-            print(f"note: {name}: no verdict keys, left out", file=sys.stderr)
+            print(f"note: {folder.name}: no verdict keys, left out", file=sys.stderr)
         else:
-            rows.append(row(summary, name))
+            rows.append(row(summary, folder.name))
     if not rows:
         raise ClaimsError("no summary with a verdict in " + ", ".join(map(str, paths)))
     columns = list(rows[0])

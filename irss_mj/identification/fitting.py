@@ -534,8 +534,7 @@ def contact_stage(prob: Problem, x: np.ndarray, contact: Sequence[str], max_iter
     0.22 mm above its resting height instead of 0.06 mm, and wall_60's cost jumped from
     561 to 2237; Gauss-Newton from the global search's best point (wall damping -14.5 %)
     stopped converged at the minimum of that piece, -2.01 % (cost 2625).  The coarse
-    Gauss-Newton of the crossing
-    reproduced the data from there (7e-7, 12 evaluations)."""
+    Gauss-Newton of the crossing reproduced the data from there (7e-7, 12 evaluations)."""
     which = [prob.names.index(n) for n in contact]
     x, cost = global_start(prob, x, which, global_samples, seed)
     say(f"{stamp()} global start over {', '.join(contact)}: cost {cost:.4g}")
