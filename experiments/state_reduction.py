@@ -97,11 +97,18 @@ def run(args, s: dict):
                     "goal_difference_second_half": {"mean": mean, "low": lo, "high": hi,
                                                     "games": len(gd)},
                     "ally_goals_second_half": float(np.mean([r["ally_goals"] for r in sel]))}
-    fig, ax = figures.figure(width_in=4.2, height_in=2.9)
+    fig, ax = figures.figure(width_in=5.6, height_in=2.9)
+    # The arms on the full state share one memory size: spread them a little along x.
+    spread = {"linear": 1.3, "full": 1 / 1.3}
     for v in variants:
         t = table[v]
         g = t["goal_difference_second_half"]
-        ax.errorbar(t["dense_table_bytes"], g["mean"],
+        if v == "baseline":  # the level to beat, across the whole plot
+            ax.axhspan(g["low"], g["high"], color="0.85", zorder=0,
+                       label="uniform baseline (95% CI)")
+            ax.axhline(g["mean"], color="0.5", lw=0.8, ls="--", zorder=0)
+            continue
+        ax.errorbar(t["dense_table_bytes"] * spread.get(v, 1.0), g["mean"],
                     yerr=[[g["mean"] - g["low"]], [g["high"] - g["mean"]]], fmt="o",
                     capsize=3, label=v.replace("_", " "))
     ax.set_xscale("log")
@@ -109,7 +116,7 @@ def run(args, s: dict):
     ax.set_ylabel("goal difference per game\n(second half of the games)")
     ax.set_title(f"{len(s['seed_list'])} seed(s) x {s['games']} games, 95% CI")
     ax.axhline(0, color="k", lw=0.6)
-    ax.legend(frameon=False, fontsize=7)
+    ax.legend(frameon=False, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     figures.save(fig, args.out / "state_reduction.png")
     sizes = {"variants": variants, "seeds": len(s["seed_list"]), "games_per_seed": s["games"],
              "game_seconds": config["game_seconds"], "quick": bool(args.quick)}
