@@ -14,7 +14,8 @@ import numpy as np  # noqa: E402
 from irss_mj.io import write_atomic  # noqa: E402
 
 #: Colours by meaning, the same in every figure.
-COLORS = {"learning": "#1f5fa8", "baseline": "#8a8a8a", "ally": "#1f5fa8",
+COLORS = {"learning": "#1f5fa8", "baseline": "#8a8a8a", "linear": "#7b4fa0",
+          "fixed": "#d4871c", "ally": "#1f5fa8",
           "opponent": "#c0392b", "blocking": "#2e8b57", "wait_for_pass": "#1f5fa8",
           "intercept": "#d4871c", "guard_the_goal": "#7b4fa0"}
 
