@@ -171,7 +171,8 @@ def plot_panels(rows, seeds, arms, out_dir, n_games, panels=PANELS, title_prefix
     w = window_for(n_games)
     x = np.arange(1, n_games + 1)
     for col, fname, ylabel, paper in panels:
-        fig, ax = figures.figure(width_in=5.2 if len(arms) > 2 else 4.2, height_in=2.8)
+        outside = len(arms) > 2 or shade is not None  # no free corner for the legend
+        fig, ax = figures.figure(width_in=5.4 if outside else 4.2, height_in=2.8)
         for arm in arms:
             mean, lo, hi = stats.window_band(by_run(rows, col, seeds, arm=arm), w)
             # counts and durations are never negative: the t band is cut at zero
@@ -184,7 +185,7 @@ def plot_panels(rows, seeds, arms, out_dir, n_games, panels=PANELS, title_prefix
         smooth = f"{w}-game mean" if w > 1 else "per game"
         ax.set_title(f"{title_prefix}{paper}: {len(seeds)} seed(s), {smooth}, 95% band",
                      fontsize="medium")
-        if len(arms) > 2:  # beside the axes: four bands leave no free corner
+        if outside:
             ax.legend(frameon=False, loc="upper left", bbox_to_anchor=(1.0, 1.0))
         else:
             ax.legend(frameon=False)

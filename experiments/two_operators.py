@@ -71,9 +71,11 @@ def run(args, s: dict):
     swap = config["swap_every"]
 
     def shade(ax):  # games in which the learning team has operator B
-        for start in range(swap, s["games"], 2 * swap):
-            ax.axvspan(start + 0.5, min(start + swap, s["games"]) + 0.5, color="0.9",
-                       zorder=0, lw=0)
+        for i, start in enumerate(range(swap, s["games"], 2 * swap)):
+            # a pale sand, apart from the baseline's grey band; one legend entry
+            ax.axvspan(start + 0.5, min(start + swap, s["games"]) + 0.5, color="#f1e9cf",
+                       zorder=0, lw=0,
+                       label="ally has\noperator B" if i == 0 else None)
 
     figs = sim_human.plot_panels(rows, seeds, sim_human.ARMS, args.out, s["games"], PANELS,
                                  shade=shade)
