@@ -52,10 +52,11 @@ test: $(STAMP) sysdeps
 	NUMBA_DISABLE_JIT=1 $(PY) -m pytest -q -n auto --dist worksteal -m 'kernel and not slow'
 
 # The full study at its pre-registered sizes (docs/experiments.md, "Pre-registration of the
-# full study"): about 6,200 two-minute games and 1,800 short trials, some 8 hours on 2
-# quiet cores. Every run is checkpointed per game: `make study` again resumes where it
-# stopped. Section 4.2's fixed arm is the headroom control's best fixed policy, read from
-# its summary (HEADROOM=DIR: a headroom run of record elsewhere). Last, the claims table.
+# full study"): about 6,200 two-minute games and 1,800 short trials, about 4 hours on 2
+# quiet cores (4.5-5 s a game per core, measured 2026-12-18), 8 on a loaded machine.
+# Every run is checkpointed per game: `make study` again resumes where it stopped.
+# Section 4.2's fixed arm is the headroom control's best fixed policy, read from its
+# summary (HEADROOM=DIR: a headroom run of record elsewhere). Last, the claims table.
 STUDY ?= outputs/study
 WORKERS ?= 2
 HEADROOM ?= $(STUDY)/headroom

@@ -198,7 +198,9 @@ def plot(measured: dict, verdicts: dict, path) -> None:
                     capsize=4, lw=1)
         n = per[ATTACKER[0]]["ally_goal_rate"]["trials"]
         ax.set_xticks(x, [a.replace("_", "\n") for a in ATTACKER])
-        ax.set_title(f"{title}\n{n} trials per action\npremise {verdict}", fontsize=8)
+        case = title.split(",")[0]  # the verdict is the case's, not the phase's
+        ax.set_title(f"{title}\n{n} trials per action\n{case}'s premise {verdict}",
+                     fontsize=8)
         ax.set_ylim(0, 1.02)
     axes[0].set_ylabel("ally-goal rate, 95 % Wilson interval", fontsize=8)
     fig.legend(*axes[0].get_legend_handles_labels(), frameon=False, loc="lower right",
