@@ -106,7 +106,8 @@ def write_outputs(result: ident.FitResult, out: Path, report: bool = True,
                            result.opt_result, prob.residual_fn)
     # save_results wrote candidates: write the fitted scenes
     for mount, ms in zip(prob.mounts, prob.model_sequences, strict=True):
-        fitted = ident.sysid_spec(values, stand=mount == "stand")
+        fitted = ident.sysid_spec(values, stand=mount == "stand",
+                                  ball=result.kind == "ball")
         fitted.compile()
         fitted.to_file(str(out / f"{ms.name}.xml"))
     plot_trajectories(result, out / "trajectories.png")

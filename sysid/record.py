@@ -196,7 +196,7 @@ def record(kind: str, overrides: dict[str, float] | None = None, sensing: str = 
         encoder_noise = ENCODER_NOISE_RAD if noise > 0 else 0.0
     if not (encoder_noise >= 0 and math.isfinite(encoder_noise)):
         raise RecordingError(f"--encoder-noise must be >= 0, got {encoder_noise}")
-    models = {"floor": ident.sysid_spec(overrides).compile()}
+    models = {"floor": ident.sysid_spec(overrides, ball=kind == "ball").compile()}
     dt = models["floor"].opt.timestep
     rng = np.random.default_rng(seed)
     design = wheel_experiments() if kind == "wheels" else ball_experiments()

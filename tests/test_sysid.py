@@ -474,16 +474,11 @@ def _at_true_launches(prob):
     return pd.as_vector()
 
 
-def test_contact_stage_crosses_the_kinks_after_a_wall_bounce():
-    """Issue 22, box draw 9: with the launches held a bounce starts in the same physics
-    step for every restitution, but the floor's contact during and after it does not
-    (it fires on some steps and not on others): wall_60's cost jumps from 561 to 2237
-    between wall damping -1.8 % and -1.9 %, and the three wall shots' cost has a local
-    minimum at -2.01 % (2625), where the contact stage stopped.  From -3 % the plain
-    Gauss-Newton stops there too; the contact stage crosses the kink
-    (``fitting.contact_stage``) and reproduces the data.  Frictions and launches at the
-    truth (the model's nominal set to it), wall damping alone fitted."""
-    from irss_mj.identification.fitting import _holding, at_noise_floor, contact_stage
+def _draw_9_wall_shots_from_minus_3_percent():
+    """Box draw 9's three wall shots, noise-free, wall damping alone fitted from -3 % of
+    the truth with the frictions and launches at the truth: the problem, the start and
+    where the plain Gauss-Newton (launches held) stops."""
+    from irss_mj.identification.fitting import _holding
     from irss_mj.identification.problem import Problem
 
     rec = record("ball", BALL_DRAW_9, noise=0.0, names=["wall_90", "wall_60", "wall_45"])
@@ -495,6 +490,24 @@ def test_contact_stage_crosses_the_kinks_after_a_wall_bounce():
     pd.update_from_vector(x)
     nuisance = [c for cols in prob.nuisance_names for c in cols]
     plain, result = solve(_holding(pd, nuisance), prob.residual_fn, 100, True)
+    return prob, x, plain, result
+
+
+def test_contact_stage_crosses_the_kinks_after_a_wall_bounce(monkeypatch):
+    """Issue 22, box draw 9, at the match's physics step (``BALL_SUBSTEPS`` = 1, how the
+    ball's experiments ran before their quarter step): with the launches held a bounce
+    starts in the same physics step for every restitution, but the floor's contact during
+    and after it does not (it fires on some steps and not on others): wall_60's cost
+    jumps from 561 to 2237 between wall damping -1.8 % and -1.9 %, and the three wall
+    shots' cost has a local minimum at -2.01 % (2625), where the contact stage stopped.
+    From -3 % the plain Gauss-Newton stops there too; the contact stage crosses the kink
+    (``fitting.contact_stage``) and reproduces the data.  Frictions and launches at the
+    truth (the model's nominal set to it), wall damping alone fitted."""
+    from irss_mj.identification import scenes
+    from irss_mj.identification.fitting import at_noise_floor, contact_stage
+
+    monkeypatch.setattr(scenes, "BALL_SUBSTEPS", 1)
+    prob, x, plain, result = _draw_9_wall_shots_from_minus_3_percent()
     assert result.converged and 0.975 < plain["ball.wall_damping"].value[0] < 0.985
     assert prob.cost(plain.as_vector(include_frozen=True)) > 1000  # stopped at the kink
     crossed = []
@@ -505,14 +518,30 @@ def test_contact_stage_crosses_the_kinks_after_a_wall_bounce():
     assert at_noise_floor(prob, float(prob.cost(out)), 1)
 
 
+def test_at_a_quarter_step_the_wall_bounce_has_no_kink():
+    """The test above at the ball experiments' own step (a quarter of the match's,
+    ``scenes.BALL_SUBSTEPS``): the plain Gauss-Newton from -3 % reproduces the data."""
+    from irss_mj.identification import scenes
+    from irss_mj.identification.fitting import at_noise_floor
+
+    assert scenes.BALL_SUBSTEPS == 4
+    prob, _x, plain, result = _draw_9_wall_shots_from_minus_3_percent()
+    assert result.converged and abs(plain["ball.wall_damping"].value[0] - 1) < 1e-4
+    assert at_noise_floor(prob, float(prob.cost(plain.as_vector(include_frozen=True))), 1)
+
+
 @pytest.mark.slow  # ~1 min: every default ball experiment, the global search included
-def test_contact_stage_of_box_draw_9_reproduces_the_data():
+def test_contact_stage_of_box_draw_9_reproduces_the_data(monkeypatch):
     """The slow twin of the test above: draw 9's contact stage as the fit runs it, with
     all ten default experiments, both restitutions from nominal, the global search (32
     points) and the frictions and launches at the truth (the free roll fits them to cost
-    6.8e-6).  Without the crossing it stopped at cost 2625 (wall damping -2.0 %)."""
+    6.8e-6).  Without the crossing it stopped at cost 2625 (wall damping -2.0 %).  At the
+    match's step, as the test above."""
+    from irss_mj.identification import scenes
     from irss_mj.identification.fitting import at_noise_floor, contact_stage
     from irss_mj.identification.problem import Problem
+
+    monkeypatch.setattr(scenes, "BALL_SUBSTEPS", 1)
 
     rec = record("ball", BALL_DRAW_9, noise=0.0, seed=1009)
     prob = Problem([rec])

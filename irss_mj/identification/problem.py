@@ -95,7 +95,7 @@ class Problem:
         self.names = list(names or registry.SYSID_PARAMETERS[self.kind])
         for n in self.names:
             registry.get_parameter(n)
-        self.spec = sysid_spec(nominal)
+        self.spec = sysid_spec(nominal, ball=self.kind == "ball")
         self.nominal = {n: registry.get_parameter(n).get(self.spec) for n in self.names}
         self.model0 = self.spec.compile()
         picked: list[tuple[RecordedSequence, Recording]] = []
