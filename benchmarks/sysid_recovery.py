@@ -2,14 +2,16 @@
 
     python benchmarks/sysid_recovery.py run [--groups wheels,ball] [--draws 10] [--first 0]
            [--data noise-free,ideal,magnetic] [--out outputs/sysid_recovery] [--progress]
+           [--ball-substeps 1]
     python benchmarks/sysid_recovery.py summary [--out outputs/sysid_recovery]
 
 Each draw sets every parameter of the group independently to nominal x U, log-uniform in
 0.7 .. 1.4 (inside its bounds), records the default experiments (``python -m sysid
 record``) noise-free, with the ideal sensor's default noise (1 mm, encoders 1 mrad) or,
 for wheels, through the magnetic pose sensor (the ball is always seen by the camera), and
-fits them with the defaults (``python -m sysid fit``).  A draw's truth is the same for
-every data kind (draw ``i`` of a group always gets the same truth).
+fits them with the defaults (``python -m sysid fit``); ``--ball-substeps N`` records and
+fits the ball at the match's physics step / N (``sysid ... --ball-substeps``).  A draw's
+truth is the same for every data kind (draw ``i`` of a group always gets the same truth).
 
 ``run`` writes one JSON per draw (``OUT/GROUP_DATA_DRAW.json``, atomically) and skips the
 draws already there, so it can be stopped and resumed; it runs the noise-free draws of
@@ -62,15 +64,17 @@ def truth_of(group: str, draw: int) -> dict[str, float]:
     return out
 
 
-def run_draw(group: str, data: str, draw: int, progress=None) -> dict:
+def run_draw(group: str, data: str, draw: int, progress=None, ball_substeps: int = 1
+             ) -> dict:
     """Record and fit one draw; the per-parameter outcome and the costs.  ``progress``
-    gets the fit's progress lines."""
+    gets the fit's progress lines; ``ball_substeps`` applies to the ball group."""
     truth = truth_of(group, draw)
+    sub = ball_substeps if group == "ball" else 1
     t0 = time.perf_counter()
-    rec = record(group, truth, seed=1000 + draw, **DATA[data])
+    rec = record(group, truth, seed=1000 + draw, ball_substeps=sub, **DATA[data])
     record_s = time.perf_counter() - t0
     result = ident.fit([rec], global_samples=GLOBAL_SAMPLES, max_iters=MAX_ITERS,
-                       progress=progress)
+                       ball_substeps=sub, progress=progress)
     params = {}
     for name, p in result.parameters.items():
         params[name] = {
@@ -82,7 +86,8 @@ def run_draw(group: str, data: str, draw: int, progress=None) -> dict:
             "excited": not p.reason.startswith("not excited"),
             "identifiable": bool(p.identifiable), "reason": p.reason}
     opt = result.opt_result
-    return {"group": group, "data": data, "draw": draw, "parameters": params,
+    return {"group": group, "data": data, "draw": draw, "ball_substeps": sub,
+            "parameters": params,
             "fit_s": result.wall_s, "record_s": record_s,
             "cost": {"initial": result.cost_initial, "final": result.cost_final},
             "residual_variance": result.residual_variance,
@@ -105,7 +110,7 @@ def run(args: argparse.Namespace) -> None:
         say = ((lambda m, g=group, d=data, i=draw: print(f"  {g} {d} {i}: {m}",
                                                           file=sys.stderr, flush=True))
                if args.progress else None)
-        row = run_draw(group, data, draw, say)
+        row = run_draw(group, data, draw, say, args.ball_substeps)
         write_json(path, row)
         excited = [p for p in row["parameters"].values() if p["excited"]]
         print(f"{group:6s} {data:10s} draw {draw:3d}: worst error "
@@ -170,15 +175,18 @@ def main() -> None:
                            "processes)")
             p.add_argument("--progress", action="store_true",
                            help="print each fit's progress on stderr")
+            p.add_argument("--ball-substeps", type=int, default=1,
+                           help="record and fit the ball at the match's step / N")
     args = parser.parse_args()
     if args.command == "run":
         args.groups = [g for g in re.split(r"[, ]+", args.groups) if g]
         args.data = [d for d in re.split(r"[, ]+", args.data) if d]
         bad = sorted(set(args.groups) - set(GROUPS)) + sorted(set(args.data) - set(DATA))
-        if bad or args.draws < 1 or not 0 <= args.first < args.draws:
+        if bad or args.draws < 1 or not 0 <= args.first < args.draws \
+                or args.ball_substeps < 1:
             parser.error(f"unknown groups or data kinds {bad} (groups {GROUPS}, data "
                          f"{tuple(DATA)}), or --draws below 1, or --first not in 0 .. "
-                         "draws - 1")
+                         "draws - 1, or --ball-substeps below 1")
         run(args)
     else:
         summary(args)

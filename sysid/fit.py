@@ -33,6 +33,9 @@ def add_parser(sub) -> None:
     p.add_argument("--max-iters", type=int, default=100,
                    help="function evaluations per Gauss-Newton run; a run stops earlier once "
                         "converged (default 100)")
+    p.add_argument("--ball-substeps", type=int, default=1,
+                   help="ball: fit at the match's physics step divided by this (4 for "
+                        "noisy bounces: docs/sysid.md, 'Noisy bounces')")
     p.add_argument("--no-report", action="store_true", help="skip the HTML report")
     p.add_argument("--quiet", action="store_true")
 
@@ -50,9 +53,12 @@ def run(args) -> int:
         if bad:
             raise ValueError(f"{bad[0]!r} is not a {args.kind} parameter; "
                              f"known: {', '.join(sorted(group))}")
+    if args.ball_substeps < 1:
+        raise ValueError(f"--ball-substeps must be an integer >= 1, got {args.ball_substeps}")
     say = (lambda _m: None) if args.quiet else (lambda m: print(m, flush=True))
     result = ident.fit(recs, names, global_samples=args.global_samples,
-                       max_iters=args.max_iters, progress=say)
+                       max_iters=args.max_iters, ball_substeps=args.ball_substeps,
+                       progress=say)
     out = Path(args.out)
     write_outputs(result, out, report=not args.no_report, data=args.data)
     print(format_table(result))
@@ -93,6 +99,7 @@ def write_outputs(result: ident.FitResult, out: Path, report: bool = True,
                  "final": result.cost_final},
         "correlation": {"names": prob.names, "matrix": result.correlation.tolist()},
         "wall_s": result.wall_s, "residual_variance": result.residual_variance,
+        "ball_substeps": prob.ball_substeps,
         "fits_to_noise": result.fits_to_noise,
     })
     # The fitted scene as MJCF, and the toolbox's own result files.
@@ -107,7 +114,7 @@ def write_outputs(result: ident.FitResult, out: Path, report: bool = True,
     # save_results wrote candidates: write the fitted scenes
     for mount, ms in zip(prob.mounts, prob.model_sequences, strict=True):
         fitted = ident.sysid_spec(values, stand=mount == "stand",
-                                  ball=result.kind == "ball")
+                                  ball_substeps=prob.ball_substeps)
         fitted.compile()
         fitted.to_file(str(out / f"{ms.name}.xml"))
     plot_trajectories(result, out / "trajectories.png")

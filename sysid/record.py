@@ -180,10 +180,11 @@ def _magnetic(model, qpos: np.ndarray, dt: float, times: np.ndarray, seed: int) 
 
 def record(kind: str, overrides: dict[str, float] | None = None, sensing: str = "ideal",
            noise: float = 1e-3, seed: int = 0, names: list[str] | None = None,
-           encoders: bool = False, encoder_noise: float | None = None
-           ) -> recording.Recording:
+           encoders: bool = False, encoder_noise: float | None = None,
+           ball_substeps: int = 1) -> recording.Recording:
     """Simulate the experiments of ``kind`` (all, or those named) on the overridden model.
-    Stand runs log the wheel encoders; floor runs too with ``encoders``."""
+    Stand runs log the wheel encoders; floor runs too with ``encoders``.  Ball experiments
+    run at the match's physics step divided by ``ball_substeps``."""
     if kind not in recording.KINDS:
         raise RecordingError(f"kind must be one of {recording.KINDS}, got {kind!r}")
     if sensing not in ("ideal", "physical"):
@@ -192,11 +193,16 @@ def record(kind: str, overrides: dict[str, float] | None = None, sensing: str = 
         raise RecordingError(f"--noise must be >= 0, got {noise}")
     if kind == "ball" and (encoders or encoder_noise is not None):
         raise RecordingError("--encoders and --encoder-noise are for wheels recordings")
+    if isinstance(ball_substeps, bool) or not isinstance(ball_substeps, int) \
+            or ball_substeps < 1:
+        raise RecordingError(f"--ball-substeps must be an integer >= 1, got {ball_substeps!r}")
+    if kind != "ball" and ball_substeps != 1:
+        raise RecordingError("--ball-substeps is for ball recordings")
     if encoder_noise is None:
         encoder_noise = ENCODER_NOISE_RAD if noise > 0 else 0.0
     if not (encoder_noise >= 0 and math.isfinite(encoder_noise)):
         raise RecordingError(f"--encoder-noise must be >= 0, got {encoder_noise}")
-    models = {"floor": ident.sysid_spec(overrides, ball=kind == "ball").compile()}
+    models = {"floor": ident.sysid_spec(overrides, ball_substeps=ball_substeps).compile()}
     dt = models["floor"].opt.timestep
     rng = np.random.default_rng(seed)
     design = wheel_experiments() if kind == "wheels" else ball_experiments()
@@ -295,13 +301,17 @@ def add_parser(sub) -> None:
                         "(stand runs always log them)")
     p.add_argument("--encoder-noise", type=float, default=None,
                    help="encoder angle noise sigma in rad (default 1 mrad; 0 with --noise 0)")
+    p.add_argument("--ball-substeps", type=int, default=1,
+                   help="ball: simulate at the match's physics step divided by this "
+                        "(docs/sysid.md, 'Noisy bounces')")
 
 
 def run(args) -> int:
     overrides = read_params_json(args.params)
     names = [s for s in args.experiments.split(",") if s] if args.experiments else None
     rec = record(args.kind, overrides, args.sensing, args.noise, args.seed, names,
-                 encoders=args.encoders, encoder_noise=args.encoder_noise)
+                 encoders=args.encoders, encoder_noise=args.encoder_noise,
+                 ball_substeps=args.ball_substeps)
     path = recording.save(rec, args.out)
     noise = "magnetic sensor" if rec.noise_m is None else f"noise {rec.noise_m:g} m"
     print(f"wrote {path}: {rec.n_sequences} sequences, {len(rec.time)} samples "

@@ -23,8 +23,19 @@ def add_parser(sub) -> None:
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
 
 
-def validate(values: dict[str, float], recs: list[recording.Recording]) -> dict:
-    prob = ident.Problem(recs, list(values))
+def fitted_substeps(path: str) -> int:
+    """The ``ball_substeps`` a fit's ``params.json`` ran at (1 when it does not say)."""
+    n = json.loads(open(path).read()).get("ball_substeps", 1)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"{path}: ball_substeps must be an integer >= 1, got {n!r}")
+    return n
+
+
+def validate(values: dict[str, float], recs: list[recording.Recording],
+             ball_substeps: int = 1) -> dict:
+    """RMSE of the nominal and the fitted model on ``recs`` (ball recordings at the match's
+    step / ``ball_substeps``, as the fit ran)."""
+    prob = ident.Problem(recs, list(values), ball_substeps=ball_substeps)
     nominal = {n: prob.nominal[n] for n in prob.names}
     out = {}
     for label, vals in (("nominal", nominal), ("fitted", dict(values))):
@@ -40,7 +51,7 @@ def validate(values: dict[str, float], recs: list[recording.Recording]) -> dict:
 def run(args) -> int:
     values = load_params(args.params)
     recs = [recording.load(p) for p in args.data]
-    result = validate(values, recs)
+    result = validate(values, recs, fitted_substeps(args.params))
     if args.json:
         print(json.dumps(result, indent=2))
         return 0

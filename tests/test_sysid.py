@@ -261,6 +261,23 @@ def test_bad_recording_is_one_clear_line_and_exit_2(tmp_path, capsys, how):
     assert len(err.splitlines()) == 1 and str(bad) in err
 
 
+@pytest.mark.parametrize("argv", [
+    ["record", "wheels", "--ball-substeps", "4"],
+    ["record", "ball", "--ball-substeps", "0"],
+    ["fit", "ball", "--ball-substeps", "-1"]])
+def test_bad_ball_substeps_is_one_clear_line_and_exit_2(tmp_path, capsys, argv):
+    rec = tmp_path / "b.npz"
+    if argv[0] == "fit":
+        recording.save(record("ball", noise=0.0, names=["coast_rolling_0.5"]), rec)
+        argv = [*argv, "--data", str(rec), "--out", str(tmp_path / "fit")]
+    else:
+        argv = [*argv, "--out", str(rec)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "substeps" in err[0], err
+    assert not rec.exists() or argv[0] == "fit"
+
+
 def test_missing_recording_and_bad_args_exit_2(tmp_path, capsys):
     assert main(["validate", "--params", str(tmp_path / "none.json"), "--data", "x"]) == 2
     assert main(["record", "wheels", "--out", str(tmp_path / "r.npz"), "--noise", "-1"]) == 2
@@ -474,15 +491,16 @@ def _at_true_launches(prob):
     return pd.as_vector()
 
 
-def _draw_9_wall_shots_from_minus_3_percent():
+def _draw_9_wall_shots_from_minus_3_percent(ball_substeps: int = 1):
     """Box draw 9's three wall shots, noise-free, wall damping alone fitted from -3 % of
     the truth with the frictions and launches at the truth: the problem, the start and
     where the plain Gauss-Newton (launches held) stops."""
     from irss_mj.identification.fitting import _holding
     from irss_mj.identification.problem import Problem
 
-    rec = record("ball", BALL_DRAW_9, noise=0.0, names=["wall_90", "wall_60", "wall_45"])
-    prob = Problem([rec], ["ball.wall_damping"], BALL_DRAW_9)
+    rec = record("ball", BALL_DRAW_9, noise=0.0, names=["wall_90", "wall_60", "wall_45"],
+                 ball_substeps=ball_substeps)
+    prob = Problem([rec], ["ball.wall_damping"], BALL_DRAW_9, ball_substeps=ball_substeps)
     x = _at_true_launches(prob)
     assert prob.cost(x) < 1e-12  # the truth, exactly
     x[0] = 0.97
@@ -493,9 +511,8 @@ def _draw_9_wall_shots_from_minus_3_percent():
     return prob, x, plain, result
 
 
-def test_contact_stage_crosses_the_kinks_after_a_wall_bounce(monkeypatch):
-    """Issue 22, box draw 9, at the match's physics step (``BALL_SUBSTEPS`` = 1, how the
-    ball's experiments ran before their quarter step): with the launches held a bounce
+def test_contact_stage_crosses_the_kinks_after_a_wall_bounce():
+    """Issue 22, box draw 9: with the launches held a bounce
     starts in the same physics step for every restitution, but the floor's contact during
     and after it does not (it fires on some steps and not on others): wall_60's cost
     jumps from 561 to 2237 between wall damping -1.8 % and -1.9 %, and the three wall
@@ -503,10 +520,8 @@ def test_contact_stage_crosses_the_kinks_after_a_wall_bounce(monkeypatch):
     From -3 % the plain Gauss-Newton stops there too; the contact stage crosses the kink
     (``fitting.contact_stage``) and reproduces the data.  Frictions and launches at the
     truth (the model's nominal set to it), wall damping alone fitted."""
-    from irss_mj.identification import scenes
     from irss_mj.identification.fitting import at_noise_floor, contact_stage
 
-    monkeypatch.setattr(scenes, "BALL_SUBSTEPS", 1)
     prob, x, plain, result = _draw_9_wall_shots_from_minus_3_percent()
     assert result.converged and 0.975 < plain["ball.wall_damping"].value[0] < 0.985
     assert prob.cost(plain.as_vector(include_frozen=True)) > 1000  # stopped at the kink
@@ -518,30 +533,79 @@ def test_contact_stage_crosses_the_kinks_after_a_wall_bounce(monkeypatch):
     assert at_noise_floor(prob, float(prob.cost(out)), 1)
 
 
+def _robot_shot_restitutions(ball_substeps: int, n: int = 8) -> np.ndarray:
+    """Rebound over arrival speed of the ball's normal velocity, ball rolled at 0.8 m/s at
+    the measured robot's face as in ``robot_0``, from ``n`` arrival phases spread over one
+    physics step of the sysid scene at the match's step / ``ball_substeps``."""
+    import mujoco
+
+    from sysid.record import PARKED
+
+    model = ident.sysid_spec(ball_substeps=ball_substeps).compile()
+    idx = ident.SceneIndex.of(model)
+    ball_geom, floor = model.geom("ball").id, model.geom("floor").id
+    base = ident.settled_state(model, {"ally0": [0.0, 0.0, 0.0],
+                                       "opponent0": PARKED["opponent0"]}, (0.0, 0.6))
+    out = []
+    for k in range(n):
+        start = ident.with_ball(model, base, [0.3 + 0.8 * model.opt.timestep * k / n, 0.0],
+                                [-0.8, 0.0], "rolling")
+        data = mujoco.MjData(model)
+        mujoco.mj_setState(model, data, start, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        v_in = None
+        while data.time < 1.0:
+            before = float(data.qvel[idx.ball_dof])
+            mujoco.mj_step(model, data)
+            touching = any(ball_geom in (c.geom1, c.geom2) and floor not in (c.geom1, c.geom2)
+                           and c.dist < 0 for c in data.contact[:data.ncon])
+            if touching and v_in is None:
+                v_in = before
+            elif v_in is not None and not touching:
+                out.append(-float(data.qvel[idx.ball_dof]) / v_in)
+                break
+    assert len(out) == n
+    return np.array(out)
+
+
+def test_a_quarter_step_quarters_the_bounces_dependence_on_the_arrival_phase():
+    """Why ``--ball-substeps 4`` for noisy bounces: at the match's step one impact's
+    restitution depends on where in the step the ball arrives (the contact force starts
+    at whatever depth the ball has reached in its first step; measured 0.49 to 0.60 for
+    the robot at 1/720 s), which 60 Hz samples with 1 mm of noise do not resolve.  The
+    error is first order in the step: a quarter step leaves about a quarter of the spread.
+    The phase mean of the ball's rebound moves too (measured 0.413 -> 0.431, +4.6 %; the
+    pair's own restitution, ``irss_mj.probes.robot_restitution``, 0.535 -> 0.546): values
+    fitted at the quarter step give the match's ball-robot bounces that much less
+    rebound on average."""
+    from irss_mj.identification.scenes import FINE_BALL_SUBSTEPS
+
+    match = _robot_shot_restitutions(1)
+    fine = _robot_shot_restitutions(FINE_BALL_SUBSTEPS)
+    spread = np.ptp(match), np.ptp(fine)
+    assert spread[0] > 0.05  # the match step's phase dependence is real
+    assert spread[1] < 0.4 * spread[0], spread
+    assert abs(fine.mean() / match.mean() - 1) < 0.06, (fine.mean(), match.mean())
+
+
 def test_at_a_quarter_step_the_wall_bounce_has_no_kink():
-    """The test above at the ball experiments' own step (a quarter of the match's,
-    ``scenes.BALL_SUBSTEPS``): the plain Gauss-Newton from -3 % reproduces the data."""
-    from irss_mj.identification import scenes
+    """The test above at a quarter of the match's step (``ball_substeps`` 4, recorded and
+    fitted): the plain Gauss-Newton from -3 % reproduces the data, no kink stops it."""
     from irss_mj.identification.fitting import at_noise_floor
 
-    assert scenes.BALL_SUBSTEPS == 4
-    prob, _x, plain, result = _draw_9_wall_shots_from_minus_3_percent()
+    prob, _x, plain, result = _draw_9_wall_shots_from_minus_3_percent(4)
     assert result.converged and abs(plain["ball.wall_damping"].value[0] - 1) < 1e-4
     assert at_noise_floor(prob, float(prob.cost(plain.as_vector(include_frozen=True))), 1)
 
 
 @pytest.mark.slow  # ~1 min: every default ball experiment, the global search included
-def test_contact_stage_of_box_draw_9_reproduces_the_data(monkeypatch):
+def test_contact_stage_of_box_draw_9_reproduces_the_data():
     """The slow twin of the test above: draw 9's contact stage as the fit runs it, with
     all ten default experiments, both restitutions from nominal, the global search (32
     points) and the frictions and launches at the truth (the free roll fits them to cost
-    6.8e-6).  Without the crossing it stopped at cost 2625 (wall damping -2.0 %).  At the
-    match's step, as the test above."""
-    from irss_mj.identification import scenes
+    6.8e-6).  Without the crossing it stopped at cost 2625 (wall damping -2.0 %)."""
     from irss_mj.identification.fitting import at_noise_floor, contact_stage
     from irss_mj.identification.problem import Problem
 
-    monkeypatch.setattr(scenes, "BALL_SUBSTEPS", 1)
 
     rec = record("ball", BALL_DRAW_9, noise=0.0, seed=1009)
     prob = Problem([rec])

@@ -90,7 +90,7 @@ def gentle(seq: RecordedSequence, limit_ms: float = 0.15) -> bool:
 
 def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
         nominal: Mapping[str, float] | None = None, global_samples: int = 32,
-        max_iters: int = 100, seed: int = 0,
+        max_iters: int = 100, seed: int = 0, ball_substeps: int = 1,
         progress: Callable[[str], None] | None = None) -> FitResult:
     """Fit physical parameters to recordings, then intervals and identifiability.
 
@@ -102,7 +102,7 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
     reachable noise floor (noise-free or declared noise) whose Gauss-Newton did not run out
     of its budget then crosses the kinks of its cost (:func:`crossing_can_help`,
     :func:`cross_kinks`).  ``max_iters`` bounds the function evaluations of each
-    Gauss-Newton run (:func:`solve`).
+    Gauss-Newton run (:func:`solve`).  ``ball_substeps``: see :class:`Problem`.
 
     A parameter the recordings do not excite at all (no sensitivity at the nominal model,
     e.g. the tyres' friction when the wheels never slip) is held at its nominal value and
@@ -115,7 +115,7 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
     def stamp() -> str:
         return f"[{time.perf_counter() - t0:.1f} s]"
 
-    prob = Problem(recordings, names, nominal)
+    prob = Problem(recordings, names, nominal, ball_substeps=ball_substeps)
     held = unexcited(prob)
     if held:
         keep = [n for n in prob.names if n not in held]
@@ -124,7 +124,7 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
                              "nothing to fit (see docs/sysid.md for what excites what)")
         say(f"{stamp()} not excited by these recordings, held at nominal: {', '.join(held)}")
         all_names, held_nominal = prob.names, {n: prob.nominal[n] for n in held}
-        prob = Problem(recordings, keep, nominal)
+        prob = Problem(recordings, keep, nominal, ball_substeps=ball_substeps)
         names = keep
     stages = [prob]
     if prob.kind == "wheels":

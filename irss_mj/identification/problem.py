@@ -83,11 +83,14 @@ class Problem:
       nominal: overrides of the starting model (default: the models' own values).
       n_threads: rollout threads (default: every CPU).
       select: which sequences of the recordings to fit (default: all).
+      ball_substeps: ball recordings: the sysid scene's physics step is the match's
+        divided by this (:data:`~irss_mj.identification.scenes.FINE_BALL_SUBSTEPS`).
     """
 
     def __init__(self, recordings: Sequence[Recording], names: Sequence[str] | None = None,
                  nominal: Mapping[str, float] | None = None, n_threads: int | None = None,
-                 select: Callable[[RecordedSequence], bool] | None = None):
+                 select: Callable[[RecordedSequence], bool] | None = None,
+                 ball_substeps: int = 1):
         kinds = {r.kind for r in recordings}
         if len(kinds) != 1:
             raise ValueError(f"recordings of one kind needed, got {sorted(kinds)}")
@@ -95,7 +98,11 @@ class Problem:
         self.names = list(names or registry.SYSID_PARAMETERS[self.kind])
         for n in self.names:
             registry.get_parameter(n)
-        self.spec = sysid_spec(nominal, ball=self.kind == "ball")
+        if ball_substeps != 1 and self.kind != "ball":
+            raise ValueError("ball_substeps is for ball recordings, not "
+                             f"{self.kind} ones")
+        self.ball_substeps = ball_substeps
+        self.spec = sysid_spec(nominal, ball_substeps=ball_substeps)
         self.nominal = {n: registry.get_parameter(n).get(self.spec) for n in self.names}
         self.model0 = self.spec.compile()
         picked: list[tuple[RecordedSequence, Recording]] = []

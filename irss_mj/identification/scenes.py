@@ -32,31 +32,31 @@ STAND_HEIGHT_M = 0.05
 #: servo (dt / tau = 0.1) and the rollout is smooth; the stand logs at 960 Hz
 #: (``sysid/record.py``), 8 steps a sample.
 STAND_TIMESTEP_S = 1.0 / 7680.0
-#: Ball experiments (recorded and fitted) run at the match's physics step divided by this.
+#: ``ball_substeps`` for noisy ball data (``python -m sysid fit ball --ball-substeps 4``).
 #: A bounce's contact (about 10 ms, ``models/field.xml``) starts in whichever physics step
-#: the ball first touches, and at the match's step the restitution of one impact depends
-#: on where in that step the ball arrives (measured over 16 arrival phases at 0.8 m/s,
-#: ``irss_mj.probes.over_phases``: wall 0.793 to 0.849, robot 0.492 to 0.597 at 1/720 s;
-#: 0.804 to 0.817 and 0.533 to 0.557 at 1/2880 s, the phase means within 0.1 % (wall) and
-#: 2 % (robot) of the match step's).  Samples at 60 Hz with 1 mm of noise do not pin the
-#: arrival phase, so at the match step a fit trades the phase against the dampings: over
-#: the box at 1 mm they came back up to 13 % (wall) and 30 % (robot) off (docs/sysid.md).
-#: A real ball has no such phase; at a quarter step the spread is a quarter.
-BALL_SUBSTEPS = 4
+#: the ball first touches, at whatever depth the ball has reached in that step, so at the
+#: match's step one impact's restitution depends on where in the step the ball arrives
+#: (over 16 arrival phases at 0.8 m/s, ``irss_mj.probes.over_phases``: wall 0.793 to
+#: 0.849, robot 0.492 to 0.597 at 1/720 s; 0.804 to 0.817 and 0.533 to 0.557 at a quarter
+#: of it).  60 Hz samples with 1 mm of noise do not pin the phase, and the fit trades it
+#: against the dampings (docs/sysid.md).
+FINE_BALL_SUBSTEPS = 4
 
 
 def sysid_spec(overrides: Mapping[str, float] | None = None, stand: bool = False,
-               ball: bool = False) -> mujoco.MjSpec:
+               ball_substeps: int = 1) -> mujoco.MjSpec:
     """The sysid scene: one robot per team and the ball, with parameter overrides.  With
     ``stand`` the measured robot is fixed :data:`STAND_HEIGHT_M` above its kickoff spot (its
-    free joint removed), wheels spinning free.  With ``ball`` (the ball's experiments) the
-    physics step is the match's divided by :data:`BALL_SUBSTEPS`."""
-    if stand and ball:
-        raise ValueError("the stand holds a robot, not the ball: stand and ball exclude "
-                         "each other")
+    free joint removed), wheels spinning free.  ``ball_substeps`` > 1 divides the physics
+    step by it (for the ball's experiments: :data:`FINE_BALL_SUBSTEPS`)."""
+    if isinstance(ball_substeps, bool) or not isinstance(ball_substeps, int) \
+            or ball_substeps < 1:
+        raise ValueError(f"ball_substeps must be an integer >= 1, got {ball_substeps!r}")
+    if stand and ball_substeps != 1:
+        raise ValueError("ball_substeps is for the ball's experiments, not the stand")
     spec = build_spec(SceneConfig(n_ally=1, n_opponent=1, overrides=dict(overrides or {})))
-    if ball:
-        spec.option.timestep = spec.option.timestep / BALL_SUBSTEPS
+    if ball_substeps != 1:
+        spec.option.timestep = spec.option.timestep / ball_substeps
     if stand:
         root = spec.joint(f"{MEASURED_ROBOT}/root")
         body = root.parent
