@@ -53,8 +53,7 @@ def run(args) -> int:
         if bad:
             raise ValueError(f"{bad[0]!r} is not a {args.kind} parameter; "
                              f"known: {', '.join(sorted(group))}")
-    if args.ball_substeps < 1:
-        raise ValueError(f"--ball-substeps must be an integer >= 1, got {args.ball_substeps}")
+    ident.checked_substeps(args.ball_substeps, "--ball-substeps")
     say = (lambda _m: None) if args.quiet else (lambda m: print(m, flush=True))
     result = ident.fit(recs, names, global_samples=args.global_samples,
                        max_iters=args.max_iters, ball_substeps=args.ball_substeps,

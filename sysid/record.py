@@ -193,10 +193,7 @@ def record(kind: str, overrides: dict[str, float] | None = None, sensing: str = 
         raise RecordingError(f"--noise must be >= 0, got {noise}")
     if kind == "ball" and (encoders or encoder_noise is not None):
         raise RecordingError("--encoders and --encoder-noise are for wheels recordings")
-    if isinstance(ball_substeps, bool) or not isinstance(ball_substeps, int) \
-            or ball_substeps < 1:
-        raise RecordingError(f"--ball-substeps must be an integer >= 1, got {ball_substeps!r}")
-    if kind != "ball" and ball_substeps != 1:
+    if ident.checked_substeps(ball_substeps, "--ball-substeps") != 1 and kind != "ball":
         raise RecordingError("--ball-substeps is for ball recordings")
     if encoder_noise is None:
         encoder_noise = ENCODER_NOISE_RAD if noise > 0 else 0.0

@@ -10,6 +10,7 @@ parameters held.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 from irss_mj import identification as ident
 from irss_mj.identification import recording
@@ -25,10 +26,8 @@ def add_parser(sub) -> None:
 
 def fitted_substeps(path: str) -> int:
     """The ``ball_substeps`` a fit's ``params.json`` ran at (1 when it does not say)."""
-    n = json.loads(open(path).read()).get("ball_substeps", 1)
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ValueError(f"{path}: ball_substeps must be an integer >= 1, got {n!r}")
-    return n
+    n = json.loads(Path(path).read_text()).get("ball_substeps", 1)
+    return ident.checked_substeps(n, f"{path}: ball_substeps")
 
 
 def validate(values: dict[str, float], recs: list[recording.Recording],

@@ -278,6 +278,34 @@ def test_bad_ball_substeps_is_one_clear_line_and_exit_2(tmp_path, capsys, argv):
     assert not rec.exists() or argv[0] == "fit"
 
 
+def test_validate_runs_at_the_fits_substeps_and_rejects_a_bad_one(tmp_path, capsys):
+    """``validate`` takes ``ball_substeps`` from the fit's params.json: a noise-free
+    recording made at half the match's step is reproduced exactly by its own truth at 2,
+    not at 1; 0 is one line and exit 2."""
+    from irss_mj import params as registry
+
+    rec = tmp_path / "b.npz"
+    recording.save(record("ball", noise=0.0, names=["coast_rolling_0.5"], ball_substeps=2),
+                   rec)
+    name = "ball.rolling_friction"
+    truth = {name: registry.get_parameter(name).get(ident.sysid_spec())}
+    params = tmp_path / "params.json"
+    rmse = {}
+    for n in (2, 1, 0):
+        params.write_text(json.dumps({"parameters": {k: {"value": v} for k, v in
+                                                     truth.items()}, "ball_substeps": n}))
+        code = main(["validate", "--params", str(params), "--data", str(rec), "--json"])
+        out = capsys.readouterr()
+        if n:
+            assert code == 0
+            rmse[n] = max(json.loads(out.out)["fitted"].values())
+        else:
+            assert code == 2
+            err = out.err.strip().splitlines()
+            assert len(err) == 1 and "ball_substeps" in err[0], err
+    assert rmse[2] < 1e-9 < rmse[1], rmse
+
+
 def test_missing_recording_and_bad_args_exit_2(tmp_path, capsys):
     assert main(["validate", "--params", str(tmp_path / "none.json"), "--data", "x"]) == 2
     assert main(["record", "wheels", "--out", str(tmp_path / "r.npz"), "--noise", "-1"]) == 2

@@ -20,6 +20,7 @@ describes both.
 #: ``python -m sysid params`` does not pay for mujoco.sysid and scipy.
 _WHERE = {
     "CHANNEL_WIDTH": "forward",
+    "FINE_BALL_SUBSTEPS": "scenes",
     "FitResult": "fitting",
     "MEASURED_ROBOT": "recording",
     "ParameterResult": "diagnostics",
@@ -29,6 +30,7 @@ _WHERE = {
     "RecordingError": "recording",
     "SceneIndex": "scenes",
     "channels": "forward",
+    "checked_substeps": "scenes",
     "fit": "fitting",
     "fit_nuisance": "validation",
     "gentle": "fitting",
@@ -64,9 +66,9 @@ def __getattr__(name: str):
 
 
 __all__ = [
-    "CHANNEL_WIDTH", "MEASURED_ROBOT", "FitResult", "ParameterResult", "Problem",
-    "RecordedSequence", "Recording", "RecordingError", "SceneIndex", "channels", "fit",
-    "fit_nuisance", "gentle", "initial_state", "measured_of", "predicted_of", "predictions",
-    "quiet", "recording", "rmse", "settled_state", "sigmas", "simulate", "sysid_spec",
-    "with_ball", "wrap", "yaw",
+    "CHANNEL_WIDTH", "FINE_BALL_SUBSTEPS", "MEASURED_ROBOT", "FitResult", "ParameterResult",
+    "Problem", "RecordedSequence", "Recording", "RecordingError", "SceneIndex", "channels",
+    "checked_substeps", "fit", "fit_nuisance", "gentle", "initial_state", "measured_of",
+    "predicted_of", "predictions", "quiet", "recording", "rmse", "settled_state", "sigmas",
+    "simulate", "sysid_spec", "with_ball", "wrap", "yaw",
 ]

@@ -43,16 +43,20 @@ STAND_TIMESTEP_S = 1.0 / 7680.0
 FINE_BALL_SUBSTEPS = 4
 
 
+def checked_substeps(n: object, name: str = "ball_substeps") -> int:
+    """``n`` if it is an integer >= 1, else a ValueError naming ``name``."""
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"{name} must be an integer >= 1, got {n!r}")
+    return n
+
+
 def sysid_spec(overrides: Mapping[str, float] | None = None, stand: bool = False,
                ball_substeps: int = 1) -> mujoco.MjSpec:
     """The sysid scene: one robot per team and the ball, with parameter overrides.  With
     ``stand`` the measured robot is fixed :data:`STAND_HEIGHT_M` above its kickoff spot (its
     free joint removed), wheels spinning free.  ``ball_substeps`` > 1 divides the physics
     step by it (for the ball's experiments: :data:`FINE_BALL_SUBSTEPS`)."""
-    if isinstance(ball_substeps, bool) or not isinstance(ball_substeps, int) \
-            or ball_substeps < 1:
-        raise ValueError(f"ball_substeps must be an integer >= 1, got {ball_substeps!r}")
-    if stand and ball_substeps != 1:
+    if checked_substeps(ball_substeps) != 1 and stand:
         raise ValueError("ball_substeps is for the ball's experiments, not the stand")
     spec = build_spec(SceneConfig(n_ally=1, n_opponent=1, overrides=dict(overrides or {})))
     if ball_substeps != 1:
