@@ -892,3 +892,22 @@ def test_a_noise_free_fit_that_stalls_in_a_valley_is_not_reported_as_precise():
     else:
         assert not any(p.identifiable for p in result.parameters.values())
         assert "noise-free data not reproduced" in kv.reason
+
+
+@pytest.mark.slow  # ~2.5 min on the quiet 2-core machine: the default ball experiments
+def test_noisy_bounces_at_a_quarter_step_bring_the_dampings_closer():
+    """Box draw 8 at 1 mm (the benchmark's truth and seed): at the match's step the fit
+    ended at the noise floor with wall damping -12.7 % and robot damping -22.0 % (one
+    impact's restitution depends on the arrival phase within a step, which the samples do
+    not pin); recorded and fitted at a quarter step (``--ball-substeps 4``) both come back
+    within 10 % (measured -0.07 % and -5.7 %) and their intervals hold the truth."""
+    import sys
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from sysid_recovery import run_draw
+
+    row = run_draw("ball", "ideal", 8, ball_substeps=ident.FINE_BALL_SUBSTEPS)
+    assert row["residual_variance"] < 1.5  # at the noise floor: not a stall
+    for name in ("ball.wall_damping", "ball.robot_damping"):
+        p = row["parameters"][name]
+        assert abs(p["error"]) < 0.10 and p["covered"], (name, p)
