@@ -195,11 +195,14 @@ def plot_trajectories(result: ident.FitResult, path: Path) -> None:
     plt.close(fig)
 
 
-def load_params(path: str) -> dict:
-    """Read a fit's ``params.json``."""
+def load_params(path: str) -> tuple[dict[str, float], int]:
+    """Read a fit's ``params.json``: the fitted values and the ``ball_substeps`` it ran at
+    (1 when it does not say)."""
     try:
         obj = json.loads(Path(path).read_text())
-        return {n: float(v["value"]) for n, v in obj["parameters"].items()}
+        values = {n: float(v["value"]) for n, v in obj["parameters"].items()}
     except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError) as e:
         msg = str(e).splitlines()[0] if str(e) else type(e).__name__
         raise ValueError(f"{path}: not a fit's params.json ({msg})") from None
+    return values, ident.checked_substeps(obj.get("ball_substeps", 1),
+                                          f"{path}: ball_substeps")

@@ -10,7 +10,6 @@ parameters held.
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 from irss_mj import identification as ident
 from irss_mj.identification import recording
@@ -22,12 +21,6 @@ def add_parser(sub) -> None:
     p.add_argument("--params", required=True, help="a fit's params.json")
     p.add_argument("--data", nargs="+", required=True, help="held-out recordings")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
-
-
-def fitted_substeps(path: str) -> int:
-    """The ``ball_substeps`` a fit's ``params.json`` ran at (1 when it does not say)."""
-    n = json.loads(Path(path).read_text()).get("ball_substeps", 1)
-    return ident.checked_substeps(n, f"{path}: ball_substeps")
 
 
 def validate(values: dict[str, float], recs: list[recording.Recording],
@@ -48,9 +41,9 @@ def validate(values: dict[str, float], recs: list[recording.Recording],
 
 
 def run(args) -> int:
-    values = load_params(args.params)
+    values, ball_substeps = load_params(args.params)
     recs = [recording.load(p) for p in args.data]
-    result = validate(values, recs, fitted_substeps(args.params))
+    result = validate(values, recs, ball_substeps)
     if args.json:
         print(json.dumps(result, indent=2))
         return 0

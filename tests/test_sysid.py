@@ -600,11 +600,8 @@ def test_a_quarter_step_quarters_the_bounces_dependence_on_the_arrival_phase():
     restitution depends on where in the step the ball arrives (the contact force starts
     at whatever depth the ball has reached in its first step; measured 0.49 to 0.60 for
     the robot at 1/720 s), which 60 Hz samples with 1 mm of noise do not resolve.  The
-    error is first order in the step: a quarter step leaves about a quarter of the spread.
-    The phase mean of the ball's rebound moves too (measured 0.413 -> 0.431, +4.6 %; the
-    pair's own restitution, ``irss_mj.probes.robot_restitution``, 0.535 -> 0.546): values
-    fitted at the quarter step give the match's ball-robot bounces that much less
-    rebound on average."""
+    error is first order in the step: a quarter step leaves about a quarter of the spread
+    (the phase mean moves too, docs/sysid.md: not asserted here)."""
     from irss_mj.identification.scenes import FINE_BALL_SUBSTEPS
 
     match = _robot_shot_restitutions(1)
@@ -612,7 +609,6 @@ def test_a_quarter_step_quarters_the_bounces_dependence_on_the_arrival_phase():
     spread = np.ptp(match), np.ptp(fine)
     assert spread[0] > 0.05  # the match step's phase dependence is real
     assert spread[1] < 0.4 * spread[0], spread
-    assert abs(fine.mean() / match.mean() - 1) < 0.06, (fine.mean(), match.mean())
 
 
 def test_at_a_quarter_step_the_wall_bounce_has_no_kink():

@@ -32,14 +32,10 @@ STAND_HEIGHT_M = 0.05
 #: servo (dt / tau = 0.1) and the rollout is smooth; the stand logs at 960 Hz
 #: (``sysid/record.py``), 8 steps a sample.
 STAND_TIMESTEP_S = 1.0 / 7680.0
-#: ``ball_substeps`` for noisy ball data (``python -m sysid fit ball --ball-substeps 4``).
-#: A bounce's contact (about 10 ms, ``models/field.xml``) starts in whichever physics step
-#: the ball first touches, at whatever depth the ball has reached in that step, so at the
-#: match's step one impact's restitution depends on where in the step the ball arrives
-#: (over 16 arrival phases at 0.8 m/s, ``irss_mj.probes.over_phases``: wall 0.793 to
-#: 0.849, robot 0.492 to 0.597 at 1/720 s; 0.804 to 0.817 and 0.533 to 0.557 at a quarter
-#: of it).  60 Hz samples with 1 mm of noise do not pin the phase, and the fit trades it
-#: against the dampings (docs/sysid.md).
+#: ``ball_substeps`` for noisy ball data (``python -m sysid fit ball --ball-substeps 4``):
+#: at the match's step one impact's restitution depends on where in the step the ball
+#: arrives, which 60 Hz samples do not pin, so the fit trades it against the dampings; a
+#: quarter step leaves a quarter of that spread (measured: docs/sysid.md, "Noisy bounces").
 FINE_BALL_SUBSTEPS = 4
 
 
