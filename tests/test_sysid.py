@@ -502,6 +502,49 @@ BALL_DRAW_9 = {"ball.rolling_friction": 0.00112134380412799,
                "ball.wall_damping": 40.66445164869028, "ball.robot_damping": 128.2283229630927}
 
 
+def test_a_batch_of_candidates_costs_what_each_costs_alone():
+    """The rollout re-use (candidates differing only in another sequence's start offsets
+    share a rollout; a single point already rolled out is not rolled out again) gives the
+    residuals a fresh rollout gives, bit for bit: each candidate alone, in a batch, and
+    again after other points were evaluated."""
+    from irss_mj.identification.problem import Problem
+
+    rec = record("wheels", WHEELS, noise=0.0, names=["step_0.1", "spin_0.3"], seed=2)
+    prob = Problem([rec], list(WHEELS))
+    x = prob.params.as_vector()
+    cols = np.repeat(x[:, None], 5, axis=1)
+    cols[0, 1] *= 1.01                                   # kv
+    cols[len(WHEELS), 2] += 1.0                          # sequence 0's x offset, mm
+    cols[len(WHEELS) + len(prob.nuisance_names[0]), 3] += 1.0  # sequence 1's x offset
+    cols[:, 4] = cols[:, 1]                              # a repeat of candidate 1
+    alone = np.array([prob.cost(cols[:, j]) for j in range(5)]).ravel()
+    batch = prob.cost(cols)
+    assert np.array_equal(batch, alone)
+    assert len(set(alone[:4])) == 4  # each change moves the cost (the test can fail)
+    assert alone[4] == alone[1]
+    # a fresh problem (nothing re-used) agrees with the re-used rollouts
+    assert np.array_equal(Problem([rec], list(WHEELS)).cost(cols), batch)
+
+
+def test_parameter_copies_are_deep_and_keep_their_class():
+    """The fast deep copies (one per candidate and sequence in every batch) leave the
+    original untouched and stay of the project's class; a vector of the wrong length is
+    refused."""
+    from irss_mj.identification.problem import Parameter, ParameterDict, Problem
+
+    rec = record("wheels", WHEELS, noise=0.0, names=["spin_0.3"], seed=2)
+    pd = Problem([rec], list(WHEELS)).params
+    twin = pd.copy()
+    assert type(twin) is ParameterDict and all(type(twin[n]) is Parameter for n in WHEELS)
+    v = twin.as_vector()
+    twin.update_from_vector(v * 1.5)
+    twin["wheel.kv"].value[0] = 7.0
+    assert np.array_equal(pd.as_vector(), v) and not np.array_equal(twin.as_vector(), v)
+    assert twin["wheel.kv"].modifier is pd["wheel.kv"].modifier
+    with pytest.raises(ValueError, match="a vector of 4 values for 5 free ones"):
+        twin.update_from_vector(v[:-1])
+
+
 def _at_true_launches(prob):
     """``prob``'s decision vector with its physical scales at 1 and every ball sequence's
     launch offsets at the recorded (true) launch."""

@@ -174,7 +174,8 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
         xs = first.params.as_vector()
         best_cost = float(first.cost(xs))
         best = gauss_newton(xs)
-        if not at_noise_floor(prob, best[0], len(x0)):
+        if not (at_noise_floor(prob, best[0], len(x0))
+                or in_optimum_basin(prob, best[0], len(x0))):
             best_x, global_cost = global_start(first, xs, range(k), global_samples, seed)
             say(f"{stamp()} global start ({len(first.sequences)} sequences): cost "
                 f"{global_cost:.4g}")
@@ -370,6 +371,22 @@ def at_noise_floor(prob: Problem, cost: float, n_variables: int) -> bool:
     if prob.noise_free:
         return s2 <= NOISE_FREE_RESIDUAL
     return prob.noise_declared and s2 < RESIDUAL_VARIANCE_WARN
+
+
+def in_optimum_basin(prob: Problem, cost: float, n_variables: int) -> bool:
+    """Whether a noise-free fit already reproduces its data to within the floor a sensor
+    resolves (residual variance at most 1 in units of the 0.1 mm and 0.1 mrad floor,
+    short of exact): it stands in the optimum's basin, and what keeps it from the optimum
+    is a kink (:func:`cross_kinks`), not another basin, so the global search is skipped.
+    Measured on the wheels at 0.8 x nominal (the default experiments, seed 3): the
+    Gauss-Newton from nominal stopped at cost 93 (residual variance 0.021, kv +0.62 %);
+    the one from the global search's best point went to 959 in 24 evaluations and lost.
+    The kink there: from where a fresh Gauss-Newton stops next (cost 31.4), a step of
+    1e-4 of its own direction puts both motors of ``spin_chirp_0.3`` at their force limit
+    one physics step earlier (step 729), and the wheels turn 0.27 mrad further in that
+    step (implicitfast drops a motor's velocity derivative while it is at its limit,
+    ``models/field.xml``): that sequence's cost jumps from 4.8 to 59."""
+    return prob.noise_free and cost / max(prob.n_residuals() - n_variables, 1) <= 1.0
 
 
 def global_start(prob: Problem, x: np.ndarray, which: Sequence[int], samples: int,

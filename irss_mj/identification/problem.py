@@ -15,6 +15,7 @@ with ``stand``), so the problem holds one ``ModelSequences`` per mount in use.
 from __future__ import annotations
 
 import contextlib
+import copy
 import io
 import math
 import os
@@ -71,6 +72,49 @@ NUISANCE_POS_MM = 30.0
 NUISANCE_VEL_CMS = 30.0
 NUISANCE_HEADING_MRAD = 100.0
 NUISANCE_ENCODER_MRAD = 100.0
+#: Single-point rollouts kept per sequence (:meth:`Problem._rollout`): the point the
+#: optimiser stands at and the one it tries next.
+RECENT_ROLLOUTS = 2
+
+
+class Parameter(sysid.Parameter):
+    """The toolbox's parameter with a faster deep copy: its arrays copied, its name, flag
+    and modifier (a function, which ``copy.deepcopy`` shares anyway) kept.  The toolbox
+    deep-copies the parameters once per candidate and sequence in every residual batch;
+    measured on the wheels' default experiments (37 decision variables, 12 sequences),
+    the generic ``copy.deepcopy`` was a third of a Jacobian's time."""
+
+    def __deepcopy__(self, memo):
+        new = object.__new__(type(self))
+        new.__dict__.update({k: v.copy() if isinstance(v, np.ndarray) else v
+                             for k, v in self.__dict__.items()})
+        memo[id(self)] = new
+        return new
+
+
+class ParameterDict(sysid.ParameterDict):
+    """The toolbox's parameter set with a faster deep copy (each :class:`Parameter`'s) and
+    vector update (each free parameter's value set to its slice, as the toolbox's does,
+    without a call per parameter): the toolbox copies and updates one set per candidate
+    and sequence in every residual batch."""
+
+    def __deepcopy__(self, memo):
+        new = object.__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        new.parameters = {k: copy.deepcopy(p, memo) for k, p in self.parameters.items()}
+        memo[id(self)] = new
+        return new
+
+    def update_from_vector(self, vector: np.ndarray) -> None:
+        vector = np.atleast_1d(vector)
+        free = [p for p in self.parameters.values() if not p.frozen]
+        if vector.size != (n := sum(p.value.size for p in free)):
+            raise ValueError(f"a vector of {vector.size} values for {n} free ones")
+        start = 0
+        for p in free:
+            size = p.value.size
+            p.value = vector[start:start + size].reshape(p.value.shape)
+            start += size
 
 
 class Problem:
@@ -125,7 +169,7 @@ class Problem:
         if any(sq.on_stand for sq in self.sequences):
             self.specs["stand"] = sysid_spec(nominal, stand=True)
             self.models0["stand"] = self.specs["stand"].compile()
-        self.params = sysid.ParameterDict()
+        self.params = ParameterDict()
         for n in self.names:
             self.params.add(self._physical(n))
         self.nuisance_names: list[tuple[str, ...]] = []
@@ -150,7 +194,7 @@ class Problem:
                     cols += ("left0", "right0")
             names_i = tuple(f"seq{i}.{c}" for c in cols)
             for c, bound in zip(names_i, bounds, strict=True):
-                self.params.add(sysid.Parameter(c, 0.0, -bound, bound))
+                self.params.add(Parameter(c, 0.0, -bound, bound))
             self.nuisance_names.append(names_i)
             state = initial_state(model, self.kind, seq,
                                   self._ball0[i] if self._ball0 else None)
@@ -171,6 +215,9 @@ class Problem:
         self._sigma = [sigmas(self.kind, nz, ch, en) for nz, ch, en in
                        zip(self.noise, self.channels, self.encoder_noise, strict=True)]
         self._models: dict[tuple, mujoco.MjModel] = {}
+        #: Per sequence, the rollouts of the last :data:`RECENT_ROLLOUTS` single points
+        #: evaluated, keyed by what determines them (physical values, nuisance offsets).
+        self._recent: list[dict[tuple, object]] = [{} for _ in self.sequences]
         with quiet():
             #: The toolbox's groups: one ``ModelSequences`` per mount in use (``mounts``),
             #: floor first.
@@ -197,7 +244,7 @@ class Problem:
         def modify(spec: mujoco.MjSpec, param: sysid.Parameter, _p=p, _nom=nom) -> None:
             _p.set(spec, float(param.value[0]) * _nom)
 
-        return sysid.Parameter(name, 1.0, lo / nom, hi / nom, modifier=modify)
+        return Parameter(name, 1.0, lo / nom, hi / nom, modifier=modify)
 
     def physical_values(self, pd: sysid.ParameterDict) -> dict[str, float]:
         return {n: float(pd[n].value[0]) * self.nominal[n] for n in self.names}
@@ -206,9 +253,9 @@ class Problem:
         """Compile the candidate (cached: nuisance-only changes reuse the model)."""
         key = (id(spec), *(float(pd[n].value[0]) for n in self.names))
         model = self._models.get(key)
-        for n in self.names:  # frozen ones too (validation holds them at given values)
-            pd[n].apply_modifier(spec)
         if model is None:
+            for n in self.names:  # frozen ones too (validation holds them at given values)
+                pd[n].apply_modifier(spec)
             if len(self._models) > 256:
                 self._models.clear()
             model = self._models[key] = spec.compile()
@@ -234,20 +281,36 @@ class Problem:
 
     def _rollout(self, models, datas, control_signal, initial_states, param_dicts,
                  rollout_signal_mapping, rollout_state_mapping, ctrl_mapping):
+        """The toolbox's rollout of sequence ``i`` for each candidate, each distinct one
+        once: candidates that differ only in other sequences' nuisance offsets share it,
+        and one already rolled out as a single point is reused.  The optimiser evaluates
+        the point it steps to, then its Jacobian there, whose base point and unperturbed
+        columns (every other sequence's offsets) are that point again: measured on the
+        wheels' default experiments, a Jacobian cost 1.11 s and a point 0.20 s."""
         i = self._seq_of[id(initial_states[0])]
         keys, unique = [], {}
         for m, pd in zip(models, param_dicts, strict=True):
-            key = (id(m), tuple(float(pd[c].value[0]) for c in self.nuisance_names[i]))
+            key = (tuple(float(pd[n].value[0]) for n in self.names),
+                   tuple(float(pd[c].value[0]) for c in self.nuisance_names[i]))
             keys.append(key)
             if key not in unique:
-                unique[key] = (m, self.start_state(m, i, pd, initial_states[0]))
-        ms = [m for m, _ in unique.values()]
-        trajs = sysid.sysid_rollout(
-            ms, datas[:max(1, min(len(datas), len(ms)))], [control_signal[0]] * len(ms),
-            [s for _, s in unique.values()], rollout_signal_mapping, rollout_state_mapping,
-            ctrl_mapping)
-        pos = {k: j for j, k in enumerate(unique)}
-        return [trajs[pos[k]] for k in keys]
+                unique[key] = m
+        recent = self._recent[i]
+        todo = [k for k in unique if k not in recent]
+        new = {}
+        if todo:
+            ms = [unique[k] for k in todo]
+            states = [self.start_state(m, i, pd, initial_states[0])
+                      for m, pd in ((unique[k], param_dicts[keys.index(k)]) for k in todo)]
+            trajs = sysid.sysid_rollout(
+                ms, datas[:max(1, min(len(datas), len(ms)))], [control_signal[0]] * len(ms),
+                states, rollout_signal_mapping, rollout_state_mapping, ctrl_mapping)
+            new = dict(zip(todo, trajs, strict=True))
+        if len(unique) == 1 and todo:
+            if len(recent) >= RECENT_ROLLOUTS:
+                recent.pop(next(iter(recent)))
+            recent.update(new)
+        return [new[k] if k in new else recent[k] for k in keys]
 
     def _modify_residual(self, params, pred_sensordata, measured_sensordata, model,
                          return_pred_all, state=None, **_):
