@@ -545,6 +545,23 @@ def test_parameter_copies_are_deep_and_keep_their_class():
         twin.update_from_vector(v[:-1])
 
 
+def test_only_a_noise_free_fit_within_the_floor_skips_the_global_search():
+    """``in_optimum_basin``: residual variance at most 1 in units of the floor, and only for
+    noise-free data (a noisy fit at its noise is judged by ``at_noise_floor``)."""
+    from irss_mj.identification.fitting import in_optimum_basin
+    from irss_mj.identification.problem import Problem
+
+    exact = Problem([record("wheels", WHEELS, noise=0.0, names=["spin_0.3"], seed=2)],
+                    list(WHEELS))
+    noisy = Problem([record("wheels", WHEELS, noise=5e-4, names=["spin_0.3"], seed=2)],
+                    list(WHEELS))
+    p = len(exact.params.as_vector())
+    dof = exact.n_residuals() - p
+    assert in_optimum_basin(exact, 0.99 * dof, p)
+    assert not in_optimum_basin(exact, 1.01 * dof, p)
+    assert not in_optimum_basin(noisy, 0.01 * dof, p)
+
+
 def _at_true_launches(prob):
     """``prob``'s decision vector with its physical scales at 1 and every ball sequence's
     launch offsets at the recorded (true) launch."""
