@@ -141,8 +141,8 @@ def flag(results: Iterable[ParameterResult], why: str) -> None:
 def flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
                 results: dict[str, ParameterResult], bounces: bool = False,
                 envelope: np.ndarray | None = None) -> None:
-    """Flag the physical parameters of a fit to noisy data whose interval is not to be
-    trusted because the cost is ragged: the intervals from central-difference Jacobians
+    """Flag the physical parameters of a fit (to noisy data, or noise-free data not
+    reproduced exactly) whose interval is not to be trusted because the cost is ragged: the intervals from central-difference Jacobians
     with different finite-difference steps differ by more than ``RAGGED_RATIO``. On a
     smooth cost they agree (the coast-downs and the stand: within 10 %).  A flagged
     parameter reports the widest of these intervals (never a narrower one than the fit's
@@ -166,7 +166,9 @@ def flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
     wheel fits can land where a caster's touch comes and goes between physics steps
     (measured: kv's Jacobian column 54, 419, 91 at steps 1e-2, 1e-3, 1e-4 at one seed's
     optimum, 86 at every step at another's); there the kv interval was 0.8 % wide with the
-    truth 3.8 % away. ``envelope``: the Jacobian at :func:`envelope_steps` where the caller
+    truth 3.8 % away; or where a motor reaches or leaves its force limit one physics step
+    earlier (implicitfast's velocity derivative switches there; ``docs/sysid.md``).
+    ``envelope``: the Jacobian at :func:`envelope_steps` where the caller
     already has it (not evaluated again).
     """
     k = len(prob.names)
@@ -197,13 +199,15 @@ def flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
             p = results[name]
             why = ("a bounce starts in whichever physics step the ball first touches"
                    if bounces else
-                   "a contact comes and goes between physics steps")
+                   "a contact comes and goes, or a motor reaches or leaves its force "
+                   "limit, one physics step earlier or later")
             if widen[j] > 1 and math.isfinite(p.ci_low) and math.isfinite(p.ci_high):
                 p.ci_low = p.value - widen[j] * (p.value - p.ci_low)
                 p.ci_high = p.value + widen[j] * (p.ci_high - p.value)
             flag([p], f"the cost is ragged (intervals change {ratio[j]:.1f}x with the "
-                 f"finite-difference step: {why}; the widest is given); with noisy data "
-                 "value and interval unreliable")
+                 f"finite-difference step: {why}; the widest is given); "
+                 + ("value and interval unreliable" if prob.noise_free else
+                    "with noisy data value and interval unreliable"))
 
 
 def flag_noisy_bounces(results: Iterable[ParameterResult]) -> None:
