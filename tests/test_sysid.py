@@ -524,6 +524,17 @@ def test_a_batch_of_candidates_costs_what_each_costs_alone():
     assert alone[4] == alone[1]
     # a fresh problem (nothing re-used) agrees with the re-used rollouts
     assert np.array_equal(Problem([rec], list(WHEELS)).cost(cols), batch)
+    # a model compiled again (the model cache cleared) after other masses were set is not
+    # served the old model's rollout: the spec's history moves it by round-off
+    for f in (1.1, 0.9, 1.05):
+        y = x.copy()
+        y[1] *= f
+        prob.cost(y)
+    prob.cost(x)
+    prob._models.clear()
+    again = prob.cost(x)
+    prob._recent = [{} for _ in prob.sequences]
+    assert np.array_equal(again, prob.cost(x))
 
 
 def test_parameter_copies_are_deep_and_keep_their_class():
@@ -541,6 +552,10 @@ def test_parameter_copies_are_deep_and_keep_their_class():
     twin["wheel.kv"].value[0] = 7.0
     assert np.array_equal(pd.as_vector(), v) and not np.array_equal(twin.as_vector(), v)
     assert twin["wheel.kv"].modifier is pd["wheel.kv"].modifier
+    other = pd.copy()  # no update first: the copy's own arrays, written in place
+    for attr in ("value", "nominal", "min_value", "max_value"):
+        getattr(other["wheel.kv"], attr)[0] = -1.0
+        assert getattr(pd["wheel.kv"], attr)[0] != -1.0, attr
     with pytest.raises(ValueError, match="a vector of 4 values for 5 free ones"):
         twin.update_from_vector(v[:-1])
 
@@ -560,6 +575,20 @@ def test_only_a_noise_free_fit_within_the_floor_skips_the_global_search():
     assert in_optimum_basin(exact, 0.99 * dof, p)
     assert not in_optimum_basin(exact, 1.01 * dof, p)
     assert not in_optimum_basin(noisy, 0.01 * dof, p)
+
+
+def test_gentle_and_hard_wheel_runs_fit_in_two_stages():
+    """With gentle and hard sequences the first Gauss-Newton runs on the gentle ones, the
+    second on all: the second starts from the first's physical values with its own
+    (longer) vector of start offsets (it used to be handed the first stage's vector)."""
+    rec = record("wheels", {"wheel.kv": 12.0}, noise=0.0, names=["spin_0.1", "step_0.8"],
+                 seed=2)
+    lines: list[str] = []
+    result = ident.fit([rec], ["wheel.kv"], global_samples=4, progress=lines.append)
+    stages = [m for m in lines if "Gauss-Newton on" in m]
+    assert "on 1 sequences" in stages[0] and "on 2 sequences" in stages[1]
+    kv = result.parameters["wheel.kv"]
+    assert abs(kv.value / 12.0 - 1) < 1e-4 and kv.identifiable
 
 
 def _at_true_launches(prob):

@@ -141,11 +141,15 @@ def fit(recordings: Sequence[Recording], names: Sequence[str] | None = None, *,
                                                 strict=True))
     def gauss_newton(x_start: np.ndarray) -> tuple:
         """Gauss-Newton through the stages from ``x_start`` (physical scales, or a full
-        vector): (cost, parameters, optimiser result, residuals)."""
+        vector of the first stage): (cost, parameters, optimiser result, residuals).  A
+        later stage (more sequences) carries the physical scales over and starts its
+        sequences' offsets at zero."""
         x_phys = x_start[:k]
         for stage in stages:
             start = stage.params.copy()
-            xv = x_start.copy() if len(x_start) > k else start.as_vector()
+            xv = start.as_vector()
+            if len(x_start) == len(xv):
+                xv = x_start.copy()
             xv[:k] = x_phys
             start.update_from_vector(xv)
             start.move_off_bounds()

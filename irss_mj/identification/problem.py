@@ -215,9 +215,11 @@ class Problem:
         self._sigma = [sigmas(self.kind, nz, ch, en) for nz, ch, en in
                        zip(self.noise, self.channels, self.encoder_noise, strict=True)]
         self._models: dict[tuple, mujoco.MjModel] = {}
+        self._applied: dict[int, tuple] = {}  # per spec, the values last applied to it
         #: Per sequence, the rollouts of the last :data:`RECENT_ROLLOUTS` single points
-        #: evaluated, keyed by what determines them (physical values, nuisance offsets).
-        self._recent: list[dict[tuple, object]] = [{} for _ in self.sequences]
+        #: evaluated, keyed by what determines them (the model's id, the sequence's
+        #: nuisance offsets): ``key -> (model, trajectory)``.
+        self._recent: list[dict[tuple, tuple]] = [{} for _ in self.sequences]
         with quiet():
             #: The toolbox's groups: one ``ModelSequences`` per mount in use (``mounts``),
             #: floor first.
@@ -253,9 +255,14 @@ class Problem:
         """Compile the candidate (cached: nuisance-only changes reuse the model)."""
         key = (id(spec), *(float(pd[n].value[0]) for n in self.names))
         model = self._models.get(key)
-        if model is None:
+        if model is None or self._applied.get(id(spec)) != key:
+            # the spec holds the last model's values (the toolbox's save_results writes
+            # it), re-applied only when they change: a Jacobian's columns that move
+            # nuisance alone share the model
             for n in self.names:  # frozen ones too (validation holds them at given values)
                 pd[n].apply_modifier(spec)
+            self._applied[id(spec)] = key
+        if model is None:
             if len(self._models) > 256:
                 self._models.clear()
             model = self._models[key] = spec.compile()
@@ -290,8 +297,9 @@ class Problem:
         i = self._seq_of[id(initial_states[0])]
         keys, unique = [], {}
         for m, pd in zip(models, param_dicts, strict=True):
-            key = (tuple(float(pd[n].value[0]) for n in self.names),
-                   tuple(float(pd[c].value[0]) for c in self.nuisance_names[i]))
+            # the model itself (not its values: a spec's history moves a recompiled model
+            # by round-off), kept alive by the entries below so its id stays its own
+            key = (id(m), tuple(float(pd[c].value[0]) for c in self.nuisance_names[i]))
             keys.append(key)
             if key not in unique:
                 unique[key] = m
@@ -305,12 +313,12 @@ class Problem:
             trajs = sysid.sysid_rollout(
                 ms, datas[:max(1, min(len(datas), len(ms)))], [control_signal[0]] * len(ms),
                 states, rollout_signal_mapping, rollout_state_mapping, ctrl_mapping)
-            new = dict(zip(todo, trajs, strict=True))
+            new = {k: (unique[k], t) for k, t in zip(todo, trajs, strict=True)}
         if len(unique) == 1 and todo:
             if len(recent) >= RECENT_ROLLOUTS:
                 recent.pop(next(iter(recent)))
             recent.update(new)
-        return [new[k] if k in new else recent[k] for k in keys]
+        return [(new[k] if k in new else recent[k])[1] for k in keys]
 
     def _modify_residual(self, params, pred_sensordata, measured_sensordata, model,
                          return_pred_all, state=None, **_):
