@@ -144,8 +144,8 @@ def flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
     """Flag the physical parameters of a fit (to noisy data, or noise-free data not
     reproduced exactly) whose interval is not to be trusted because the cost is ragged:
     the intervals from central-difference Jacobians with different finite-difference
-    steps differ by more than ``RAGGED_RATIO``. On a smooth cost they agree (the coast-downs and the stand: within 10 %).  A flagged
-    parameter reports the widest of these intervals (never a narrower one than the fit's
+    steps differ by more than ``RAGGED_RATIO``. On a smooth cost they agree (the
+    coast-downs and the stand: within 10 %).  A flagged parameter reports the widest of these intervals (never a narrower one than the fit's
     own).
 
     Ball fits with bounces (``bounces``) compare four step sets: the fit's own
