@@ -142,11 +142,11 @@ def flag_ragged(prob: Problem, opt_params: sysid.ParameterDict,
                 results: dict[str, ParameterResult], bounces: bool = False,
                 envelope: np.ndarray | None = None) -> None:
     """Flag the physical parameters of a fit (to noisy data, or noise-free data not
-    reproduced exactly) whose interval is not to be trusted because the cost is ragged:
-    the intervals from central-difference Jacobians with different finite-difference
-    steps differ by more than ``RAGGED_RATIO``. On a smooth cost they agree (the
-    coast-downs and the stand: within 10 %).  A flagged parameter reports the widest of these intervals (never a narrower one than the fit's
-    own).
+    reproduced exactly) whose interval is not to be trusted because the cost is ragged: the
+    intervals from central-difference Jacobians with different finite-difference steps
+    differ by more than ``RAGGED_RATIO``. On a smooth cost they agree (the coast-downs and
+    the stand: within 10 %).  A flagged parameter reports the widest of these intervals
+    (never a narrower one than the fit's own).
 
     Ball fits with bounces (``bounces``) compare four step sets: the fit's own
     (``FD_STEP`` on every decision variable, as the Gauss-Newton's Jacobian), the launch
