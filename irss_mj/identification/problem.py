@@ -302,18 +302,18 @@ class Problem:
             key = (id(m), tuple(float(pd[c].value[0]) for c in self.nuisance_names[i]))
             keys.append(key)
             if key not in unique:
-                unique[key] = m
+                unique[key] = (m, pd)
         recent = self._recent[i]
         todo = [k for k in unique if k not in recent]
         new = {}
         if todo:
-            ms = [unique[k] for k in todo]
+            ms = [unique[k][0] for k in todo]
             states = [self.start_state(m, i, pd, initial_states[0])
-                      for m, pd in ((unique[k], param_dicts[keys.index(k)]) for k in todo)]
+                      for m, pd in (unique[k] for k in todo)]
             trajs = sysid.sysid_rollout(
                 ms, datas[:max(1, min(len(datas), len(ms)))], [control_signal[0]] * len(ms),
                 states, rollout_signal_mapping, rollout_state_mapping, ctrl_mapping)
-            new = {k: (unique[k], t) for k, t in zip(todo, trajs, strict=True)}
+            new = {k: (m, t) for k, m, t in zip(todo, ms, trajs, strict=True)}
         if len(unique) == 1 and todo:
             if len(recent) >= RECENT_ROLLOUTS:
                 recent.pop(next(iter(recent)))
